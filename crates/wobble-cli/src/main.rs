@@ -1,0 +1,140 @@
+//! `wobble`: run, check and trace soft-body scenes from the command line.
+
+mod report;
+mod run;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use wobble_engine::ecs::SimulationError;
+use wobble_engine::scene::{self, BUILTIN_SCENES, DEFAULT_SCENE, SceneError, SceneOrigin};
+
+/// Wobble: a real-time spring/mass soft-body engine.
+#[derive(Parser, Debug)]
+#[command(name = "wobble", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Runs a scene headless and prints a summary (the default command).
+    Run(run::RunArgs),
+    /// Validates a scene file and prints what it would build.
+    Check {
+        /// A scene file (.ron) or the name of a built-in scene.
+        scene: String,
+    },
+    /// Lists the built-in scenes.
+    Scenes,
+}
+
+/// Why a command failed; each kind has its own exit status.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// The scene could not be loaded (exit status 2).
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// An output file could not be written (exit status 2).
+    #[error("{}: cannot write: {source}", path.display())]
+    Output {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    /// The simulation diverged (exit status 1).
+    #[error(transparent)]
+    Simulation(#[from] SimulationError),
+}
+
+impl CliError {
+    fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Scene(_) | CliError::Output { .. } => 2,
+            CliError::Simulation(_) => 1,
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command.unwrap_or(Command::Run(run::RunArgs::default())) {
+        Command::Run(args) => run::run(&args),
+        Command::Check { scene } => check(&scene),
+        Command::Scenes => {
+            for b in BUILTIN_SCENES {
+                let default = if b.name == DEFAULT_SCENE {
+                    " (default)"
+                } else {
+                    ""
+                };
+                println!("{:<16} {}{default}", b.name, b.summary);
+            }
+            Ok(())
+        }
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+fn check(arg: &str) -> Result<(), CliError> {
+    let origin = SceneOrigin::resolve(arg)?;
+    let loaded = scene::load_scene(&origin)?;
+    let model = &loaded.model;
+    println!(
+        "{}: scene \"{}\" is valid",
+        origin.path().display(),
+        model.name
+    );
+    println!(
+        "  step {:.4e} s ({} substeps of a {:.4} s frame), gravity ({}, {}, {}) m/s², drag {} 1/s",
+        model.step_time(),
+        model.substeps,
+        model.frame_time,
+        model.gravity.x,
+        model.gravity.y,
+        model.gravity.z,
+        model.drag
+    );
+    for body in &model.bodies {
+        let pinned = body.pinned.iter().filter(|&&p| p).count();
+        println!(
+            "  body \"{}\": {} points, {} springs, {}{}",
+            body.name,
+            body.point_count(),
+            body.springs.spring_count(),
+            body.settings.topology.label(),
+            if pinned > 0 {
+                format!(", {pinned} pinned")
+            } else {
+                String::new()
+            }
+        );
+    }
+    for c in &model.colliders {
+        let kind = if matches!(c.motion, wobble_engine::collision::ColliderMotion::Static) {
+            "static"
+        } else {
+            "kinematic"
+        };
+        println!(
+            "  collider \"{}\": {kind} box, half extents ({}, {}, {})",
+            c.name, c.half_extents.x, c.half_extents.y, c.half_extents.z
+        );
+    }
+    println!(
+        "  total: {} points, {} springs",
+        model.point_count(),
+        model.spring_count()
+    );
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(())
+}

@@ -1,0 +1,16 @@
+//! Stage 3 of the pipeline: collisions.
+//!
+//! Each mass point carries an axis-aligned box (its radius as half extent), as in the
+//! dissertation's sections 4.2 and 4.5. Points collide with the scene's boxes, static or moving on
+//! a scripted path, and with the points of other bodies. Collisions edit velocity (and push
+//! points out of overlap) between the force stage and the position update.
+
+mod colliders;
+mod response;
+mod soft;
+
+pub use colliders::{BoxCollider, ColliderMotion, SceneCollider};
+pub use response::{
+    PointContact, collide_point_with_box, combine_friction, point_contact, soft_contact_response,
+};
+pub use soft::{ContactPoint, SoftContactResponse, SoftContacts};

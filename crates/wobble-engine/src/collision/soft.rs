@@ -1,0 +1,235 @@
+//! Soft-soft contact: the points of different bodies collide with each other.
+//!
+//! The dissertation tried this with elastic collisions and dropped it as inconsistent. Here every
+//! point's response is computed from one snapshot of the step (a Jacobi update): each contact's
+//! impulse is seen with opposite signs by its two points, so momentum is conserved, and the result
+//! does not depend on how points are split over threads. A uniform grid is the broad phase.
+
+use glam::Vec3;
+
+use super::response::{PointContact, combine_friction, point_contact, soft_contact_response};
+use crate::topology::PointGrid;
+
+/// What the soft-soft stage needs to know about one mass point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactPoint {
+    /// Centre of the point's box.
+    pub position: Vec3,
+    /// Velocity after the force stage.
+    pub velocity: Vec3,
+    /// Half extent of the point's box.
+    pub radius: f32,
+    /// Inverse mass (0 for pinned points).
+    pub inverse_mass: f32,
+    /// Surface friction of the point's body.
+    pub friction: f32,
+    /// Which body the point belongs to; points of one body never collide with each other.
+    pub body: u32,
+}
+
+/// The snapshot of one step's soft-soft contacts: points, grid and per-point contact counts.
+#[derive(Clone, Debug, Default)]
+pub struct SoftContacts {
+    ids: Vec<u32>,
+    points: Vec<ContactPoint>,
+    positions: Vec<Vec3>,
+    grid: PointGrid,
+    max_radius: f32,
+    contact_counts: Vec<u32>,
+}
+
+/// The change soft-soft contact makes to one point.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SoftContactResponse {
+    /// Added to the point's velocity.
+    pub velocity_change: Vec3,
+    /// Added to the point's position.
+    pub position_change: Vec3,
+    /// How many points of other bodies it touches.
+    pub contacts: u32,
+}
+
+impl SoftContacts {
+    /// Takes a new snapshot from `(id, point)` pairs in ascending id order. The `i`-th pair is
+    /// the point every later call calls `i`; [`Self::index_of_global`] maps an id back to it.
+    pub fn rebuild(&mut self, points: impl IntoIterator<Item = (u32, ContactPoint)>) {
+        self.ids.clear();
+        self.points.clear();
+        for (id, p) in points {
+            debug_assert!(
+                self.ids.last().is_none_or(|&last| last < id),
+                "ids must ascend"
+            );
+            self.ids.push(id);
+            self.points.push(p);
+        }
+        self.positions.clear();
+        self.positions
+            .extend(self.points.iter().map(|p| p.position));
+        self.max_radius = self.points.iter().map(|p| p.radius).fold(0.0, f32::max);
+        // Two boxes can only touch if their centres are within 2 · max radius on every axis.
+        self.grid
+            .rebuild(&self.positions, (2.0 * self.max_radius).max(1e-6));
+        self.contact_counts.clear();
+        self.contact_counts.resize(self.points.len(), 0);
+    }
+
+    /// Counts the contacts of points `start..start + counts.len()` into `counts`. Split by
+    /// range so that callers can count ranges in parallel.
+    pub fn count_contacts(&self, start: usize, counts: &mut [u32]) {
+        for (k, count) in counts.iter_mut().enumerate() {
+            let mut n = 0;
+            self.for_each_contact(start + k, |_, _| n += 1);
+            *count = n;
+        }
+    }
+
+    /// Mutable access to the per-point contact counts, filled by [`Self::count_contacts`].
+    pub fn contact_counts_mut(&mut self) -> &mut [u32] {
+        &mut self.contact_counts
+    }
+
+    /// Snapshot index of the point with this id, if it is in the snapshot.
+    pub fn index_of_global(&self, id: u32) -> Option<usize> {
+        self.ids.binary_search(&id).ok()
+    }
+
+    /// Number of points in the snapshot.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether the snapshot is empty.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Calls `visit(j, contact)` for every point `j` of another body whose box overlaps point `i`'s.
+    pub fn for_each_contact(&self, i: usize, mut visit: impl FnMut(usize, PointContact)) {
+        let p = self.points[i];
+        self.grid
+            .for_each_candidate(p.position, p.radius + self.max_radius, |j| {
+                let j = j as usize;
+                let q = &self.points[j];
+                if q.body == p.body {
+                    return;
+                }
+                if let Some(contact) =
+                    point_contact(p.position, p.radius, q.position, q.radius, i < j)
+                {
+                    visit(j, contact);
+                }
+            });
+    }
+
+    /// The response of point `i` to all its contacts. Needs the contact counts.
+    pub fn response(&self, i: usize) -> SoftContactResponse {
+        let p = self.points[i];
+        let mut out = SoftContactResponse::default();
+        self.for_each_contact(i, |j, contact| {
+            let q = &self.points[j];
+            let share = 1.0 / self.contact_counts[i].max(self.contact_counts[j]).max(1) as f32;
+            let friction = combine_friction(p.friction, q.friction);
+            let (dv, dp) = soft_contact_response(
+                contact,
+                p.velocity,
+                p.inverse_mass,
+                q.velocity,
+                q.inverse_mass,
+                friction,
+                share,
+            );
+            out.velocity_change += dv;
+            out.position_change += dp;
+            out.contacts += 1;
+        });
+        out
+    }
+
+    /// Every touching pair `(i, j)` with `i < j`, found through the grid.
+    pub fn pairs(&self) -> Vec<(u32, u32)> {
+        let mut pairs = Vec::new();
+        for i in 0..self.points.len() {
+            self.for_each_contact(i, |j, _| {
+                if i < j {
+                    pairs.push((i as u32, j as u32));
+                }
+            });
+        }
+        pairs.sort_unstable();
+        pairs
+    }
+
+    /// The same pairs found by testing all pairs: the reference the tests hold the grid to.
+    pub fn pairs_brute_force(&self) -> Vec<(u32, u32)> {
+        let mut pairs = Vec::new();
+        for i in 0..self.points.len() {
+            for j in i + 1..self.points.len() {
+                let (p, q) = (&self.points[i], &self.points[j]);
+                if p.body != q.body
+                    && point_contact(p.position, p.radius, q.position, q.radius, true).is_some()
+                {
+                    pairs.push((i as u32, j as u32));
+                }
+            }
+        }
+        pairs
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn broad_phase_finds_exactly_the_all_pairs_contacts(
+            raw in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, 0.01f32..0.15, 0u32..4), 0..250),
+        ) {
+            let mut contacts = SoftContacts::default();
+            contacts.rebuild(raw.iter().enumerate().map(|(i, &(x, y, z, radius, body))| (i as u32, ContactPoint {
+                position: Vec3::new(x, y, z),
+                velocity: Vec3::ZERO,
+                radius,
+                inverse_mass: 1.0,
+                friction: 0.5,
+                body,
+            })));
+            prop_assert_eq!(contacts.pairs(), contacts.pairs_brute_force());
+        }
+    }
+
+    #[test]
+    fn responses_conserve_momentum() {
+        let mut contacts = SoftContacts::default();
+        let pts: Vec<ContactPoint> = (0..60)
+            .map(|i| ContactPoint {
+                position: Vec3::new(
+                    (i % 10) as f32 * 0.05,
+                    (i / 10 % 2) as f32 * 0.05,
+                    (i / 20) as f32 * 0.04,
+                ),
+                velocity: Vec3::new(if i / 20 == 0 { 1.0 } else { -0.5 }, 0.1 * i as f32, 0.0),
+                radius: 0.03,
+                inverse_mass: 1.0 / (1.0 + (i % 3) as f32),
+                friction: 0.4,
+                body: (i / 20) as u32,
+            })
+            .collect();
+        contacts.rebuild(pts.iter().copied().enumerate().map(|(i, p)| (i as u32, p)));
+        let mut counts = vec![0; contacts.len()];
+        contacts.count_contacts(0, &mut counts);
+        contacts.contact_counts_mut().copy_from_slice(&counts);
+        let mut total = Vec3::ZERO;
+        let mut touched = 0;
+        for (i, p) in pts.iter().enumerate() {
+            let r = contacts.response(i);
+            total += r.velocity_change / p.inverse_mass;
+            touched += r.contacts;
+        }
+        assert!(touched > 0);
+        assert!(total.length() < 1e-5, "{total}");
+    }
+}

@@ -1,0 +1,13 @@
+//! The ECS architecture: a `bevy_ecs` world with an entity per mass point (dissertation
+//! Figure 4-2) and systems that declare their reads and writes, so that the scheduler and
+//! `par_iter` run them in parallel.
+
+pub mod components;
+pub mod resources;
+mod simulation;
+pub mod systems;
+
+pub use simulation::{
+    CollisionStage, ForceStage, IntegrationStage, Simulation, SimulationError, TopologyStage,
+    init_thread_pool,
+};

@@ -1,0 +1,89 @@
+//! Resources: scene-wide settings and the per-step scratch data that systems share.
+
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+
+use crate::collision::{BoxCollider, SoftContacts};
+use crate::topology::{NeighbourQuery, PointGrid, SpringGraph};
+
+/// Scene-wide simulation settings.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct SimulationConfig {
+    /// Gravitational acceleration, m/s².
+    pub gravity: Vec3,
+    /// Linear drag rate, 1/s.
+    pub drag: f32,
+    /// Length of one integration step, seconds.
+    pub dt: f32,
+    /// Whether points of different bodies collide.
+    pub soft_contacts: bool,
+}
+
+/// Simulated time. Steps are counted and time derived from them, so it never drifts and never
+/// depends on wall-clock frame time.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
+pub struct SimulationClock {
+    /// Steps completed.
+    pub step: u64,
+    /// Frames completed.
+    pub frame: u64,
+}
+
+impl SimulationClock {
+    /// Simulated time at the start of the current step, seconds.
+    pub fn time(&self, dt: f32) -> f32 {
+        (self.step as f64 * dt as f64) as f32
+    }
+}
+
+/// The scene boxes as they stand during the current step.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct ColliderPoses(pub Vec<BoxCollider>);
+
+/// Contacts counted during the current step, by the parallel collision systems.
+#[derive(Resource, Debug, Default)]
+pub struct ContactCounters {
+    /// Point-box contacts.
+    pub scene: AtomicU32,
+    /// Points touching a point of another body.
+    pub soft: AtomicU32,
+}
+
+impl ContactCounters {
+    /// Zeroes both counters.
+    pub fn reset(&self) {
+        self.scene.store(0, Ordering::Relaxed);
+        self.soft.store(0, Ordering::Relaxed);
+    }
+
+    /// Total contacts of the step.
+    pub fn total(&self) -> u32 {
+        self.scene.load(Ordering::Relaxed) + self.soft.load(Ordering::Relaxed)
+    }
+}
+
+/// The soft-soft contact snapshot of the current step.
+#[derive(Resource, Debug, Default)]
+pub struct SoftContactSnapshot(pub SoftContacts);
+
+/// Per-body scratch for rebuilding springs every frame.
+#[derive(Debug, Default)]
+pub struct DynamicBodyFrame {
+    /// Positions gathered from the point entities, by index within the body.
+    pub positions: Vec<Vec3>,
+    /// The point entities, by index within the body.
+    pub entities: Vec<Entity>,
+    /// Grid over `positions`.
+    pub grid: PointGrid,
+    /// The neighbour query of the body's topology.
+    pub query: Option<NeighbourQuery>,
+    /// The body's springs after the latest rebuild.
+    pub graph: SpringGraph,
+}
+
+/// Scratch for every body whose springs are rebuilt every frame, by body index (empty entries for
+/// the others).
+#[derive(Resource, Debug, Default)]
+pub struct DynamicTopology(pub Vec<DynamicBodyFrame>);

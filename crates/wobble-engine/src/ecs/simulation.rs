@@ -1,0 +1,433 @@
+//! The ECS pipeline as an explicit step, like rapier's: one schedule per stage, run in the
+//! physics' order and timed, so each stage's cost is reported separately.
+
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::ScheduleLabel;
+use bevy_tasks::{ComputeTaskPool, TaskPoolBuilder};
+use glam::Vec3;
+
+use super::components::*;
+use super::resources::*;
+use super::systems::{collision, forces, integration, topology};
+use crate::diagnostics::{BodyState, FrameMetrics, FrameReport, SceneState, Stage, StageTimings};
+use crate::forces::spring_energy;
+use crate::model::SceneModel;
+
+/// Schedule of the topology stage, run once per frame.
+#[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct TopologyStage;
+/// Schedule of the force stage, run every step.
+#[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct ForceStage;
+/// Schedule of the collision stage, run every step.
+#[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct CollisionStage;
+/// Schedule of the integration stage, run every step.
+#[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
+pub struct IntegrationStage;
+
+/// The simulation went wrong while running.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimulationError {
+    /// A position or velocity became NaN or infinite.
+    #[error(
+        "body \"{body}\", point {point}: its {quantity} became {value} during frame {frame}; the simulation diverged \
+         (usually a time step beyond the stability bound: raise substeps, or lower stiffness or damping)"
+    )]
+    NonFinite {
+        /// Body name.
+        body: String,
+        /// Point index within the body.
+        point: u32,
+        /// Frame during which it happened (1-based).
+        frame: u64,
+        /// "position" or "velocity".
+        quantity: &'static str,
+        /// The offending value.
+        value: String,
+    },
+}
+
+/// Sets the size of the thread pool that the ECS scheduler and `par_iter` use, and returns the
+/// size in force. The pool is global to the process: the first call (or the first simulation
+/// built) fixes it, and later calls only report it.
+pub fn init_thread_pool(threads: Option<usize>) -> usize {
+    let threads = threads
+        .unwrap_or_else(|| {
+            std::thread::available_parallelism()
+                .map(|n| n.get())
+                .unwrap_or(1)
+        })
+        .max(1);
+    ComputeTaskPool::get_or_init(|| {
+        TaskPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name("wobble".into())
+            .build()
+    })
+    .thread_num()
+}
+
+/// A scene simulated on a `bevy_ecs` world: an entity per mass point, parallel systems.
+pub struct Simulation {
+    world: World,
+    topology: Schedule,
+    forces: Schedule,
+    collisions: Schedule,
+    integration: Schedule,
+    substeps: u32,
+    dt: f32,
+    /// Body entities in scene order.
+    bodies: Vec<Entity>,
+    /// Spring count as of the last rebuild, per body.
+    spring_counts: Vec<usize>,
+    has_dynamic: bool,
+}
+
+impl Simulation {
+    /// Spawns the scene into a new world and builds the stage schedules.
+    pub fn new(model: &SceneModel) -> Self {
+        init_thread_pool(None);
+        let mut world = World::new();
+        let dt = model.step_time();
+        let colliding_bodies = model
+            .bodies
+            .iter()
+            .filter(|b| b.settings.collides_with_bodies)
+            .count();
+        world.insert_resource(SimulationConfig {
+            gravity: model.gravity,
+            drag: model.drag,
+            dt,
+            soft_contacts: colliding_bodies >= 2,
+        });
+        world.insert_resource(SimulationClock::default());
+        world.init_resource::<ColliderPoses>();
+        world.init_resource::<ContactCounters>();
+        world.init_resource::<SoftContactSnapshot>();
+
+        let mut dynamic = DynamicTopology::default();
+        let mut bodies = Vec::new();
+        let mut global = 0u32;
+        for (body_index, body) in model.bodies.iter().enumerate() {
+            let body_entity = world.spawn_empty().id();
+            let is_dynamic = body.settings.topology.is_dynamic();
+            let material = PointMaterial {
+                damping: body.settings.damping,
+                friction: body.settings.friction,
+                collides_with_bodies: body.settings.collides_with_bodies,
+            };
+            let points: Vec<Entity> = (0..body.point_count())
+                .map(|i| {
+                    let member = BodyMember {
+                        body: body_entity,
+                        body_index: body_index as u32,
+                        index: i as u32,
+                        global,
+                    };
+                    global += 1;
+                    let mut e = world.spawn((
+                        Position(body.positions[i]),
+                        Velocity(body.velocities[i]),
+                        Force::default(),
+                        PointMass {
+                            mass: body.masses[i],
+                            inverse_mass: body.inverse_mass(i),
+                        },
+                        PointCollider {
+                            radius: body.radii[i],
+                        },
+                        material,
+                        member,
+                        Springs::default(),
+                    ));
+                    if is_dynamic {
+                        e.insert(NeighbourPicks::default());
+                    }
+                    e.id()
+                })
+                .collect();
+            for (i, &e) in points.iter().enumerate() {
+                let springs = body
+                    .springs
+                    .springs_of(i)
+                    .iter()
+                    .map(|l| Spring {
+                        other: points[l.other as usize],
+                        rest: l.rest,
+                        stiffness: l.stiffness,
+                    })
+                    .collect();
+                world.entity_mut(e).insert(Springs(springs));
+            }
+            dynamic.0.push(DynamicBodyFrame {
+                query: if is_dynamic {
+                    body.settings.topology.query()
+                } else {
+                    None
+                },
+                graph: body.springs.clone(),
+                entities: points.clone(),
+                ..Default::default()
+            });
+            world.entity_mut(body_entity).insert(SoftBody {
+                name: body.name.clone(),
+                index: body_index as u32,
+                settings: body.settings.clone(),
+                points,
+                triangles: body.triangles.clone(),
+            });
+            bodies.push(body_entity);
+        }
+        let has_dynamic = dynamic.0.iter().any(|f| f.query.is_some());
+        world.insert_resource(dynamic);
+        for collider in &model.colliders {
+            world.spawn(SceneBox(collider.clone()));
+        }
+
+        let mut topology_schedule = Schedule::new(TopologyStage);
+        topology_schedule.add_systems(
+            (
+                topology::gather_dynamic_bodies,
+                topology::pick_neighbours,
+                topology::link_picked_springs,
+                topology::write_picked_springs,
+            )
+                .chain(),
+        );
+        let mut force_schedule = Schedule::new(ForceStage);
+        // The collider update shares no data with the force systems, so the scheduler runs it
+        // beside them.
+        force_schedule.add_systems((
+            collision::update_collider_poses,
+            (forces::accumulate_forces, forces::apply_forces).chain(),
+        ));
+        let mut collision_schedule = Schedule::new(CollisionStage);
+        collision_schedule.add_systems(
+            (
+                collision::snapshot_soft_contacts,
+                collision::resolve_soft_contacts,
+                collision::resolve_scene_contacts,
+            )
+                .chain(),
+        );
+        let mut integration_schedule = Schedule::new(IntegrationStage);
+        integration_schedule.add_systems(integration::integrate_positions);
+
+        let spring_counts = model
+            .bodies
+            .iter()
+            .map(|b| b.springs.spring_count())
+            .collect();
+        Self {
+            world,
+            topology: topology_schedule,
+            forces: force_schedule,
+            collisions: collision_schedule,
+            integration: integration_schedule,
+            substeps: model.substeps,
+            dt,
+            bodies,
+            spring_counts,
+            has_dynamic,
+        }
+    }
+
+    /// The ECS world, for inspection or for adding systems and components of one's own.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Mutable access to the world.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
+    /// Frames completed.
+    pub fn frame(&self) -> u64 {
+        self.world.resource::<SimulationClock>().frame
+    }
+
+    /// Simulated time, seconds.
+    pub fn time(&self) -> f64 {
+        self.world.resource::<SimulationClock>().step as f64 * self.dt as f64
+    }
+
+    /// Springs in the scene now.
+    pub fn spring_count(&self) -> usize {
+        self.spring_counts.iter().sum()
+    }
+
+    /// Number of mass points.
+    pub fn point_count(&self) -> usize {
+        self.bodies
+            .iter()
+            .map(|&b| self.world.get::<SoftBody>(b).map_or(0, |s| s.points.len()))
+            .sum()
+    }
+
+    /// Runs one frame: the topology stage once, then `substeps` steps of forces, collisions and
+    /// integration. Fails if any point's state stops being finite.
+    pub fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
+        let mut timings = StageTimings::default();
+        if self.has_dynamic {
+            let start = Instant::now();
+            self.topology.run(&mut self.world);
+            timings.add(Stage::Topology, start.elapsed());
+            let dynamic = self.world.resource::<DynamicTopology>();
+            for (count, frame) in self.spring_counts.iter_mut().zip(&dynamic.0) {
+                if frame.query.is_some() {
+                    *count = frame.graph.spring_count();
+                }
+            }
+        }
+        for _ in 0..self.substeps {
+            self.world.resource::<ContactCounters>().reset();
+            for (stage, schedule) in [
+                (Stage::Forces, &mut self.forces),
+                (Stage::Collisions, &mut self.collisions),
+                (Stage::Integration, &mut self.integration),
+            ] {
+                let start = Instant::now();
+                schedule.run(&mut self.world);
+                timings.add(stage, start.elapsed());
+            }
+            self.world.resource_mut::<SimulationClock>().step += 1;
+        }
+        let frame = {
+            let mut clock = self.world.resource_mut::<SimulationClock>();
+            clock.frame += 1;
+            clock.frame
+        };
+        self.check_finite(frame)?;
+        Ok(FrameReport {
+            frame,
+            time: self.time(),
+            timings,
+            springs: self.spring_count(),
+            contacts: self.world.resource::<ContactCounters>().total(),
+        })
+    }
+
+    fn check_finite(&mut self, frame: u64) -> Result<(), SimulationError> {
+        let mut worst: Option<(u32, Entity, u32, &'static str, String)> = None;
+        let mut query = self.world.query::<(&BodyMember, &Position, &Velocity)>();
+        for (member, pos, vel) in query.iter(&self.world) {
+            let bad = if !pos.0.is_finite() {
+                Some(("position", pos.0))
+            } else if !vel.0.is_finite() {
+                Some(("velocity", vel.0))
+            } else {
+                None
+            };
+            if let Some((quantity, value)) = bad {
+                if worst.as_ref().is_none_or(|w| member.global < w.0) {
+                    worst = Some((
+                        member.global,
+                        member.body,
+                        member.index,
+                        quantity,
+                        format!("{value}"),
+                    ));
+                }
+            }
+        }
+        match worst {
+            None => Ok(()),
+            Some((_, body, point, quantity, value)) => Err(SimulationError::NonFinite {
+                body: self
+                    .world
+                    .get::<SoftBody>(body)
+                    .map(|b| b.name.clone())
+                    .unwrap_or_default(),
+                point,
+                frame,
+                quantity,
+                value,
+            }),
+        }
+    }
+
+    /// Every point's position and velocity, per body, in index order.
+    pub fn state(&self) -> SceneState {
+        let bodies = self
+            .bodies
+            .iter()
+            .filter_map(|&b| self.world.get::<SoftBody>(b))
+            .map(|body| {
+                let mut state = BodyState {
+                    name: body.name.clone(),
+                    ..Default::default()
+                };
+                for &e in &body.points {
+                    let p = self.world.get::<Position>(e).map_or(Vec3::NAN, |p| p.0);
+                    let v = self.world.get::<Velocity>(e).map_or(Vec3::NAN, |v| v.0);
+                    state.positions.push(p.to_array());
+                    state.velocities.push(v.to_array());
+                }
+                state
+            })
+            .collect();
+        SceneState {
+            frame: self.frame(),
+            time: self.time(),
+            bodies,
+        }
+    }
+
+    /// Momentum, energies and extents of the scene now, summed in scene order.
+    pub fn metrics(&self) -> FrameMetrics {
+        let gravity = self.world.resource::<SimulationConfig>().gravity;
+        let mut m = FrameMetrics {
+            min_y: f32::INFINITY,
+            ..Default::default()
+        };
+        let mut total_mass = 0.0f64;
+        let mut weighted = [0.0f64; 3];
+        let mut momentum = [0.0f64; 3];
+        for &b in &self.bodies {
+            let Some(body) = self.world.get::<SoftBody>(b) else {
+                continue;
+            };
+            for &e in &body.points {
+                let (Some(p), Some(v), Some(mass)) = (
+                    self.world.get::<Position>(e),
+                    self.world.get::<Velocity>(e),
+                    self.world.get::<PointMass>(e),
+                ) else {
+                    continue;
+                };
+                let mass_f = mass.mass as f64;
+                total_mass += mass_f;
+                for a in 0..3 {
+                    weighted[a] += mass_f * p.0[a] as f64;
+                    momentum[a] += mass_f * v.0[a] as f64;
+                }
+                m.kinetic_energy += 0.5 * mass_f * v.0.length_squared() as f64;
+                m.gravity_energy -= mass_f * gravity.dot(p.0) as f64;
+                m.min_y = m.min_y.min(p.0.y);
+                m.max_speed = m.max_speed.max(v.0.length());
+                if let Some(springs) = self.world.get::<Springs>(e) {
+                    for s in &springs.0 {
+                        if let Some(q) = self.world.get::<Position>(s.other) {
+                            // Each spring is listed at both ends: count half at each.
+                            m.spring_energy +=
+                                0.5 * spring_energy(p.0.distance(q.0), s.rest, s.stiffness) as f64;
+                        }
+                    }
+                }
+            }
+        }
+        if total_mass > 0.0 {
+            m.center_of_mass = Vec3::new(
+                (weighted[0] / total_mass) as f32,
+                (weighted[1] / total_mass) as f32,
+                (weighted[2] / total_mass) as f32,
+            );
+        }
+        m.momentum = Vec3::new(momentum[0] as f32, momentum[1] as f32, momentum[2] as f32);
+        m
+    }
+}

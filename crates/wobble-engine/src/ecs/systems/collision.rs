@@ -1,0 +1,148 @@
+//! Collision systems (the dissertation's CollisionJob): scene boxes and soft-soft contact.
+
+use std::sync::atomic::Ordering;
+
+use bevy_ecs::prelude::*;
+use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
+
+use crate::collision::{ContactPoint, collide_point_with_box};
+use crate::ecs::components::{
+    BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, Velocity,
+};
+use crate::ecs::resources::{
+    ColliderPoses, ContactCounters, SimulationClock, SimulationConfig, SoftContactSnapshot,
+};
+
+/// Points per parallel task when counting soft contacts.
+const CONTACT_CHUNK: usize = 1024;
+
+/// Moves the kinematic scene boxes to where their paths put them at the start of this step.
+pub fn update_collider_poses(
+    config: Res<SimulationConfig>,
+    clock: Res<SimulationClock>,
+    boxes: Query<&SceneBox>,
+    mut poses: ResMut<ColliderPoses>,
+) {
+    let t = clock.time(config.dt);
+    poses.0.clear();
+    poses.0.extend(boxes.iter().map(|b| b.0.at_time(t)));
+}
+
+/// Takes the snapshot soft-soft contacts are solved from: every colliding point, in scene order,
+/// in a grid; then counts each point's contacts in parallel.
+pub fn snapshot_soft_contacts(
+    config: Res<SimulationConfig>,
+    mut snapshot: ResMut<SoftContactSnapshot>,
+    points: Query<(
+        &BodyMember,
+        &Position,
+        &Velocity,
+        &PointCollider,
+        &PointMass,
+        &PointMaterial,
+    )>,
+) {
+    if !config.soft_contacts {
+        return;
+    }
+    let mut ordered: Vec<(u32, ContactPoint)> = points
+        .iter()
+        .filter(|(.., material)| material.collides_with_bodies)
+        .map(|(member, pos, vel, collider, mass, material)| {
+            (
+                member.global,
+                ContactPoint {
+                    position: pos.0,
+                    velocity: vel.0,
+                    radius: collider.radius,
+                    inverse_mass: mass.inverse_mass,
+                    friction: material.friction,
+                    body: member.body_index,
+                },
+            )
+        })
+        .collect();
+    ordered.sort_unstable_by_key(|(global, _)| *global);
+    let contacts = &mut snapshot.0;
+    contacts.rebuild(ordered);
+    let mut counts = vec![0u32; contacts.len()];
+    let shared = &*contacts;
+    counts.par_chunk_map_mut(ComputeTaskPool::get(), CONTACT_CHUNK, |chunk, slice| {
+        shared.count_contacts(chunk * CONTACT_CHUNK, slice)
+    });
+    contacts.contact_counts_mut().copy_from_slice(&counts);
+}
+
+/// Applies each point's soft-soft response, in parallel, from the snapshot.
+pub fn resolve_soft_contacts(
+    config: Res<SimulationConfig>,
+    snapshot: Res<SoftContactSnapshot>,
+    counters: Res<ContactCounters>,
+    mut points: Query<(&BodyMember, &PointMaterial, &mut Position, &mut Velocity)>,
+) {
+    if !config.soft_contacts || snapshot.0.is_empty() {
+        return;
+    }
+    let contacts = &snapshot.0;
+    let counters = &*counters;
+    points
+        .par_iter_mut()
+        .for_each(|(member, material, mut pos, mut vel)| {
+            if !material.collides_with_bodies {
+                return;
+            }
+            let Some(i) = contacts.index_of_global(member.global) else {
+                return;
+            };
+            let response = contacts.response(i);
+            if response.contacts > 0 {
+                vel.0 += response.velocity_change;
+                pos.0 += response.position_change;
+                counters.soft.fetch_add(1, Ordering::Relaxed);
+            }
+        });
+}
+
+/// Collides every point with every scene box, in parallel.
+pub fn resolve_scene_contacts(
+    config: Res<SimulationConfig>,
+    poses: Res<ColliderPoses>,
+    counters: Res<ContactCounters>,
+    mut points: Query<(
+        &PointCollider,
+        &PointMass,
+        &PointMaterial,
+        &mut Position,
+        &mut Velocity,
+    )>,
+) {
+    if poses.0.is_empty() {
+        return;
+    }
+    let dt = config.dt;
+    let (poses, counters) = (&poses.0, &*counters);
+    points
+        .par_iter_mut()
+        .for_each(|(collider, mass, material, mut pos, mut vel)| {
+            if mass.inverse_mass == 0.0 {
+                return;
+            }
+            let (mut p, mut v) = (pos.0, vel.0);
+            let mut touching = 0;
+            for b in poses {
+                touching += collide_point_with_box(
+                    &mut p,
+                    &mut v,
+                    collider.radius,
+                    material.friction,
+                    b,
+                    dt,
+                ) as u32;
+            }
+            if touching > 0 {
+                pos.0 = p;
+                vel.0 = v;
+                counters.scene.fetch_add(touching, Ordering::Relaxed);
+            }
+        });
+}

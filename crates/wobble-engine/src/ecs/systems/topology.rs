@@ -1,0 +1,104 @@
+//! Topology systems: rebuild the springs of closest-points and nearest-neighbour bodies once
+//! per frame (the dissertation's NeighboursSystem).
+
+use bevy_ecs::prelude::*;
+
+use crate::ecs::components::{BodyMember, NeighbourPicks, Position, SoftBody, Spring, Springs};
+use crate::ecs::resources::DynamicTopology;
+use crate::topology::SpringGraph;
+
+/// Gathers the positions of every dynamic body into its scratch and rebuilds its grid.
+pub fn gather_dynamic_bodies(
+    mut topology: ResMut<DynamicTopology>,
+    bodies: Query<&SoftBody>,
+    positions: Query<&Position>,
+) {
+    for body in &bodies {
+        let frame = &mut topology.0[body.index as usize];
+        let Some(query) = frame.query else { continue };
+        frame.positions.clear();
+        frame.positions.extend(
+            body.points
+                .iter()
+                .map(|&e| positions.get(e).map(|p| p.0).unwrap_or_default()),
+        );
+        frame
+            .grid
+            .rebuild(&frame.positions, query.cell_size(&frame.positions));
+    }
+}
+
+/// Each point picks its neighbours, in parallel (reads the grid, writes only its own picks).
+pub fn pick_neighbours(
+    topology: Res<DynamicTopology>,
+    mut points: Query<(&BodyMember, &mut NeighbourPicks)>,
+) {
+    let topology = &*topology;
+    points
+        .par_iter_mut()
+        .for_each_init(Vec::new, |scratch, (member, mut picks)| {
+            let frame = &topology.0[member.body_index as usize];
+            if let Some(query) = frame.query {
+                query.picks(
+                    &frame.grid,
+                    &frame.positions,
+                    member.index as usize,
+                    &mut picks.0,
+                    scratch,
+                );
+            }
+        });
+}
+
+/// Turns the picks of each dynamic body into its new symmetric spring graph. Surviving springs
+/// keep their rest length (see [`SpringGraph::from_pairs`]).
+pub fn link_picked_springs(
+    mut topology: ResMut<DynamicTopology>,
+    bodies: Query<&SoftBody>,
+    picks: Query<&NeighbourPicks>,
+) {
+    let mut pairs = Vec::new();
+    for body in &bodies {
+        let frame = &mut topology.0[body.index as usize];
+        if frame.query.is_none() {
+            continue;
+        }
+        pairs.clear();
+        for (i, &e) in body.points.iter().enumerate() {
+            if let Ok(p) = picks.get(e) {
+                pairs.extend(p.0.iter().map(|&j| (i as u32, j)));
+            }
+        }
+        let graph = SpringGraph::from_pairs(
+            &frame.positions,
+            &mut pairs,
+            body.settings.spring_rule(),
+            Some(&frame.graph),
+        );
+        frame.graph = graph;
+        frame.entities.clone_from(&body.points);
+    }
+}
+
+/// Writes each point's new springs into its [`Springs`] component, in parallel.
+pub fn write_picked_springs(
+    topology: Res<DynamicTopology>,
+    mut points: Query<(&BodyMember, &mut Springs), With<NeighbourPicks>>,
+) {
+    let topology = &*topology;
+    points.par_iter_mut().for_each(|(member, mut springs)| {
+        let frame = &topology.0[member.body_index as usize];
+        springs.0.clear();
+        springs.0.extend(
+            frame
+                .graph
+                .springs_of(member.index as usize)
+                .iter()
+                .map(|l| Spring {
+                    other: frame.entities[l.other as usize],
+                    rest: l.rest,
+                    stiffness: l.stiffness,
+                }),
+        );
+    });
+}

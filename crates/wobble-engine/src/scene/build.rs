@@ -1,0 +1,578 @@
+//! From a parsed scene file to a [`SceneModel`]: validation of every field, then construction.
+
+use glam::Vec3;
+
+use super::SceneOrigin;
+use super::error::Problem;
+use super::format::{
+    BodyDesc, ColliderDesc, MotionDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc,
+};
+use super::shapes::{self, ShapePoints};
+use crate::collision::{ColliderMotion, SceneCollider};
+use crate::model::{BodyModel, BodySettings, SceneModel};
+use crate::topology::{NeighbourQuery, RestLength, Topology, build_springs};
+
+/// Most neighbours a K-nearest topology may ask for.
+pub const MAX_K: i64 = 64;
+
+/// A warning about a scene that can run but probably not as intended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneWarning {
+    /// Where.
+    pub field: String,
+    /// What to expect and what to change.
+    pub message: String,
+}
+
+impl std::fmt::Display for SceneWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)
+    }
+}
+
+/// Collects problems while checking a scene.
+struct Checker {
+    problems: Vec<Problem>,
+}
+
+impl Checker {
+    fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
+        self.problems.push(Problem {
+            field: field.into(),
+            message: message.into(),
+        });
+    }
+
+    fn finite(&mut self, field: &str, value: f32) -> bool {
+        if value.is_finite() {
+            true
+        } else {
+            self.fail(field, format!("must be a finite number, got {value}"));
+            false
+        }
+    }
+
+    fn finite_vec(&mut self, field: &str, value: Vec3) -> bool {
+        if value.is_finite() {
+            true
+        } else {
+            self.fail(
+                field,
+                format!(
+                    "must be three finite numbers, got ({}, {}, {})",
+                    value.x, value.y, value.z
+                ),
+            );
+            false
+        }
+    }
+
+    fn positive(&mut self, field: &str, value: f32) -> bool {
+        if self.finite(field, value) && value <= 0.0 {
+            self.fail(field, format!("must be greater than zero, got {value}"));
+            return false;
+        }
+        value.is_finite()
+    }
+
+    fn non_negative(&mut self, field: &str, value: f32) -> bool {
+        if self.finite(field, value) && value < 0.0 {
+            self.fail(field, format!("must be zero or more, got {value}"));
+            return false;
+        }
+        value.is_finite()
+    }
+}
+
+/// Validates a parsed scene and builds its model. On failure, returns every problem found.
+pub fn build_scene(
+    file: &SceneFile,
+    origin: &SceneOrigin,
+) -> Result<(SceneModel, Vec<SceneWarning>), Vec<Problem>> {
+    let mut check = Checker {
+        problems: Vec::new(),
+    };
+    check.finite_vec("gravity", file.gravity);
+    check.non_negative("drag", file.drag);
+    check.positive("frame_time", file.frame_time);
+    if !(1..=100_000).contains(&file.substeps) {
+        check.fail(
+            "substeps",
+            format!(
+                "must be a whole number from 1 to 100000, got {}",
+                file.substeps
+            ),
+        );
+    }
+    if file.bodies.is_empty() {
+        check.fail("bodies", "the scene has no bodies; add at least one");
+    }
+
+    let mut bodies = Vec::new();
+    for (index, desc) in file.bodies.iter().enumerate() {
+        if let Some(body) = build_body(index, desc, origin, &mut check) {
+            bodies.push(body);
+        }
+    }
+    let colliders: Vec<SceneCollider> = file
+        .colliders
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| build_collider(i, c, &mut check))
+        .collect();
+    if !check.problems.is_empty() {
+        return Err(check.problems);
+    }
+
+    let model = SceneModel {
+        name: file.name.clone().unwrap_or_else(|| origin.default_name()),
+        gravity: file.gravity,
+        drag: file.drag,
+        frame_time: file.frame_time,
+        substeps: file.substeps.clamp(1, 100_000) as u32,
+        bodies,
+        colliders,
+    };
+    let warnings = stability_warnings(&model);
+    Ok((model, warnings))
+}
+
+fn body_label(index: usize, desc: &BodyDesc) -> String {
+    match &desc.name {
+        Some(name) => format!("bodies[{index}] \"{name}\""),
+        None => format!("bodies[{index}]"),
+    }
+}
+
+fn build_shape(
+    label: &str,
+    desc: &BodyDesc,
+    origin: &SceneOrigin,
+    check: &mut Checker,
+) -> Option<(ShapePoints, Option<f32>)> {
+    let field = format!("{label}.shape");
+    match &desc.shape {
+        ShapeDesc::Lattice { counts, spacing } => {
+            let ok = check.positive(&format!("{field}.spacing"), *spacing);
+            if counts.0 == 0 || counts.1 == 0 || counts.2 == 0 {
+                check.fail(
+                    format!("{field}.counts"),
+                    format!("the body is empty: every count must be at least 1, got {counts:?}"),
+                );
+                return None;
+            }
+            let total = counts.0 as u64 * counts.1 as u64 * counts.2 as u64;
+            if total > 20_000_000 {
+                check.fail(
+                    format!("{field}.counts"),
+                    format!("{total} points is more than the 20,000,000 a body may have"),
+                );
+                return None;
+            }
+            ok.then(|| (shapes::lattice(*counts, *spacing), Some(*spacing)))
+        }
+        ShapeDesc::Sphere { radius, spacing } => {
+            if !(check.positive(&format!("{field}.radius"), *radius)
+                & check.positive(&format!("{field}.spacing"), *spacing))
+            {
+                return None;
+            }
+            if (radius / spacing) > 300.0 {
+                check.fail(
+                    format!("{field}.spacing"),
+                    format!(
+                        "radius / spacing is {}; at most 300 is allowed",
+                        radius / spacing
+                    ),
+                );
+                return None;
+            }
+            Some((shapes::sphere(*radius, *spacing), Some(*spacing)))
+        }
+        ShapeDesc::Cloth { counts, spacing } => {
+            let ok = check.positive(&format!("{field}.spacing"), *spacing);
+            if counts.0 == 0 || counts.1 == 0 {
+                check.fail(
+                    format!("{field}.counts"),
+                    format!("the body is empty: both counts must be at least 1, got {counts:?}"),
+                );
+                return None;
+            }
+            if counts.0 as u64 * counts.1 as u64 > 20_000_000 {
+                check.fail(
+                    format!("{field}.counts"),
+                    "more than the 20,000,000 points a body may have",
+                );
+                return None;
+            }
+            ok.then(|| (shapes::cloth(*counts, *spacing), Some(*spacing)))
+        }
+        ShapeDesc::Mesh { path, scale } => {
+            if !check.positive(&format!("{field}.scale"), *scale) {
+                return None;
+            }
+            let text = match origin.read_asset(path) {
+                Ok(text) => text,
+                Err(reason) => {
+                    check.fail(
+                        format!("{field}.path"),
+                        format!("cannot read OBJ file `{path}`: {reason}"),
+                    );
+                    return None;
+                }
+            };
+            match shapes::obj_mesh(&text, *scale) {
+                Ok(shape) => Some((shape, None)),
+                Err(reason) => {
+                    check.fail(format!("{field}.path"), format!("`{path}`: {reason}"));
+                    None
+                }
+            }
+        }
+        ShapeDesc::Points(points) => {
+            for (i, p) in points.iter().enumerate() {
+                check.finite_vec(&format!("{field}[{i}]"), *p);
+            }
+            Some((
+                ShapePoints {
+                    positions: points.clone(),
+                    triangles: Vec::new(),
+                },
+                None,
+            ))
+        }
+    }
+}
+
+fn build_body(
+    index: usize,
+    desc: &BodyDesc,
+    origin: &SceneOrigin,
+    check: &mut Checker,
+) -> Option<BodyModel> {
+    let label = body_label(index, desc);
+    let before = check.problems.len();
+    check.finite_vec(&format!("{label}.position"), desc.position);
+    check.finite_vec(&format!("{label}.velocity"), desc.velocity);
+    check.positive(&format!("{label}.mass"), desc.mass);
+    check.non_negative(&format!("{label}.stiffness"), desc.stiffness);
+    check.non_negative(&format!("{label}.damping"), desc.damping);
+    check.non_negative(&format!("{label}.friction"), desc.friction);
+    if let Some(r) = desc.radius {
+        check.positive(&format!("{label}.radius"), r);
+    }
+    if let RestLengthDesc::Constant(r) = desc.rest_length {
+        check.non_negative(&format!("{label}.rest_length"), r);
+    }
+    let (shape, spacing) = build_shape(&label, desc, origin, check)?;
+    let n = shape.positions.len();
+    if n == 0 {
+        check.fail(
+            format!("{label}.shape"),
+            "the body is empty: its shape has no points",
+        );
+        return None;
+    }
+
+    let topology = match resolve_topology(&label, desc, &shape, spacing, check) {
+        Some(t) => t,
+        None => return None,
+    };
+    let mut pinned = vec![false; n];
+    for (k, &i) in desc.pinned.iter().enumerate() {
+        if i as usize >= n {
+            check.fail(
+                format!("{label}.pinned[{k}]"),
+                format!(
+                    "point index {i} is out of range: the body has {n} points (0 to {})",
+                    n - 1
+                ),
+            );
+        } else {
+            pinned[i as usize] = true;
+        }
+    }
+    if let Some(region) = desc.pinned_region {
+        if check.finite_vec(&format!("{label}.pinned_region.min"), region.min)
+            & check.finite_vec(&format!("{label}.pinned_region.max"), region.max)
+        {
+            for (i, p) in shape.positions.iter().enumerate() {
+                let world = *p + desc.position;
+                if world.cmpge(region.min).all() && world.cmple(region.max).all() {
+                    pinned[i] = true;
+                }
+            }
+        }
+    }
+    if check.problems.len() > before {
+        return None;
+    }
+
+    let positions: Vec<Vec3> = shape.positions.iter().map(|p| *p + desc.position).collect();
+    let radius = desc
+        .radius
+        .unwrap_or_else(|| 0.5 * spacing.unwrap_or_else(|| typical_spacing(&positions)));
+    let velocities = pinned
+        .iter()
+        .map(|&p| if p { Vec3::ZERO } else { desc.velocity })
+        .collect();
+    let settings = BodySettings {
+        stiffness: desc.stiffness,
+        damping: desc.damping,
+        friction: desc.friction,
+        topology,
+        rest_length: match desc.rest_length {
+            RestLengthDesc::Initial => RestLength::Initial,
+            RestLengthDesc::Constant(r) => RestLength::Constant(r),
+        },
+        collides_with_bodies: desc.collide_with_bodies,
+    };
+    let springs = build_springs(
+        &positions,
+        &shape.triangles,
+        &settings.topology,
+        settings.spring_rule(),
+        None,
+    );
+    Some(BodyModel {
+        name: desc.name.clone().unwrap_or_else(|| format!("body{index}")),
+        settings,
+        velocities,
+        masses: vec![desc.mass; n],
+        radii: vec![radius.max(1e-6); n],
+        pinned,
+        triangles: shape.triangles,
+        springs,
+        positions,
+    })
+}
+
+fn resolve_topology(
+    label: &str,
+    desc: &BodyDesc,
+    shape: &ShapePoints,
+    spacing: Option<f32>,
+    check: &mut Checker,
+) -> Option<Topology> {
+    let n = shape.positions.len();
+    let field = format!("{label}.springs");
+    let springs = match &desc.springs {
+        Some(s) => s.clone(),
+        None if !shape.triangles.is_empty() => SpringsDesc::MeshEdges,
+        None => match spacing {
+            // The 26-neighbour lattice: face, edge and corner diagonals.
+            Some(h) => SpringsDesc::FixedRadius { radius: 1.75 * h },
+            None => {
+                check.fail(field, "required for a body made from explicit points: choose MeshEdges, ClosestPoints, NearestNeighbours, FixedRadius, FixedNearest or Explicit");
+                return None;
+            }
+        },
+    };
+    let check_k = |check: &mut Checker, k: i64| -> bool {
+        if !(1..=MAX_K).contains(&k) {
+            check.fail(
+                format!("{field}.k"),
+                format!("must be between 1 and {MAX_K}, got {k}"),
+            );
+            false
+        } else if k as usize > n - 1 {
+            check.fail(format!("{field}.k"), format!("K = {k} is more than the body's points minus one ({}): a point cannot have more neighbours than there are other points", n - 1));
+            false
+        } else {
+            true
+        }
+    };
+    let topology = match springs {
+        SpringsDesc::MeshEdges => {
+            if shape.triangles.is_empty() {
+                check.fail(
+                    field,
+                    "MeshEdges needs a shape with triangles (Mesh or Cloth)",
+                );
+                return None;
+            }
+            Topology::MeshEdges
+        }
+        SpringsDesc::ClosestPoints { radius } => check
+            .positive(&format!("{field}.radius"), radius)
+            .then_some(Topology::ClosestPoints { radius })?,
+        SpringsDesc::FixedRadius { radius } => check
+            .positive(&format!("{field}.radius"), radius)
+            .then_some(Topology::FixedRadius { radius })?,
+        SpringsDesc::NearestNeighbours { k } => {
+            check_k(check, k).then_some(Topology::NearestNeighbours { k: k as usize })?
+        }
+        SpringsDesc::FixedNearest { k } => {
+            check_k(check, k).then_some(Topology::FixedNearest { k: k as usize })?
+        }
+        SpringsDesc::Explicit(pairs) => {
+            let mut ok = true;
+            for (k, &(a, b)) in pairs.iter().enumerate() {
+                if a as usize >= n || b as usize >= n {
+                    check.fail(format!("{field}[{k}]"), format!("spring ({a}, {b}) refers to a point out of range: the body has {n} points (0 to {})", n - 1));
+                    ok = false;
+                } else if a == b {
+                    check.fail(
+                        format!("{field}[{k}]"),
+                        format!("spring ({a}, {b}) joins a point to itself"),
+                    );
+                    ok = false;
+                }
+            }
+            ok.then_some(Topology::Explicit(pairs))?
+        }
+    };
+    Some(topology)
+}
+
+/// Median distance from a point to its nearest neighbour: the default collision size for shapes
+/// without a lattice spacing.
+fn typical_spacing(positions: &[Vec3]) -> f32 {
+    if positions.len() < 2 {
+        return 0.05;
+    }
+    let query = NeighbourQuery::Nearest(1);
+    let grid = query.build_grid(positions);
+    let (mut out, mut scratch) = (Vec::new(), Vec::new());
+    let mut d: Vec<f32> = (0..positions.len())
+        .map(|i| {
+            query.picks(&grid, positions, i, &mut out, &mut scratch);
+            positions[i].distance(positions[out[0] as usize])
+        })
+        .filter(|d| *d > 0.0)
+        .collect();
+    if d.is_empty() {
+        return 0.05;
+    }
+    d.sort_by(f32::total_cmp);
+    d[d.len() / 2]
+}
+
+fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Option<SceneCollider> {
+    let label = match &desc.name {
+        Some(name) => format!("colliders[{index}] \"{name}\""),
+        None => format!("colliders[{index}]"),
+    };
+    let before = check.problems.len();
+    check.finite_vec(&format!("{label}.center"), desc.center);
+    if check.finite_vec(&format!("{label}.half_extents"), desc.half_extents)
+        && desc.half_extents.min_element() <= 0.0
+    {
+        check.fail(
+            format!("{label}.half_extents"),
+            "every half extent must be greater than zero",
+        );
+    }
+    check.non_negative(&format!("{label}.friction"), desc.friction);
+    let motion = match &desc.motion {
+        MotionDesc::Static => ColliderMotion::Static,
+        MotionDesc::Linear {
+            velocity,
+            start,
+            stop,
+        } => {
+            check.finite_vec(&format!("{label}.motion.velocity"), *velocity);
+            check.finite(&format!("{label}.motion.start"), *start);
+            if let Some(stop) = stop {
+                if check.finite(&format!("{label}.motion.stop"), *stop) && stop < start {
+                    check.fail(
+                        format!("{label}.motion.stop"),
+                        format!("must not be before start ({start} s), got {stop} s"),
+                    );
+                }
+            }
+            ColliderMotion::Linear {
+                velocity: *velocity,
+                start: *start,
+                stop: *stop,
+            }
+        }
+        MotionDesc::Waypoints { points, repeat } => {
+            if points.is_empty() {
+                check.fail(
+                    format!("{label}.motion.points"),
+                    "needs at least one (time, offset) waypoint",
+                );
+            }
+            for (k, (t, p)) in points.iter().enumerate() {
+                check.finite(&format!("{label}.motion.points[{k}].0"), *t);
+                check.finite_vec(&format!("{label}.motion.points[{k}].1"), *p);
+                if k > 0 && *t < points[k - 1].0 {
+                    check.fail(
+                        format!("{label}.motion.points[{k}]"),
+                        "waypoint times must not decrease",
+                    );
+                }
+            }
+            ColliderMotion::Waypoints {
+                points: points.clone(),
+                repeat: *repeat,
+            }
+        }
+        MotionDesc::Oscillate { amplitude, period } => {
+            check.finite_vec(&format!("{label}.motion.amplitude"), *amplitude);
+            check.positive(&format!("{label}.motion.period"), *period);
+            ColliderMotion::Oscillate {
+                amplitude: *amplitude,
+                period: *period,
+            }
+        }
+    };
+    (check.problems.len() == before).then(|| SceneCollider {
+        name: desc
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("collider{index}")),
+        center: desc.center,
+        half_extents: desc.half_extents,
+        friction: desc.friction,
+        motion,
+    })
+}
+
+/// Largest stable step of semi-implicit Euler for `x'' = -ω² x - γ x'`: stable while
+/// `ω² dt² + 2 γ dt ≤ 4`.
+pub fn max_stable_step(omega_squared: f32, gamma: f32) -> f32 {
+    if omega_squared <= 0.0 {
+        return if gamma > 0.0 {
+            2.0 / gamma
+        } else {
+            f32::INFINITY
+        };
+    }
+    (-gamma + (gamma * gamma + 4.0 * omega_squared).sqrt()) / omega_squared
+}
+
+/// Warns where the step is beyond the explicit integrator's stability bound. The fastest mode
+/// of a point is bounded (Gershgorin) by `ω² ≤ 2 Σk / m` and its damping rate by
+/// `γ ≤ 2 Σc / m + drag`.
+fn stability_warnings(model: &SceneModel) -> Vec<SceneWarning> {
+    let dt = model.step_time();
+    let mut warnings = Vec::new();
+    for (index, body) in model.bodies.iter().enumerate() {
+        let g = &body.springs;
+        let mut omega_sq: f32 = 0.0;
+        let mut gamma: f32 = 0.0;
+        for i in 0..body.point_count() {
+            let row = g.springs_of(i);
+            let k: f32 = row.iter().map(|l| l.stiffness).sum();
+            omega_sq = omega_sq.max(2.0 * k / body.masses[i]);
+            gamma = gamma
+                .max(2.0 * body.settings.damping * row.len() as f32 / body.masses[i] + model.drag);
+        }
+        let limit = max_stable_step(omega_sq, gamma);
+        if dt > limit {
+            let needed = (model.frame_time / limit).ceil() as u64;
+            warnings.push(SceneWarning {
+                field: format!("bodies[{index}] \"{}\"", body.name),
+                message: format!(
+                    "the time step {dt:.3e} s is beyond the explicit integrator's stability bound {limit:.3e} s for its springs \
+                     (stiffness {} N/m, damping {} N·s/m, mass {} kg per point); expect it to explode: use substeps >= {needed}, \
+                     or lower the stiffness or damping",
+                    body.settings.stiffness, body.settings.damping, body.masses[0]
+                ),
+            });
+        }
+    }
+    warnings
+}

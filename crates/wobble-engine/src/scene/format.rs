@@ -1,0 +1,208 @@
+//! The scene file format (RON), as it is written on disk. `docs/scenes.md` documents every field.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+fn default_gravity() -> Vec3 {
+    Vec3::new(0.0, -9.81, 0.0)
+}
+fn default_frame_time() -> f32 {
+    1.0 / 60.0
+}
+fn default_substeps() -> i64 {
+    10
+}
+fn default_mass() -> f32 {
+    0.01
+}
+fn default_stiffness() -> f32 {
+    100.0
+}
+fn default_damping() -> f32 {
+    0.1
+}
+fn default_friction() -> f32 {
+    0.5
+}
+fn default_true() -> bool {
+    true
+}
+fn default_scale() -> f32 {
+    1.0
+}
+
+/// A scene file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Scene")]
+pub struct SceneFile {
+    /// Scene name; defaults to the file name.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Gravitational acceleration, m/s².
+    #[serde(default = "default_gravity")]
+    pub gravity: Vec3,
+    /// Linear drag rate, 1/s.
+    #[serde(default)]
+    pub drag: f32,
+    /// Simulated time of one frame, seconds.
+    #[serde(default = "default_frame_time")]
+    pub frame_time: f32,
+    /// Integration steps per frame.
+    #[serde(default = "default_substeps")]
+    pub substeps: i64,
+    /// Soft bodies.
+    #[serde(default)]
+    pub bodies: Vec<BodyDesc>,
+    /// Scene boxes.
+    #[serde(default)]
+    pub colliders: Vec<ColliderDesc>,
+}
+
+/// One soft body in a scene file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Body")]
+pub struct BodyDesc {
+    /// Name; defaults to `body<index>`.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// What the points are.
+    pub shape: ShapeDesc,
+    /// Where the shape's centre goes, metres.
+    #[serde(default)]
+    pub position: Vec3,
+    /// Initial velocity of every point, m/s.
+    #[serde(default)]
+    pub velocity: Vec3,
+    /// Mass of each point, kg.
+    #[serde(default = "default_mass")]
+    pub mass: f32,
+    /// Collision half extent of each point's box, metres.
+    #[serde(default)]
+    pub radius: Option<f32>,
+    /// Spring stiffness, N/m.
+    #[serde(default = "default_stiffness")]
+    pub stiffness: f32,
+    /// Spring damping on the relative velocity along the spring, N·s/m.
+    #[serde(default = "default_damping")]
+    pub damping: f32,
+    /// How springs are built.
+    #[serde(default)]
+    pub springs: Option<SpringsDesc>,
+    /// Where rest lengths come from.
+    #[serde(default)]
+    pub rest_length: RestLengthDesc,
+    /// Surface friction coefficient (0 = ice).
+    #[serde(default = "default_friction")]
+    pub friction: f32,
+    /// Indices of points fixed in space.
+    #[serde(default)]
+    pub pinned: Vec<u32>,
+    /// Pins every point inside this box as well.
+    #[serde(default)]
+    pub pinned_region: Option<RegionDesc>,
+    /// Whether the body's points collide with other bodies' points.
+    #[serde(default = "default_true")]
+    pub collide_with_bodies: bool,
+}
+
+/// An axis-aligned region, in world coordinates (after `position` is applied).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Region")]
+pub struct RegionDesc {
+    /// Lowest corner, metres.
+    pub min: Vec3,
+    /// Highest corner, metres.
+    pub max: Vec3,
+}
+
+/// What a body's points are.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ShapeDesc {
+    /// A filled box lattice of `counts` points along x, y, z, `spacing` metres apart.
+    Lattice {
+        counts: (u32, u32, u32),
+        spacing: f32,
+    },
+    /// The points of a cubic lattice of `spacing` that lie inside a ball of `radius`.
+    Sphere { radius: f32, spacing: f32 },
+    /// A horizontal sheet of `counts` points along x and z, `spacing` apart, triangulated.
+    Cloth { counts: (u32, u32), spacing: f32 },
+    /// The vertices and triangles of an OBJ file (path relative to the scene file), scaled.
+    Mesh {
+        path: String,
+        #[serde(default = "default_scale")]
+        scale: f32,
+    },
+    /// Explicit points, relative to `position`.
+    Points(Vec<Vec3>),
+}
+
+/// How a body's springs are built.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SpringsDesc {
+    /// One spring per triangle edge (mesh and cloth shapes).
+    MeshEdges,
+    /// Every pair within `radius`, rebuilt every frame, weakened by spring count.
+    ClosestPoints { radius: f32 },
+    /// Each point's `k` nearest, rebuilt every frame.
+    NearestNeighbours { k: i64 },
+    /// Every pair within `radius` at creation, kept.
+    FixedRadius { radius: f32 },
+    /// Each point's `k` nearest at creation, kept.
+    FixedNearest { k: i64 },
+    /// These pairs of point indices.
+    Explicit(Vec<(u32, u32)>),
+}
+
+/// Where rest lengths come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum RestLengthDesc {
+    /// The distance when the spring is made.
+    #[default]
+    Initial,
+    /// One constant for every spring, metres.
+    Constant(f32),
+}
+
+/// A scene box.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Collider")]
+pub struct ColliderDesc {
+    /// Name; defaults to `collider<index>`.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Centre at time zero, metres.
+    pub center: Vec3,
+    /// Half the size along each axis, metres.
+    pub half_extents: Vec3,
+    /// Surface friction coefficient.
+    #[serde(default = "default_friction")]
+    pub friction: f32,
+    /// How it moves.
+    #[serde(default)]
+    pub motion: MotionDesc,
+}
+
+/// How a scene box moves.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum MotionDesc {
+    /// It does not.
+    #[default]
+    Static,
+    /// At `velocity` m/s from `start` to `stop` seconds.
+    Linear {
+        velocity: Vec3,
+        #[serde(default)]
+        start: f32,
+        #[serde(default)]
+        stop: Option<f32>,
+    },
+    /// Through `(time, offset)` waypoints.
+    Waypoints {
+        points: Vec<(f32, Vec3)>,
+        #[serde(default)]
+        repeat: bool,
+    },
+    /// `amplitude · sin(2π t / period)` about the centre.
+    Oscillate { amplitude: Vec3, period: f32 },
+}

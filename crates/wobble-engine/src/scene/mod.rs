@@ -1,0 +1,181 @@
+//! Scenes: the RON file format, its validation, the built-in scenes, and loading them into a
+//! [`SceneModel`](crate::model::SceneModel).
+
+mod build;
+mod error;
+pub mod format;
+pub mod shapes;
+
+use std::path::{Path, PathBuf};
+
+pub use build::{MAX_K, SceneWarning, build_scene, max_stable_step};
+pub use error::{Problem, SceneError};
+pub use format::SceneFile;
+
+use crate::model::SceneModel;
+
+/// A scene shipped inside the engine.
+#[derive(Clone, Copy, Debug)]
+pub struct BuiltinScene {
+    /// Name, as given on the command line.
+    pub name: &'static str,
+    /// What it shows.
+    pub summary: &'static str,
+    /// The RON text.
+    pub text: &'static str,
+}
+
+macro_rules! builtin {
+    ($name:literal, $summary:literal) => {
+        BuiltinScene {
+            name: $name,
+            summary: $summary,
+            text: include_str!(concat!("../../../../scenes/", $name, ".ron")),
+        }
+    };
+}
+
+/// Every built-in scene, the default first.
+pub const BUILTIN_SCENES: &[BuiltinScene] = &[
+    builtin!(
+        "stairs",
+        "a fixed-neighbour body squashing down a flight of stairs (dissertation Figure 9-3)"
+    ),
+    builtin!("cloth", "a sheet pinned at two corners draping over a box"),
+    builtin!("large_body", "a big lattice cube dropped on the ground"),
+    builtin!(
+        "nearest_update",
+        "a body whose nearest-neighbour springs are rebuilt every frame (Figure 9-2)"
+    ),
+    builtin!("pusher", "a moving plate pushing a body along the ground"),
+    builtin!("two_bodies", "two soft bodies colliding"),
+    builtin!(
+        "viscosity",
+        "a row of bodies from stiff jelly to a loose closest-points blob"
+    ),
+    builtin!(
+        "mesh",
+        "a body built from a small OBJ mesh, one spring per triangle edge"
+    ),
+];
+
+/// Assets that built-in scenes refer to, by the path they use.
+const BUILTIN_ASSETS: &[(&str, &str)] = &[(
+    "meshes/blob.obj",
+    include_str!("../../../../scenes/meshes/blob.obj"),
+)];
+
+/// The name of the scene run when none is given.
+pub const DEFAULT_SCENE: &str = "stairs";
+
+/// Where a scene's text came from, which decides how relative asset paths resolve.
+#[derive(Clone, Debug)]
+pub enum SceneOrigin {
+    /// A built-in scene.
+    Builtin(&'static BuiltinScene),
+    /// A file on disk.
+    File(PathBuf),
+}
+
+impl SceneOrigin {
+    /// Resolves a command-line argument: an existing file first, then a built-in scene name.
+    pub fn resolve(arg: &str) -> Result<Self, SceneError> {
+        let path = Path::new(arg);
+        if path.exists() {
+            return Ok(SceneOrigin::File(path.to_path_buf()));
+        }
+        if let Some(b) = BUILTIN_SCENES.iter().find(|b| b.name == arg) {
+            return Ok(SceneOrigin::Builtin(b));
+        }
+        Err(SceneError::NotFound {
+            name: arg.to_string(),
+            builtins: BUILTIN_SCENES
+                .iter()
+                .map(|b| b.name)
+                .collect::<Vec<_>>()
+                .join(", "),
+        })
+    }
+
+    /// The built-in scene of this name.
+    pub fn builtin(name: &str) -> Option<Self> {
+        BUILTIN_SCENES
+            .iter()
+            .find(|b| b.name == name)
+            .map(SceneOrigin::Builtin)
+    }
+
+    /// How errors name this scene.
+    pub fn path(&self) -> PathBuf {
+        match self {
+            SceneOrigin::Builtin(b) => PathBuf::from(format!("scenes/{}.ron", b.name)),
+            SceneOrigin::File(p) => p.clone(),
+        }
+    }
+
+    fn default_name(&self) -> String {
+        match self {
+            SceneOrigin::Builtin(b) => b.name.to_string(),
+            SceneOrigin::File(p) => p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "scene".into()),
+        }
+    }
+
+    fn read_text(&self) -> Result<String, SceneError> {
+        match self {
+            SceneOrigin::Builtin(b) => Ok(b.text.to_string()),
+            SceneOrigin::File(p) => std::fs::read_to_string(p).map_err(|source| SceneError::Read {
+                path: p.clone(),
+                source,
+            }),
+        }
+    }
+
+    /// Reads a file the scene refers to, relative to the scene file's folder.
+    pub fn read_asset(&self, relative: &str) -> Result<String, String> {
+        match self {
+            SceneOrigin::Builtin(_) => BUILTIN_ASSETS
+                .iter()
+                .find(|(name, _)| *name == relative)
+                .map(|(_, text)| text.to_string())
+                .ok_or_else(|| "no such built-in asset".to_string()),
+            SceneOrigin::File(p) => {
+                let full = p.parent().unwrap_or(Path::new(".")).join(relative);
+                std::fs::read_to_string(&full).map_err(|e| format!("{} ({})", e, full.display()))
+            }
+        }
+    }
+}
+
+/// A scene ready to simulate, with the warnings found while building it.
+#[derive(Clone, Debug)]
+pub struct LoadedScene {
+    /// The model.
+    pub model: SceneModel,
+    /// Things that will run but probably not as intended.
+    pub warnings: Vec<SceneWarning>,
+}
+
+/// Parses scene text (RON) as if it came from `origin`.
+pub fn parse_scene(text: &str, origin: &SceneOrigin) -> Result<LoadedScene, SceneError> {
+    let options =
+        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    let file: SceneFile = options.from_str(text).map_err(|e| SceneError::Parse {
+        path: origin.path(),
+        line: e.position.line,
+        column: e.position.col,
+        message: e.code.to_string(),
+    })?;
+    let (model, warnings) = build_scene(&file, origin).map_err(|problems| SceneError::Invalid {
+        path: origin.path(),
+        problems,
+    })?;
+    Ok(LoadedScene { model, warnings })
+}
+
+/// Loads and validates a scene.
+pub fn load_scene(origin: &SceneOrigin) -> Result<LoadedScene, SceneError> {
+    parse_scene(&origin.read_text()?, origin)
+}

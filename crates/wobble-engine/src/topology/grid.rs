@@ -1,0 +1,233 @@
+//! A uniform grid over a set of points, filled by counting sort.
+//!
+//! It is the one spatial structure of the engine: neighbour search (radius and K nearest) and the
+//! soft-soft broad phase both query it, so every query costs O(points nearby), never O(all points).
+
+use glam::Vec3;
+
+/// Largest number of cells per point before the grid coarsens its cells, so that a few points
+/// spread far apart cannot make it allocate a huge, empty grid.
+const MAX_CELLS_PER_POINT: usize = 4;
+
+/// Points binned into cubic cells. Within a cell, points keep ascending index order, so every
+/// query visits candidates in an order that does not depend on threads.
+#[derive(Clone, Debug, Default)]
+pub struct PointGrid {
+    origin: Vec3,
+    cell_size: f32,
+    dims: [i32; 3],
+    cell_start: Vec<u32>,
+    sorted_points: Vec<u32>,
+}
+
+impl PointGrid {
+    /// Bins `positions` into cells of at least `min_cell_size` metres (larger if the point cloud
+    /// is so spread out that the grid would need more than a few cells per point).
+    pub fn build(positions: &[Vec3], min_cell_size: f32) -> Self {
+        let mut grid = Self::default();
+        grid.rebuild(positions, min_cell_size);
+        grid
+    }
+
+    /// Rebuilds in place, reusing the allocations of the previous build.
+    pub fn rebuild(&mut self, positions: &[Vec3], min_cell_size: f32) {
+        let (lo, hi) = bounds(positions);
+        let extent = (hi - lo).max(Vec3::ZERO);
+        let mut cell = if min_cell_size.is_finite() && min_cell_size > 0.0 {
+            min_cell_size
+        } else {
+            extent.max_element().max(1.0)
+        };
+        let max_cells = MAX_CELLS_PER_POINT * positions.len() + 64;
+        let mut dims = dims_for(extent, cell);
+        while cell_count(dims) > max_cells {
+            cell *= 1.5;
+            dims = dims_for(extent, cell);
+        }
+        self.origin = lo;
+        self.cell_size = cell;
+        self.dims = dims;
+        let cells = cell_count(dims);
+        self.cell_start.clear();
+        self.cell_start.resize(cells + 1, 0);
+        for &p in positions {
+            let c = self.cell_index(self.cell_of(p));
+            self.cell_start[c + 1] += 1;
+        }
+        for c in 0..cells {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        let mut cursor: Vec<u32> = self.cell_start[..cells].to_vec();
+        self.sorted_points.clear();
+        self.sorted_points.resize(positions.len(), 0);
+        for (i, &p) in positions.iter().enumerate() {
+            let c = self.cell_index(self.cell_of(p));
+            self.sorted_points[cursor[c] as usize] = i as u32;
+            cursor[c] += 1;
+        }
+    }
+
+    /// Edge length of a cell in metres.
+    pub fn cell_size(&self) -> f32 {
+        self.cell_size
+    }
+
+    /// Number of cells along each axis.
+    pub fn dims(&self) -> [i32; 3] {
+        self.dims
+    }
+
+    /// Integer cell coordinates of a point, clamped into the grid.
+    pub fn cell_of(&self, p: Vec3) -> [i32; 3] {
+        let rel = (p - self.origin) / self.cell_size;
+        let mut c = [0; 3];
+        for a in 0..3 {
+            c[a] = (rel[a].floor() as i32).clamp(0, self.dims[a] - 1);
+        }
+        c
+    }
+
+    fn cell_index(&self, c: [i32; 3]) -> usize {
+        (c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])) as usize
+    }
+
+    /// Points in one cell, ascending by index.
+    pub fn points_in_cell(&self, c: [i32; 3]) -> &[u32] {
+        let i = self.cell_index(c);
+        &self.sorted_points[self.cell_start[i] as usize..self.cell_start[i + 1] as usize]
+    }
+
+    /// Calls `visit` for every point in the cells that a sphere of `radius` around `centre` can
+    /// touch. Candidates still have to be tested by distance.
+    pub fn for_each_candidate(&self, centre: Vec3, radius: f32, mut visit: impl FnMut(u32)) {
+        // A hair of margin so that rounding in the cell arithmetic can never drop a point that is
+        // exactly at `radius`.
+        let reach = radius * (1.0 + 1e-5) + 1e-7;
+        let lo = self.cell_of(centre - Vec3::splat(reach));
+        let hi = self.cell_of(centre + Vec3::splat(reach));
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                for x in lo[0]..=hi[0] {
+                    for &j in self.points_in_cell([x, y, z]) {
+                        visit(j);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Calls `visit(cell)` for every cell at Chebyshev ring distance exactly `ring` from `centre`
+    /// (ring 0 is the centre cell itself), clamped to the grid. Returns whether any cell of the ring lies
+    /// inside the grid.
+    pub fn for_each_cell_in_ring(
+        &self,
+        centre: [i32; 3],
+        ring: i32,
+        mut visit: impl FnMut([i32; 3]),
+    ) -> bool {
+        let lo: [i32; 3] = std::array::from_fn(|a| centre[a] - ring);
+        let hi: [i32; 3] = std::array::from_fn(|a| centre[a] + ring);
+        let mut any = false;
+        for z in lo[2].max(0)..=hi[2].min(self.dims[2] - 1) {
+            for y in lo[1].max(0)..=hi[1].min(self.dims[1] - 1) {
+                for x in lo[0].max(0)..=hi[0].min(self.dims[0] - 1) {
+                    let d = (x - centre[0])
+                        .abs()
+                        .max((y - centre[1]).abs())
+                        .max((z - centre[2]).abs());
+                    if d == ring {
+                        any = true;
+                        visit([x, y, z]);
+                    }
+                }
+            }
+        }
+        any
+    }
+
+    /// True when the block of cells within `ring` of `centre` covers the whole grid.
+    pub fn ring_covers_grid(&self, centre: [i32; 3], ring: i32) -> bool {
+        (0..3).all(|a| centre[a] - ring <= 0 && centre[a] + ring >= self.dims[a] - 1)
+    }
+
+    /// Lower bound on the distance from `p` (inside cell `centre`) to any point outside the block
+    /// of cells within `ring` of `centre`. Sides where the block reaches the grid's edge hold no
+    /// further points and do not limit the bound.
+    pub fn distance_beyond_ring(&self, p: Vec3, centre: [i32; 3], ring: i32) -> f32 {
+        let mut bound = f32::INFINITY;
+        for a in 0..3 {
+            let lo_cell = centre[a] - ring;
+            let hi_cell = centre[a] + ring;
+            if lo_cell > 0 {
+                let face = self.origin[a] + lo_cell as f32 * self.cell_size;
+                bound = bound.min(p[a] - face);
+            }
+            if hi_cell < self.dims[a] - 1 {
+                let face = self.origin[a] + (hi_cell + 1) as f32 * self.cell_size;
+                bound = bound.min(face - p[a]);
+            }
+        }
+        bound.max(0.0)
+    }
+}
+
+fn bounds(positions: &[Vec3]) -> (Vec3, Vec3) {
+    positions.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    )
+}
+
+fn dims_for(extent: Vec3, cell: f32) -> [i32; 3] {
+    std::array::from_fn(|a| {
+        let n = (extent[a] / cell).floor();
+        if n.is_finite() {
+            (n as i64 + 1).clamp(1, 1 << 20) as i32
+        } else {
+            1
+        }
+    })
+}
+
+fn cell_count(dims: [i32; 3]) -> usize {
+    dims.iter().map(|&d| d as usize).product()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_point_is_binned_once() {
+        let pts: Vec<Vec3> = (0..100)
+            .map(|i| Vec3::new(i as f32 * 0.1, (i % 7) as f32, (i % 3) as f32))
+            .collect();
+        let grid = PointGrid::build(&pts, 0.5);
+        let mut seen = vec![0; pts.len()];
+        for z in 0..grid.dims[2] {
+            for y in 0..grid.dims[1] {
+                for x in 0..grid.dims[0] {
+                    for &i in grid.points_in_cell([x, y, z]) {
+                        seen[i as usize] += 1;
+                    }
+                }
+            }
+        }
+        assert!(seen.iter().all(|&s| s == 1));
+    }
+
+    #[test]
+    fn far_apart_points_do_not_allocate_a_huge_grid() {
+        let pts = vec![Vec3::ZERO, Vec3::splat(1.0e6)];
+        let grid = PointGrid::build(&pts, 0.01);
+        assert!(cell_count(grid.dims) <= MAX_CELLS_PER_POINT * 2 + 64);
+    }
+
+    #[test]
+    fn empty_and_single_point_sets_work() {
+        let grid = PointGrid::build(&[], 1.0);
+        assert_eq!(grid.sorted_points.len(), 0);
+        let grid = PointGrid::build(&[Vec3::ONE], 1.0);
+        assert_eq!(grid.points_in_cell(grid.cell_of(Vec3::ONE)), &[0]);
+    }
+}

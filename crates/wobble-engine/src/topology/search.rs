@@ -1,0 +1,238 @@
+//! Neighbour search on a [`PointGrid`]: every point within a radius, or a point's K nearest.
+//!
+//! Both queries order candidates by `(squared distance, index)`, so ties (a lattice is full of
+//! them) are broken the same way by the grid and by the brute-force reference, and the result
+//! never depends on the order in which threads run.
+
+use glam::Vec3;
+
+use super::grid::PointGrid;
+
+/// Which neighbours a point picks when springs are (re)built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum NeighbourQuery {
+    /// Every other point within this distance (inclusive), in metres.
+    Radius(f32),
+    /// The K nearest other points.
+    Nearest(usize),
+}
+
+impl NeighbourQuery {
+    /// A cell size that makes this query cheap on a point set of this shape.
+    pub fn cell_size(&self, positions: &[Vec3]) -> f32 {
+        match *self {
+            NeighbourQuery::Radius(r) => r.max(1e-6),
+            NeighbourQuery::Nearest(k) => nearest_cell_size(positions, k),
+        }
+    }
+
+    /// Builds a grid suited to this query.
+    pub fn build_grid(&self, positions: &[Vec3]) -> PointGrid {
+        PointGrid::build(positions, self.cell_size(positions))
+    }
+
+    /// Writes the neighbours point `i` picks into `out`, ascending by index. `scratch` is reused
+    /// between calls to avoid allocation.
+    pub fn picks(
+        &self,
+        grid: &PointGrid,
+        positions: &[Vec3],
+        i: usize,
+        out: &mut Vec<u32>,
+        scratch: &mut Vec<(f32, u32)>,
+    ) {
+        match *self {
+            NeighbourQuery::Radius(r) => within_radius(grid, positions, i, r, out),
+            NeighbourQuery::Nearest(k) => k_nearest(grid, positions, i, k, out, scratch),
+        }
+    }
+
+    /// The same answer computed by looking at every pair: the reference the tests hold the grid to.
+    pub fn picks_brute_force(&self, positions: &[Vec3], i: usize) -> Vec<u32> {
+        let p = positions[i];
+        let mut all: Vec<(f32, u32)> = positions
+            .iter()
+            .enumerate()
+            .filter(|&(j, _)| j != i)
+            .map(|(j, &q)| ((q - p).length_squared(), j as u32))
+            .collect();
+        let mut out: Vec<u32> = match *self {
+            NeighbourQuery::Radius(r) => all
+                .iter()
+                .filter(|(d2, _)| *d2 <= r * r)
+                .map(|&(_, j)| j)
+                .collect(),
+            NeighbourQuery::Nearest(k) => {
+                all.sort_by(order_candidates);
+                all.iter().take(k).map(|&(_, j)| j).collect()
+            }
+        };
+        out.sort_unstable();
+        out
+    }
+}
+
+fn order_candidates(a: &(f32, u32), b: &(f32, u32)) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+}
+
+/// Cell size for K-nearest queries: about K/2 points per cell on average, so that the first ring
+/// of cells nearly always holds the answer.
+fn nearest_cell_size(positions: &[Vec3], k: usize) -> f32 {
+    if positions.len() < 2 {
+        return 1.0;
+    }
+    let (lo, hi) = positions.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    let extent = hi - lo;
+    let largest = extent.max_element();
+    if !(largest > 0.0) {
+        return 1.0;
+    }
+    // Treat degenerate axes (a flat cloth, a line) as one cell thick.
+    let occupied: f32 = (0..3).map(|a| extent[a].max(largest * 1e-3)).product();
+    let per_point = occupied / positions.len() as f32;
+    (per_point * (k.max(1) as f32 * 0.5))
+        .cbrt()
+        .max(largest * 1e-4)
+}
+
+fn within_radius(grid: &PointGrid, positions: &[Vec3], i: usize, radius: f32, out: &mut Vec<u32>) {
+    out.clear();
+    let p = positions[i];
+    let r2 = radius * radius;
+    grid.for_each_candidate(p, radius, |j| {
+        if j as usize != i && (positions[j as usize] - p).length_squared() <= r2 {
+            out.push(j);
+        }
+    });
+    out.sort_unstable();
+}
+
+fn k_nearest(
+    grid: &PointGrid,
+    positions: &[Vec3],
+    i: usize,
+    k: usize,
+    out: &mut Vec<u32>,
+    candidates: &mut Vec<(f32, u32)>,
+) {
+    out.clear();
+    candidates.clear();
+    if k == 0 {
+        return;
+    }
+    let p = positions[i];
+    let centre = grid.cell_of(p);
+    let mut ring = 0;
+    loop {
+        grid.for_each_cell_in_ring(centre, ring, |cell| {
+            for &j in grid.points_in_cell(cell) {
+                if j as usize != i {
+                    candidates.push(((positions[j as usize] - p).length_squared(), j));
+                }
+            }
+        });
+        if grid.ring_covers_grid(centre, ring) {
+            break;
+        }
+        if candidates.len() >= k {
+            candidates.select_nth_unstable_by(k - 1, order_candidates);
+            let kth = candidates[k - 1].0;
+            // Any point not yet visited is at least `bound` away; a strict inequality (with a
+            // hair of margin for rounding) means none of them can tie with the K-th either.
+            let bound = grid.distance_beyond_ring(p, centre, ring) * (1.0 - 1e-5);
+            if kth < bound * bound {
+                break;
+            }
+        }
+        ring += 1;
+    }
+    let take = k.min(candidates.len());
+    if take > 0 && take < candidates.len() {
+        candidates.select_nth_unstable_by(take - 1, order_candidates);
+    }
+    out.extend(candidates[..take].iter().map(|&(_, j)| j));
+    out.sort_unstable();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn check_against_brute_force(positions: &[Vec3], query: NeighbourQuery) {
+        let grid = query.build_grid(positions);
+        let (mut out, mut scratch) = (Vec::new(), Vec::new());
+        for i in 0..positions.len() {
+            query.picks(&grid, positions, i, &mut out, &mut scratch);
+            assert_eq!(
+                out,
+                query.picks_brute_force(positions, i),
+                "point {i}, {query:?}"
+            );
+        }
+    }
+
+    fn lattice(n: usize, h: f32) -> Vec<Vec3> {
+        let mut v = Vec::new();
+        for z in 0..n {
+            for y in 0..n {
+                for x in 0..n {
+                    v.push(Vec3::new(x as f32, y as f32, z as f32) * h);
+                }
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn lattice_ties_match_brute_force() {
+        let pts = lattice(6, 0.05);
+        for k in [1, 6, 7, 18, 26, 48, 64] {
+            check_against_brute_force(&pts, NeighbourQuery::Nearest(k));
+        }
+        for r in [0.05, 0.0708, 0.087, 0.1] {
+            check_against_brute_force(&pts, NeighbourQuery::Radius(r));
+        }
+    }
+
+    #[test]
+    fn k_larger_than_the_set_returns_everyone_else() {
+        let pts = lattice(2, 1.0);
+        let grid = NeighbourQuery::Nearest(20).build_grid(&pts);
+        let (mut out, mut scratch) = (Vec::new(), Vec::new());
+        NeighbourQuery::Nearest(20).picks(&grid, &pts, 0, &mut out, &mut scratch);
+        assert_eq!(out, (1..8).collect::<Vec<u32>>());
+    }
+
+    #[test]
+    fn flat_cloth_matches_brute_force() {
+        let pts: Vec<Vec3> = (0..200)
+            .map(|i| Vec3::new((i % 20) as f32 * 0.05, 1.0, (i / 20) as f32 * 0.05))
+            .collect();
+        check_against_brute_force(&pts, NeighbourQuery::Nearest(12));
+        check_against_brute_force(&pts, NeighbourQuery::Radius(0.101));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        #[test]
+        fn random_sets_match_brute_force(
+            raw in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -0.3f32..0.3), 2..300),
+            k in 1usize..40,
+            radius in 0.01f32..0.6,
+            clustered in any::<bool>(),
+        ) {
+            let pts: Vec<Vec3> = raw.iter().enumerate().map(|(i, &(x, y, z))| {
+                let p = Vec3::new(x, y, z);
+                // Some sets put half the points in a tight clump far from the rest.
+                if clustered && i % 2 == 0 { p * 0.01 + Vec3::splat(5.0) } else { p }
+            }).collect();
+            check_against_brute_force(&pts, NeighbourQuery::Nearest(k));
+            check_against_brute_force(&pts, NeighbourQuery::Radius(radius));
+        }
+    }
+}
