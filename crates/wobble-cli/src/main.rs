@@ -39,10 +39,7 @@ pub enum CliError {
     Scene(#[from] SceneError),
     /// An output file could not be written (exit status 2).
     #[error("{}: cannot write: {source}", path.display())]
-    Output {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Output { path: PathBuf, source: std::io::Error },
     /// The simulation diverged (exit status 1).
     #[error(transparent)]
     Simulation(#[from] SimulationError),
@@ -64,11 +61,7 @@ fn main() -> ExitCode {
         Command::Check { scene } => check(&scene),
         Command::Scenes => {
             for b in BUILTIN_SCENES {
-                let default = if b.name == DEFAULT_SCENE {
-                    " (default)"
-                } else {
-                    ""
-                };
+                let default = if b.name == DEFAULT_SCENE { " (default)" } else { "" };
                 println!("{:<16} {}{default}", b.name, b.summary);
             }
             Ok(())
@@ -87,11 +80,7 @@ fn check(arg: &str) -> Result<(), CliError> {
     let origin = SceneOrigin::resolve(arg)?;
     let loaded = scene::load_scene(&origin)?;
     let model = &loaded.model;
-    println!(
-        "{}: scene \"{}\" is valid",
-        origin.path().display(),
-        model.name
-    );
+    println!("{}: scene \"{}\" is valid", origin.path().display(), model.name);
     println!(
         "  step {:.4e} s ({} substeps of a {:.4} s frame), gravity ({}, {}, {}) m/s², drag {} 1/s",
         model.step_time(),

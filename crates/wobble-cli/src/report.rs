@@ -45,17 +45,7 @@ impl TraceWriter {
         let (c, p) = (m.center_of_mass, m.momentum);
         self.line(format_args!(
             "{frame},{time:.6},{},{},{},{},{},{},{:.9e},{:.9e},{:.9e},{},{},{springs},{contacts}",
-            c.x,
-            c.y,
-            c.z,
-            p.x,
-            p.y,
-            p.z,
-            m.kinetic_energy,
-            m.spring_energy,
-            m.gravity_energy,
-            m.min_y,
-            m.max_speed
+            c.x, c.y, c.z, p.x, p.y, p.z, m.kinetic_energy, m.spring_energy, m.gravity_energy, m.min_y, m.max_speed
         ))
     }
 
@@ -89,8 +79,7 @@ pub fn write_state(path: &Path, scene: &str, state: &SceneState) -> Result<(), C
     };
     let file = File::create(path).map_err(err)?;
     let mut w = BufWriter::new(file);
-    serde_json::to_writer(&mut w, &Out { scene, state })
-        .map_err(|e| err(std::io::Error::other(e)))?;
+    serde_json::to_writer(&mut w, &Out { scene, state }).map_err(|e| err(std::io::Error::other(e)))?;
     w.flush().map_err(err)
 }
 

@@ -68,11 +68,7 @@ impl BodyModel {
 
     /// Inverse mass of point `i`: zero when pinned.
     pub fn inverse_mass(&self, i: usize) -> f32 {
-        if self.pinned[i] {
-            0.0
-        } else {
-            1.0 / self.masses[i]
-        }
+        if self.pinned[i] { 0.0 } else { 1.0 / self.masses[i] }
     }
 }
 

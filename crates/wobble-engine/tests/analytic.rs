@@ -22,8 +22,7 @@ fn oscillator(damping: f32, substeps: u32) -> Simulation {
             mass: {MASS}, stiffness: {STIFFNESS}, damping: {damping}, radius: 0.01)])",
         len = REST + STRETCH
     );
-    let loaded = parse_scene(&text, &SceneOrigin::File(PathBuf::from("oscillator.ron")))
-        .expect("valid scene");
+    let loaded = parse_scene(&text, &SceneOrigin::File(PathBuf::from("oscillator.ron"))).expect("valid scene");
     assert!(loaded.warnings.is_empty(), "{:?}", loaded.warnings);
     Simulation::new(&loaded.model)
 }
@@ -80,8 +79,8 @@ fn damped_amplitude_decays_at_the_analytic_rate() {
     let mut sim = oscillator(damping, 40);
     let samples = trace(&mut sim, 600);
     // Peak |x| within each half period, compared with the envelope exp(-(c/m) t).
-    let period = 2.0 * std::f64::consts::PI
-        / ((2.0 * STIFFNESS / MASS) as f64 - ((damping / MASS) as f64).powi(2)).sqrt();
+    let period =
+        2.0 * std::f64::consts::PI / ((2.0 * STIFFNESS / MASS) as f64 - ((damping / MASS) as f64).powi(2)).sqrt();
     let mut checked = 0;
     for cycle in 1..14 {
         let (start, end) = (cycle as f64 * period, (cycle as f64 + 1.0) * period);

@@ -31,10 +31,7 @@ fn dropped_point_never_ends_below_the_ground() {
     for frame in 0..240 {
         sim.step_frame().unwrap();
         let bottom = lowest_box_bottom(&sim, 0.02);
-        assert!(
-            bottom >= -1e-5,
-            "frame {frame}: point's box bottom at {bottom}"
-        );
+        assert!(bottom >= -1e-5, "frame {frame}: point's box bottom at {bottom}");
     }
     let s = sim.state();
     assert!(
@@ -52,10 +49,7 @@ fn dropped_body_never_ends_below_the_ground() {
     for frame in 0..240 {
         sim.step_frame().unwrap();
         let bottom = lowest_box_bottom(&sim, 0.025);
-        assert!(
-            bottom >= -1e-5,
-            "frame {frame}: lowest box bottom at {bottom}"
-        );
+        assert!(bottom >= -1e-5, "frame {frame}: lowest box bottom at {bottom}");
     }
     let com = sim.metrics().center_of_mass;
     assert!(
@@ -107,11 +101,7 @@ fn pusher_plate_moves_the_body() {
     }
     let end = sim.metrics().center_of_mass;
     // The plate travels 1.75 m; the body ahead of it must travel most of that.
-    assert!(
-        end.x - start.x > 1.4,
-        "body moved only {} m",
-        end.x - start.x
-    );
+    assert!(end.x - start.x > 1.4, "body moved only {} m", end.x - start.x);
     assert!(end.y > 0.0, "and stays on the ground");
 }
 

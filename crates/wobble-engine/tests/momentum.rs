@@ -37,8 +37,7 @@ fn momentum_drift(springs: &str, rest: &str, shape: &str) -> (f32, f32) {
         "Scene(gravity: (0.0, 0.0, 0.0), bodies: [Body(shape: {shape}, springs: {springs}, rest_length: {rest},
             velocity: (0.3, -0.2, 0.1), mass: 0.01, stiffness: 80.0, damping: 0.05)])"
     );
-    let loaded =
-        parse_scene(&text, &SceneOrigin::File(PathBuf::from("momentum.ron"))).expect("valid scene");
+    let loaded = parse_scene(&text, &SceneOrigin::File(PathBuf::from("momentum.ron"))).expect("valid scene");
     let mut sim = Simulation::new(&loaded.model);
     // Give every point a different velocity so that damping works too.
     {
@@ -67,27 +66,11 @@ fn every_topology_conserves_momentum() {
     let cloth = "Cloth(counts: (10, 10), spacing: 0.05)";
     let cases = [
         ("MeshEdges", "Initial", cloth.to_string()),
-        (
-            "ClosestPoints(radius: 0.075)",
-            "Initial",
-            points_shape.clone(),
-        ),
-        (
-            "ClosestPoints(radius: 0.075)",
-            "Constant(0.05)",
-            points_shape.clone(),
-        ),
-        (
-            "NearestNeighbours(k: 12)",
-            "Constant(0.05)",
-            points_shape.clone(),
-        ),
+        ("ClosestPoints(radius: 0.075)", "Initial", points_shape.clone()),
+        ("ClosestPoints(radius: 0.075)", "Constant(0.05)", points_shape.clone()),
+        ("NearestNeighbours(k: 12)", "Constant(0.05)", points_shape.clone()),
         ("NearestNeighbours(k: 12)", "Initial", points_shape.clone()),
-        (
-            "FixedRadius(radius: 0.09)",
-            "Constant(0.045)",
-            points_shape.clone(),
-        ),
+        ("FixedRadius(radius: 0.09)", "Constant(0.045)", points_shape.clone()),
         ("FixedNearest(k: 16)", "Initial", points_shape.clone()),
         (
             "Explicit([(0, 1), (1, 2), (2, 3), (0, 3), (5, 17), (100, 101)])",
@@ -106,8 +89,7 @@ fn every_topology_conserves_momentum() {
 
 #[test]
 fn soft_soft_contact_conserves_momentum() {
-    let loaded =
-        wobble_engine::scene::load_scene(&SceneOrigin::builtin("two_bodies").unwrap()).unwrap();
+    let loaded = wobble_engine::scene::load_scene(&SceneOrigin::builtin("two_bodies").unwrap()).unwrap();
     let mut sim = Simulation::new(&loaded.model);
     let start = sim.metrics().momentum;
     let mut touched = 0;

@@ -6,18 +6,11 @@ use wobble_engine::scene::{BUILTIN_SCENES, SceneOrigin, load_scene};
 #[test]
 fn every_builtin_scene_runs_300_frames() {
     for builtin in BUILTIN_SCENES {
-        let loaded = load_scene(&SceneOrigin::Builtin(builtin))
-            .unwrap_or_else(|e| panic!("{}: {e}", builtin.name));
-        assert!(
-            loaded.warnings.is_empty(),
-            "{}: {:?}",
-            builtin.name,
-            loaded.warnings
-        );
+        let loaded = load_scene(&SceneOrigin::Builtin(builtin)).unwrap_or_else(|e| panic!("{}: {e}", builtin.name));
+        assert!(loaded.warnings.is_empty(), "{}: {:?}", builtin.name, loaded.warnings);
         let mut sim = Simulation::new(&loaded.model);
         for _ in 0..300 {
-            sim.step_frame()
-                .unwrap_or_else(|e| panic!("{}: {e}", builtin.name));
+            sim.step_frame().unwrap_or_else(|e| panic!("{}: {e}", builtin.name));
         }
         let m = sim.metrics();
         assert!(

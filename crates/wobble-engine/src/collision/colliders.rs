@@ -17,10 +17,7 @@ pub enum ColliderMotion {
     },
     /// Moves through `(time, offset)` waypoints, linearly between them, holding the last offset
     /// afterwards (or starting over, if `repeat`). Offsets are added to the collider's centre.
-    Waypoints {
-        points: Vec<(f32, Vec3)>,
-        repeat: bool,
-    },
+    Waypoints { points: Vec<(f32, Vec3)>, repeat: bool },
     /// Swings as `amplitude · sin(2π t / period)` about its centre.
     Oscillate { amplitude: Vec3, period: f32 },
 }
@@ -30,18 +27,10 @@ impl ColliderMotion {
     pub fn offset_and_velocity(&self, t: f32) -> (Vec3, Vec3) {
         match self {
             ColliderMotion::Static => (Vec3::ZERO, Vec3::ZERO),
-            ColliderMotion::Linear {
-                velocity,
-                start,
-                stop,
-            } => {
+            ColliderMotion::Linear { velocity, start, stop } => {
                 let end = stop.unwrap_or(f32::INFINITY);
                 let moving = (t.min(end) - start).max(0.0);
-                let v = if t >= *start && t < end {
-                    *velocity
-                } else {
-                    Vec3::ZERO
-                };
+                let v = if t >= *start && t < end { *velocity } else { Vec3::ZERO };
                 (*velocity * moving, v)
             }
             ColliderMotion::Waypoints { points, repeat } => waypoint_offset(points, *repeat, t),

@@ -94,12 +94,7 @@ pub fn collide_point_with_box(
     let allowed = -separation / dt;
     if vn < allowed {
         let dvn = allowed - vn;
-        let rel = cancel_normal_with_friction(
-            relative,
-            normal,
-            dvn,
-            combine_friction(friction, collider.friction),
-        );
+        let rel = cancel_normal_with_friction(relative, normal, dvn, combine_friction(friction, collider.friction));
         *velocity = collider.velocity + rel;
     }
     true
@@ -189,14 +184,7 @@ mod tests {
     fn falling_point_lands_exactly_on_the_surface() {
         let (mut p, mut v) = (Vec3::new(0.0, 0.15, 0.0), Vec3::new(0.0, -10.0, 0.0));
         let dt = 0.01;
-        assert!(collide_point_with_box(
-            &mut p,
-            &mut v,
-            0.1,
-            0.0,
-            &ground(),
-            dt
-        ));
+        assert!(collide_point_with_box(&mut p, &mut v, 0.1, 0.0, &ground(), dt));
         let landed = p + v * dt;
         assert!((landed.y - 0.1).abs() < 1e-6, "{landed}");
     }
@@ -204,14 +192,7 @@ mod tests {
     #[test]
     fn buried_point_is_pushed_out_without_gaining_speed() {
         let (mut p, mut v) = (Vec3::new(0.0, -0.05, 0.0), Vec3::ZERO);
-        assert!(collide_point_with_box(
-            &mut p,
-            &mut v,
-            0.1,
-            0.5,
-            &ground(),
-            0.01
-        ));
+        assert!(collide_point_with_box(&mut p, &mut v, 0.1, 0.5, &ground(), 0.01));
         assert!((p.y - 0.1).abs() < 1e-6);
         assert_eq!(v, Vec3::ZERO);
     }
@@ -225,9 +206,7 @@ mod tests {
             friction: 0.0,
         };
         let (mut p, mut v) = (Vec3::new(0.6, 0.0, 0.0), Vec3::ZERO);
-        assert!(collide_point_with_box(
-            &mut p, &mut v, 0.1, 0.0, &plate, 0.01
-        ));
+        assert!(collide_point_with_box(&mut p, &mut v, 0.1, 0.0, &plate, 0.01));
         assert!((v.x - 2.0).abs() < 1e-5, "{v}");
     }
 
@@ -242,14 +221,7 @@ mod tests {
     #[test]
     fn separating_point_is_left_alone() {
         let (mut p, mut v) = (Vec3::new(0.0, 0.5, 0.0), Vec3::new(0.0, 1.0, 0.0));
-        assert!(!collide_point_with_box(
-            &mut p,
-            &mut v,
-            0.1,
-            0.5,
-            &ground(),
-            0.01
-        ));
+        assert!(!collide_point_with_box(&mut p, &mut v, 0.1, 0.5, &ground(), 0.01));
         assert_eq!(v, Vec3::new(0.0, 1.0, 0.0));
     }
 

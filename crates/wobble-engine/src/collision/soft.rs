@@ -56,20 +56,15 @@ impl SoftContacts {
         self.ids.clear();
         self.points.clear();
         for (id, p) in points {
-            debug_assert!(
-                self.ids.last().is_none_or(|&last| last < id),
-                "ids must ascend"
-            );
+            debug_assert!(self.ids.last().is_none_or(|&last| last < id), "ids must ascend");
             self.ids.push(id);
             self.points.push(p);
         }
         self.positions.clear();
-        self.positions
-            .extend(self.points.iter().map(|p| p.position));
+        self.positions.extend(self.points.iter().map(|p| p.position));
         self.max_radius = self.points.iter().map(|p| p.radius).fold(0.0, f32::max);
         // Two boxes can only touch if their centres are within 2 · max radius on every axis.
-        self.grid
-            .rebuild(&self.positions, (2.0 * self.max_radius).max(1e-6));
+        self.grid.rebuild(&self.positions, (2.0 * self.max_radius).max(1e-6));
         self.contact_counts.clear();
         self.contact_counts.resize(self.points.len(), 0);
     }
@@ -114,9 +109,7 @@ impl SoftContacts {
                 if q.body == p.body {
                     return;
                 }
-                if let Some(contact) =
-                    point_contact(p.position, p.radius, q.position, q.radius, i < j)
-                {
+                if let Some(contact) = point_contact(p.position, p.radius, q.position, q.radius, i < j) {
                     visit(j, contact);
                 }
             });
@@ -166,9 +159,7 @@ impl SoftContacts {
         for i in 0..self.points.len() {
             for j in i + 1..self.points.len() {
                 let (p, q) = (&self.points[i], &self.points[j]);
-                if p.body != q.body
-                    && point_contact(p.position, p.radius, q.position, q.radius, true).is_some()
-                {
+                if p.body != q.body && point_contact(p.position, p.radius, q.position, q.radius, true).is_some() {
                     pairs.push((i as u32, j as u32));
                 }
             }

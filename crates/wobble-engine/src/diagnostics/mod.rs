@@ -21,12 +21,7 @@ pub enum Stage {
 
 impl Stage {
     /// All stages in pipeline order.
-    pub const ALL: [Stage; 4] = [
-        Stage::Topology,
-        Stage::Forces,
-        Stage::Collisions,
-        Stage::Integration,
-    ];
+    pub const ALL: [Stage; 4] = [Stage::Topology, Stage::Forces, Stage::Collisions, Stage::Integration];
 
     /// Lower-case name.
     pub fn name(self) -> &'static str {

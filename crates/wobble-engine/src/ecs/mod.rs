@@ -8,6 +8,5 @@ mod simulation;
 pub mod systems;
 
 pub use simulation::{
-    CollisionStage, ForceStage, IntegrationStage, Simulation, SimulationError, TopologyStage,
-    init_thread_pool,
+    CollisionStage, ForceStage, IntegrationStage, Simulation, SimulationError, TopologyStage, init_thread_pool,
 };

@@ -55,11 +55,7 @@ pub enum SimulationError {
 /// built) fixes it, and later calls only report it.
 pub fn init_thread_pool(threads: Option<usize>) -> usize {
     let threads = threads
-        .unwrap_or_else(|| {
-            std::thread::available_parallelism()
-                .map(|n| n.get())
-                .unwrap_or(1)
-        })
+        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
         .max(1);
     ComputeTaskPool::get_or_init(|| {
         TaskPoolBuilder::new()
@@ -92,11 +88,7 @@ impl Simulation {
         init_thread_pool(None);
         let mut world = World::new();
         let dt = model.step_time();
-        let colliding_bodies = model
-            .bodies
-            .iter()
-            .filter(|b| b.settings.collides_with_bodies)
-            .count();
+        let colliding_bodies = model.bodies.iter().filter(|b| b.settings.collides_with_bodies).count();
         world.insert_resource(SimulationConfig {
             gravity: model.gravity,
             drag: model.drag,
@@ -136,9 +128,7 @@ impl Simulation {
                             mass: body.masses[i],
                             inverse_mass: body.inverse_mass(i),
                         },
-                        PointCollider {
-                            radius: body.radii[i],
-                        },
+                        PointCollider { radius: body.radii[i] },
                         material,
                         member,
                         Springs::default(),
@@ -216,11 +206,7 @@ impl Simulation {
         let mut integration_schedule = Schedule::new(IntegrationStage);
         integration_schedule.add_systems(integration::integrate_positions);
 
-        let spring_counts = model
-            .bodies
-            .iter()
-            .map(|b| b.springs.spring_count())
-            .collect();
+        let spring_counts = model.bodies.iter().map(|b| b.springs.spring_count()).collect();
         Self {
             world,
             topology: topology_schedule,
@@ -324,13 +310,7 @@ impl Simulation {
             };
             if let Some((quantity, value)) = bad {
                 if worst.as_ref().is_none_or(|w| member.global < w.0) {
-                    worst = Some((
-                        member.global,
-                        member.body,
-                        member.index,
-                        quantity,
-                        format!("{value}"),
-                    ));
+                    worst = Some((member.global, member.body, member.index, quantity, format!("{value}")));
                 }
             }
         }
@@ -413,8 +393,7 @@ impl Simulation {
                     for s in &springs.0 {
                         if let Some(q) = self.world.get::<Position>(s.other) {
                             // Each spring is listed at both ends: count half at each.
-                            m.spring_energy +=
-                                0.5 * spring_energy(p.0.distance(q.0), s.rest, s.stiffness) as f64;
+                            m.spring_energy += 0.5 * spring_energy(p.0.distance(q.0), s.rest, s.stiffness) as f64;
                         }
                     }
                 }

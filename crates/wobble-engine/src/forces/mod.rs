@@ -27,13 +27,7 @@ pub struct SpringParams {
 /// Swapping `i` and `j` gives exactly the negated vector (every floating-point operation sees the
 /// same operands up to sign), so the pair of forces is equal and opposite to the last bit.
 #[inline(always)]
-pub fn spring_force(
-    pos_i: Vec3,
-    vel_i: Vec3,
-    pos_j: Vec3,
-    vel_j: Vec3,
-    spring: SpringParams,
-) -> Vec3 {
+pub fn spring_force(pos_i: Vec3, vel_i: Vec3, pos_j: Vec3, vel_j: Vec3, spring: SpringParams) -> Vec3 {
     let delta = pos_j - pos_i;
     let distance = delta.length();
     if distance <= MIN_SPRING_LENGTH {
@@ -72,38 +66,20 @@ mod tests {
 
     #[test]
     fn stretched_spring_pulls_points_together() {
-        let f = spring_force(
-            Vec3::ZERO,
-            Vec3::ZERO,
-            Vec3::new(2.0, 0.0, 0.0),
-            Vec3::ZERO,
-            SPRING,
-        );
+        let f = spring_force(Vec3::ZERO, Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0), Vec3::ZERO, SPRING);
         assert_eq!(f, Vec3::new(10.0, 0.0, 0.0));
     }
 
     #[test]
     fn compressed_spring_pushes_points_apart() {
-        let f = spring_force(
-            Vec3::ZERO,
-            Vec3::ZERO,
-            Vec3::new(0.0, 0.5, 0.0),
-            Vec3::ZERO,
-            SPRING,
-        );
+        let f = spring_force(Vec3::ZERO, Vec3::ZERO, Vec3::new(0.0, 0.5, 0.0), Vec3::ZERO, SPRING);
         assert_eq!(f, Vec3::new(0.0, -5.0, 0.0));
     }
 
     #[test]
     fn damping_opposes_approach() {
         // i moves towards j at 2 m/s: the damping term pushes i back.
-        let f = spring_force(
-            Vec3::ZERO,
-            Vec3::new(2.0, 0.0, 0.0),
-            Vec3::X,
-            Vec3::ZERO,
-            SPRING,
-        );
+        let f = spring_force(Vec3::ZERO, Vec3::new(2.0, 0.0, 0.0), Vec3::X, Vec3::ZERO, SPRING);
         assert_eq!(f, Vec3::new(-1.0, 0.0, 0.0));
     }
 
@@ -124,12 +100,7 @@ mod tests {
 
     #[test]
     fn drag_is_mass_proportional() {
-        let f = external_force(
-            2.0,
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(0.0, -9.81, 0.0),
-            0.5,
-        );
+        let f = external_force(2.0, Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, -9.81, 0.0), 0.5);
         assert_eq!(f, Vec3::new(-1.0, -19.62, 0.0));
     }
 }

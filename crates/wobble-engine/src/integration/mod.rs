@@ -25,10 +25,7 @@ mod tests {
 
     #[test]
     fn pinned_point_ignores_force() {
-        assert_eq!(
-            integrate_velocity(Vec3::ZERO, Vec3::splat(5.0), 0.0, 0.1),
-            Vec3::ZERO
-        );
+        assert_eq!(integrate_velocity(Vec3::ZERO, Vec3::splat(5.0), 0.0, 0.1), Vec3::ZERO);
     }
 
     #[test]

@@ -4,9 +4,7 @@ use glam::Vec3;
 
 use super::SceneOrigin;
 use super::error::Problem;
-use super::format::{
-    BodyDesc, ColliderDesc, MotionDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc,
-};
+use super::format::{BodyDesc, ColliderDesc, MotionDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc};
 use super::shapes::{self, ShapePoints};
 use crate::collision::{ColliderMotion, SceneCollider};
 use crate::model::{BodyModel, BodySettings, SceneModel};
@@ -85,23 +83,15 @@ impl Checker {
 }
 
 /// Validates a parsed scene and builds its model. On failure, returns every problem found.
-pub fn build_scene(
-    file: &SceneFile,
-    origin: &SceneOrigin,
-) -> Result<(SceneModel, Vec<SceneWarning>), Vec<Problem>> {
-    let mut check = Checker {
-        problems: Vec::new(),
-    };
+pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel, Vec<SceneWarning>), Vec<Problem>> {
+    let mut check = Checker { problems: Vec::new() };
     check.finite_vec("gravity", file.gravity);
     check.non_negative("drag", file.drag);
     check.positive("frame_time", file.frame_time);
     if !(1..=100_000).contains(&file.substeps) {
         check.fail(
             "substeps",
-            format!(
-                "must be a whole number from 1 to 100000, got {}",
-                file.substeps
-            ),
+            format!("must be a whole number from 1 to 100000, got {}", file.substeps),
         );
     }
     if file.bodies.is_empty() {
@@ -180,10 +170,7 @@ fn build_shape(
             if (radius / spacing) > 300.0 {
                 check.fail(
                     format!("{field}.spacing"),
-                    format!(
-                        "radius / spacing is {}; at most 300 is allowed",
-                        radius / spacing
-                    ),
+                    format!("radius / spacing is {}; at most 300 is allowed", radius / spacing),
                 );
                 return None;
             }
@@ -244,12 +231,7 @@ fn build_shape(
     }
 }
 
-fn build_body(
-    index: usize,
-    desc: &BodyDesc,
-    origin: &SceneOrigin,
-    check: &mut Checker,
-) -> Option<BodyModel> {
+fn build_body(index: usize, desc: &BodyDesc, origin: &SceneOrigin, check: &mut Checker) -> Option<BodyModel> {
     let label = body_label(index, desc);
     let before = check.problems.len();
     check.finite_vec(&format!("{label}.position"), desc.position);
@@ -267,10 +249,7 @@ fn build_body(
     let (shape, spacing) = build_shape(&label, desc, origin, check)?;
     let n = shape.positions.len();
     if n == 0 {
-        check.fail(
-            format!("{label}.shape"),
-            "the body is empty: its shape has no points",
-        );
+        check.fail(format!("{label}.shape"), "the body is empty: its shape has no points");
         return None;
     }
 
@@ -370,10 +349,7 @@ fn resolve_topology(
     };
     let check_k = |check: &mut Checker, k: i64| -> bool {
         if !(1..=MAX_K).contains(&k) {
-            check.fail(
-                format!("{field}.k"),
-                format!("must be between 1 and {MAX_K}, got {k}"),
-            );
+            check.fail(format!("{field}.k"), format!("must be between 1 and {MAX_K}, got {k}"));
             false
         } else if k as usize > n - 1 {
             check.fail(format!("{field}.k"), format!("K = {k} is more than the body's points minus one ({}): a point cannot have more neighbours than there are other points", n - 1));
@@ -385,10 +361,7 @@ fn resolve_topology(
     let topology = match springs {
         SpringsDesc::MeshEdges => {
             if shape.triangles.is_empty() {
-                check.fail(
-                    field,
-                    "MeshEdges needs a shape with triangles (Mesh or Cloth)",
-                );
+                check.fail(field, "MeshEdges needs a shape with triangles (Mesh or Cloth)");
                 return None;
             }
             Topology::MeshEdges
@@ -402,14 +375,18 @@ fn resolve_topology(
         SpringsDesc::NearestNeighbours { k } => {
             check_k(check, k).then_some(Topology::NearestNeighbours { k: k as usize })?
         }
-        SpringsDesc::FixedNearest { k } => {
-            check_k(check, k).then_some(Topology::FixedNearest { k: k as usize })?
-        }
+        SpringsDesc::FixedNearest { k } => check_k(check, k).then_some(Topology::FixedNearest { k: k as usize })?,
         SpringsDesc::Explicit(pairs) => {
             let mut ok = true;
             for (k, &(a, b)) in pairs.iter().enumerate() {
                 if a as usize >= n || b as usize >= n {
-                    check.fail(format!("{field}[{k}]"), format!("spring ({a}, {b}) refers to a point out of range: the body has {n} points (0 to {})", n - 1));
+                    check.fail(
+                        format!("{field}[{k}]"),
+                        format!(
+                            "spring ({a}, {b}) refers to a point out of range: the body has {n} points (0 to {})",
+                            n - 1
+                        ),
+                    );
                     ok = false;
                 } else if a == b {
                     check.fail(
@@ -455,9 +432,7 @@ fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Opt
     };
     let before = check.problems.len();
     check.finite_vec(&format!("{label}.center"), desc.center);
-    if check.finite_vec(&format!("{label}.half_extents"), desc.half_extents)
-        && desc.half_extents.min_element() <= 0.0
-    {
+    if check.finite_vec(&format!("{label}.half_extents"), desc.half_extents) && desc.half_extents.min_element() <= 0.0 {
         check.fail(
             format!("{label}.half_extents"),
             "every half extent must be greater than zero",
@@ -466,11 +441,7 @@ fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Opt
     check.non_negative(&format!("{label}.friction"), desc.friction);
     let motion = match &desc.motion {
         MotionDesc::Static => ColliderMotion::Static,
-        MotionDesc::Linear {
-            velocity,
-            start,
-            stop,
-        } => {
+        MotionDesc::Linear { velocity, start, stop } => {
             check.finite_vec(&format!("{label}.motion.velocity"), *velocity);
             check.finite(&format!("{label}.motion.start"), *start);
             if let Some(stop) = stop {
@@ -519,10 +490,7 @@ fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Opt
         }
     };
     (check.problems.len() == before).then(|| SceneCollider {
-        name: desc
-            .name
-            .clone()
-            .unwrap_or_else(|| format!("collider{index}")),
+        name: desc.name.clone().unwrap_or_else(|| format!("collider{index}")),
         center: desc.center,
         half_extents: desc.half_extents,
         friction: desc.friction,
@@ -534,11 +502,7 @@ fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Opt
 /// `ω² dt² + 2 γ dt ≤ 4`.
 pub fn max_stable_step(omega_squared: f32, gamma: f32) -> f32 {
     if omega_squared <= 0.0 {
-        return if gamma > 0.0 {
-            2.0 / gamma
-        } else {
-            f32::INFINITY
-        };
+        return if gamma > 0.0 { 2.0 / gamma } else { f32::INFINITY };
     }
     (-gamma + (gamma * gamma + 4.0 * omega_squared).sqrt()) / omega_squared
 }
@@ -557,8 +521,7 @@ fn stability_warnings(model: &SceneModel) -> Vec<SceneWarning> {
             let row = g.springs_of(i);
             let k: f32 = row.iter().map(|l| l.stiffness).sum();
             omega_sq = omega_sq.max(2.0 * k / body.masses[i]);
-            gamma = gamma
-                .max(2.0 * body.settings.damping * row.len() as f32 / body.masses[i] + model.drag);
+            gamma = gamma.max(2.0 * body.settings.damping * row.len() as f32 / body.masses[i] + model.drag);
         }
         let limit = max_stable_step(omega_sq, gamma);
         if dt > limit {

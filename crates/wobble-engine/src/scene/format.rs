@@ -119,10 +119,7 @@ pub struct RegionDesc {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum ShapeDesc {
     /// A filled box lattice of `counts` points along x, y, z, `spacing` metres apart.
-    Lattice {
-        counts: (u32, u32, u32),
-        spacing: f32,
-    },
+    Lattice { counts: (u32, u32, u32), spacing: f32 },
     /// The points of a cubic lattice of `spacing` that lie inside a ball of `radius`.
     Sphere { radius: f32, spacing: f32 },
     /// A horizontal sheet of `counts` points along x and z, `spacing` apart, triangulated.

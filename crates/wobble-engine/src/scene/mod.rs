@@ -60,10 +60,7 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
 ];
 
 /// Assets that built-in scenes refer to, by the path they use.
-const BUILTIN_ASSETS: &[(&str, &str)] = &[(
-    "meshes/blob.obj",
-    include_str!("../../../../scenes/meshes/blob.obj"),
-)];
+const BUILTIN_ASSETS: &[(&str, &str)] = &[("meshes/blob.obj", include_str!("../../../../scenes/meshes/blob.obj"))];
 
 /// The name of the scene run when none is given.
 pub const DEFAULT_SCENE: &str = "stairs";
@@ -89,20 +86,13 @@ impl SceneOrigin {
         }
         Err(SceneError::NotFound {
             name: arg.to_string(),
-            builtins: BUILTIN_SCENES
-                .iter()
-                .map(|b| b.name)
-                .collect::<Vec<_>>()
-                .join(", "),
+            builtins: BUILTIN_SCENES.iter().map(|b| b.name).collect::<Vec<_>>().join(", "),
         })
     }
 
     /// The built-in scene of this name.
     pub fn builtin(name: &str) -> Option<Self> {
-        BUILTIN_SCENES
-            .iter()
-            .find(|b| b.name == name)
-            .map(SceneOrigin::Builtin)
+        BUILTIN_SCENES.iter().find(|b| b.name == name).map(SceneOrigin::Builtin)
     }
 
     /// How errors name this scene.
@@ -160,8 +150,7 @@ pub struct LoadedScene {
 
 /// Parses scene text (RON) as if it came from `origin`.
 pub fn parse_scene(text: &str, origin: &SceneOrigin) -> Result<LoadedScene, SceneError> {
-    let options =
-        ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
+    let options = ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
     let file: SceneFile = options.from_str(text).map_err(|e| SceneError::Parse {
         path: origin.path(),
         line: e.position.line,

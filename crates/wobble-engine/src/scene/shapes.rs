@@ -68,10 +68,7 @@ pub fn cloth(counts: (u32, u32), spacing: f32) -> ShapePoints {
             triangles.push([i, i + nx + 1, i + nx]);
         }
     }
-    ShapePoints {
-        positions,
-        triangles,
-    }
+    ShapePoints { positions, triangles }
 }
 
 /// Parses an OBJ file's text: every object's vertices and triangles (polygons are triangulated),
@@ -83,10 +80,8 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
         ..Default::default()
     };
     let mut reader = std::io::BufReader::new(text.as_bytes());
-    let (models, _) = tobj::load_obj_buf(&mut reader, &options, |_| {
-        Err(tobj::LoadError::OpenFileFailed)
-    })
-    .map_err(|e| format!("not a valid OBJ mesh: {e}"))?;
+    let (models, _) = tobj::load_obj_buf(&mut reader, &options, |_| Err(tobj::LoadError::OpenFileFailed))
+        .map_err(|e| format!("not a valid OBJ mesh: {e}"))?;
     let mut shape = ShapePoints::default();
     for model in models {
         let base = shape.positions.len() as u32;
@@ -97,9 +92,7 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
                 .map(|c| Vec3::new(c[0], c[1], c[2]) * scale),
         );
         for t in mesh.indices.chunks_exact(3) {
-            shape
-                .triangles
-                .push([base + t[0], base + t[1], base + t[2]]);
+            shape.triangles.push([base + t[0], base + t[1], base + t[2]]);
         }
     }
     if let Some(bad) = shape

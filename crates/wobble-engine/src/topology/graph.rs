@@ -133,9 +133,7 @@ impl SpringGraph {
             return None;
         }
         let row = self.springs_of(a as usize);
-        row.binary_search_by_key(&b, |l| l.other)
-            .ok()
-            .map(|k| row[k].rest)
+        row.binary_search_by_key(&b, |l| l.other).ok().map(|k| row[k].rest)
     }
 
     /// Every spring once, as `(i, j, link)` with `i < j`.

@@ -119,12 +119,7 @@ impl PointGrid {
     /// Calls `visit(cell)` for every cell at Chebyshev ring distance exactly `ring` from `centre`
     /// (ring 0 is the centre cell itself), clamped to the grid. Returns whether any cell of the ring lies
     /// inside the grid.
-    pub fn for_each_cell_in_ring(
-        &self,
-        centre: [i32; 3],
-        ring: i32,
-        mut visit: impl FnMut([i32; 3]),
-    ) -> bool {
+    pub fn for_each_cell_in_ring(&self, centre: [i32; 3], ring: i32, mut visit: impl FnMut([i32; 3])) -> bool {
         let lo: [i32; 3] = std::array::from_fn(|a| centre[a] - ring);
         let hi: [i32; 3] = std::array::from_fn(|a| centre[a] + ring);
         let mut any = false;

@@ -48,9 +48,7 @@ impl Topology {
             Topology::ClosestPoints { radius } | Topology::FixedRadius { radius } => {
                 Some(NeighbourQuery::Radius(radius))
             }
-            Topology::NearestNeighbours { k } | Topology::FixedNearest { k } => {
-                Some(NeighbourQuery::Nearest(k))
-            }
+            Topology::NearestNeighbours { k } | Topology::FixedNearest { k } => Some(NeighbourQuery::Nearest(k)),
             Topology::MeshEdges | Topology::Explicit(_) => None,
         }
     }

@@ -57,11 +57,7 @@ impl NeighbourQuery {
             .map(|(j, &q)| ((q - p).length_squared(), j as u32))
             .collect();
         let mut out: Vec<u32> = match *self {
-            NeighbourQuery::Radius(r) => all
-                .iter()
-                .filter(|(d2, _)| *d2 <= r * r)
-                .map(|&(_, j)| j)
-                .collect(),
+            NeighbourQuery::Radius(r) => all.iter().filter(|(d2, _)| *d2 <= r * r).map(|&(_, j)| j).collect(),
             NeighbourQuery::Nearest(k) => {
                 all.sort_by(order_candidates);
                 all.iter().take(k).map(|&(_, j)| j).collect()
@@ -94,9 +90,7 @@ fn nearest_cell_size(positions: &[Vec3], k: usize) -> f32 {
     // Treat degenerate axes (a flat cloth, a line) as one cell thick.
     let occupied: f32 = (0..3).map(|a| extent[a].max(largest * 1e-3)).product();
     let per_point = occupied / positions.len() as f32;
-    (per_point * (k.max(1) as f32 * 0.5))
-        .cbrt()
-        .max(largest * 1e-4)
+    (per_point * (k.max(1) as f32 * 0.5)).cbrt().max(largest * 1e-4)
 }
 
 fn within_radius(grid: &PointGrid, positions: &[Vec3], i: usize, radius: f32, out: &mut Vec<u32>) {
@@ -168,11 +162,7 @@ mod tests {
         let (mut out, mut scratch) = (Vec::new(), Vec::new());
         for i in 0..positions.len() {
             query.picks(&grid, positions, i, &mut out, &mut scratch);
-            assert_eq!(
-                out,
-                query.picks_brute_force(positions, i),
-                "point {i}, {query:?}"
-            );
+            assert_eq!(out, query.picks_brute_force(positions, i), "point {i}, {query:?}");
         }
     }
 

@@ -6,12 +6,8 @@ use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
 
 use crate::collision::{ContactPoint, collide_point_with_box};
-use crate::ecs::components::{
-    BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, Velocity,
-};
-use crate::ecs::resources::{
-    ColliderPoses, ContactCounters, SimulationClock, SimulationConfig, SoftContactSnapshot,
-};
+use crate::ecs::components::{BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, Velocity};
+use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationClock, SimulationConfig, SoftContactSnapshot};
 
 /// Points per parallel task when counting soft contacts.
 const CONTACT_CHUNK: usize = 1024;
@@ -85,22 +81,20 @@ pub fn resolve_soft_contacts(
     }
     let contacts = &snapshot.0;
     let counters = &*counters;
-    points
-        .par_iter_mut()
-        .for_each(|(member, material, mut pos, mut vel)| {
-            if !material.collides_with_bodies {
-                return;
-            }
-            let Some(i) = contacts.index_of_global(member.global) else {
-                return;
-            };
-            let response = contacts.response(i);
-            if response.contacts > 0 {
-                vel.0 += response.velocity_change;
-                pos.0 += response.position_change;
-                counters.soft.fetch_add(1, Ordering::Relaxed);
-            }
-        });
+    points.par_iter_mut().for_each(|(member, material, mut pos, mut vel)| {
+        if !material.collides_with_bodies {
+            return;
+        }
+        let Some(i) = contacts.index_of_global(member.global) else {
+            return;
+        };
+        let response = contacts.response(i);
+        if response.contacts > 0 {
+            vel.0 += response.velocity_change;
+            pos.0 += response.position_change;
+            counters.soft.fetch_add(1, Ordering::Relaxed);
+        }
+    });
 }
 
 /// Collides every point with every scene box, in parallel.
@@ -108,13 +102,7 @@ pub fn resolve_scene_contacts(
     config: Res<SimulationConfig>,
     poses: Res<ColliderPoses>,
     counters: Res<ContactCounters>,
-    mut points: Query<(
-        &PointCollider,
-        &PointMass,
-        &PointMaterial,
-        &mut Position,
-        &mut Velocity,
-    )>,
+    mut points: Query<(&PointCollider, &PointMass, &PointMaterial, &mut Position, &mut Velocity)>,
 ) {
     if poses.0.is_empty() {
         return;
@@ -130,14 +118,7 @@ pub fn resolve_scene_contacts(
             let (mut p, mut v) = (pos.0, vel.0);
             let mut touching = 0;
             for b in poses {
-                touching += collide_point_with_box(
-                    &mut p,
-                    &mut v,
-                    collider.radius,
-                    material.friction,
-                    b,
-                    dt,
-                ) as u32;
+                touching += collide_point_with_box(&mut p, &mut v, collider.radius, material.friction, b, dt) as u32;
             }
             if touching > 0 {
                 pos.0 = p;

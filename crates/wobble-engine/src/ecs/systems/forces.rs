@@ -13,14 +13,7 @@ use crate::integration::integrate_velocity;
 /// the same whichever thread computes it.
 pub fn accumulate_forces(
     config: Res<SimulationConfig>,
-    mut points: Query<(
-        &Position,
-        &Velocity,
-        &PointMass,
-        &PointMaterial,
-        &Springs,
-        &mut Force,
-    )>,
+    mut points: Query<(&Position, &Velocity, &PointMass, &PointMaterial, &Springs, &mut Force)>,
     others: Query<(&Position, &Velocity)>,
 ) {
     let config = *config;
@@ -44,10 +37,7 @@ pub fn accumulate_forces(
 }
 
 /// `v += F/m dt` for every point, in parallel.
-pub fn apply_forces(
-    config: Res<SimulationConfig>,
-    mut points: Query<(&mut Velocity, &Force, &PointMass)>,
-) {
+pub fn apply_forces(config: Res<SimulationConfig>, mut points: Query<(&mut Velocity, &Force, &PointMass)>) {
     let dt = config.dt;
     points.par_iter_mut().for_each(|(mut vel, force, mass)| {
         vel.0 = integrate_velocity(vel.0, force.0, mass.inverse_mass, dt);

@@ -22,17 +22,12 @@ pub fn gather_dynamic_bodies(
                 .iter()
                 .map(|&e| positions.get(e).map(|p| p.0).unwrap_or_default()),
         );
-        frame
-            .grid
-            .rebuild(&frame.positions, query.cell_size(&frame.positions));
+        frame.grid.rebuild(&frame.positions, query.cell_size(&frame.positions));
     }
 }
 
 /// Each point picks its neighbours, in parallel (reads the grid, writes only its own picks).
-pub fn pick_neighbours(
-    topology: Res<DynamicTopology>,
-    mut points: Query<(&BodyMember, &mut NeighbourPicks)>,
-) {
+pub fn pick_neighbours(topology: Res<DynamicTopology>, mut points: Query<(&BodyMember, &mut NeighbourPicks)>) {
     let topology = &*topology;
     points
         .par_iter_mut()
@@ -89,16 +84,12 @@ pub fn write_picked_springs(
     points.par_iter_mut().for_each(|(member, mut springs)| {
         let frame = &topology.0[member.body_index as usize];
         springs.0.clear();
-        springs.0.extend(
-            frame
-                .graph
-                .springs_of(member.index as usize)
-                .iter()
-                .map(|l| Spring {
-                    other: frame.entities[l.other as usize],
-                    rest: l.rest,
-                    stiffness: l.stiffness,
-                }),
-        );
+        springs
+            .0
+            .extend(frame.graph.springs_of(member.index as usize).iter().map(|l| Spring {
+                other: frame.entities[l.other as usize],
+                rest: l.rest,
+                stiffness: l.stiffness,
+            }));
     });
 }

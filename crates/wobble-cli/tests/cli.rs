@@ -1,0 +1,303 @@
+//! The `wobble` binary end to end: outputs, determinism across thread counts, and every kind of
+//! bad input (clear message naming file and field, exit status 2, no panic).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn wobble(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wobble"))
+        .args(args)
+        .output()
+        .expect("the wobble binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn write_scene(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn run_prints_a_summary_and_writes_trace_and_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("trace.csv");
+    let state = dir.path().join("state.json");
+    let o = wobble(&[
+        "run",
+        "pusher",
+        "--frames",
+        "20",
+        "--trace",
+        trace.to_str().unwrap(),
+        "--state-out",
+        state.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    for key in [
+        "points",
+        "springs",
+        "frames",
+        "ms/frame",
+        "median",
+        "p95",
+        "stage ms",
+        "topology",
+        "forces",
+        "collisions",
+        "integration",
+        "contacts",
+    ] {
+        assert!(out.contains(key), "summary lacks `{key}`:\n{out}");
+    }
+    let csv = std::fs::read_to_string(&trace).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines[0],
+        "frame,time,com_x,com_y,com_z,momentum_x,momentum_y,momentum_z,kinetic_energy,spring_energy,gravity_energy,min_y,max_speed,springs,contacts"
+    );
+    assert_eq!(lines.len(), 1 + 21, "header, the initial state and one row per frame");
+    assert!(lines.iter().skip(1).all(|l| l.split(',').count() == 15));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap();
+    assert_eq!(json["frame"], 20);
+    let body = &json["bodies"][0];
+    assert_eq!(body["positions"].as_array().unwrap().len(), 216);
+    assert_eq!(body["velocities"].as_array().unwrap().len(), 216);
+}
+
+#[test]
+fn one_thread_and_two_threads_give_bit_identical_state() {
+    let dir = tempfile::tempdir().unwrap();
+    for scene in ["viscosity", "two_bodies", "nearest_update", "cloth", "stairs"] {
+        let mut states = Vec::new();
+        for threads in ["1", "2"] {
+            let path = dir.path().join(format!("{scene}-{threads}.json"));
+            let o = wobble(&[
+                "run",
+                scene,
+                "--frames",
+                "90",
+                "--threads",
+                threads,
+                "--state-out",
+                path.to_str().unwrap(),
+            ]);
+            assert!(o.status.success(), "{scene}: {}", stderr(&o));
+            assert!(
+                stdout(&o).contains(&format!("threads      {threads}")),
+                "{scene}: ran on another thread count"
+            );
+            states.push(std::fs::read(&path).unwrap());
+        }
+        assert!(states[0] == states[1], "{scene}: state differs between 1 and 2 threads");
+    }
+}
+
+#[test]
+fn check_prints_what_it_would_build() {
+    let o = wobble(&["check", "viscosity"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("body \"blob\": 216 points"), "{out}");
+    assert!(out.contains("closest points"), "{out}");
+    assert!(out.contains("total: 864 points"), "{out}");
+}
+
+#[test]
+fn scene_files_on_disk_and_their_meshes_load() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    for entry in std::fs::read_dir(&root).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "ron") {
+            let o = wobble(&["check", path.to_str().unwrap()]);
+            assert!(o.status.success(), "{}: {}", path.display(), stderr(&o));
+        }
+    }
+}
+
+/// Runs `wobble check` on a scene text and returns its error output, asserting exit status 2.
+fn rejected(text: &str) -> String {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_scene(dir.path(), "bad.ron", text);
+    let o = wobble(&["check", path.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "expected exit status 2 for:\n{text}\ngot {:?}, stderr:\n{err}",
+        o.status
+    );
+    assert!(!err.contains("panicked") && !err.contains("RUST_BACKTRACE"), "{err}");
+    assert!(err.contains("bad.ron"), "the message names the file: {err}");
+    // `run` rejects it the same way.
+    let o = wobble(&["run", path.to_str().unwrap(), "--frames", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    err
+}
+
+const GROUND: &str = "colliders: [Collider(center: (0.0, -0.5, 0.0), half_extents: (5.0, 0.5, 5.0))]";
+
+fn body(fields: &str) -> String {
+    format!("Scene(bodies: [Body(shape: Lattice(counts: (3, 3, 3), spacing: 0.1), {fields})], {GROUND})")
+}
+
+fn assert_mentions(err: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(err.contains(p), "message lacks `{p}`:\n{err}");
+    }
+}
+
+#[test]
+fn unreadable_file_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    // A folder cannot be read as a file.
+    let o = wobble(&["check", dir.path().to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_mentions(&stderr(&o), &["cannot read the scene file"]);
+    let o = wobble(&["run", "no_such_scene_anywhere"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_mentions(&stderr(&o), &["no_such_scene_anywhere", "built-in scenes: stairs"]);
+}
+
+#[test]
+fn malformed_file_is_reported_with_its_position() {
+    let err = rejected("Scene(bodies: [Body(shape: Lattice(counts: (3, 3, 3), spacing: 0.1)]");
+    assert_mentions(&err, &["bad.ron:1:"]);
+}
+
+#[test]
+fn unknown_field_is_reported() {
+    assert_mentions(&rejected(&body("stifness: 10.0")), &["stifness", "stiffness"]);
+    assert_mentions(&rejected("Scene(gravty: (0.0, 0.0, 0.0), bodies: [])"), &["gravty"]);
+}
+
+#[test]
+fn nan_and_infinite_numbers_are_rejected() {
+    assert_mentions(&rejected(&body("stiffness: NaN")), &["bodies[0].stiffness", "finite"]);
+    assert_mentions(
+        &rejected(&body("position: (0.0, inf, 0.0)")),
+        &["bodies[0].position", "finite"],
+    );
+    assert_mentions(
+        &rejected(
+            "Scene(gravity: (0.0, -inf, 0.0), bodies: [Body(shape: Points([(0.0, 0.0, 0.0)]), springs: Explicit([]))])",
+        ),
+        &["gravity", "finite"],
+    );
+}
+
+#[test]
+fn zero_or_negative_mass_is_rejected() {
+    assert_mentions(&rejected(&body("mass: 0.0")), &["bodies[0].mass", "greater than zero"]);
+    assert_mentions(&rejected(&body("mass: -1.0")), &["bodies[0].mass", "greater than zero"]);
+}
+
+#[test]
+fn negative_stiffness_or_damping_is_rejected() {
+    assert_mentions(
+        &rejected(&body("stiffness: -5.0")),
+        &["bodies[0].stiffness", "zero or more"],
+    );
+    assert_mentions(
+        &rejected(&body("damping: -0.1")),
+        &["bodies[0].damping", "zero or more"],
+    );
+}
+
+#[test]
+fn non_positive_frame_time_or_substeps_is_rejected() {
+    let scene = |top: &str| format!("Scene({top}, bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))])");
+    assert_mentions(
+        &rejected(&scene("frame_time: 0.0")),
+        &["frame_time", "greater than zero"],
+    );
+    assert_mentions(
+        &rejected(&scene("frame_time: -0.01")),
+        &["frame_time", "greater than zero"],
+    );
+    assert_mentions(&rejected(&scene("substeps: 0")), &["substeps", "from 1"]);
+    assert_mentions(&rejected(&scene("substeps: -3")), &["substeps", "from 1"]);
+}
+
+#[test]
+fn k_larger_than_the_points_minus_one_is_rejected() {
+    // 27 points: K may be at most 26.
+    assert_mentions(
+        &rejected(&body("springs: NearestNeighbours(k: 27)")),
+        &["bodies[0].springs.k", "26"],
+    );
+    assert_mentions(
+        &rejected(&body("springs: FixedNearest(k: 40)")),
+        &["bodies[0].springs.k", "26"],
+    );
+    assert_mentions(
+        &rejected(&body("springs: FixedNearest(k: 0)")),
+        &["bodies[0].springs.k", "between 1 and 64"],
+    );
+}
+
+#[test]
+fn empty_body_is_rejected() {
+    let err = rejected("Scene(bodies: [Body(shape: Points([]), springs: Explicit([]))])");
+    assert_mentions(&err, &["bodies[0].shape", "empty"]);
+    assert_mentions(
+        &rejected("Scene(bodies: [Body(shape: Lattice(counts: (0, 3, 3), spacing: 0.1))])"),
+        &["empty"],
+    );
+}
+
+#[test]
+fn spring_indices_out_of_range_are_rejected() {
+    let err = rejected(&body("springs: Explicit([(0, 1), (3, 27)])"));
+    assert_mentions(&err, &["bodies[0].springs[1]", "27", "27 points"]);
+    assert_mentions(
+        &rejected(&body("pinned: [100]")),
+        &["bodies[0].pinned[0]", "out of range"],
+    );
+}
+
+#[test]
+fn missing_obj_file_is_reported() {
+    let err = rejected("Scene(bodies: [Body(shape: Mesh(path: \"meshes/not_there.obj\"))])");
+    assert_mentions(&err, &["bodies[0].shape.path", "not_there.obj", "cannot read OBJ"]);
+}
+
+#[test]
+fn a_step_beyond_the_stability_bound_warns_and_divergence_stops_with_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write_scene(
+        dir.path(),
+        "stiff.ron",
+        "Scene(gravity: (0.0, 0.0, 0.0), substeps: 1, bodies: [Body(name: \"rock\", shape: Lattice(counts: (3, 3, 3), spacing: 0.1),
+         velocity: (0.0, 0.0, 0.0), stiffness: 50000.0, rest_length: Constant(0.12))])",
+    );
+    let o = wobble(&["check", path.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert_mentions(&stderr(&o), &["warning", "\"rock\"", "stability bound", "substeps >="]);
+    let o = wobble(&["run", path.to_str().unwrap(), "--frames", "200"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_mentions(&stderr(&o), &["body \"rock\", point", "during frame", "diverged"]);
+    assert!(!stderr(&o).contains("panicked"));
+}
+
+#[test]
+fn unwritable_output_is_reported() {
+    let o = wobble(&[
+        "run",
+        "pusher",
+        "--frames",
+        "1",
+        "--trace",
+        "/nonexistent-dir/trace.csv",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_mentions(&stderr(&o), &["/nonexistent-dir/trace.csv", "cannot write"]);
+}
