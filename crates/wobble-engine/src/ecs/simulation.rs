@@ -308,10 +308,10 @@ impl Simulation {
             } else {
                 None
             };
-            if let Some((quantity, value)) = bad {
-                if worst.as_ref().is_none_or(|w| member.global < w.0) {
-                    worst = Some((member.global, member.body, member.index, quantity, format!("{value}")));
-                }
+            if let Some((quantity, value)) = bad
+                && worst.as_ref().is_none_or(|w| member.global < w.0)
+            {
+                worst = Some((member.global, member.body, member.index, quantity, format!("{value}")));
             }
         }
         match worst {

@@ -253,10 +253,7 @@ fn build_body(index: usize, desc: &BodyDesc, origin: &SceneOrigin, check: &mut C
         return None;
     }
 
-    let topology = match resolve_topology(&label, desc, &shape, spacing, check) {
-        Some(t) => t,
-        None => return None,
-    };
+    let topology = resolve_topology(&label, desc, &shape, spacing, check)?;
     let mut pinned = vec![false; n];
     for (k, &i) in desc.pinned.iter().enumerate() {
         if i as usize >= n {
@@ -271,15 +268,14 @@ fn build_body(index: usize, desc: &BodyDesc, origin: &SceneOrigin, check: &mut C
             pinned[i as usize] = true;
         }
     }
-    if let Some(region) = desc.pinned_region {
-        if check.finite_vec(&format!("{label}.pinned_region.min"), region.min)
+    if let Some(region) = desc.pinned_region
+        && check.finite_vec(&format!("{label}.pinned_region.min"), region.min)
             & check.finite_vec(&format!("{label}.pinned_region.max"), region.max)
-        {
-            for (i, p) in shape.positions.iter().enumerate() {
-                let world = *p + desc.position;
-                if world.cmpge(region.min).all() && world.cmple(region.max).all() {
-                    pinned[i] = true;
-                }
+    {
+        for (i, p) in shape.positions.iter().enumerate() {
+            let world = *p + desc.position;
+            if world.cmpge(region.min).all() && world.cmple(region.max).all() {
+                pinned[i] = true;
             }
         }
     }
@@ -444,13 +440,14 @@ fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Opt
         MotionDesc::Linear { velocity, start, stop } => {
             check.finite_vec(&format!("{label}.motion.velocity"), *velocity);
             check.finite(&format!("{label}.motion.start"), *start);
-            if let Some(stop) = stop {
-                if check.finite(&format!("{label}.motion.stop"), *stop) && stop < start {
-                    check.fail(
-                        format!("{label}.motion.stop"),
-                        format!("must not be before start ({start} s), got {stop} s"),
-                    );
-                }
+            if let Some(stop) = stop
+                && check.finite(&format!("{label}.motion.stop"), *stop)
+                && stop < start
+            {
+                check.fail(
+                    format!("{label}.motion.stop"),
+                    format!("must not be before start ({start} s), got {stop} s"),
+                );
             }
             ColliderMotion::Linear {
                 velocity: *velocity,

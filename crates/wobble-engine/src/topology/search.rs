@@ -84,7 +84,7 @@ fn nearest_cell_size(positions: &[Vec3], k: usize) -> f32 {
     );
     let extent = hi - lo;
     let largest = extent.max_element();
-    if !(largest > 0.0) {
+    if largest.is_nan() || largest <= 0.0 {
         return 1.0;
     }
     // Treat degenerate axes (a flat cloth, a line) as one cell thick.
