@@ -43,9 +43,21 @@ fn neighbour_search(c: &mut Criterion) {
 
 fn spring_rebuild(c: &mut Criterion) {
     let points = lattice(20, 0.05);
-    let rule = SpringRule { stiffness: 100.0, rest_length: RestLength::Initial, weaken_by_degree: false };
+    let rule = SpringRule {
+        stiffness: 100.0,
+        rest_length: RestLength::Initial,
+        weaken_by_degree: false,
+    };
     c.bench_function("build_springs_fixed_radius_8000_points", |b| {
-        b.iter(|| black_box(build_springs(&points, &[], &Topology::FixedRadius { radius: 0.087 }, rule, None)))
+        b.iter(|| {
+            black_box(build_springs(
+                &points,
+                &[],
+                &Topology::FixedRadius { radius: 0.087 },
+                rule,
+                None,
+            ))
+        })
     });
 }
 
