@@ -66,6 +66,7 @@ fn every_topology_conserves_momentum() {
     let cloth = "Cloth(counts: (10, 10), spacing: 0.05)";
     let cases = [
         ("MeshEdges", "Initial", cloth.to_string()),
+        ("MeshBending", "Constant(0.04)", cloth.to_string()),
         ("ClosestPoints(radius: 0.075)", "Initial", points_shape.clone()),
         ("ClosestPoints(radius: 0.075)", "Constant(0.05)", points_shape.clone()),
         ("NearestNeighbours(k: 12)", "Constant(0.05)", points_shape.clone()),

@@ -30,6 +30,8 @@ pub struct ContactPoint {
 /// The snapshot of one step's soft-soft contacts: points, grid and per-point contact counts.
 #[derive(Clone, Debug, Default)]
 pub struct SoftContacts {
+    incoming: Vec<(u32, ContactPoint)>,
+    body_bounds: Vec<Option<(Vec3, Vec3)>>,
     ids: Vec<u32>,
     points: Vec<ContactPoint>,
     positions: Vec<Vec3>,
@@ -50,15 +52,36 @@ pub struct SoftContactResponse {
 }
 
 impl SoftContacts {
-    /// Takes a new snapshot from `(id, point)` pairs in ascending id order. The `i`-th pair is
-    /// the point every later call calls `i`; [`Self::index_of_global`] maps an id back to it.
+    /// Takes a new snapshot from `(id, point)` pairs in ascending id order.
+    ///
+    /// Only points whose box reaches the bounding box of another body can touch anything, so only
+    /// those enter the grid (a body-level broad phase: bodies apart from each other cost nothing).
+    /// [`Self::index_of_global`] maps an id to its index in the snapshot, if it is there.
     pub fn rebuild(&mut self, points: impl IntoIterator<Item = (u32, ContactPoint)>) {
+        self.incoming.clear();
+        self.incoming.extend(points);
+        self.body_bounds.clear();
+        for (_, p) in &self.incoming {
+            let body = p.body as usize;
+            if self.body_bounds.len() <= body {
+                self.body_bounds.resize(body + 1, None);
+            }
+            let (lo, hi) = (p.position - Vec3::splat(p.radius), p.position + Vec3::splat(p.radius));
+            let b = self.body_bounds[body].get_or_insert((lo, hi));
+            *b = (b.0.min(lo), b.1.max(hi));
+        }
         self.ids.clear();
         self.points.clear();
-        for (id, p) in points {
+        for &(id, p) in &self.incoming {
             debug_assert!(self.ids.last().is_none_or(|&last| last < id), "ids must ascend");
-            self.ids.push(id);
-            self.points.push(p);
+            let (lo, hi) = (p.position - Vec3::splat(p.radius), p.position + Vec3::splat(p.radius));
+            let near_another_body = self.body_bounds.iter().enumerate().any(|(body, bounds)| {
+                body != p.body as usize && bounds.is_some_and(|(blo, bhi)| lo.cmple(bhi).all() && hi.cmpge(blo).all())
+            });
+            if near_another_body {
+                self.ids.push(id);
+                self.points.push(p);
+            }
         }
         self.positions.clear();
         self.positions.extend(self.points.iter().map(|p| p.position));
@@ -139,13 +162,13 @@ impl SoftContacts {
         out
     }
 
-    /// Every touching pair `(i, j)` with `i < j`, found through the grid.
+    /// Every touching pair of point ids `(a, b)` with `a < b`, found through the broad phase.
     pub fn pairs(&self) -> Vec<(u32, u32)> {
         let mut pairs = Vec::new();
         for i in 0..self.points.len() {
             self.for_each_contact(i, |j, _| {
                 if i < j {
-                    pairs.push((i as u32, j as u32));
+                    pairs.push((self.ids[i], self.ids[j]));
                 }
             });
         }
@@ -153,17 +176,18 @@ impl SoftContacts {
         pairs
     }
 
-    /// The same pairs found by testing all pairs: the reference the tests hold the grid to.
-    pub fn pairs_brute_force(&self) -> Vec<(u32, u32)> {
+    /// The same pairs found by testing every pair of `points`: the reference the tests hold the
+    /// broad phase to.
+    pub fn pairs_brute_force(points: &[(u32, ContactPoint)]) -> Vec<(u32, u32)> {
         let mut pairs = Vec::new();
-        for i in 0..self.points.len() {
-            for j in i + 1..self.points.len() {
-                let (p, q) = (&self.points[i], &self.points[j]);
+        for (i, (id_p, p)) in points.iter().enumerate() {
+            for (id_q, q) in &points[i + 1..] {
                 if p.body != q.body && point_contact(p.position, p.radius, q.position, q.radius, true).is_some() {
-                    pairs.push((i as u32, j as u32));
+                    pairs.push((*id_p.min(id_q), *id_p.max(id_q)));
                 }
             }
         }
+        pairs.sort_unstable();
         pairs
     }
 }
@@ -178,17 +202,20 @@ mod tests {
         #[test]
         fn broad_phase_finds_exactly_the_all_pairs_contacts(
             raw in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, 0.01f32..0.15, 0u32..4), 0..250),
+            shift in 0.0f32..3.0,
         ) {
-            let mut contacts = SoftContacts::default();
-            contacts.rebuild(raw.iter().enumerate().map(|(i, &(x, y, z, radius, body))| (i as u32, ContactPoint {
-                position: Vec3::new(x, y, z),
+            let points: Vec<(u32, ContactPoint)> = raw.iter().enumerate().map(|(i, &(x, y, z, radius, body))| (i as u32, ContactPoint {
+                // Body 3 is moved aside, sometimes out of reach of the others.
+                position: Vec3::new(x + if body == 3 { shift } else { 0.0 }, y, z),
                 velocity: Vec3::ZERO,
                 radius,
                 inverse_mass: 1.0,
                 friction: 0.5,
                 body,
-            })));
-            prop_assert_eq!(contacts.pairs(), contacts.pairs_brute_force());
+            })).collect();
+            let mut contacts = SoftContacts::default();
+            contacts.rebuild(points.iter().copied());
+            prop_assert_eq!(contacts.pairs(), SoftContacts::pairs_brute_force(&points));
         }
     }
 
@@ -215,7 +242,10 @@ mod tests {
         contacts.contact_counts_mut().copy_from_slice(&counts);
         let mut total = Vec3::ZERO;
         let mut touched = 0;
-        for (i, p) in pts.iter().enumerate() {
+        for (id, p) in pts.iter().enumerate() {
+            let Some(i) = contacts.index_of_global(id as u32) else {
+                continue;
+            };
             let r = contacts.response(i);
             total += r.velocity_change / p.inverse_mass;
             touched += r.contacts;

@@ -178,6 +178,7 @@ impl Simulation {
         }
 
         let mut topology_schedule = Schedule::new(TopologyStage);
+        topology_schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
         topology_schedule.add_systems(
             (
                 topology::gather_dynamic_bodies,
@@ -195,6 +196,7 @@ impl Simulation {
             (forces::accumulate_forces, forces::apply_forces).chain(),
         ));
         let mut collision_schedule = Schedule::new(CollisionStage);
+        collision_schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
         collision_schedule.add_systems(
             (
                 collision::snapshot_soft_contacts,
@@ -204,6 +206,7 @@ impl Simulation {
                 .chain(),
         );
         let mut integration_schedule = Schedule::new(IntegrationStage);
+        integration_schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
         integration_schedule.add_systems(integration::integrate_positions);
 
         let spring_counts = model.bodies.iter().map(|b| b.springs.spring_count()).collect();

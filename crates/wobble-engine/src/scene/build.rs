@@ -338,7 +338,7 @@ fn resolve_topology(
             // The 26-neighbour lattice: face, edge and corner diagonals.
             Some(h) => SpringsDesc::FixedRadius { radius: 1.75 * h },
             None => {
-                check.fail(field, "required for a body made from explicit points: choose MeshEdges, ClosestPoints, NearestNeighbours, FixedRadius, FixedNearest or Explicit");
+                check.fail(field, "required for a body made from explicit points: choose MeshEdges, MeshBending, ClosestPoints, NearestNeighbours, FixedRadius, FixedNearest or Explicit");
                 return None;
             }
         },
@@ -355,12 +355,19 @@ fn resolve_topology(
         }
     };
     let topology = match springs {
-        SpringsDesc::MeshEdges => {
+        SpringsDesc::MeshEdges | SpringsDesc::MeshBending => {
             if shape.triangles.is_empty() {
-                check.fail(field, "MeshEdges needs a shape with triangles (Mesh or Cloth)");
+                check.fail(
+                    field,
+                    "MeshEdges and MeshBending need a shape with triangles (Mesh or Cloth)",
+                );
                 return None;
             }
-            Topology::MeshEdges
+            if springs == SpringsDesc::MeshEdges {
+                Topology::MeshEdges
+            } else {
+                Topology::MeshBending
+            }
         }
         SpringsDesc::ClosestPoints { radius } => check
             .positive(&format!("{field}.radius"), radius)

@@ -139,6 +139,8 @@ pub enum ShapeDesc {
 pub enum SpringsDesc {
     /// One spring per triangle edge (mesh and cloth shapes).
     MeshEdges,
+    /// Triangle edges plus a bending spring across every shared edge (mesh and cloth shapes).
+    MeshBending,
     /// Every pair within `radius`, rebuilt every frame, weakened by spring count.
     ClosestPoints { radius: f32 },
     /// Each point's `k` nearest, rebuilt every frame.

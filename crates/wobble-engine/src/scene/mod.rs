@@ -55,7 +55,7 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
     ),
     builtin!(
         "mesh",
-        "a body built from a small OBJ mesh, one spring per triangle edge"
+        "a body built from a small OBJ mesh: springs along its triangle edges, plus bending springs"
     ),
 ];
 

@@ -19,6 +19,9 @@ use glam::Vec3;
 pub enum Topology {
     /// One spring per triangle edge of the body's mesh (built once).
     MeshEdges,
+    /// The mesh's edges plus a bending spring across every edge shared by two triangles (between
+    /// the two vertices opposite it), which gives a surface resistance to folding (built once).
+    MeshBending,
     /// A spring between every pair within `radius`, rebuilt every frame, each weakened by
     /// `2 / (n_i + n_j)`.
     ClosestPoints { radius: f32 },
@@ -49,7 +52,7 @@ impl Topology {
                 Some(NeighbourQuery::Radius(radius))
             }
             Topology::NearestNeighbours { k } | Topology::FixedNearest { k } => Some(NeighbourQuery::Nearest(k)),
-            Topology::MeshEdges | Topology::Explicit(_) => None,
+            Topology::MeshEdges | Topology::MeshBending | Topology::Explicit(_) => None,
         }
     }
 
@@ -62,6 +65,7 @@ impl Topology {
     pub fn label(&self) -> String {
         match self {
             Topology::MeshEdges => "mesh edges".into(),
+            Topology::MeshBending => "mesh edges and bending springs".into(),
             Topology::ClosestPoints { radius } => {
                 format!("closest points (r = {radius} m, every frame)")
             }
@@ -96,22 +100,71 @@ pub fn build_springs(
     previous: Option<&SpringGraph>,
 ) -> SpringGraph {
     let mut pairs: Vec<(u32, u32)> = match topology {
-        Topology::MeshEdges => triangles
-            .iter()
-            .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
-            .collect(),
+        Topology::MeshEdges => mesh_edges(triangles).collect(),
+        Topology::MeshBending => mesh_edges(triangles).chain(bending_pairs(triangles)).collect(),
         Topology::Explicit(pairs) => pairs.clone(),
-        _ => {
-            let query = topology.query().expect("search topologies have a query");
-            let grid = query.build_grid(positions);
-            let (mut out, mut scratch) = (Vec::new(), Vec::new());
-            let mut pairs = Vec::new();
-            for i in 0..positions.len() {
-                query.picks(&grid, positions, i, &mut out, &mut scratch);
-                pairs.extend(out.iter().map(|&j| (i as u32, j)));
-            }
-            pairs
+        Topology::ClosestPoints { radius } | Topology::FixedRadius { radius } => {
+            picked_pairs(positions, NeighbourQuery::Radius(*radius))
+        }
+        Topology::NearestNeighbours { k } | Topology::FixedNearest { k } => {
+            picked_pairs(positions, NeighbourQuery::Nearest(*k))
         }
     };
     SpringGraph::from_pairs(positions, &mut pairs, rule, previous)
+}
+
+/// Every (point, picked neighbour) pair of a neighbour query over the whole point set.
+fn picked_pairs(positions: &[Vec3], query: NeighbourQuery) -> Vec<(u32, u32)> {
+    let grid = query.build_grid(positions);
+    let (mut out, mut scratch) = (Vec::new(), Vec::new());
+    let mut pairs = Vec::new();
+    for i in 0..positions.len() {
+        query.picks(&grid, positions, i, &mut out, &mut scratch);
+        pairs.extend(out.iter().map(|&j| (i as u32, j)));
+    }
+    pairs
+}
+
+/// The three edges of every triangle (shared edges appear twice; the graph removes duplicates).
+fn mesh_edges(triangles: &[[u32; 3]]) -> impl Iterator<Item = (u32, u32)> + '_ {
+    triangles
+        .iter()
+        .flat_map(|t| [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])])
+}
+
+/// For every edge shared by exactly two triangles, the pair of vertices opposite it.
+fn bending_pairs(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
+    // (edge, opposite vertex), sorted so that the triangles sharing an edge sit side by side.
+    let mut flaps: Vec<((u32, u32), u32)> = triangles
+        .iter()
+        .flat_map(|t| [((t[0], t[1]), t[2]), ((t[1], t[2]), t[0]), ((t[2], t[0]), t[1])])
+        .map(|((a, b), o)| ((a.min(b), a.max(b)), o))
+        .collect();
+    flaps.sort_unstable();
+    flaps
+        .chunk_by(|x, y| x.0 == y.0)
+        .filter(|group| group.len() == 2)
+        .map(|group| (group[0].1, group[1].1))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_triangles_get_one_bending_spring_across_their_shared_edge() {
+        let positions = vec![Vec3::ZERO, Vec3::X, Vec3::Y, Vec3::new(1.0, 1.0, 0.0)];
+        let triangles = [[0, 1, 2], [1, 3, 2]];
+        let rule = SpringRule {
+            stiffness: 1.0,
+            rest_length: RestLength::Initial,
+            weaken_by_degree: false,
+        };
+        let edges = build_springs(&positions, &triangles, &Topology::MeshEdges, rule, None);
+        assert_eq!(edges.spring_count(), 5);
+        let bending = build_springs(&positions, &triangles, &Topology::MeshBending, rule, None);
+        assert_eq!(bending.spring_count(), 6);
+        assert_eq!(bending.rest_between(0, 3), Some(2f32.sqrt()));
+    }
 }

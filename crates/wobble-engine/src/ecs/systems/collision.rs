@@ -81,20 +81,23 @@ pub fn resolve_soft_contacts(
     }
     let contacts = &snapshot.0;
     let counters = &*counters;
-    points.par_iter_mut().for_each(|(member, material, mut pos, mut vel)| {
-        if !material.collides_with_bodies {
-            return;
-        }
-        let Some(i) = contacts.index_of_global(member.global) else {
-            return;
-        };
-        let response = contacts.response(i);
-        if response.contacts > 0 {
-            vel.0 += response.velocity_change;
-            pos.0 += response.position_change;
-            counters.soft.fetch_add(1, Ordering::Relaxed);
-        }
-    });
+    points
+        .par_iter_mut()
+        .batching_strategy(super::point_batches())
+        .for_each(|(member, material, mut pos, mut vel)| {
+            if !material.collides_with_bodies {
+                return;
+            }
+            let Some(i) = contacts.index_of_global(member.global) else {
+                return;
+            };
+            let response = contacts.response(i);
+            if response.contacts > 0 {
+                vel.0 += response.velocity_change;
+                pos.0 += response.position_change;
+                counters.soft.fetch_add(1, Ordering::Relaxed);
+            }
+        });
 }
 
 /// Collides every point with every scene box, in parallel.
@@ -111,6 +114,7 @@ pub fn resolve_scene_contacts(
     let (poses, counters) = (&poses.0, &*counters);
     points
         .par_iter_mut()
+        .batching_strategy(super::point_batches())
         .for_each(|(collider, mass, material, mut pos, mut vel)| {
             if mass.inverse_mass == 0.0 {
                 return;

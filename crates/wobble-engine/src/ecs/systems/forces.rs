@@ -19,6 +19,7 @@ pub fn accumulate_forces(
     let config = *config;
     points
         .par_iter_mut()
+        .batching_strategy(super::point_batches())
         .for_each(|(pos, vel, mass, material, springs, mut force)| {
             let mut total = external_force(mass.mass, vel.0, config.gravity, config.drag);
             for s in &springs.0 {
@@ -39,7 +40,10 @@ pub fn accumulate_forces(
 /// `v += F/m dt` for every point, in parallel.
 pub fn apply_forces(config: Res<SimulationConfig>, mut points: Query<(&mut Velocity, &Force, &PointMass)>) {
     let dt = config.dt;
-    points.par_iter_mut().for_each(|(mut vel, force, mass)| {
-        vel.0 = integrate_velocity(vel.0, force.0, mass.inverse_mass, dt);
-    });
+    points
+        .par_iter_mut()
+        .batching_strategy(super::point_batches())
+        .for_each(|(mut vel, force, mass)| {
+            vel.0 = integrate_velocity(vel.0, force.0, mass.inverse_mass, dt);
+        });
 }

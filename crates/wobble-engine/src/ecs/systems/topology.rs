@@ -31,6 +31,7 @@ pub fn pick_neighbours(topology: Res<DynamicTopology>, mut points: Query<(&BodyM
     let topology = &*topology;
     points
         .par_iter_mut()
+        .batching_strategy(super::point_batches())
         .for_each_init(Vec::new, |scratch, (member, mut picks)| {
             let frame = &topology.0[member.body_index as usize];
             if let Some(query) = frame.query {
@@ -81,15 +82,18 @@ pub fn write_picked_springs(
     mut points: Query<(&BodyMember, &mut Springs), With<NeighbourPicks>>,
 ) {
     let topology = &*topology;
-    points.par_iter_mut().for_each(|(member, mut springs)| {
-        let frame = &topology.0[member.body_index as usize];
-        springs.0.clear();
-        springs
-            .0
-            .extend(frame.graph.springs_of(member.index as usize).iter().map(|l| Spring {
-                other: frame.entities[l.other as usize],
-                rest: l.rest,
-                stiffness: l.stiffness,
-            }));
-    });
+    points
+        .par_iter_mut()
+        .batching_strategy(super::point_batches())
+        .for_each(|(member, mut springs)| {
+            let frame = &topology.0[member.body_index as usize];
+            springs.0.clear();
+            springs
+                .0
+                .extend(frame.graph.springs_of(member.index as usize).iter().map(|l| Spring {
+                    other: frame.entities[l.other as usize],
+                    rest: l.rest,
+                    stiffness: l.stiffness,
+                }));
+        });
 }
