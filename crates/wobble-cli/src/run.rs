@@ -14,23 +14,43 @@ use crate::report::{self, TraceWriter};
 /// After this long a run shows a progress bar.
 const PROGRESS_DELAY: Duration = Duration::from_millis(700);
 
+/// Frames `wobble run` simulates unless told otherwise.
+pub const DEFAULT_FRAMES: u64 = 300;
+/// Most frames one run may simulate (the summary keeps 20 bytes per frame).
+pub const MAX_FRAMES: u64 = 10_000_000;
+/// Most worker threads one may ask for.
+pub const MAX_THREADS: u64 = 256;
+
 /// Arguments of `wobble run`.
-#[derive(Args, Debug, Default)]
+#[derive(Args, Debug)]
 pub struct RunArgs {
     /// A scene file (.ron) or a built-in scene name (see `wobble scenes`); default: the default scene.
     pub scene: Option<String>,
     /// Frames to simulate.
-    #[arg(long, default_value_t = 300)]
+    #[arg(long, default_value_t = DEFAULT_FRAMES, value_parser = clap::value_parser!(u64).range(1..=MAX_FRAMES))]
     pub frames: u64,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    pub threads: Option<usize>,
+    /// Worker threads in the pool (default: one per core); the calling thread helps too.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
+    pub threads: Option<u64>,
     /// Write one CSV row per frame (frame 0 is the initial state).
     #[arg(long, value_name = "FILE.csv")]
     pub trace: Option<PathBuf>,
     /// Write every point's final position and velocity, per body, as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub state_out: Option<PathBuf>,
+}
+
+impl Default for RunArgs {
+    /// What a bare `wobble` runs: the default scene, for the default number of frames.
+    fn default() -> Self {
+        Self {
+            scene: None,
+            frames: DEFAULT_FRAMES,
+            threads: None,
+            trace: None,
+            state_out: None,
+        }
+    }
 }
 
 /// Runs the scene and prints the summary.
@@ -41,7 +61,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         eprintln!("warning: {w}");
     }
     let frames = args.frames;
-    let threads = init_thread_pool(args.threads.map(|t| t.max(1)));
+    let threads = init_thread_pool(args.threads.map(|t| t as usize));
     let mut trace = args.trace.as_deref().map(TraceWriter::create).transpose()?;
     let model = &loaded.model;
     let mut sim = Simulation::new(model);
@@ -56,13 +76,13 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     );
     let started = Instant::now();
     let mut shown = false;
-    let mut frame_times = Vec::with_capacity(frames as usize);
-    let mut stage_times = Vec::with_capacity(frames as usize);
-    let mut contacts = Vec::with_capacity(frames as usize);
+    let mut frame_times = Vec::new();
+    let mut stage_times = Vec::new();
+    let mut contacts = Vec::new();
     for _ in 0..frames {
         let t0 = Instant::now();
         let result = sim.step_frame();
-        frame_times.push(t0.elapsed());
+        frame_times.push(report::millis(t0.elapsed()));
         let report = match result {
             Ok(r) => r,
             Err(e) => {
@@ -70,7 +90,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
                 return Err(e.into());
             }
         };
-        stage_times.push(report.timings);
+        stage_times.push(report::stage_millis(&report.timings));
         contacts.push(report.contacts);
         if let Some(t) = trace.as_mut() {
             t.row(
@@ -111,7 +131,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         model.step_time(),
         sim.time()
     );
-    println!("threads      {threads}");
+    println!("threads      {threads} in the pool");
     println!(
         "ms/frame     median {median:.3}, p95 {p95:.3} (wall clock {:.2} s)",
         started.elapsed().as_secs_f64()

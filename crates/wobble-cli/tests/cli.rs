@@ -301,3 +301,87 @@ fn unwritable_output_is_reported() {
     assert_eq!(o.status.code(), Some(2));
     assert_mentions(&stderr(&o), &["/nonexistent-dir/trace.csv", "cannot write"]);
 }
+
+#[test]
+fn bare_wobble_runs_the_default_scene_for_300_frames() {
+    let o = wobble(&[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("scene        stairs"), "{out}");
+    assert!(out.contains("frames       300 x 10 substeps"), "{out}");
+}
+
+#[test]
+fn out_of_range_flags_are_rejected_without_a_panic() {
+    for args in [
+        ["run", "pusher", "--threads", "100000000"],
+        ["run", "pusher", "--threads", "0"],
+        ["run", "pusher", "--frames", "18446744073709551615"],
+        ["run", "pusher", "--frames", "0"],
+    ] {
+        let o = wobble(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains("invalid value"), "{args:?}: {}", stderr(&o));
+        assert!(!stderr(&o).contains("panicked"));
+    }
+}
+
+#[test]
+fn scenes_too_large_to_build_are_refused_before_building() {
+    // A radius reaching every one of 216,000 points: refused before any query runs.
+    let err = rejected(
+        "Scene(bodies: [Body(shape: Lattice(counts: (60, 60, 60), spacing: 0.05), springs: FixedRadius(radius: 100.0))])",
+    );
+    assert_mentions(
+        &err,
+        &[
+            "bodies[0].springs",
+            "radius 100 m reaches about 215999 points",
+            "at most 1024",
+        ],
+    );
+    // 2.2 million points with K = 64 make at least 70 million springs.
+    let err = rejected(
+        "Scene(bodies: [Body(shape: Lattice(counts: (130, 130, 130), spacing: 0.05), springs: FixedNearest(k: 64))])",
+    );
+    assert_mentions(&err, &["bodies[0].springs", "K = 64 make at least", "50000000"]);
+    let err = rejected("Scene(bodies: [Body(shape: Lattice(counts: (3000, 3000, 3000), spacing: 0.05))])");
+    assert_mentions(&err, &["bodies[0].shape.counts", "10000000"]);
+    let two = "Body(shape: Lattice(counts: (200, 200, 200), spacing: 0.05), springs: Explicit([]))";
+    assert_mentions(
+        &rejected(&format!("Scene(bodies: [{two}, {two}])")),
+        &["bodies[1].shape", "10000000 points a scene"],
+    );
+}
+
+#[test]
+fn values_that_overflow_once_combined_are_rejected() {
+    assert_mentions(
+        &rejected("Scene(bodies: [Body(shape: Lattice(counts: (10, 1, 1), spacing: 1e38))])"),
+        &["bodies[0].shape", "not a finite number once placed"],
+    );
+    assert_mentions(
+        &rejected("Scene(frame_time: 1e-40, bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))])"),
+        &["frame_time", "shortest step"],
+    );
+    assert_mentions(
+        &rejected(
+            "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))], colliders: [Collider(center: (0.0, 0.0, 0.0), half_extents: (1.0, 1.0, 1.0), motion: Oscillate(amplitude: (1.0, 0.0, 0.0), period: 1e-30))])",
+        ),
+        &["colliders[0].motion.period", "at least 1e-6"],
+    );
+}
+
+#[test]
+fn bad_obj_files_are_reported_with_their_line() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("bad.obj"), "v 0 0 0\nv nan 1 0\nv 1 1 0\nf 1 2 3\n").unwrap();
+    let path = write_scene(
+        dir.path(),
+        "bad.ron",
+        "Scene(bodies: [Body(shape: Mesh(path: \"bad.obj\"))])",
+    );
+    let o = wobble(&["check", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_mentions(&stderr(&o), &["bodies[0].shape.path", "bad.obj", "line 2"]);
+}

@@ -28,6 +28,33 @@ fn least_penetration(delta: Vec3, reach: Vec3) -> Option<(usize, f32)> {
     Some((axis, overlap[axis]))
 }
 
+/// Where a point at `delta` from a box's centre, moving by `motion` this step, first enters the
+/// box of half extents `reach` (a slab test on the segment, so thin boxes cannot be tunnelled
+/// through): the axis of the face it enters and its gap to that face now. `None` if it does not
+/// enter during the step.
+#[inline]
+fn entry_face(delta: Vec3, motion: Vec3, reach: Vec3) -> Option<(usize, f32)> {
+    let (mut enter, mut exit, mut axis) = (f32::NEG_INFINITY, f32::INFINITY, 0);
+    for a in 0..3 {
+        let (d, m, r) = (delta[a], motion[a], reach[a]);
+        if m == 0.0 {
+            if d.abs() >= r {
+                return None;
+            }
+            continue;
+        }
+        let (t1, t2) = ((-r - d) / m, (r - d) / m);
+        let (near, far) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
+        if near > enter {
+            enter = near;
+            axis = a;
+        }
+        exit = exit.min(far);
+    }
+    // Fractions of the step: it enters before the step ends and leaves after it begins.
+    (enter < exit && exit > 0.0 && enter <= 1.0).then(|| (axis, delta[axis].abs() - reach[axis]))
+}
+
 /// Removes the normal part `dvn` of a velocity change from `rel` (relative velocity), then
 /// applies Coulomb friction: the tangential relative speed drops by at most `friction · dvn`.
 #[inline]
@@ -49,8 +76,9 @@ fn cancel_normal_with_friction(rel: Vec3, normal: Vec3, dvn: f32, friction: f32)
 /// The response works in the box's frame, on the relative velocity, so a moving box carries the
 /// point with it:
 /// 1. if the point is already inside, it is pushed out along the axis of least penetration;
-/// 2. the normal relative velocity is then limited so that the step ends exactly on the surface
-///    at the nearest (a speculative contact), which is why a point never ends a step inside;
+/// 2. if its path this step enters the box, the normal relative velocity for the face it enters
+///    through is limited so that the step ends exactly on that face (a speculative contact), which
+///    is why a point never ends a step inside;
 /// 3. friction removes tangential relative velocity in proportion to the normal velocity removed.
 #[inline]
 pub fn collide_point_with_box(
@@ -64,24 +92,14 @@ pub fn collide_point_with_box(
     let reach = collider.half_extents + Vec3::splat(radius);
     let relative = *velocity - collider.velocity;
     let delta = *position - collider.center;
-    let predicted = delta + relative * dt;
 
     let (axis, separation) = if let Some((axis, depth)) = least_penetration(delta, reach) {
         // Inside already (a moving box ran into it): push out, no velocity gained from it.
         let sign = if delta[axis] >= 0.0 { 1.0 } else { -1.0 };
         position[axis] += sign * depth;
         (axis, 0.0)
-    } else if least_penetration(predicted, reach).is_some() {
-        // Will enter during this step: the face it enters through is the one it is farthest
-        // outside of now.
-        let gap = delta.abs() - reach;
-        let mut axis = 0;
-        for a in 1..3 {
-            if gap[a] > gap[axis] {
-                axis = a;
-            }
-        }
-        (axis, gap[axis])
+    } else if let Some(entry) = entry_face(delta, relative * dt, reach) {
+        entry
     } else {
         return false;
     };
@@ -216,6 +234,55 @@ mod tests {
         collide_point_with_box(&mut p, &mut v, 0.1, 0.5, &ground(), 0.01);
         assert_eq!(v.y, 0.0);
         assert!(v.x < 1.0 && v.x > 0.0);
+    }
+
+    #[test]
+    fn point_coming_in_over_an_edge_lands_on_the_face_it_reaches_last() {
+        // Moving left and down towards the top-right edge of a box: it crosses the x face's plane
+        // first, while still above the box, and only then comes down onto the top.
+        let block = BoxCollider {
+            center: Vec3::ZERO,
+            half_extents: Vec3::new(1.0, 0.5, 1.0),
+            velocity: Vec3::ZERO,
+            friction: 0.0,
+        };
+        let (mut p, mut v) = (Vec3::new(1.025, 0.521, 0.0), Vec3::new(-6.0, -1.0, 0.0));
+        let dt = 1.0 / 600.0;
+        assert!(collide_point_with_box(&mut p, &mut v, 0.02, 0.0, &block, dt));
+        assert_eq!(v.x, -6.0, "the sideways motion is untouched");
+        assert!(
+            ((p + v * dt).y - 0.52).abs() < 1e-6,
+            "it ends on top: {}",
+            (p + v * dt).y
+        );
+    }
+
+    #[test]
+    fn fast_point_cannot_tunnel_through_a_thin_box() {
+        let sheet = BoxCollider {
+            center: Vec3::ZERO,
+            half_extents: Vec3::new(1.0, 0.001, 1.0),
+            velocity: Vec3::ZERO,
+            friction: 0.0,
+        };
+        let (mut p, mut v) = (Vec3::new(0.0, 0.05, 0.0), Vec3::new(0.0, -100.0, 0.0));
+        let dt = 0.01;
+        assert!(collide_point_with_box(&mut p, &mut v, 0.01, 0.0, &sheet, dt));
+        assert!(((p + v * dt).y - 0.011).abs() < 1e-6);
+    }
+
+    #[test]
+    fn point_passing_beside_a_box_is_left_alone() {
+        let block = BoxCollider {
+            center: Vec3::ZERO,
+            half_extents: Vec3::splat(0.5),
+            velocity: Vec3::ZERO,
+            friction: 0.5,
+        };
+        // Its path's end lies beside the box and never crosses it.
+        let (mut p, mut v) = (Vec3::new(0.7, 0.0, 0.0), Vec3::new(0.0, 10.0, 0.0));
+        assert!(!collide_point_with_box(&mut p, &mut v, 0.1, 0.5, &block, 0.01));
+        assert_eq!(v, Vec3::new(0.0, 10.0, 0.0));
     }
 
     #[test]

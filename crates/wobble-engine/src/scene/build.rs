@@ -8,10 +8,22 @@ use super::format::{BodyDesc, ColliderDesc, MotionDesc, RestLengthDesc, SceneFil
 use super::shapes::{self, ShapePoints};
 use crate::collision::{ColliderMotion, SceneCollider};
 use crate::model::{BodyModel, BodySettings, SceneModel};
-use crate::topology::{NeighbourQuery, RestLength, Topology, build_springs};
+use crate::topology::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery, RestLength, Topology, build_springs};
 
 /// Most neighbours a K-nearest topology may ask for.
 pub const MAX_K: i64 = 64;
+/// Most mass points a scene may have, over all its bodies.
+pub const MAX_SCENE_POINTS: usize = 10_000_000;
+/// Most springs a scene may have at creation, over all its bodies.
+pub const MAX_SCENE_SPRINGS: usize = 50_000_000;
+/// Shortest integration step, seconds.
+pub const MIN_STEP: f32 = 1e-9;
+
+/// What is left of the scene's point and spring budgets while bodies are built.
+struct Budget {
+    points: usize,
+    springs: usize,
+}
 
 /// A warning about a scene that can run but probably not as intended.
 #[derive(Clone, Debug, PartialEq)]
@@ -94,13 +106,26 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
             format!("must be a whole number from 1 to 100000, got {}", file.substeps),
         );
     }
+    if file.frame_time.is_finite() && (1..=100_000).contains(&file.substeps) {
+        let dt = file.frame_time / file.substeps as f32;
+        if file.frame_time > 0.0 && dt < MIN_STEP {
+            check.fail(
+                "frame_time",
+                format!("frame_time / substeps is {dt:e} s, below the shortest step of {MIN_STEP:e} s"),
+            );
+        }
+    }
     if file.bodies.is_empty() {
         check.fail("bodies", "the scene has no bodies; add at least one");
     }
 
+    let mut budget = Budget {
+        points: MAX_SCENE_POINTS,
+        springs: MAX_SCENE_SPRINGS,
+    };
     let mut bodies = Vec::new();
     for (index, desc) in file.bodies.iter().enumerate() {
-        if let Some(body) = build_body(index, desc, origin, &mut check) {
+        if let Some(body) = build_body(index, desc, origin, &mut check, &mut budget) {
             bodies.push(body);
         }
     }
@@ -152,10 +177,10 @@ fn build_shape(
                 return None;
             }
             let total = counts.0 as u64 * counts.1 as u64 * counts.2 as u64;
-            if total > 20_000_000 {
+            if total > MAX_SCENE_POINTS as u64 {
                 check.fail(
                     format!("{field}.counts"),
-                    format!("{total} points is more than the 20,000,000 a body may have"),
+                    format!("{total} points is more than the {MAX_SCENE_POINTS} a scene may have"),
                 );
                 return None;
             }
@@ -167,10 +192,13 @@ fn build_shape(
             {
                 return None;
             }
-            if (radius / spacing) > 300.0 {
+            if (radius / spacing) > 130.0 {
                 check.fail(
                     format!("{field}.spacing"),
-                    format!("radius / spacing is {}; at most 300 is allowed", radius / spacing),
+                    format!(
+                        "radius / spacing is {}; at most 130 is allowed (about 9,200,000 points)",
+                        radius / spacing
+                    ),
                 );
                 return None;
             }
@@ -185,10 +213,11 @@ fn build_shape(
                 );
                 return None;
             }
-            if counts.0 as u64 * counts.1 as u64 > 20_000_000 {
+            let total = counts.0 as u64 * counts.1 as u64;
+            if total > MAX_SCENE_POINTS as u64 {
                 check.fail(
                     format!("{field}.counts"),
-                    "more than the 20,000,000 points a body may have",
+                    format!("{total} points is more than the {MAX_SCENE_POINTS} a scene may have"),
                 );
                 return None;
             }
@@ -231,7 +260,13 @@ fn build_shape(
     }
 }
 
-fn build_body(index: usize, desc: &BodyDesc, origin: &SceneOrigin, check: &mut Checker) -> Option<BodyModel> {
+fn build_body(
+    index: usize,
+    desc: &BodyDesc,
+    origin: &SceneOrigin,
+    check: &mut Checker,
+    budget: &mut Budget,
+) -> Option<BodyModel> {
     let label = body_label(index, desc);
     let before = check.problems.len();
     check.finite_vec(&format!("{label}.position"), desc.position);
@@ -250,6 +285,13 @@ fn build_body(index: usize, desc: &BodyDesc, origin: &SceneOrigin, check: &mut C
     let n = shape.positions.len();
     if n == 0 {
         check.fail(format!("{label}.shape"), "the body is empty: its shape has no points");
+        return None;
+    }
+    if n > budget.points {
+        check.fail(
+            format!("{label}.shape"),
+            format!("its {n} points take the scene past the {MAX_SCENE_POINTS} points a scene may have"),
+        );
         return None;
     }
 
@@ -284,6 +326,20 @@ fn build_body(index: usize, desc: &BodyDesc, origin: &SceneOrigin, check: &mut C
     }
 
     let positions: Vec<Vec3> = shape.positions.iter().map(|p| *p + desc.position).collect();
+    if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
+        check.fail(
+            format!("{label}.shape"),
+            format!(
+                "point {i} is not a finite number once placed ({}): the spacing, scale or position is too large",
+                positions[i]
+            ),
+        );
+        return None;
+    }
+    if let Err(problem) = check_spring_budget(&positions, &shape.triangles, &topology, budget.springs) {
+        check.fail(format!("{label}.springs"), problem);
+        return None;
+    }
     let radius = desc
         .radius
         .unwrap_or_else(|| 0.5 * spacing.unwrap_or_else(|| typical_spacing(&positions)));
@@ -309,6 +365,8 @@ fn build_body(index: usize, desc: &BodyDesc, origin: &SceneOrigin, check: &mut C
         settings.spring_rule(),
         None,
     );
+    budget.points -= n;
+    budget.springs -= springs.spring_count().min(budget.springs);
     Some(BodyModel {
         name: desc.name.clone().unwrap_or_else(|| format!("body{index}")),
         settings,
@@ -405,6 +463,58 @@ fn resolve_topology(
     Some(topology)
 }
 
+/// Refuses a topology that would make more springs than the scene has left, before making them.
+fn check_spring_budget(
+    positions: &[Vec3],
+    triangles: &[[u32; 3]],
+    topology: &Topology,
+    left: usize,
+) -> Result<(), String> {
+    let n = positions.len();
+    let too_many = |what: String| {
+        Err(format!(
+            "{what}, more than the {left} springs the scene has left of its {MAX_SCENE_SPRINGS}: make fewer springs per point"
+        ))
+    };
+    match topology {
+        Topology::MeshEdges | Topology::MeshBending => {
+            let upper = triangles
+                .len()
+                .saturating_mul(if matches!(topology, Topology::MeshEdges) { 3 } else { 5 });
+            if upper / 2 > left {
+                too_many(format!("{} triangles make up to {upper} springs", triangles.len()))
+            } else {
+                Ok(())
+            }
+        }
+        Topology::Explicit(pairs) if pairs.len() > left => too_many(format!("{} pairs are listed", pairs.len())),
+        Topology::Explicit(_) => Ok(()),
+        Topology::NearestNeighbours { k } | Topology::FixedNearest { k } => {
+            // Symmetrised K-nearest graphs have between n·K/2 and n·K springs.
+            let lower = n.saturating_mul(*k) / 2;
+            if lower > left {
+                too_many(format!("{n} points with K = {k} make at least {lower} springs"))
+            } else {
+                Ok(())
+            }
+        }
+        Topology::ClosestPoints { radius } | Topology::FixedRadius { radius } => {
+            let reach = NeighbourQuery::Radius(*radius).expected_reach(positions);
+            if reach > MAX_RADIUS_REACH {
+                return Err(format!(
+                    "radius {radius} m reaches about {reach:.0} points from each point; at most {MAX_RADIUS_REACH} are allowed \
+                     (each point keeps only its {MAX_RADIUS_NEIGHBOURS} nearest): use a smaller radius"
+                ));
+            }
+            // Each spring is picked from both ends.
+            match NeighbourQuery::Radius(*radius).count_picks_up_to(positions, left.saturating_mul(2)) {
+                Ok(_) => Ok(()),
+                Err(picked) => too_many(format!("radius {radius} m joins more than {} pairs", picked / 2)),
+            }
+        }
+    }
+}
+
 /// Median distance from a point to its nearest neighbour: the default collision size for shapes
 /// without a lattice spacing.
 fn typical_spacing(positions: &[Vec3]) -> f32 {
@@ -486,7 +596,12 @@ fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Opt
         }
         MotionDesc::Oscillate { amplitude, period } => {
             check.finite_vec(&format!("{label}.motion.amplitude"), *amplitude);
-            check.positive(&format!("{label}.motion.period"), *period);
+            if check.positive(&format!("{label}.motion.period"), *period) && *period < 1e-6 {
+                check.fail(
+                    format!("{label}.motion.period"),
+                    format!("must be at least 1e-6 s, got {period}"),
+                );
+            }
             ColliderMotion::Oscillate {
                 amplitude: *amplitude,
                 period: *period,

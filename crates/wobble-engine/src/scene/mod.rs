@@ -8,7 +8,7 @@ pub mod shapes;
 
 use std::path::{Path, PathBuf};
 
-pub use build::{MAX_K, SceneWarning, build_scene, max_stable_step};
+pub use build::{MAX_K, MAX_SCENE_POINTS, MAX_SCENE_SPRINGS, MIN_STEP, SceneWarning, build_scene, max_stable_step};
 pub use error::{Problem, SceneError};
 pub use format::SceneFile;
 

@@ -71,41 +71,80 @@ pub fn cloth(counts: (u32, u32), spacing: f32) -> ShapePoints {
     ShapePoints { positions, triangles }
 }
 
-/// Parses an OBJ file's text: every object's vertices and triangles (polygons are triangulated),
-/// scaled and centred on the vertices' bounding box.
+/// Parses an OBJ file's text: one point per `v` line, in file order (so that `pinned` indices mean
+/// the file's vertex numbers minus one; a general OBJ loader renumbers vertices by first use), and every face (`f`) as
+/// triangles (polygons as fans), scaled and centred on the vertices' bounding box. Other
+/// statements (normals, texture coordinates, groups, materials) are ignored. Errors name the line.
 pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: false,
-        ..Default::default()
-    };
-    let mut reader = std::io::BufReader::new(text.as_bytes());
-    let (models, _) = tobj::load_obj_buf(&mut reader, &options, |_| Err(tobj::LoadError::OpenFileFailed))
-        .map_err(|e| format!("not a valid OBJ mesh: {e}"))?;
     let mut shape = ShapePoints::default();
-    for model in models {
-        let base = shape.positions.len() as u32;
-        let mesh = model.mesh;
-        shape.positions.extend(
-            mesh.positions
-                .chunks_exact(3)
-                .map(|c| Vec3::new(c[0], c[1], c[2]) * scale),
-        );
-        for t in mesh.indices.chunks_exact(3) {
-            shape.triangles.push([base + t[0], base + t[1], base + t[2]]);
+    let mut faces: Vec<(usize, Vec<i64>)> = Vec::new();
+    for (n, raw) in text.lines().enumerate() {
+        let line_no = n + 1;
+        let line = raw.split('#').next().unwrap_or("");
+        let mut tokens = line.split_whitespace();
+        match tokens.next() {
+            Some("v") => {
+                let mut c = [0.0f32; 3];
+                for (axis, value) in c.iter_mut().enumerate() {
+                    let token = tokens
+                        .next()
+                        .ok_or_else(|| format!("line {line_no}: a vertex needs x, y and z"))?;
+                    *value = token.parse::<f32>().map_err(|_| {
+                        format!(
+                            "line {line_no}: vertex coordinate {} is not a number: `{token}`",
+                            axis + 1
+                        )
+                    })?;
+                }
+                let p = Vec3::from(c) * scale;
+                if !p.is_finite() {
+                    return Err(format!(
+                        "line {line_no}: vertex {} is not finite once scaled: {p}",
+                        shape.positions.len() + 1
+                    ));
+                }
+                shape.positions.push(p);
+            }
+            Some("f") => {
+                let mut corners = Vec::new();
+                for token in tokens {
+                    let index = token.split('/').next().unwrap_or("");
+                    let index: i64 = index.parse().map_err(|_| {
+                        format!("line {line_no}: face corner `{token}` does not start with a vertex index")
+                    })?;
+                    // Negative indices count back from the latest vertex.
+                    let resolved = if index < 0 {
+                        shape.positions.len() as i64 + index + 1
+                    } else {
+                        index
+                    };
+                    corners.push(resolved);
+                }
+                if corners.len() < 3 {
+                    return Err(format!(
+                        "line {line_no}: a face needs at least 3 corners, got {}",
+                        corners.len()
+                    ));
+                }
+                faces.push((line_no, corners));
+            }
+            _ => {}
         }
     }
-    if let Some(bad) = shape
-        .triangles
-        .iter()
-        .flatten()
-        .find(|&&i| i as usize >= shape.positions.len())
-    {
-        return Err(format!(
-            "a face refers to vertex {} but the mesh has {}",
-            bad + 1,
-            shape.positions.len()
-        ));
+    let count = shape.positions.len() as i64;
+    for (line_no, corners) in faces {
+        let mut idx = Vec::with_capacity(corners.len());
+        for c in corners {
+            if c < 1 || c > count {
+                return Err(format!(
+                    "line {line_no}: face refers to vertex {c}, but the file has vertices 1 to {count}"
+                ));
+            }
+            idx.push((c - 1) as u32);
+        }
+        for k in 1..idx.len() - 1 {
+            shape.triangles.push([idx[0], idx[k], idx[k + 1]]);
+        }
     }
     let (lo, hi) = shape.positions.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
@@ -137,6 +176,32 @@ mod tests {
         let s = cloth((3, 4), 0.1);
         assert_eq!(s.positions.len(), 12);
         assert_eq!(s.triangles.len(), 2 * 2 * 3);
+    }
+
+    #[test]
+    fn obj_keeps_every_vertex_in_file_order_and_resolves_index_forms() {
+        let text = "# a comment\nv 0 0 0\nv 2 0 0\nvt 0 0\nv 2 2 0\nv 9 9 9 1.0\nvn 0 0 1\nf 1/1/1 2//1 -2\n";
+        let s = obj_mesh(text, 1.0).unwrap();
+        assert_eq!(s.positions.len(), 4, "the unreferenced vertex is kept");
+        assert_eq!(s.triangles, vec![[0, 1, 2]]);
+    }
+
+    #[test]
+    fn obj_errors_name_the_line() {
+        assert!(obj_mesh("v 0 0 0\nv 1 0\n", 1.0).unwrap_err().contains("line 2"));
+        assert!(obj_mesh("v 0 0 0\nv nan 0 0\n", 1.0).unwrap_err().contains("line 2"));
+        assert!(
+            obj_mesh("v 0 0 0\nv 1e38 0 0\n", 10.0)
+                .unwrap_err()
+                .contains("not finite")
+        );
+        assert!(
+            obj_mesh("v 0 0 0\nf 1 2 3\n", 1.0)
+                .unwrap_err()
+                .contains("line 2: face refers to vertex 2")
+        );
+        assert!(obj_mesh("v 0 0 0\nf 1 -999999999999999 1\n", 1.0).is_err());
+        assert!(obj_mesh("f 1 2\n", 1.0).unwrap_err().contains("at least 3"));
     }
 
     #[test]

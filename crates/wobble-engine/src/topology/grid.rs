@@ -100,9 +100,9 @@ impl PointGrid {
     /// Calls `visit` for every point in the cells that a sphere of `radius` around `centre` can
     /// touch. Candidates still have to be tested by distance.
     pub fn for_each_candidate(&self, centre: Vec3, radius: f32, mut visit: impl FnMut(u32)) {
-        // A hair of margin so that rounding in the cell arithmetic can never drop a point that is
-        // exactly at `radius`.
-        let reach = radius * (1.0 + 1e-5) + 1e-7;
+        // Cell coordinates are monotonic in position, so a margin that covers the rounding of
+        // `centre ± reach` (a few ulps of the coordinates) means no point within `radius` is missed.
+        let reach = radius * (1.0 + 1e-5) + self.rounding_margin(centre);
         let lo = self.cell_of(centre - Vec3::splat(reach));
         let hi = self.cell_of(centre + Vec3::splat(reach));
         for z in lo[2]..=hi[2] {
@@ -140,14 +140,20 @@ impl PointGrid {
         any
     }
 
+    /// An absolute distance that covers the rounding of coordinate arithmetic near `p`.
+    fn rounding_margin(&self, p: Vec3) -> f32 {
+        let scale = p.abs().max_element() + self.origin.abs().max_element() + self.cell_size;
+        8.0 * f32::EPSILON * scale
+    }
+
     /// True when the block of cells within `ring` of `centre` covers the whole grid.
     pub fn ring_covers_grid(&self, centre: [i32; 3], ring: i32) -> bool {
         (0..3).all(|a| centre[a] - ring <= 0 && centre[a] + ring >= self.dims[a] - 1)
     }
 
     /// Lower bound on the distance from `p` (inside cell `centre`) to any point outside the block
-    /// of cells within `ring` of `centre`. Sides where the block reaches the grid's edge hold no
-    /// further points and do not limit the bound.
+    /// of cells within `ring` of `centre`, less a margin for rounding. Sides where the block
+    /// reaches the grid's edge hold no further points and do not limit the bound.
     pub fn distance_beyond_ring(&self, p: Vec3, centre: [i32; 3], ring: i32) -> f32 {
         let mut bound = f32::INFINITY;
         for a in 0..3 {
@@ -162,7 +168,7 @@ impl PointGrid {
                 bound = bound.min(face - p[a]);
             }
         }
-        bound.max(0.0)
+        (bound * (1.0 - 1e-5) - self.rounding_margin(p)).max(0.0)
     }
 }
 

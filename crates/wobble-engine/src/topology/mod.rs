@@ -10,7 +10,7 @@ mod search;
 
 pub use graph::{SpringGraph, SpringLink, SpringRule};
 pub use grid::PointGrid;
-pub use search::NeighbourQuery;
+pub use search::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery};
 
 use glam::Vec3;
 

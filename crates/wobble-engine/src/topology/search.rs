@@ -8,10 +8,20 @@ use glam::Vec3;
 
 use super::grid::PointGrid;
 
+/// Most neighbours a radius query keeps per point: the nearest ones. A body that collapses into
+/// a clump would otherwise join every pair of its points, O(points²) springs.
+pub const MAX_RADIUS_NEIGHBOURS: usize = 128;
+
+/// Most points a radius may be expected to reach from each point (see
+/// [`NeighbourQuery::expected_reach`]): past this, each query costs far more than the
+/// [`MAX_RADIUS_NEIGHBOURS`] it keeps.
+pub const MAX_RADIUS_REACH: f32 = 1024.0;
+
 /// Which neighbours a point picks when springs are (re)built.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum NeighbourQuery {
-    /// Every other point within this distance (inclusive), in metres.
+    /// Every other point within this distance (inclusive), in metres; at most
+    /// [`MAX_RADIUS_NEIGHBOURS`], the nearest, when more are in range.
     Radius(f32),
     /// The K nearest other points.
     Nearest(usize),
@@ -42,7 +52,7 @@ impl NeighbourQuery {
         scratch: &mut Vec<(f32, u32)>,
     ) {
         match *self {
-            NeighbourQuery::Radius(r) => within_radius(grid, positions, i, r, out),
+            NeighbourQuery::Radius(r) => within_radius(grid, positions, i, r, out, scratch),
             NeighbourQuery::Nearest(k) => k_nearest(grid, positions, i, k, out, scratch),
         }
     }
@@ -57,7 +67,11 @@ impl NeighbourQuery {
             .map(|(j, &q)| ((q - p).length_squared(), j as u32))
             .collect();
         let mut out: Vec<u32> = match *self {
-            NeighbourQuery::Radius(r) => all.iter().filter(|(d2, _)| *d2 <= r * r).map(|&(_, j)| j).collect(),
+            NeighbourQuery::Radius(r) => {
+                all.retain(|(d2, _)| *d2 <= r * r);
+                all.sort_by(order_candidates);
+                all.iter().take(MAX_RADIUS_NEIGHBOURS).map(|&(_, j)| j).collect()
+            }
             NeighbourQuery::Nearest(k) => {
                 all.sort_by(order_candidates);
                 all.iter().take(k).map(|&(_, j)| j).collect()
@@ -72,11 +86,11 @@ fn order_candidates(a: &(f32, u32), b: &(f32, u32)) -> std::cmp::Ordering {
     a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
 }
 
-/// Cell size for K-nearest queries: about K/2 points per cell on average, so that the first ring
-/// of cells nearly always holds the answer.
-fn nearest_cell_size(positions: &[Vec3], k: usize) -> f32 {
+/// The spread axes of a point set (those not flat compared with the largest) and the measure
+/// (length, area or volume) they span.
+fn spread_measure(positions: &[Vec3]) -> Option<(usize, f32)> {
     if positions.len() < 2 {
-        return 1.0;
+        return None;
     }
     let (lo, hi) = positions.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
@@ -85,23 +99,83 @@ fn nearest_cell_size(positions: &[Vec3], k: usize) -> f32 {
     let extent = hi - lo;
     let largest = extent.max_element();
     if largest.is_nan() || largest <= 0.0 {
-        return 1.0;
+        return None;
     }
-    // Treat degenerate axes (a flat cloth, a line) as one cell thick.
-    let occupied: f32 = (0..3).map(|a| extent[a].max(largest * 1e-3)).product();
-    let per_point = occupied / positions.len() as f32;
-    (per_point * (k.max(1) as f32 * 0.5)).cbrt().max(largest * 1e-4)
+    let spread: Vec<f32> = (0..3).map(|a| extent[a]).filter(|&e| e > largest * 1e-3).collect();
+    Some((spread.len(), spread.iter().product()))
 }
 
-fn within_radius(grid: &PointGrid, positions: &[Vec3], i: usize, radius: f32, out: &mut Vec<u32>) {
+impl NeighbourQuery {
+    /// How many points a radius query is expected to find around each point, from the point
+    /// set's mean density (at most all the other points). Zero for K-nearest queries.
+    pub fn expected_reach(&self, positions: &[Vec3]) -> f32 {
+        let NeighbourQuery::Radius(r) = *self else { return 0.0 };
+        let others = positions.len().saturating_sub(1) as f32;
+        let Some((dims, measure)) = spread_measure(positions) else {
+            return others;
+        };
+        let ball = match dims {
+            1 => 2.0 * r,
+            2 => std::f32::consts::PI * r * r,
+            _ => 4.0 / 3.0 * std::f32::consts::PI * r * r * r,
+        };
+        (positions.len() as f32 * ball / measure).min(others)
+    }
+}
+
+/// Cell size for K-nearest queries: about K/2 points per cell on average, so that the first ring
+/// of cells nearly always holds the answer. Flat axes (a cloth, a line) do not count towards the
+/// density: a sheet's points are spread over an area, not a volume.
+fn nearest_cell_size(positions: &[Vec3], k: usize) -> f32 {
+    let Some((dims, measure)) = spread_measure(positions) else {
+        return 1.0;
+    };
+    let largest = positions.iter().fold(0.0f32, |m, p| m.max(p.abs().max_element()));
+    let per_point = measure / positions.len() as f32 * (k.max(1) as f32 * 0.5);
+    per_point.powf(1.0 / dims as f32).max(largest * 1e-6).max(1e-6)
+}
+
+impl NeighbourQuery {
+    /// Counts the picks of every point, stopping as soon as the count exceeds `limit`: a cheap
+    /// way to refuse a topology that would make too many springs before making them.
+    pub fn count_picks_up_to(&self, positions: &[Vec3], limit: usize) -> Result<usize, usize> {
+        let grid = self.build_grid(positions);
+        let (mut out, mut scratch) = (Vec::new(), Vec::new());
+        let mut total = 0;
+        for i in 0..positions.len() {
+            self.picks(&grid, positions, i, &mut out, &mut scratch);
+            total += out.len();
+            if total > limit {
+                return Err(total);
+            }
+        }
+        Ok(total)
+    }
+}
+
+fn within_radius(
+    grid: &PointGrid,
+    positions: &[Vec3],
+    i: usize,
+    radius: f32,
+    out: &mut Vec<u32>,
+    candidates: &mut Vec<(f32, u32)>,
+) {
     out.clear();
+    candidates.clear();
     let p = positions[i];
     let r2 = radius * radius;
     grid.for_each_candidate(p, radius, |j| {
-        if j as usize != i && (positions[j as usize] - p).length_squared() <= r2 {
-            out.push(j);
+        let d2 = (positions[j as usize] - p).length_squared();
+        if j as usize != i && d2 <= r2 {
+            candidates.push((d2, j));
         }
     });
+    if candidates.len() > MAX_RADIUS_NEIGHBOURS {
+        candidates.select_nth_unstable_by(MAX_RADIUS_NEIGHBOURS - 1, order_candidates);
+        candidates.truncate(MAX_RADIUS_NEIGHBOURS);
+    }
+    out.extend(candidates.iter().map(|&(_, j)| j));
     out.sort_unstable();
 }
 
@@ -135,9 +209,9 @@ fn k_nearest(
         if candidates.len() >= k {
             candidates.select_nth_unstable_by(k - 1, order_candidates);
             let kth = candidates[k - 1].0;
-            // Any point not yet visited is at least `bound` away; a strict inequality (with a
-            // hair of margin for rounding) means none of them can tie with the K-th either.
-            let bound = grid.distance_beyond_ring(p, centre, ring) * (1.0 - 1e-5);
+            // Any point not yet visited is at least `bound` away (the grid subtracts a margin for
+            // rounding); a strict inequality means none of them can tie with the K-th either.
+            let bound = grid.distance_beyond_ring(p, centre, ring);
             if kth < bound * bound {
                 break;
             }
@@ -190,6 +264,33 @@ mod tests {
     }
 
     #[test]
+    fn radius_queries_keep_at_most_the_nearest_128() {
+        let pts = lattice(8, 0.05);
+        let query = NeighbourQuery::Radius(10.0);
+        check_against_brute_force(&pts, query);
+        let grid = query.build_grid(&pts);
+        let (mut out, mut scratch) = (Vec::new(), Vec::new());
+        query.picks(&grid, &pts, 0, &mut out, &mut scratch);
+        assert_eq!(out.len(), MAX_RADIUS_NEIGHBOURS);
+        assert_eq!(query.count_picks_up_to(&pts, 1000), Err(MAX_RADIUS_NEIGHBOURS * 8));
+    }
+
+    #[test]
+    fn far_from_the_origin_matches_brute_force() {
+        // Where rounding of coordinates (1e-4 at 1000 m) is larger than a relative margin.
+        let pts: Vec<Vec3> = lattice(6, 0.05)
+            .into_iter()
+            .map(|p| p + Vec3::new(1000.0, -2000.0, 500.0))
+            .collect();
+        for k in [6, 18, 26] {
+            check_against_brute_force(&pts, NeighbourQuery::Nearest(k));
+        }
+        for r in [0.05, 0.0708, 0.1] {
+            check_against_brute_force(&pts, NeighbourQuery::Radius(r));
+        }
+    }
+
+    #[test]
     fn k_larger_than_the_set_returns_everyone_else() {
         let pts = lattice(2, 1.0);
         let grid = NeighbourQuery::Nearest(20).build_grid(&pts);
@@ -215,11 +316,12 @@ mod tests {
             k in 1usize..40,
             radius in 0.01f32..0.6,
             clustered in any::<bool>(),
+            offset in prop::sample::select(vec![0.0f32, 300.0, -4096.0]),
         ) {
             let pts: Vec<Vec3> = raw.iter().enumerate().map(|(i, &(x, y, z))| {
-                let p = Vec3::new(x, y, z);
+                let p = Vec3::new(x, y, z) + Vec3::splat(offset);
                 // Some sets put half the points in a tight clump far from the rest.
-                if clustered && i % 2 == 0 { p * 0.01 + Vec3::splat(5.0) } else { p }
+                if clustered && i % 2 == 0 { (p - Vec3::splat(offset)) * 0.01 + Vec3::splat(5.0 + offset) } else { p }
             }).collect();
             check_against_brute_force(&pts, NeighbourQuery::Nearest(k));
             check_against_brute_force(&pts, NeighbourQuery::Radius(radius));
