@@ -119,3 +119,30 @@ fn rising_platform_lifts_the_body() {
     // Platform top ends at y = 0.6; the body sits on it.
     assert!(com.y > 0.6, "centre of mass at {com}");
 }
+
+#[test]
+fn body_dropped_on_another_rests_on_it() {
+    let mut sim = scene(
+        "Scene(bodies: [
+            Body(name: \"bottom\", shape: Lattice(counts: (6, 6, 6), spacing: 0.05), position: (0.0, 0.13, 0.0)),
+            Body(name: \"top\", shape: Lattice(counts: (4, 4, 4), spacing: 0.05), position: (0.0, 0.6, 0.0))],
+         colliders: [Collider(center: (0.0, -0.5, 0.0), half_extents: (10.0, 0.5, 10.0))])",
+    );
+    for _ in 0..300 {
+        sim.step_frame().unwrap();
+    }
+    let state = sim.state();
+    let ys = |b: usize| state.bodies[b].positions.iter().map(|p| p[1]).collect::<Vec<f32>>();
+    let bottom_top = ys(0).into_iter().fold(f32::NEG_INFINITY, f32::max);
+    let top_bottom = ys(1).into_iter().fold(f32::INFINITY, f32::min);
+    // Boxes of half extent 0.025 each: the centres of touching points are 0.05 apart.
+    assert!(
+        top_bottom > bottom_top + 0.05 - 0.01,
+        "top body sank into the bottom one: {top_bottom} vs {bottom_top}"
+    );
+    assert!(
+        sim.metrics().max_speed < 0.2,
+        "and came to rest: {}",
+        sim.metrics().max_speed
+    );
+}
