@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use wobble_engine::ecs::{Simulation, init_thread_pool};
+use wobble_engine::ecs::{Simulation, SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{self, DEFAULT_SCENE, SceneOrigin};
 
 use crate::CliError;
@@ -32,6 +32,10 @@ pub struct RunArgs {
     /// Worker threads in the pool (default: one per core); the calling thread helps too.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
     pub threads: Option<u64>,
+    /// Run each stage's systems on Bevy's multi-threaded executor (side by side where they share
+    /// no data) instead of one after another; results are identical, small scenes run slower.
+    #[arg(long)]
+    pub parallel_systems: bool,
     /// Write one CSV row per frame (frame 0 is the initial state).
     #[arg(long, value_name = "FILE.csv")]
     pub trace: Option<PathBuf>,
@@ -47,6 +51,7 @@ impl Default for RunArgs {
             scene: None,
             frames: DEFAULT_FRAMES,
             threads: None,
+            parallel_systems: false,
             trace: None,
             state_out: None,
         }
@@ -64,7 +69,12 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     let threads = init_thread_pool(args.threads.map(|t| t as usize));
     let mut trace = args.trace.as_deref().map(TraceWriter::create).transpose()?;
     let model = &loaded.model;
-    let mut sim = Simulation::new(model);
+    let mut sim = Simulation::with_options(
+        model,
+        SimulationOptions {
+            parallel_systems: args.parallel_systems,
+        },
+    );
     if let Some(t) = trace.as_mut() {
         t.row(0, 0.0, &sim.metrics(), sim.spring_count(), 0)?;
     }
@@ -131,7 +141,12 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         model.step_time(),
         sim.time()
     );
-    println!("threads      {threads} in the pool");
+    let executor = if args.parallel_systems {
+        "multi-threaded"
+    } else {
+        "sequential"
+    };
+    println!("threads      {threads} in the pool ({executor} system executor, par_iter over points)");
     println!(
         "ms/frame     median {median:.3}, p95 {p95:.3} (wall clock {:.2} s)",
         started.elapsed().as_secs_f64()

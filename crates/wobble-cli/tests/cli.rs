@@ -76,28 +76,57 @@ fn run_prints_a_summary_and_writes_trace_and_state() {
 #[test]
 fn one_thread_and_two_threads_give_bit_identical_state() {
     let dir = tempfile::tempdir().unwrap();
-    for scene in ["viscosity", "two_bodies", "nearest_update", "cloth", "stairs"] {
+    // Two interleaved bodies of 2,331 points: every system, soft-soft contact included, has
+    // enough points to run in parallel (small scenes run their systems on one thread).
+    let interleaved = write_scene(
+        dir.path(),
+        "interleaved.ron",
+        "Scene(gravity: (0.0, 0.0, 0.0), bodies: [
+            Body(name: \"a\", shape: Lattice(counts: (11, 11, 11), spacing: 0.1), radius: 0.05),
+            Body(name: \"b\", shape: Lattice(counts: (10, 10, 10), spacing: 0.1), radius: 0.05, velocity: (0.2, 0.0, 0.0))])",
+    );
+    let scenes = [
+        "large_body",
+        "viscosity",
+        "two_bodies",
+        "nearest_update",
+        "cloth",
+        "stairs",
+        interleaved.to_str().unwrap(),
+    ];
+    for scene in scenes {
         let mut states = Vec::new();
         for threads in ["1", "2"] {
-            let path = dir.path().join(format!("{scene}-{threads}.json"));
-            let o = wobble(&[
-                "run",
-                scene,
-                "--frames",
-                "90",
-                "--threads",
-                threads,
-                "--state-out",
-                path.to_str().unwrap(),
-            ]);
-            assert!(o.status.success(), "{scene}: {}", stderr(&o));
-            assert!(
-                stdout(&o).contains(&format!("threads      {threads}")),
-                "{scene}: ran on another thread count"
-            );
-            states.push(std::fs::read(&path).unwrap());
+            for parallel_systems in [false, true] {
+                let path = dir
+                    .path()
+                    .join(format!("state-{}-{threads}-{parallel_systems}.json", states.len()));
+                let mut args = vec![
+                    "run",
+                    scene,
+                    "--frames",
+                    "60",
+                    "--threads",
+                    threads,
+                    "--state-out",
+                    path.to_str().unwrap(),
+                ];
+                if parallel_systems {
+                    args.push("--parallel-systems");
+                }
+                let o = wobble(&args);
+                assert!(o.status.success(), "{scene}: {}", stderr(&o));
+                assert!(
+                    stdout(&o).contains(&format!("threads      {threads} in the pool")),
+                    "{scene}: ran on another thread count"
+                );
+                states.push(std::fs::read(&path).unwrap());
+            }
         }
-        assert!(states[0] == states[1], "{scene}: state differs between 1 and 2 threads");
+        assert!(
+            states.iter().all(|s| *s == states[0]),
+            "{scene}: state differs between thread counts or executors"
+        );
     }
 }
 

@@ -34,6 +34,11 @@ fn least_penetration(delta: Vec3, reach: Vec3) -> Option<(usize, f32)> {
 /// enter during the step.
 #[inline]
 fn entry_face(delta: Vec3, motion: Vec3, reach: Vec3) -> Option<(usize, f32)> {
+    // Cheap rejection first: the box around this step's path misses the box.
+    let end = delta + motion;
+    if (delta.min(end).cmpge(reach) | delta.max(end).cmple(-reach)).any() {
+        return None;
+    }
     let (mut enter, mut exit, mut axis) = (f32::NEG_INFINITY, f32::INFINITY, 0);
     for a in 0..3 {
         let (d, m, r) = (delta[a], motion[a], reach[a]);

@@ -8,5 +8,6 @@ mod simulation;
 pub mod systems;
 
 pub use simulation::{
-    CollisionStage, ForceStage, IntegrationStage, Simulation, SimulationError, TopologyStage, init_thread_pool,
+    CollisionStage, ForceStage, IntegrationStage, Simulation, SimulationError, SimulationOptions, TopologyStage,
+    init_thread_pool,
 };

@@ -66,6 +66,17 @@ pub fn init_thread_pool(threads: Option<usize>) -> usize {
     .thread_num()
 }
 
+/// How the stage schedules run their systems.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SimulationOptions {
+    /// Run each stage's schedule on Bevy's multi-threaded executor, which runs systems that share
+    /// no data side by side. Off by default: no stage has two heavy independent systems, and
+    /// handing systems to worker threads costs tens of microseconds per schedule run (measured
+    /// in docs/results.md). Either way every per-point system spreads its points over all threads
+    /// with `par_iter`, and the results are the same to the bit.
+    pub parallel_systems: bool,
+}
+
 /// A scene simulated on a `bevy_ecs` world: an entity per mass point, parallel systems.
 pub struct Simulation {
     world: World,
@@ -83,8 +94,13 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Spawns the scene into a new world and builds the stage schedules.
+    /// Spawns the scene into a new world and builds the stage schedules, with default options.
     pub fn new(model: &SceneModel) -> Self {
+        Self::with_options(model, SimulationOptions::default())
+    }
+
+    /// Spawns the scene into a new world and builds the stage schedules.
+    pub fn with_options(model: &SceneModel, options: SimulationOptions) -> Self {
         init_thread_pool(None);
         let mut world = World::new();
         let dt = model.step_time();
@@ -178,7 +194,6 @@ impl Simulation {
         }
 
         let mut topology_schedule = Schedule::new(TopologyStage);
-        topology_schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
         topology_schedule.add_systems(
             (
                 topology::gather_dynamic_bodies,
@@ -189,14 +204,13 @@ impl Simulation {
                 .chain(),
         );
         let mut force_schedule = Schedule::new(ForceStage);
-        // The collider update shares no data with the force systems, so the scheduler runs it
-        // beside them.
+        // The collider update shares no data with the force systems, so the multi-threaded
+        // executor runs it beside them.
         force_schedule.add_systems((
             collision::update_collider_poses,
             (forces::accumulate_forces, forces::apply_forces).chain(),
         ));
         let mut collision_schedule = Schedule::new(CollisionStage);
-        collision_schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
         collision_schedule.add_systems(
             (
                 collision::snapshot_soft_contacts,
@@ -206,9 +220,18 @@ impl Simulation {
                 .chain(),
         );
         let mut integration_schedule = Schedule::new(IntegrationStage);
-        integration_schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
         integration_schedule.add_systems(integration::integrate_positions);
 
+        if !options.parallel_systems {
+            for schedule in [
+                &mut topology_schedule,
+                &mut force_schedule,
+                &mut collision_schedule,
+                &mut integration_schedule,
+            ] {
+                schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
+            }
+        }
         let spring_counts = model.bodies.iter().map(|b| b.springs.spring_count()).collect();
         Self {
             world,

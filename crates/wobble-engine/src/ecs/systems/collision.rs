@@ -63,9 +63,13 @@ pub fn snapshot_soft_contacts(
     contacts.rebuild(ordered);
     let mut counts = vec![0u32; contacts.len()];
     let shared = &*contacts;
-    counts.par_chunk_map_mut(ComputeTaskPool::get(), CONTACT_CHUNK, |chunk, slice| {
-        shared.count_contacts(chunk * CONTACT_CHUNK, slice)
-    });
+    if counts.len() <= CONTACT_CHUNK {
+        shared.count_contacts(0, &mut counts);
+    } else {
+        counts.par_chunk_map_mut(ComputeTaskPool::get(), CONTACT_CHUNK, |chunk, slice| {
+            shared.count_contacts(chunk * CONTACT_CHUNK, slice)
+        });
+    }
     contacts.contact_counts_mut().copy_from_slice(&counts);
 }
 
@@ -81,23 +85,20 @@ pub fn resolve_soft_contacts(
     }
     let contacts = &snapshot.0;
     let counters = &*counters;
-    points
-        .par_iter_mut()
-        .batching_strategy(super::point_batches())
-        .for_each(|(member, material, mut pos, mut vel)| {
-            if !material.collides_with_bodies {
-                return;
-            }
-            let Some(i) = contacts.index_of_global(member.global) else {
-                return;
-            };
-            let response = contacts.response(i);
-            if response.contacts > 0 {
-                vel.0 += response.velocity_change;
-                pos.0 += response.position_change;
-                counters.soft.fetch_add(1, Ordering::Relaxed);
-            }
-        });
+    for_each_point!(points, |(member, material, mut pos, mut vel)| {
+        if !material.collides_with_bodies {
+            return;
+        }
+        let Some(i) = contacts.index_of_global(member.global) else {
+            return;
+        };
+        let response = contacts.response(i);
+        if response.contacts > 0 {
+            vel.0 += response.velocity_change;
+            pos.0 += response.position_change;
+            counters.soft.fetch_add(1, Ordering::Relaxed);
+        }
+    });
 }
 
 /// Collides every point with every scene box, in parallel.
@@ -112,22 +113,19 @@ pub fn resolve_scene_contacts(
     }
     let dt = config.dt;
     let (poses, counters) = (&poses.0, &*counters);
-    points
-        .par_iter_mut()
-        .batching_strategy(super::point_batches())
-        .for_each(|(collider, mass, material, mut pos, mut vel)| {
-            if mass.inverse_mass == 0.0 {
-                return;
-            }
-            let (mut p, mut v) = (pos.0, vel.0);
-            let mut touching = 0;
-            for b in poses {
-                touching += collide_point_with_box(&mut p, &mut v, collider.radius, material.friction, b, dt) as u32;
-            }
-            if touching > 0 {
-                pos.0 = p;
-                vel.0 = v;
-                counters.scene.fetch_add(touching, Ordering::Relaxed);
-            }
-        });
+    for_each_point!(points, |(collider, mass, material, mut pos, mut vel)| {
+        if mass.inverse_mass == 0.0 {
+            return;
+        }
+        let (mut p, mut v) = (pos.0, vel.0);
+        let mut touching = 0;
+        for b in poses {
+            touching += collide_point_with_box(&mut p, &mut v, collider.radius, material.friction, b, dt) as u32;
+        }
+        if touching > 0 {
+            pos.0 = p;
+            vel.0 = v;
+            counters.scene.fetch_add(touching, Ordering::Relaxed);
+        }
+    });
 }

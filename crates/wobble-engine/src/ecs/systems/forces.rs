@@ -17,33 +17,27 @@ pub fn accumulate_forces(
     others: Query<(&Position, &Velocity)>,
 ) {
     let config = *config;
-    points
-        .par_iter_mut()
-        .batching_strategy(super::point_batches())
-        .for_each(|(pos, vel, mass, material, springs, mut force)| {
-            let mut total = external_force(mass.mass, vel.0, config.gravity, config.drag);
-            for s in &springs.0 {
-                let Ok((other_pos, other_vel)) = others.get(s.other) else {
-                    continue;
-                };
-                let params = SpringParams {
-                    rest: s.rest,
-                    stiffness: s.stiffness,
-                    damping: material.damping,
-                };
-                total += spring_force(pos.0, vel.0, other_pos.0, other_vel.0, params);
-            }
-            force.0 = total;
-        });
+    for_each_point!(points, |(pos, vel, mass, material, springs, mut force)| {
+        let mut total = external_force(mass.mass, vel.0, config.gravity, config.drag);
+        for s in &springs.0 {
+            let Ok((other_pos, other_vel)) = others.get(s.other) else {
+                continue;
+            };
+            let params = SpringParams {
+                rest: s.rest,
+                stiffness: s.stiffness,
+                damping: material.damping,
+            };
+            total += spring_force(pos.0, vel.0, other_pos.0, other_vel.0, params);
+        }
+        force.0 = total;
+    });
 }
 
 /// `v += F/m dt` for every point, in parallel.
 pub fn apply_forces(config: Res<SimulationConfig>, mut points: Query<(&mut Velocity, &Force, &PointMass)>) {
     let dt = config.dt;
-    points
-        .par_iter_mut()
-        .batching_strategy(super::point_batches())
-        .for_each(|(mut vel, force, mass)| {
-            vel.0 = integrate_velocity(vel.0, force.0, mass.inverse_mass, dt);
-        });
+    for_each_point!(points, |(mut vel, force, mass)| {
+        vel.0 = integrate_velocity(vel.0, force.0, mass.inverse_mass, dt);
+    });
 }

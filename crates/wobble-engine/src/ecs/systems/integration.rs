@@ -9,10 +9,7 @@ use crate::integration::integrate_position;
 /// `x += v dt` for every point, in parallel.
 pub fn integrate_positions(config: Res<SimulationConfig>, mut points: Query<(&mut Position, &Velocity)>) {
     let dt = config.dt;
-    points
-        .par_iter_mut()
-        .batching_strategy(super::point_batches())
-        .for_each(|(mut pos, vel)| {
-            pos.0 = integrate_position(pos.0, vel.0, dt);
-        });
+    for_each_point!(points, |(mut pos, vel)| {
+        pos.0 = integrate_position(pos.0, vel.0, dt);
+    });
 }

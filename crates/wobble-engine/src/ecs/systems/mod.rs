@@ -1,5 +1,22 @@
 //! The ECS systems, one module per stage of the pipeline.
 
+/// Runs a closure over every item of a per-point query: with `par_iter` over all threads when
+/// the query holds at least [`PARALLEL_THRESHOLD`] points, on the calling thread otherwise (a
+/// parallel pass costs a few microseconds of task hand-out, which small bodies cannot repay).
+/// Each point's work is independent, so both paths give the same result to the bit.
+macro_rules! for_each_point {
+    ($query:expr, |$item:pat_param| $body:block) => {{
+        if $query.iter().len() >= $crate::ecs::systems::PARALLEL_THRESHOLD {
+            $query
+                .par_iter_mut()
+                .batching_strategy($crate::ecs::systems::point_batches())
+                .for_each(|$item| $body);
+        } else {
+            $query.iter_mut().for_each(|$item| $body);
+        }
+    }};
+}
+
 pub mod collision;
 pub mod forces;
 pub mod integration;
@@ -7,9 +24,12 @@ pub mod topology;
 
 use bevy_ecs::batching::BatchingStrategy;
 
-/// How `par_iter` splits points into tasks: never fewer than this many per task, so that small
-/// bodies are not cut into tasks that cost more to hand out than to run.
-pub const MIN_POINTS_PER_TASK: usize = 256;
+/// How `par_iter` splits points into tasks: never fewer than this many per task, so that no task
+/// costs more to hand out than to run.
+pub const MIN_POINTS_PER_TASK: usize = 512;
+
+/// Fewest points a query must hold before a system spreads it over threads.
+pub const PARALLEL_THRESHOLD: usize = 2 * MIN_POINTS_PER_TASK;
 
 /// The batching every per-point system uses.
 pub fn point_batches() -> BatchingStrategy {

@@ -1,6 +1,7 @@
 //! Topology systems: rebuild the springs of closest-points and nearest-neighbour bodies once
 //! per frame (the dissertation's NeighboursSystem).
 
+use bevy_ecs::batching::BatchingStrategy;
 use bevy_ecs::prelude::*;
 
 use crate::ecs::components::{BodyMember, NeighbourPicks, Position, SoftBody, Spring, Springs};
@@ -26,12 +27,16 @@ pub fn gather_dynamic_bodies(
     }
 }
 
+/// Fewest neighbour queries per parallel task.
+const NEIGHBOUR_QUERIES_PER_TASK: usize = 64;
+
 /// Each point picks its neighbours, in parallel (reads the grid, writes only its own picks).
 pub fn pick_neighbours(topology: Res<DynamicTopology>, mut points: Query<(&BodyMember, &mut NeighbourPicks)>) {
     let topology = &*topology;
+    // A neighbour query costs microseconds, so even small bodies are worth spreading out.
     points
         .par_iter_mut()
-        .batching_strategy(super::point_batches())
+        .batching_strategy(BatchingStrategy::new().min_batch_size(NEIGHBOUR_QUERIES_PER_TASK))
         .for_each_init(Vec::new, |scratch, (member, mut picks)| {
             let frame = &topology.0[member.body_index as usize];
             if let Some(query) = frame.query {
@@ -82,18 +87,15 @@ pub fn write_picked_springs(
     mut points: Query<(&BodyMember, &mut Springs), With<NeighbourPicks>>,
 ) {
     let topology = &*topology;
-    points
-        .par_iter_mut()
-        .batching_strategy(super::point_batches())
-        .for_each(|(member, mut springs)| {
-            let frame = &topology.0[member.body_index as usize];
-            springs.0.clear();
-            springs
-                .0
-                .extend(frame.graph.springs_of(member.index as usize).iter().map(|l| Spring {
-                    other: frame.entities[l.other as usize],
-                    rest: l.rest,
-                    stiffness: l.stiffness,
-                }));
-        });
+    for_each_point!(points, |(member, mut springs)| {
+        let frame = &topology.0[member.body_index as usize];
+        springs.0.clear();
+        springs
+            .0
+            .extend(frame.graph.springs_of(member.index as usize).iter().map(|l| Spring {
+                other: frame.entities[l.other as usize],
+                rest: l.rest,
+                stiffness: l.stiffness,
+            }));
+    });
 }
