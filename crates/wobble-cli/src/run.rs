@@ -16,7 +16,7 @@ const PROGRESS_DELAY: Duration = Duration::from_millis(700);
 
 /// Frames `wobble run` simulates unless told otherwise.
 pub const DEFAULT_FRAMES: u64 = 300;
-/// Most frames one run may simulate (the summary keeps 20 bytes per frame).
+/// Most frames one run may simulate (the summary keeps 24 bytes per frame).
 pub const MAX_FRAMES: u64 = 10_000_000;
 /// Most worker threads one may ask for.
 pub const MAX_THREADS: u64 = 256;

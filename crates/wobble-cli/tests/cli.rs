@@ -357,18 +357,40 @@ fn out_of_range_flags_are_rejected_without_a_panic() {
 
 #[test]
 fn scenes_too_large_to_build_are_refused_before_building() {
-    // A radius reaching every one of 216,000 points: refused before any query runs.
+    // A radius reaching every one of 216,000 points: refused after counting a bounded number.
     let err = rejected(
         "Scene(bodies: [Body(shape: Lattice(counts: (60, 60, 60), spacing: 0.05), springs: FixedRadius(radius: 100.0))])",
     );
     assert_mentions(
         &err,
-        &[
-            "bodies[0].springs",
-            "radius 100 m reaches about 215999 points",
-            "at most 1024",
-        ],
+        &["bodies[0].springs", "radius 100 m joins more than 50000000 pairs"],
     );
+    // A clump of 1,500 points 0.1 mm apart: every point reaches all the others.
+    let clump = (0..1500)
+        .map(|i| format!("({}, 0.0, 0.0)", 1e-4 * i as f32))
+        .collect::<Vec<_>>();
+    let err = rejected(&format!(
+        "Scene(bodies: [Body(shape: Points([{}]), springs: FixedRadius(radius: 0.2))])",
+        clump.join(", ")
+    ));
+    assert_mentions(
+        &err,
+        &["bodies[0].springs", "radius 0.2 m reaches more than 1024 points"],
+    );
+    // A flat sheet with a radius wider than it is thick is fine (about 225 points in reach).
+    let dir = tempfile::tempdir().unwrap();
+    let flat = write_scene(
+        dir.path(),
+        "flat.ron",
+        "Scene(bodies: [Body(shape: Lattice(counts: (40, 40, 2), spacing: 0.05), springs: ClosestPoints(radius: 0.3))])",
+    );
+    let o = wobble(&["check", flat.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A closest-points body of a million points could make 64 million springs once it bunches up.
+    let err = rejected(
+        "Scene(bodies: [Body(shape: Lattice(counts: (100, 100, 100), spacing: 0.05), springs: ClosestPoints(radius: 0.06))])",
+    );
+    assert_mentions(&err, &["bodies[0].springs", "rebuilt every frame", "128 per point"]);
     // 2.2 million points with K = 64 make at least 70 million springs.
     let err = rejected(
         "Scene(bodies: [Body(shape: Lattice(counts: (130, 130, 130), spacing: 0.05), springs: FixedNearest(k: 64))])",

@@ -365,8 +365,19 @@ fn build_body(
         settings.spring_rule(),
         None,
     );
+    if springs.spring_count() > budget.springs {
+        check.fail(
+            format!("{label}.springs"),
+            format!(
+                "{} springs, more than the {} the scene has left of its {MAX_SCENE_SPRINGS}: make fewer springs per point",
+                springs.spring_count(),
+                budget.springs
+            ),
+        );
+        return None;
+    }
     budget.points -= n;
-    budget.springs -= springs.spring_count().min(budget.springs);
+    budget.springs -= springs.spring_count();
     Some(BodyModel {
         name: desc.name.clone().unwrap_or_else(|| format!("body{index}")),
         settings,
@@ -463,7 +474,9 @@ fn resolve_topology(
     Some(topology)
 }
 
-/// Refuses a topology that would make more springs than the scene has left, before making them.
+/// Refuses, before building it, a topology whose springs could not fit in what the scene has left
+/// (`left`) or whose neighbour queries would cost far too much. The exact count is checked again
+/// once the springs are built.
 fn check_spring_budget(
     positions: &[Vec3],
     triangles: &[[u32; 3]],
@@ -478,9 +491,10 @@ fn check_spring_budget(
     };
     match topology {
         Topology::MeshEdges | Topology::MeshBending => {
+            // At most three edges per triangle, and one bending spring per shared edge.
             let upper = triangles
                 .len()
-                .saturating_mul(if matches!(topology, Topology::MeshEdges) { 3 } else { 5 });
+                .saturating_mul(if matches!(topology, Topology::MeshEdges) { 3 } else { 6 });
             if upper / 2 > left {
                 too_many(format!("{} triangles make up to {upper} springs", triangles.len()))
             } else {
@@ -499,17 +513,23 @@ fn check_spring_budget(
             }
         }
         Topology::ClosestPoints { radius } | Topology::FixedRadius { radius } => {
-            let reach = NeighbourQuery::Radius(*radius).expected_reach(positions);
-            if reach > MAX_RADIUS_REACH {
-                return Err(format!(
-                    "radius {radius} m reaches about {reach:.0} points from each point; at most {MAX_RADIUS_REACH} are allowed \
-                     (each point keeps only its {MAX_RADIUS_NEIGHBOURS} nearest): use a smaller radius"
+            if matches!(topology, Topology::ClosestPoints { .. }) && n.saturating_mul(MAX_RADIUS_NEIGHBOURS) / 2 > left
+            {
+                // Rebuilt every frame: a body that bunches up may reach the per-point cap anywhere.
+                return too_many(format!(
+                    "rebuilt every frame, {n} points may make up to {} springs ({MAX_RADIUS_NEIGHBOURS} per point)",
+                    n.saturating_mul(MAX_RADIUS_NEIGHBOURS) / 2
                 ));
             }
-            // Each spring is picked from both ends.
-            match NeighbourQuery::Radius(*radius).count_picks_up_to(positions, left.saturating_mul(2)) {
+            let reach_limit = n.saturating_mul(MAX_RADIUS_REACH);
+            let spring_limit = left.saturating_mul(2);
+            match NeighbourQuery::count_in_radius_up_to(positions, *radius, reach_limit.min(spring_limit)) {
                 Ok(_) => Ok(()),
-                Err(picked) => too_many(format!("radius {radius} m joins more than {} pairs", picked / 2)),
+                Err(_) if reach_limit <= spring_limit => Err(format!(
+                    "radius {radius} m reaches more than {MAX_RADIUS_REACH} points from each point on average (each \
+                     point keeps only its {MAX_RADIUS_NEIGHBOURS} nearest): use a smaller radius"
+                )),
+                Err(pairs) => too_many(format!("radius {radius} m joins more than {} pairs", pairs / 2)),
             }
         }
     }

@@ -77,7 +77,8 @@ pub fn cloth(counts: (u32, u32), spacing: f32) -> ShapePoints {
 /// statements (normals, texture coordinates, groups, materials) are ignored. Errors name the line.
 pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
     let mut shape = ShapePoints::default();
-    let mut faces: Vec<(usize, Vec<i64>)> = Vec::new();
+    // Per face: its line and, per corner, (resolved 1-based index, index as written).
+    let mut faces: Vec<(usize, Vec<(i64, i64)>)> = Vec::new();
     for (n, raw) in text.lines().enumerate() {
         let line_no = n + 1;
         let line = raw.split('#').next().unwrap_or("");
@@ -110,7 +111,7 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
                 for token in tokens {
                     let index = token.split('/').next().unwrap_or("");
                     let index: i64 = index.parse().map_err(|_| {
-                        format!("line {line_no}: face corner `{token}` does not start with a vertex index")
+                        format!("line {line_no}: face corner `{token}` does not start with a valid vertex index")
                     })?;
                     // Negative indices count back from the latest vertex.
                     let resolved = if index < 0 {
@@ -118,7 +119,7 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
                     } else {
                         index
                     };
-                    corners.push(resolved);
+                    corners.push((resolved, index));
                 }
                 if corners.len() < 3 {
                     return Err(format!(
@@ -134,10 +135,10 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
     let count = shape.positions.len() as i64;
     for (line_no, corners) in faces {
         let mut idx = Vec::with_capacity(corners.len());
-        for c in corners {
+        for (c, written) in corners {
             if c < 1 || c > count {
                 return Err(format!(
-                    "line {line_no}: face refers to vertex {c}, but the file has vertices 1 to {count}"
+                    "line {line_no}: face refers to vertex {written}, but the file has vertices 1 to {count}"
                 ));
             }
             idx.push((c - 1) as u32);
@@ -151,7 +152,7 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
         |(lo, hi), &p| (lo.min(p), hi.max(p)),
     );
     if !shape.positions.is_empty() {
-        let centre = (lo + hi) * 0.5;
+        let centre = lo * 0.5 + hi * 0.5;
         for p in &mut shape.positions {
             *p -= centre;
         }

@@ -12,10 +12,9 @@ use super::grid::PointGrid;
 /// a clump would otherwise join every pair of its points, O(points²) springs.
 pub const MAX_RADIUS_NEIGHBOURS: usize = 128;
 
-/// Most points a radius may be expected to reach from each point (see
-/// [`NeighbourQuery::expected_reach`]): past this, each query costs far more than the
-/// [`MAX_RADIUS_NEIGHBOURS`] it keeps.
-pub const MAX_RADIUS_REACH: f32 = 1024.0;
+/// Most points a radius may reach from each point, on average over a body: past this, each query
+/// costs far more than the [`MAX_RADIUS_NEIGHBOURS`] it keeps.
+pub const MAX_RADIUS_REACH: usize = 1024;
 
 /// Which neighbours a point picks when springs are (re)built.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -105,24 +104,6 @@ fn spread_measure(positions: &[Vec3]) -> Option<(usize, f32)> {
     Some((spread.len(), spread.iter().product()))
 }
 
-impl NeighbourQuery {
-    /// How many points a radius query is expected to find around each point, from the point
-    /// set's mean density (at most all the other points). Zero for K-nearest queries.
-    pub fn expected_reach(&self, positions: &[Vec3]) -> f32 {
-        let NeighbourQuery::Radius(r) = *self else { return 0.0 };
-        let others = positions.len().saturating_sub(1) as f32;
-        let Some((dims, measure)) = spread_measure(positions) else {
-            return others;
-        };
-        let ball = match dims {
-            1 => 2.0 * r,
-            2 => std::f32::consts::PI * r * r,
-            _ => 4.0 / 3.0 * std::f32::consts::PI * r * r * r,
-        };
-        (positions.len() as f32 * ball / measure).min(others)
-    }
-}
-
 /// Cell size for K-nearest queries: about K/2 points per cell on average, so that the first ring
 /// of cells nearly always holds the answer. Flat axes (a cloth, a line) do not count towards the
 /// density: a sheet's points are spread over an area, not a volume.
@@ -136,16 +117,23 @@ fn nearest_cell_size(positions: &[Vec3], k: usize) -> f32 {
 }
 
 impl NeighbourQuery {
-    /// Counts the picks of every point, stopping as soon as the count exceeds `limit`: a cheap
-    /// way to refuse a topology that would make too many springs before making them.
-    pub fn count_picks_up_to(&self, positions: &[Vec3], limit: usize) -> Result<usize, usize> {
-        let grid = self.build_grid(positions);
-        let (mut out, mut scratch) = (Vec::new(), Vec::new());
-        let mut total = 0;
-        for i in 0..positions.len() {
-            self.picks(&grid, positions, i, &mut out, &mut scratch);
-            total += out.len();
-            if total > limit {
+    /// Counts, over every point, the other points within `radius` (before the
+    /// [`MAX_RADIUS_NEIGHBOURS`] cap), stopping as soon as the count exceeds `limit`. The work is
+    /// bounded by `limit` however the points cluster, so it is a cheap way to refuse a radius
+    /// that would make too many springs, or cost too much to query, before making anything.
+    pub fn count_in_radius_up_to(positions: &[Vec3], radius: f32, limit: usize) -> Result<usize, usize> {
+        let grid = PointGrid::build(positions, radius.max(1e-6));
+        let r2 = radius * radius;
+        let mut total = 0usize;
+        for (i, &p) in positions.iter().enumerate() {
+            let mut over = false;
+            grid.for_each_candidate(p, radius, |j| {
+                if !over && j as usize != i && (positions[j as usize] - p).length_squared() <= r2 {
+                    total += 1;
+                    over = total > limit;
+                }
+            });
+            if over {
                 return Err(total);
             }
         }
@@ -272,7 +260,10 @@ mod tests {
         let (mut out, mut scratch) = (Vec::new(), Vec::new());
         query.picks(&grid, &pts, 0, &mut out, &mut scratch);
         assert_eq!(out.len(), MAX_RADIUS_NEIGHBOURS);
-        assert_eq!(query.count_picks_up_to(&pts, 1000), Err(MAX_RADIUS_NEIGHBOURS * 8));
+        assert_eq!(NeighbourQuery::count_in_radius_up_to(&pts, 10.0, 1000), Err(1001));
+        let within = NeighbourQuery::count_in_radius_up_to(&pts, 0.05, usize::MAX).unwrap();
+        // Each of the 3 axes has 7 adjacent pairs per line of 8, 64 lines: both ends count.
+        assert_eq!(within, 2 * 3 * 7 * 64);
     }
 
     #[test]
