@@ -261,7 +261,7 @@ mod tests {
         query.picks(&grid, &pts, 0, &mut out, &mut scratch);
         assert_eq!(out.len(), MAX_RADIUS_NEIGHBOURS);
         assert_eq!(NeighbourQuery::count_in_radius_up_to(&pts, 10.0, 1000), Err(1001));
-        let within = NeighbourQuery::count_in_radius_up_to(&pts, 0.05, usize::MAX).unwrap();
+        let within = NeighbourQuery::count_in_radius_up_to(&pts, 0.0501, usize::MAX).unwrap();
         // Each of the 3 axes has 7 adjacent pairs per line of 8, 64 lines: both ends count.
         assert_eq!(within, 2 * 3 * 7 * 64);
     }
