@@ -10,5 +10,8 @@ mod response;
 mod soft;
 
 pub use colliders::{BoxCollider, ColliderMotion, SceneCollider};
-pub use response::{PointContact, collide_point_with_box, combine_friction, point_contact, soft_contact_response};
+pub use response::{
+    PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,
+    soft_contact_response,
+};
 pub use soft::{ContactPoint, SoftContactResponse, SoftContacts};

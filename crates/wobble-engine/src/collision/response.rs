@@ -123,6 +123,23 @@ pub fn collide_point_with_box(
     true
 }
 
+/// Collides one mass point with every scene box in turn (in scene order) and returns how many it
+/// touches.
+#[inline]
+pub fn collide_point_with_scene(
+    position: &mut Vec3,
+    velocity: &mut Vec3,
+    radius: f32,
+    friction: f32,
+    boxes: &[BoxCollider],
+    dt: f32,
+) -> u32 {
+    boxes
+        .iter()
+        .map(|b| collide_point_with_box(position, velocity, radius, friction, b, dt) as u32)
+        .sum()
+}
+
 /// A contact between the boxes of two mass points of different bodies.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PointContact {

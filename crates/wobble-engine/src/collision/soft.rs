@@ -92,6 +92,26 @@ impl SoftContacts {
         self.contact_counts.resize(self.points.len(), 0);
     }
 
+    /// Counts every point's contacts, which [`Self::response`] needs: on the compute thread pool
+    /// in chunks when `parallel` and the snapshot is large, else on this thread. Same result
+    /// either way.
+    pub fn count_all_contacts(&mut self, parallel: bool) {
+        const CHUNK: usize = 1024;
+        let mut counts = std::mem::take(&mut self.contact_counts);
+        counts.clear();
+        counts.resize(self.points.len(), 0);
+        if parallel && counts.len() > CHUNK {
+            use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
+            let shared = &*self;
+            counts.par_chunk_map_mut(ComputeTaskPool::get(), CHUNK, |chunk, slice| {
+                shared.count_contacts(chunk * CHUNK, slice)
+            });
+        } else {
+            self.count_contacts(0, &mut counts);
+        }
+        self.contact_counts = counts;
+    }
+
     /// Counts the contacts of points `start..start + counts.len()` into `counts`. Split by
     /// range so that callers can count ranges in parallel.
     pub fn count_contacts(&self, start: usize, counts: &mut [u32]) {

@@ -4,6 +4,8 @@
 use std::time::Duration;
 
 use glam::Vec3;
+
+use crate::forces::spring_energy;
 use serde::Serialize;
 
 /// The pipeline's stages, in the order the physics runs them.
@@ -113,4 +115,109 @@ pub struct SceneState {
     pub time: f64,
     /// Bodies in scene order.
     pub bodies: Vec<BodyState>,
+}
+
+/// The simulation went wrong while running.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimulationError {
+    /// A position or velocity became NaN or infinite.
+    #[error(
+        "body \"{body}\", point {point}: its {quantity} became {value} during frame {frame}; the simulation diverged \
+         (usually a time step beyond the stability bound: raise substeps, or lower stiffness or damping)"
+    )]
+    NonFinite {
+        /// Body name.
+        body: String,
+        /// Point index within the body.
+        point: u32,
+        /// Frame during which it happened (1-based).
+        frame: u64,
+        /// "position" or "velocity".
+        quantity: &'static str,
+        /// The offending value.
+        value: String,
+    },
+}
+
+/// Adds up [`FrameMetrics`] point by point, in f64, in the order points are given.
+#[derive(Clone, Debug)]
+pub struct MetricsAccumulator {
+    gravity: Vec3,
+    metrics: FrameMetrics,
+    total_mass: f64,
+    weighted: [f64; 3],
+    momentum: [f64; 3],
+}
+
+impl MetricsAccumulator {
+    /// Starts empty, for a scene with this gravity.
+    pub fn new(gravity: Vec3) -> Self {
+        Self {
+            gravity,
+            metrics: FrameMetrics {
+                min_y: f32::INFINITY,
+                ..Default::default()
+            },
+            total_mass: 0.0,
+            weighted: [0.0; 3],
+            momentum: [0.0; 3],
+        }
+    }
+
+    /// Adds one mass point.
+    pub fn add_point(&mut self, mass: f32, position: Vec3, velocity: Vec3) {
+        let m = mass as f64;
+        self.total_mass += m;
+        for a in 0..3 {
+            self.weighted[a] += m * position[a] as f64;
+            self.momentum[a] += m * velocity[a] as f64;
+        }
+        self.metrics.kinetic_energy += 0.5 * m * velocity.length_squared() as f64;
+        self.metrics.gravity_energy -= m * self.gravity.dot(position) as f64;
+        self.metrics.min_y = self.metrics.min_y.min(position.y);
+        self.metrics.max_speed = self.metrics.max_speed.max(velocity.length());
+    }
+
+    /// Adds one end of a spring: every spring is listed at both its ends, so each end counts half
+    /// of its energy.
+    pub fn add_spring_end(&mut self, distance: f32, rest: f32, stiffness: f32) {
+        self.metrics.spring_energy += 0.5 * spring_energy(distance, rest, stiffness) as f64;
+    }
+
+    /// The totals.
+    pub fn finish(mut self) -> FrameMetrics {
+        if self.total_mass > 0.0 {
+            let c = self.weighted.map(|w| (w / self.total_mass) as f32);
+            self.metrics.center_of_mass = Vec3::from(c);
+        }
+        self.metrics.momentum = Vec3::from(self.momentum.map(|p| p as f32));
+        self.metrics
+    }
+}
+
+/// The first point (in scene order) whose position or velocity is not finite, as the error to
+/// report. `points` yields `(body name, index in body, position, velocity)` in scene order.
+pub fn find_non_finite<'a>(
+    frame: u64,
+    points: impl IntoIterator<Item = (&'a str, u32, Vec3, Vec3)>,
+) -> Result<(), SimulationError> {
+    for (body, point, position, velocity) in points {
+        let bad = if !position.is_finite() {
+            Some(("position", position))
+        } else if !velocity.is_finite() {
+            Some(("velocity", velocity))
+        } else {
+            None
+        };
+        if let Some((quantity, value)) = bad {
+            return Err(SimulationError::NonFinite {
+                body: body.to_string(),
+                point,
+                frame,
+                quantity,
+                value: format!("{value}"),
+            });
+        }
+    }
+    Ok(())
 }

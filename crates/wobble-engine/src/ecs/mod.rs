@@ -8,6 +8,7 @@ mod simulation;
 pub mod systems;
 
 pub use simulation::{
-    CollisionStage, ForceStage, IntegrationStage, Simulation, SimulationError, SimulationOptions, TopologyStage,
-    init_thread_pool,
+    CollisionStage, ForceStage, IntegrationStage, Simulation, SimulationOptions, TopologyStage, init_thread_pool,
 };
+
+pub use crate::diagnostics::SimulationError;

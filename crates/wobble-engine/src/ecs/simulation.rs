@@ -11,8 +11,9 @@ use glam::Vec3;
 use super::components::*;
 use super::resources::*;
 use super::systems::{collision, forces, integration, topology};
-use crate::diagnostics::{BodyState, FrameMetrics, FrameReport, SceneState, Stage, StageTimings};
-use crate::forces::spring_energy;
+use crate::diagnostics::{
+    BodyState, FrameMetrics, FrameReport, MetricsAccumulator, SceneState, SimulationError, Stage, StageTimings,
+};
 use crate::model::SceneModel;
 
 /// Schedule of the topology stage, run once per frame.
@@ -27,28 +28,6 @@ pub struct CollisionStage;
 /// Schedule of the integration stage, run every step.
 #[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct IntegrationStage;
-
-/// The simulation went wrong while running.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SimulationError {
-    /// A position or velocity became NaN or infinite.
-    #[error(
-        "body \"{body}\", point {point}: its {quantity} became {value} during frame {frame}; the simulation diverged \
-         (usually a time step beyond the stability bound: raise substeps, or lower stiffness or damping)"
-    )]
-    NonFinite {
-        /// Body name.
-        body: String,
-        /// Point index within the body.
-        point: u32,
-        /// Frame during which it happened (1-based).
-        frame: u64,
-        /// "position" or "velocity".
-        quantity: &'static str,
-        /// The offending value.
-        value: String,
-    },
-}
 
 /// Sets the size of the thread pool that the ECS scheduler and `par_iter` use, and returns the
 /// size in force. The pool is global to the process: the first call (or the first simulation
@@ -385,18 +364,8 @@ impl Simulation {
 
     /// Momentum, energies and extents of the scene now, summed in scene order.
     pub fn metrics(&self) -> FrameMetrics {
-        let gravity = self.world.resource::<SimulationConfig>().gravity;
-        let mut m = FrameMetrics {
-            min_y: f32::INFINITY,
-            ..Default::default()
-        };
-        let mut total_mass = 0.0f64;
-        let mut weighted = [0.0f64; 3];
-        let mut momentum = [0.0f64; 3];
-        for &b in &self.bodies {
-            let Some(body) = self.world.get::<SoftBody>(b) else {
-                continue;
-            };
+        let mut m = MetricsAccumulator::new(self.world.resource::<SimulationConfig>().gravity);
+        for body in self.bodies.iter().filter_map(|&b| self.world.get::<SoftBody>(b)) {
             for &e in &body.points {
                 let (Some(p), Some(v), Some(mass)) = (
                     self.world.get::<Position>(e),
@@ -405,34 +374,14 @@ impl Simulation {
                 ) else {
                     continue;
                 };
-                let mass_f = mass.mass as f64;
-                total_mass += mass_f;
-                for a in 0..3 {
-                    weighted[a] += mass_f * p.0[a] as f64;
-                    momentum[a] += mass_f * v.0[a] as f64;
-                }
-                m.kinetic_energy += 0.5 * mass_f * v.0.length_squared() as f64;
-                m.gravity_energy -= mass_f * gravity.dot(p.0) as f64;
-                m.min_y = m.min_y.min(p.0.y);
-                m.max_speed = m.max_speed.max(v.0.length());
-                if let Some(springs) = self.world.get::<Springs>(e) {
-                    for s in &springs.0 {
-                        if let Some(q) = self.world.get::<Position>(s.other) {
-                            // Each spring is listed at both ends: count half at each.
-                            m.spring_energy += 0.5 * spring_energy(p.0.distance(q.0), s.rest, s.stiffness) as f64;
-                        }
+                m.add_point(mass.mass, p.0, v.0);
+                for s in self.world.get::<Springs>(e).map_or(&[][..], |s| &s.0[..]) {
+                    if let Some(q) = self.world.get::<Position>(s.other) {
+                        m.add_spring_end(p.0.distance(q.0), s.rest, s.stiffness);
                     }
                 }
             }
         }
-        if total_mass > 0.0 {
-            m.center_of_mass = Vec3::new(
-                (weighted[0] / total_mass) as f32,
-                (weighted[1] / total_mass) as f32,
-                (weighted[2] / total_mass) as f32,
-            );
-        }
-        m.momentum = Vec3::new(momentum[0] as f32, momentum[1] as f32, momentum[2] as f32);
-        m
+        m.finish()
     }
 }

@@ -54,6 +54,37 @@ pub fn external_force(mass: f32, velocity: Vec3, gravity: Vec3, drag: f32) -> Ve
     gravity * mass - velocity * (drag * mass)
 }
 
+/// Total force on one point: external forces, then every spring in the order given. `springs`
+/// yields `(other position, other velocity, rest, stiffness)`; the order is part of the result
+/// (floating-point sums are not associative), so every architecture gives springs in row order.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub fn point_force(
+    mass: f32,
+    position: Vec3,
+    velocity: Vec3,
+    damping: f32,
+    gravity: Vec3,
+    drag: f32,
+    springs: impl Iterator<Item = (Vec3, Vec3, f32, f32)>,
+) -> Vec3 {
+    let mut total = external_force(mass, velocity, gravity, drag);
+    for (other_pos, other_vel, rest, stiffness) in springs {
+        total += spring_force(
+            position,
+            velocity,
+            other_pos,
+            other_vel,
+            SpringParams {
+                rest,
+                stiffness,
+                damping,
+            },
+        );
+    }
+    total
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

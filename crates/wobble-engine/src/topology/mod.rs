@@ -113,6 +113,26 @@ pub fn build_springs(
     SpringGraph::from_pairs(positions, &mut pairs, rule, previous)
 }
 
+/// Rebuilds the springs of a body whose topology runs `query` every frame, from its current
+/// positions, reusing `grid`. This is the sequential form of what the ECS does point by point
+/// in parallel; both produce the same graph.
+pub fn rebuild_springs(
+    positions: &[Vec3],
+    query: NeighbourQuery,
+    rule: SpringRule,
+    previous: &SpringGraph,
+    grid: &mut PointGrid,
+) -> SpringGraph {
+    grid.rebuild(positions, query.cell_size(positions));
+    let (mut out, mut scratch) = (Vec::new(), Vec::new());
+    let mut pairs = Vec::new();
+    for i in 0..positions.len() {
+        query.picks(grid, positions, i, &mut out, &mut scratch);
+        pairs.extend(out.iter().map(|&j| (i as u32, j)));
+    }
+    SpringGraph::from_pairs(positions, &mut pairs, rule, Some(previous))
+}
+
 /// Every (point, picked neighbour) pair of a neighbour query over the whole point set.
 fn picked_pairs(positions: &[Vec3], query: NeighbourQuery) -> Vec<(u32, u32)> {
     let grid = query.build_grid(positions);

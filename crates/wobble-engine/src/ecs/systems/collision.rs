@@ -3,14 +3,10 @@
 use std::sync::atomic::Ordering;
 
 use bevy_ecs::prelude::*;
-use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
 
-use crate::collision::{ContactPoint, collide_point_with_box};
+use crate::collision::{ContactPoint, collide_point_with_scene};
 use crate::ecs::components::{BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, Velocity};
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationClock, SimulationConfig, SoftContactSnapshot};
-
-/// Points per parallel task when counting soft contacts.
-const CONTACT_CHUNK: usize = 1024;
 
 /// Moves the kinematic scene boxes to where their paths put them at the start of this step.
 pub fn update_collider_poses(
@@ -59,18 +55,8 @@ pub fn snapshot_soft_contacts(
         })
         .collect();
     ordered.sort_unstable_by_key(|(global, _)| *global);
-    let contacts = &mut snapshot.0;
-    contacts.rebuild(ordered);
-    let mut counts = vec![0u32; contacts.len()];
-    let shared = &*contacts;
-    if counts.len() <= CONTACT_CHUNK {
-        shared.count_contacts(0, &mut counts);
-    } else {
-        counts.par_chunk_map_mut(ComputeTaskPool::get(), CONTACT_CHUNK, |chunk, slice| {
-            shared.count_contacts(chunk * CONTACT_CHUNK, slice)
-        });
-    }
-    contacts.contact_counts_mut().copy_from_slice(&counts);
+    snapshot.0.rebuild(ordered);
+    snapshot.0.count_all_contacts(true);
 }
 
 /// Applies each point's soft-soft response, in parallel, from the snapshot.
@@ -118,10 +104,7 @@ pub fn resolve_scene_contacts(
             return;
         }
         let (mut p, mut v) = (pos.0, vel.0);
-        let mut touching = 0;
-        for b in poses {
-            touching += collide_point_with_box(&mut p, &mut v, collider.radius, material.friction, b, dt) as u32;
-        }
+        let touching = collide_point_with_scene(&mut p, &mut v, collider.radius, material.friction, poses, dt);
         if touching > 0 {
             pos.0 = p;
             vel.0 = v;

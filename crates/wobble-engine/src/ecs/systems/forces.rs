@@ -5,7 +5,7 @@ use bevy_ecs::prelude::*;
 
 use crate::ecs::components::{Force, PointMass, PointMaterial, Position, Springs, Velocity};
 use crate::ecs::resources::SimulationConfig;
-use crate::forces::{SpringParams, external_force, spring_force};
+use crate::forces::point_force;
 use crate::integration::integrate_velocity;
 
 /// Sums every force on each point, in parallel. Each point reads its neighbours' positions and
@@ -18,19 +18,19 @@ pub fn accumulate_forces(
 ) {
     let config = *config;
     for_each_point!(points, |(pos, vel, mass, material, springs, mut force)| {
-        let mut total = external_force(mass.mass, vel.0, config.gravity, config.drag);
-        for s in &springs.0 {
-            let Ok((other_pos, other_vel)) = others.get(s.other) else {
-                continue;
-            };
-            let params = SpringParams {
-                rest: s.rest,
-                stiffness: s.stiffness,
-                damping: material.damping,
-            };
-            total += spring_force(pos.0, vel.0, other_pos.0, other_vel.0, params);
-        }
-        force.0 = total;
+        let springs = springs
+            .0
+            .iter()
+            .filter_map(|s| others.get(s.other).ok().map(|(p, v)| (p.0, v.0, s.rest, s.stiffness)));
+        force.0 = point_force(
+            mass.mass,
+            pos.0,
+            vel.0,
+            material.damping,
+            config.gravity,
+            config.drag,
+            springs,
+        );
     });
 }
 
