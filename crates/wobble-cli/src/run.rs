@@ -5,7 +5,8 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use wobble_engine::ecs::{Simulation, SimulationOptions, init_thread_pool};
+use wobble_engine::architectures::Arch;
+use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{self, DEFAULT_SCENE, SceneOrigin};
 
 use crate::CliError;
@@ -32,6 +33,11 @@ pub struct RunArgs {
     /// Worker threads in the pool (default: one per core); the calling thread helps too.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
     pub threads: Option<u64>,
+    /// Architecture: oop (an object per point), oop-master (one object, an array of structs),
+    /// ecs (an entity per point) or soa (an entity per body, packed arrays). All give the same
+    /// trajectories.
+    #[arg(long, default_value = "ecs", value_parser = parse_arch)]
+    pub arch: Arch,
     /// Run each stage's systems on Bevy's multi-threaded executor (side by side where they share
     /// no data) instead of one after another; results are identical, small scenes run slower.
     #[arg(long)]
@@ -51,11 +57,17 @@ impl Default for RunArgs {
             scene: None,
             frames: DEFAULT_FRAMES,
             threads: None,
+            arch: Arch::default(),
             parallel_systems: false,
             trace: None,
             state_out: None,
         }
     }
+}
+
+fn parse_arch(s: &str) -> Result<Arch, String> {
+    s.parse()
+        .map_err(|e: wobble_engine::architectures::UnknownArch| e.to_string())
 }
 
 /// Runs the scene and prints the summary.
@@ -69,7 +81,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     let threads = init_thread_pool(args.threads.map(|t| t as usize));
     let mut trace = args.trace.as_deref().map(TraceWriter::create).transpose()?;
     let model = &loaded.model;
-    let mut sim = Simulation::with_options(
+    let mut sim = args.arch.build(
         model,
         SimulationOptions {
             parallel_systems: args.parallel_systems,
@@ -146,7 +158,16 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     } else {
         "sequential"
     };
-    println!("threads      {threads} in the pool ({executor} system executor, par_iter over points)");
+    match args.arch {
+        Arch::Ecs | Arch::Soa => {
+            println!(
+                "architecture {} ({threads} threads in the pool, {executor} system executor)",
+                args.arch
+            )
+        }
+        Arch::Oop | Arch::OopMaster => println!("architecture {} (single-threaded)", args.arch),
+    }
+    println!("threads      {threads} in the pool");
     println!(
         "ms/frame     median {median:.3}, p95 {p95:.3} (wall clock {:.2} s)",
         started.elapsed().as_secs_f64()

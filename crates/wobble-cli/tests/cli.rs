@@ -436,3 +436,36 @@ fn bad_obj_files_are_reported_with_their_line() {
     assert_eq!(o.status.code(), Some(2));
     assert_mentions(&stderr(&o), &["bodies[0].shape.path", "bad.obj", "line 2"]);
 }
+
+#[test]
+fn every_architecture_runs_from_the_command_line_with_the_same_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut states = Vec::new();
+    for arch in ["oop", "oop-master", "ecs", "soa"] {
+        let path = dir.path().join(format!("{arch}.json"));
+        let o = wobble(&[
+            "run",
+            "viscosity",
+            "--frames",
+            "60",
+            "--arch",
+            arch,
+            "--state-out",
+            path.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{arch}: {}", stderr(&o));
+        assert!(
+            stdout(&o).contains(&format!("architecture {arch}")),
+            "{arch}: {}",
+            stdout(&o)
+        );
+        states.push(std::fs::read(&path).unwrap());
+    }
+    assert!(states.iter().all(|s| *s == states[0]), "architectures disagree");
+    let o = wobble(&["run", "pusher", "--arch", "objects"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_mentions(
+        &stderr(&o),
+        &["unknown architecture `objects`", "oop, oop-master, ecs or soa"],
+    );
+}

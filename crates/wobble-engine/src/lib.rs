@@ -18,6 +18,7 @@
 //! assert_eq!(report.frame, 1);
 //! ```
 
+pub mod architectures;
 pub mod collision;
 pub mod diagnostics;
 pub mod ecs;

@@ -100,8 +100,8 @@ impl SoftContacts {
         let mut counts = std::mem::take(&mut self.contact_counts);
         counts.clear();
         counts.resize(self.points.len(), 0);
-        if parallel && counts.len() > CHUNK {
-            use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
+        use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
+        if parallel && counts.len() > CHUNK && ComputeTaskPool::get().thread_num() > 1 {
             let shared = &*self;
             counts.par_chunk_map_mut(ComputeTaskPool::get(), CHUNK, |chunk, slice| {
                 shared.count_contacts(chunk * CHUNK, slice)

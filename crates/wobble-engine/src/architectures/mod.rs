@@ -1,0 +1,120 @@
+//! The architectures that run one and the same physics, so that their speed can be compared
+//! (the dissertation's research question): the object-oriented version, its "master script"
+//! variant, the ECS with an entity per point, and a packed data-oriented layout on the same ECS.
+//!
+//! Every architecture calls the same formula functions of the pipeline's stage modules in the same
+//! order for every point, so all of them give the same trajectories to the bit.
+
+mod oop;
+mod oop_master;
+mod pipeline;
+mod soa;
+
+use std::fmt;
+use std::str::FromStr;
+
+pub use oop::ObjectOriented;
+pub use oop_master::MasterScript;
+pub use soa::PackedEcs;
+
+use crate::diagnostics::{FrameMetrics, FrameReport, SceneState, SimulationError};
+use crate::ecs::{Simulation, SimulationOptions};
+use crate::model::SceneModel;
+
+/// A running simulation of a scene, whatever its data layout.
+pub trait Architecture {
+    /// Runs one frame (topology once, then `substeps` steps).
+    fn step_frame(&mut self) -> Result<FrameReport, SimulationError>;
+    /// Every point's position and velocity, per body, in index order.
+    fn state(&self) -> SceneState;
+    /// Momentum, energies and extents, summed in scene order.
+    fn metrics(&self) -> FrameMetrics;
+    /// Springs in the scene now.
+    fn spring_count(&self) -> usize;
+    /// Mass points in the scene.
+    fn point_count(&self) -> usize;
+    /// Simulated time, seconds.
+    fn time(&self) -> f64;
+}
+
+/// Which architecture to run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Arch {
+    /// Each mass point a heap object behind a trait, holding references to its neighbours, its
+    /// body and the scene's colliders; single-threaded (dissertation section 4.3).
+    Oop,
+    /// One object owning an array of mass-point structs; single-threaded (section 5.5).
+    OopMaster,
+    /// An entity per mass point, parallel systems (sections 4.4 and 4.5).
+    #[default]
+    Ecs,
+    /// An entity per body whose components are packed arrays, parallel over points.
+    Soa,
+}
+
+impl Arch {
+    /// Every architecture.
+    pub const ALL: [Arch; 4] = [Arch::Oop, Arch::OopMaster, Arch::Ecs, Arch::Soa];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Arch::Oop => "oop",
+            Arch::OopMaster => "oop-master",
+            Arch::Ecs => "ecs",
+            Arch::Soa => "soa",
+        }
+    }
+
+    /// Builds a simulation of `model` in this architecture.
+    pub fn build(self, model: &SceneModel, options: SimulationOptions) -> Box<dyn Architecture> {
+        match self {
+            Arch::Oop => Box::new(ObjectOriented::new(model)),
+            Arch::OopMaster => Box::new(MasterScript::new(model)),
+            Arch::Ecs => Box::new(Simulation::with_options(model, options)),
+            Arch::Soa => Box::new(PackedEcs::new(model, options)),
+        }
+    }
+}
+
+impl fmt::Display for Arch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An architecture name that is not one of [`Arch::ALL`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("unknown architecture `{0}`: choose oop, oop-master, ecs or soa")]
+pub struct UnknownArch(pub String);
+
+impl FromStr for Arch {
+    type Err = UnknownArch;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Arch::ALL
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| UnknownArch(s.to_string()))
+    }
+}
+
+impl Architecture for Simulation {
+    fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
+        Simulation::step_frame(self)
+    }
+    fn state(&self) -> SceneState {
+        Simulation::state(self)
+    }
+    fn metrics(&self) -> FrameMetrics {
+        Simulation::metrics(self)
+    }
+    fn spring_count(&self) -> usize {
+        Simulation::spring_count(self)
+    }
+    fn point_count(&self) -> usize {
+        Simulation::point_count(self)
+    }
+    fn time(&self) -> f64 {
+        Simulation::time(self)
+    }
+}

@@ -1,0 +1,372 @@
+//! The dissertation's object-oriented version (section 4.3), written the way a games programmer
+//! writes it in an object-oriented engine: every mass point is a heap object behind a behaviour
+//! trait, holding shared references to its neighbour objects, its body and the scene's collider
+//! objects, and the scene calls each object's update methods in turn. Single-threaded, as in the
+//! dissertation.
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+use glam::Vec3;
+
+use super::Architecture;
+use super::pipeline::{Clock, Stages, StepConfig, run_frame};
+use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
+use crate::diagnostics::{
+    BodyState, FrameMetrics, FrameReport, MetricsAccumulator, SceneState, SimulationError, find_non_finite,
+};
+use crate::forces::point_force;
+use crate::integration::{integrate_position, integrate_velocity};
+use crate::model::{BodySettings, SceneModel};
+use crate::topology::{NeighbourQuery, PointGrid, SpringGraph, rebuild_springs};
+
+/// A soft body as an object: its settings, shared by its points.
+#[derive(Debug)]
+struct BodyObject {
+    name: String,
+    settings: BodySettings,
+    index: u32,
+}
+
+/// The scene's colliders as one shared object, moved by the scene each step.
+#[derive(Debug, Default)]
+struct ColliderObjects {
+    boxes: RefCell<Vec<BoxCollider>>,
+}
+
+/// A spring seen from one end: a reference to the object at the other end.
+#[derive(Debug)]
+struct Neighbour {
+    point: Rc<RefCell<MassPoint>>,
+    rest: f32,
+    stiffness: f32,
+}
+
+/// One mass point object.
+#[derive(Debug)]
+struct MassPoint {
+    position: Vec3,
+    velocity: Vec3,
+    force: Vec3,
+    mass: f32,
+    inverse_mass: f32,
+    radius: f32,
+    /// Index within the body, and in the whole scene.
+    index: u32,
+    global: u32,
+    body: Rc<BodyObject>,
+    neighbours: Vec<Neighbour>,
+    colliders: Rc<ColliderObjects>,
+}
+
+/// What every scene object does each step, called through dynamic dispatch like an engine's
+/// per-object update callbacks.
+trait MassPointBehaviour {
+    fn update_force(&mut self, config: &StepConfig);
+    fn update_velocity(&mut self, dt: f32);
+    fn update_soft_contact(&mut self, contacts: &SoftContacts) -> bool;
+    fn update_scene_contact(&mut self, dt: f32) -> u32;
+    fn update_position(&mut self, dt: f32);
+}
+
+impl MassPointBehaviour for MassPoint {
+    fn update_force(&mut self, c: &StepConfig) {
+        let ends = self.neighbours.iter().map(|n| {
+            let other = n.point.borrow();
+            (other.position, other.velocity, n.rest, n.stiffness)
+        });
+        let force = point_force(
+            self.mass,
+            self.position,
+            self.velocity,
+            self.body.settings.damping,
+            c.gravity,
+            c.drag,
+            ends,
+        );
+        self.force = force;
+    }
+
+    fn update_velocity(&mut self, dt: f32) {
+        self.velocity = integrate_velocity(self.velocity, self.force, self.inverse_mass, dt);
+    }
+
+    fn update_soft_contact(&mut self, contacts: &SoftContacts) -> bool {
+        let Some(k) = contacts.index_of_global(self.global) else {
+            return false;
+        };
+        let response = contacts.response(k);
+        if response.contacts == 0 {
+            return false;
+        }
+        self.velocity += response.velocity_change;
+        self.position += response.position_change;
+        true
+    }
+
+    fn update_scene_contact(&mut self, dt: f32) -> u32 {
+        if self.inverse_mass == 0.0 {
+            return 0;
+        }
+        let boxes = self.colliders.boxes.borrow();
+        let friction = self.body.settings.friction;
+        collide_point_with_scene(
+            &mut self.position,
+            &mut self.velocity,
+            self.radius,
+            friction,
+            &boxes,
+            dt,
+        )
+    }
+
+    fn update_position(&mut self, dt: f32) {
+        self.position = integrate_position(self.position, self.velocity, dt);
+    }
+}
+
+/// Per-body bookkeeping for rebuilding springs every frame.
+#[derive(Debug)]
+struct BodyTopology {
+    body: Rc<BodyObject>,
+    points: Vec<Rc<RefCell<MassPoint>>>,
+    query: Option<NeighbourQuery>,
+    graph: SpringGraph,
+    grid: PointGrid,
+}
+
+/// The object-oriented simulation: a list of mass point objects.
+pub struct ObjectOriented {
+    objects: Vec<Rc<RefCell<MassPoint>>>,
+    bodies: Vec<BodyTopology>,
+    colliders: Rc<ColliderObjects>,
+    config: StepConfig,
+    clock: Clock,
+    soft: SoftContacts,
+}
+
+impl ObjectOriented {
+    /// Creates an object per mass point and links neighbours by reference.
+    pub fn new(model: &SceneModel) -> Self {
+        let colliders = Rc::new(ColliderObjects::default());
+        let mut objects = Vec::new();
+        let mut bodies = Vec::new();
+        for (b, body) in model.bodies.iter().enumerate() {
+            let object = Rc::new(BodyObject {
+                name: body.name.clone(),
+                settings: body.settings.clone(),
+                index: b as u32,
+            });
+            let points: Vec<Rc<RefCell<MassPoint>>> = (0..body.point_count())
+                .map(|i| {
+                    Rc::new(RefCell::new(MassPoint {
+                        position: body.positions[i],
+                        velocity: body.velocities[i],
+                        force: Vec3::ZERO,
+                        mass: body.masses[i],
+                        inverse_mass: body.inverse_mass(i),
+                        radius: body.radii[i],
+                        index: i as u32,
+                        global: (objects.len() + i) as u32,
+                        body: Rc::clone(&object),
+                        neighbours: Vec::new(),
+                        colliders: Rc::clone(&colliders),
+                    }))
+                })
+                .collect();
+            link(&points, &body.springs);
+            objects.extend(points.iter().cloned());
+            let dynamic = body.settings.topology.is_dynamic();
+            bodies.push(BodyTopology {
+                body: object,
+                points,
+                query: if dynamic { body.settings.topology.query() } else { None },
+                graph: body.springs.clone(),
+                grid: PointGrid::default(),
+            });
+        }
+        Self {
+            objects,
+            bodies,
+            colliders,
+            config: StepConfig::of(model),
+            clock: Clock::of(model),
+            soft: SoftContacts::default(),
+        }
+    }
+}
+
+/// Points each object at its neighbours, in the graph's row order.
+fn link(points: &[Rc<RefCell<MassPoint>>], graph: &SpringGraph) {
+    for (i, point) in points.iter().enumerate() {
+        let neighbours = graph
+            .springs_of(i)
+            .iter()
+            .map(|l| Neighbour {
+                point: Rc::clone(&points[l.other as usize]),
+                rest: l.rest,
+                stiffness: l.stiffness,
+            })
+            .collect();
+        point.borrow_mut().neighbours = neighbours;
+    }
+}
+
+impl Stages for ObjectOriented {
+    fn config(&self) -> StepConfig {
+        self.config
+    }
+
+    fn has_dynamic_topology(&self) -> bool {
+        self.bodies.iter().any(|b| b.query.is_some())
+    }
+
+    fn topology(&mut self) {
+        for body in &mut self.bodies {
+            let Some(query) = body.query else { continue };
+            let positions: Vec<Vec3> = body.points.iter().map(|p| p.borrow().position).collect();
+            body.graph = rebuild_springs(
+                &positions,
+                query,
+                body.body.settings.spring_rule(),
+                &body.graph,
+                &mut body.grid,
+            );
+            link(&body.points, &body.graph);
+        }
+    }
+
+    fn forces(&mut self) {
+        let config = self.config;
+        for object in &self.objects {
+            let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
+            behaviour.update_force(&config);
+        }
+        for object in &self.objects {
+            let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
+            behaviour.update_velocity(config.dt);
+        }
+    }
+
+    fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {
+        let mut contacts = 0;
+        if self.config.soft_contacts {
+            self.soft.rebuild(self.objects.iter().filter_map(|o| {
+                let p = o.borrow();
+                p.body.settings.collides_with_bodies.then(|| {
+                    (
+                        p.global,
+                        ContactPoint {
+                            position: p.position,
+                            velocity: p.velocity,
+                            radius: p.radius,
+                            inverse_mass: p.inverse_mass,
+                            friction: p.body.settings.friction,
+                            body: p.body.index,
+                        },
+                    )
+                })
+            }));
+            if !self.soft.is_empty() {
+                self.soft.count_all_contacts(false);
+                for object in &self.objects {
+                    let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
+                    contacts += behaviour.update_soft_contact(&self.soft) as u32;
+                }
+            }
+        }
+        {
+            let mut shared = self.colliders.boxes.borrow_mut();
+            shared.clear();
+            shared.extend_from_slice(boxes);
+        }
+        if !boxes.is_empty() {
+            for object in &self.objects {
+                let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
+                contacts += behaviour.update_scene_contact(self.config.dt);
+            }
+        }
+        contacts
+    }
+
+    fn integration(&mut self) {
+        for object in &self.objects {
+            let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
+            behaviour.update_position(self.config.dt);
+        }
+    }
+
+    fn spring_count(&self) -> usize {
+        self.objects.iter().map(|o| o.borrow().neighbours.len()).sum::<usize>() / 2
+    }
+
+    fn check_finite(&self, frame: u64) -> Result<(), SimulationError> {
+        let points: Vec<(Rc<BodyObject>, u32, Vec3, Vec3)> = self
+            .objects
+            .iter()
+            .map(|o| {
+                let p = o.borrow();
+                (Rc::clone(&p.body), p.index, p.position, p.velocity)
+            })
+            .collect();
+        find_non_finite(frame, points.iter().map(|(b, i, p, v)| (b.name.as_str(), *i, *p, *v)))
+    }
+}
+
+impl Drop for ObjectOriented {
+    /// Neighbours hold each other by reference counting: break the cycles so the objects are freed.
+    fn drop(&mut self) {
+        for object in &self.objects {
+            object.borrow_mut().neighbours.clear();
+        }
+    }
+}
+
+impl Architecture for ObjectOriented {
+    fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
+        let mut clock = std::mem::take(&mut self.clock);
+        let result = run_frame(self, &mut clock);
+        self.clock = clock;
+        result
+    }
+
+    fn state(&self) -> SceneState {
+        SceneState {
+            frame: self.clock.frame,
+            time: self.clock.time(self.config.dt),
+            bodies: self
+                .bodies
+                .iter()
+                .map(|b| BodyState {
+                    name: b.body.name.clone(),
+                    positions: b.points.iter().map(|p| p.borrow().position.to_array()).collect(),
+                    velocities: b.points.iter().map(|p| p.borrow().velocity.to_array()).collect(),
+                })
+                .collect(),
+        }
+    }
+
+    fn metrics(&self) -> FrameMetrics {
+        let mut m = MetricsAccumulator::new(self.config.gravity);
+        for object in &self.objects {
+            let p = object.borrow();
+            m.add_point(p.mass, p.position, p.velocity);
+            for n in &p.neighbours {
+                m.add_spring_end(p.position.distance(n.point.borrow().position), n.rest, n.stiffness);
+            }
+        }
+        m.finish()
+    }
+
+    fn spring_count(&self) -> usize {
+        Stages::spring_count(self)
+    }
+
+    fn point_count(&self) -> usize {
+        self.objects.len()
+    }
+
+    fn time(&self) -> f64 {
+        self.clock.time(self.config.dt)
+    }
+}

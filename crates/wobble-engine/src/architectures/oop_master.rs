@@ -1,0 +1,290 @@
+//! The dissertation's fastest object-oriented variant (section 5.5): one "master script" object
+//! owning an array of mass-point structs and every spring list, updated in plain loops on one
+//! thread.
+
+use glam::Vec3;
+
+use super::Architecture;
+use super::pipeline::{Clock, Stages, StepConfig, run_frame};
+use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
+use crate::diagnostics::{
+    BodyState, FrameMetrics, FrameReport, MetricsAccumulator, SceneState, SimulationError, find_non_finite,
+};
+use crate::forces::point_force;
+use crate::integration::{integrate_position, integrate_velocity};
+use crate::model::{BodySettings, SceneModel};
+use crate::topology::{NeighbourQuery, PointGrid, SpringGraph, rebuild_springs};
+
+/// One mass point, as the master script stores it.
+#[derive(Clone, Copy, Debug)]
+struct MassPoint {
+    position: Vec3,
+    velocity: Vec3,
+    force: Vec3,
+    mass: f32,
+    inverse_mass: f32,
+    radius: f32,
+    body: u32,
+}
+
+/// One end of a spring: the other point's index in the scene-wide array.
+#[derive(Clone, Copy, Debug)]
+struct SpringEnd {
+    other: u32,
+    rest: f32,
+    stiffness: f32,
+}
+
+#[derive(Clone, Debug)]
+struct BodyRecord {
+    name: String,
+    settings: BodySettings,
+    first: usize,
+    len: usize,
+    query: Option<NeighbourQuery>,
+    graph: SpringGraph,
+    grid: PointGrid,
+}
+
+/// The master-script simulation.
+pub struct MasterScript {
+    points: Vec<MassPoint>,
+    springs: Vec<Vec<SpringEnd>>,
+    bodies: Vec<BodyRecord>,
+    config: StepConfig,
+    clock: Clock,
+    soft: SoftContacts,
+    positions_scratch: Vec<Vec3>,
+}
+
+impl MasterScript {
+    /// Builds the arrays from the model.
+    pub fn new(model: &SceneModel) -> Self {
+        let mut points = Vec::with_capacity(model.point_count());
+        let mut springs = Vec::with_capacity(model.point_count());
+        let mut bodies = Vec::new();
+        for (b, body) in model.bodies.iter().enumerate() {
+            let first = points.len();
+            for i in 0..body.point_count() {
+                points.push(MassPoint {
+                    position: body.positions[i],
+                    velocity: body.velocities[i],
+                    force: Vec3::ZERO,
+                    mass: body.masses[i],
+                    inverse_mass: body.inverse_mass(i),
+                    radius: body.radii[i],
+                    body: b as u32,
+                });
+                springs.push(rows_of(&body.springs, i, first));
+            }
+            let dynamic = body.settings.topology.is_dynamic();
+            bodies.push(BodyRecord {
+                name: body.name.clone(),
+                settings: body.settings.clone(),
+                first,
+                len: body.point_count(),
+                query: if dynamic { body.settings.topology.query() } else { None },
+                graph: body.springs.clone(),
+                grid: PointGrid::default(),
+            });
+        }
+        Self {
+            points,
+            springs,
+            bodies,
+            config: StepConfig::of(model),
+            clock: Clock::of(model),
+            soft: SoftContacts::default(),
+            positions_scratch: Vec::new(),
+        }
+    }
+}
+
+fn rows_of(graph: &SpringGraph, i: usize, first: usize) -> Vec<SpringEnd> {
+    graph
+        .springs_of(i)
+        .iter()
+        .map(|l| SpringEnd {
+            other: (first + l.other as usize) as u32,
+            rest: l.rest,
+            stiffness: l.stiffness,
+        })
+        .collect()
+}
+
+impl Stages for MasterScript {
+    fn config(&self) -> StepConfig {
+        self.config
+    }
+
+    fn has_dynamic_topology(&self) -> bool {
+        self.bodies.iter().any(|b| b.query.is_some())
+    }
+
+    fn topology(&mut self) {
+        for body in &mut self.bodies {
+            let Some(query) = body.query else { continue };
+            self.positions_scratch.clear();
+            self.positions_scratch.extend(
+                self.points[body.first..body.first + body.len]
+                    .iter()
+                    .map(|p| p.position),
+            );
+            body.graph = rebuild_springs(
+                &self.positions_scratch,
+                query,
+                body.settings.spring_rule(),
+                &body.graph,
+                &mut body.grid,
+            );
+            for i in 0..body.len {
+                self.springs[body.first + i] = rows_of(&body.graph, i, body.first);
+            }
+        }
+    }
+
+    fn forces(&mut self) {
+        let c = self.config;
+        for i in 0..self.points.len() {
+            let p = &self.points[i];
+            let damping = self.bodies[p.body as usize].settings.damping;
+            let ends = self.springs[i].iter().map(|s| {
+                let o = &self.points[s.other as usize];
+                (o.position, o.velocity, s.rest, s.stiffness)
+            });
+            let force = point_force(p.mass, p.position, p.velocity, damping, c.gravity, c.drag, ends);
+            self.points[i].force = force;
+        }
+        for p in &mut self.points {
+            p.velocity = integrate_velocity(p.velocity, p.force, p.inverse_mass, c.dt);
+        }
+    }
+
+    fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {
+        let mut contacts = 0;
+        if self.config.soft_contacts {
+            let bodies = &self.bodies;
+            self.soft.rebuild(
+                self.points
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, p)| bodies[p.body as usize].settings.collides_with_bodies)
+                    .map(|(i, p)| {
+                        let settings = &bodies[p.body as usize].settings;
+                        (
+                            i as u32,
+                            ContactPoint {
+                                position: p.position,
+                                velocity: p.velocity,
+                                radius: p.radius,
+                                inverse_mass: p.inverse_mass,
+                                friction: settings.friction,
+                                body: p.body,
+                            },
+                        )
+                    }),
+            );
+            if !self.soft.is_empty() {
+                self.soft.count_all_contacts(false);
+                for i in 0..self.points.len() {
+                    let Some(k) = self.soft.index_of_global(i as u32) else {
+                        continue;
+                    };
+                    let response = self.soft.response(k);
+                    if response.contacts > 0 {
+                        self.points[i].velocity += response.velocity_change;
+                        self.points[i].position += response.position_change;
+                        contacts += 1;
+                    }
+                }
+            }
+        }
+        if !boxes.is_empty() {
+            let dt = self.config.dt;
+            for p in &mut self.points {
+                if p.inverse_mass == 0.0 {
+                    continue;
+                }
+                let friction = self.bodies[p.body as usize].settings.friction;
+                contacts += collide_point_with_scene(&mut p.position, &mut p.velocity, p.radius, friction, boxes, dt);
+            }
+        }
+        contacts
+    }
+
+    fn integration(&mut self) {
+        let dt = self.config.dt;
+        for p in &mut self.points {
+            p.position = integrate_position(p.position, p.velocity, dt);
+        }
+    }
+
+    fn spring_count(&self) -> usize {
+        self.springs.iter().map(Vec::len).sum::<usize>() / 2
+    }
+
+    fn check_finite(&self, frame: u64) -> Result<(), SimulationError> {
+        find_non_finite(
+            frame,
+            self.points.iter().enumerate().map(|(i, p)| {
+                let body = &self.bodies[p.body as usize];
+                (body.name.as_str(), (i - body.first) as u32, p.position, p.velocity)
+            }),
+        )
+    }
+}
+
+impl Architecture for MasterScript {
+    fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
+        let mut clock = std::mem::take(&mut self.clock);
+        let result = run_frame(self, &mut clock);
+        self.clock = clock;
+        result
+    }
+
+    fn state(&self) -> SceneState {
+        SceneState {
+            frame: self.clock.frame,
+            time: self.clock.time(self.config.dt),
+            bodies: self
+                .bodies
+                .iter()
+                .map(|b| {
+                    let pts = &self.points[b.first..b.first + b.len];
+                    BodyState {
+                        name: b.name.clone(),
+                        positions: pts.iter().map(|p| p.position.to_array()).collect(),
+                        velocities: pts.iter().map(|p| p.velocity.to_array()).collect(),
+                    }
+                })
+                .collect(),
+        }
+    }
+
+    fn metrics(&self) -> FrameMetrics {
+        let mut m = MetricsAccumulator::new(self.config.gravity);
+        for (i, p) in self.points.iter().enumerate() {
+            m.add_point(p.mass, p.position, p.velocity);
+            for s in &self.springs[i] {
+                m.add_spring_end(
+                    p.position.distance(self.points[s.other as usize].position),
+                    s.rest,
+                    s.stiffness,
+                );
+            }
+        }
+        m.finish()
+    }
+
+    fn spring_count(&self) -> usize {
+        Stages::spring_count(self)
+    }
+
+    fn point_count(&self) -> usize {
+        self.points.len()
+    }
+
+    fn time(&self) -> f64 {
+        self.clock.time(self.config.dt)
+    }
+}

@@ -1,0 +1,90 @@
+//! Every architecture computes the same physics through the same formula functions, in the same
+//! order for every point, so all of them must give bit-identical trajectories.
+
+use std::path::PathBuf;
+
+use wobble_engine::architectures::Arch;
+use wobble_engine::diagnostics::SceneState;
+use wobble_engine::ecs::SimulationOptions;
+use wobble_engine::model::SceneModel;
+use wobble_engine::scene::{BUILTIN_SCENES, SceneOrigin, load_scene, parse_scene};
+
+fn run(arch: Arch, model: &SceneModel, frames: usize) -> (SceneState, Vec<(usize, u32)>) {
+    let mut sim = arch.build(model, SimulationOptions::default());
+    let mut per_frame = Vec::new();
+    for _ in 0..frames {
+        let report = sim.step_frame().unwrap_or_else(|e| panic!("{arch}: {e}"));
+        per_frame.push((report.springs, report.contacts));
+    }
+    (sim.state(), per_frame)
+}
+
+fn assert_all_architectures_agree(name: &str, model: &SceneModel, frames: usize) {
+    let (reference, reference_counts) = run(Arch::Ecs, model, frames);
+    for arch in Arch::ALL {
+        let (state, counts) = run(arch, model, frames);
+        assert_eq!(
+            counts, reference_counts,
+            "{name}: springs or contacts per frame differ between {arch} and ecs"
+        );
+        for (b, (got, want)) in state.bodies.iter().zip(&reference.bodies).enumerate() {
+            let first = got.positions.iter().zip(&want.positions).position(|(g, w)| g != w);
+            assert!(
+                first.is_none(),
+                "{name}: body {b}, point {first:?}: {arch} differs from ecs after {frames} frames"
+            );
+            assert!(
+                got.velocities == want.velocities,
+                "{name}: body {b}: {arch} velocities differ from ecs"
+            );
+        }
+        assert_eq!(state, reference, "{name}: {arch}");
+    }
+}
+
+#[test]
+fn every_builtin_scene_is_bit_identical_in_every_architecture_over_300_frames() {
+    for builtin in BUILTIN_SCENES {
+        let loaded = load_scene(&SceneOrigin::Builtin(builtin)).unwrap();
+        assert_all_architectures_agree(builtin.name, &loaded.model, 300);
+    }
+}
+
+#[test]
+fn every_topology_is_bit_identical_in_every_architecture() {
+    let points: Vec<String> = (0..216)
+        .map(|i| {
+            let (x, y, z) = (i % 6, (i / 6) % 6, i / 36);
+            let jitter = ((i * 7919) % 13) as f32 * 0.001;
+            format!(
+                "({}, {}, {})",
+                x as f32 * 0.05 + jitter,
+                y as f32 * 0.05 + 0.3,
+                z as f32 * 0.05 - jitter
+            )
+        })
+        .collect();
+    let shape = format!("Points([{}])", points.join(", "));
+    let cloth = "Cloth(counts: (10, 10), spacing: 0.05)".to_string();
+    let cases = [
+        ("MeshEdges", cloth.clone()),
+        ("MeshBending", cloth),
+        ("ClosestPoints(radius: 0.075)", shape.clone()),
+        ("NearestNeighbours(k: 12)", shape.clone()),
+        ("FixedRadius(radius: 0.09)", shape.clone()),
+        ("FixedNearest(k: 16)", shape.clone()),
+        ("Explicit([(0, 1), (1, 2), (2, 3), (5, 17), (100, 101)])", shape),
+    ];
+    for (springs, shape) in cases {
+        let text = format!(
+            "Scene(bodies: [Body(shape: {shape}, springs: {springs}, velocity: (0.3, -1.0, 0.1), pinned: [3]),
+                            Body(shape: Lattice(counts: (4, 4, 4), spacing: 0.05), position: (0.1, 0.9, 0.05))],
+                   colliders: [Collider(center: (0.0, -0.5, 0.0), half_extents: (5.0, 0.5, 5.0)),
+                               Collider(center: (0.6, 0.1, 0.0), half_extents: (0.1, 0.1, 0.5), motion: Oscillate(amplitude: (0.2, 0.0, 0.0), period: 1.5))])"
+        );
+        let model = parse_scene(&text, &SceneOrigin::File(PathBuf::from("topology.ron")))
+            .unwrap()
+            .model;
+        assert_all_architectures_agree(springs, &model, 120);
+    }
+}
