@@ -1,5 +1,7 @@
 //! `wobble`: run, check and trace soft-body scenes from the command line.
 
+mod bench;
+mod plots;
 mod report;
 mod run;
 
@@ -29,6 +31,11 @@ enum Command {
     },
     /// Lists the built-in scenes.
     Scenes,
+    /// Reproduces the dissertation's experiments (fig5-1, fig5-3) for every architecture.
+    Bench(bench::BenchArgs),
+    /// One measurement of a benchmark sweep (run by `wobble bench` in a process of its own).
+    #[command(hide = true)]
+    BenchCell(bench::CellArgs),
 }
 
 /// Why a command failed; each kind has its own exit status.
@@ -40,6 +47,9 @@ pub enum CliError {
     /// An output file could not be written (exit status 2).
     #[error("{}: cannot write: {source}", path.display())]
     Output { path: PathBuf, source: std::io::Error },
+    /// A benchmark could not run (exit status 1).
+    #[error("benchmark: {0}")]
+    Bench(String),
     /// The simulation diverged (exit status 1).
     #[error(transparent)]
     Simulation(#[from] SimulationError),
@@ -49,7 +59,7 @@ impl CliError {
     fn exit_code(&self) -> u8 {
         match self {
             CliError::Scene(_) | CliError::Output { .. } => 2,
-            CliError::Simulation(_) => 1,
+            CliError::Simulation(_) | CliError::Bench(_) => 1,
         }
     }
 }
@@ -59,6 +69,8 @@ fn main() -> ExitCode {
     let result = match cli.command.unwrap_or(Command::Run(run::RunArgs::default())) {
         Command::Run(args) => run::run(&args),
         Command::Check { scene } => check(&scene),
+        Command::Bench(args) => bench::run(&args),
+        Command::BenchCell(args) => bench::run_cell(&args),
         Command::Scenes => {
             for b in BUILTIN_SCENES {
                 let default = if b.name == DEFAULT_SCENE { " (default)" } else { "" };

@@ -65,7 +65,7 @@ impl Default for RunArgs {
     }
 }
 
-fn parse_arch(s: &str) -> Result<Arch, String> {
+pub fn parse_arch(s: &str) -> Result<Arch, String> {
     s.parse()
         .map_err(|e: wobble_engine::architectures::UnknownArch| e.to_string())
 }

@@ -469,3 +469,43 @@ fn every_architecture_runs_from_the_command_line_with_the_same_result() {
         &["unknown architecture `objects`", "oop, oop-master, ecs or soa"],
     );
 }
+
+#[test]
+fn quick_benchmarks_write_their_measurements_and_plots() {
+    for experiment in ["fig5-1", "fig5-3"] {
+        let dir = tempfile::tempdir().unwrap();
+        let o = wobble(&["bench", experiment, "--quick", "--out", dir.path().to_str().unwrap()]);
+        assert!(o.status.success(), "{experiment}: {}", stderr(&o));
+        let csv = std::fs::read_to_string(dir.path().join("measurements.csv")).unwrap();
+        let mut lines = csv.lines();
+        assert_eq!(
+            lines.next().unwrap(),
+            "experiment,arch,threads,points,k,springs,warmup_frames,frames,ms_per_frame,fps,topology_ms,forces_ms,collisions_ms,integration_ms"
+        );
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        for arch in ["oop", "oop-master", "ecs", "soa"] {
+            assert!(
+                rows.iter().any(|r| r[1] == arch && r[3] == "4096"),
+                "{experiment}: no {arch} row at 4096 points"
+            );
+        }
+        for r in &rows {
+            assert_eq!(r[0], experiment);
+            let ms: f64 = r[8].parse().unwrap();
+            assert!(ms > 0.0 && ms.is_finite(), "{r:?}");
+            let springs: usize = r[5].parse().unwrap();
+            let (points, k): (usize, usize) = (r[3].parse().unwrap(), r[4].parse().unwrap());
+            // Symmetrised K-nearest: between n·K/2 and n·K springs.
+            assert!(springs >= points * k / 2 && springs <= points * k, "{r:?}");
+        }
+        for plot in [
+            "fps_vs_springs.svg",
+            "fps_vs_springs.png",
+            "stage_time.svg",
+            "stage_time.png",
+        ] {
+            let size = std::fs::metadata(dir.path().join(plot)).map(|m| m.len()).unwrap_or(0);
+            assert!(size > 1000, "{experiment}: {plot} missing or empty");
+        }
+    }
+}

@@ -1,0 +1,365 @@
+//! `wobble bench`: the dissertation's experiments (its Figures 5-1 and 5-3) for every
+//! architecture: frame time against the number of mass points and springs per point.
+//!
+//! Each measurement ("cell") runs in a process of its own (`wobble bench-cell`), because the
+//! thread pool is global to a process and each thread count needs a fresh one.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+use wobble_engine::architectures::Arch;
+use wobble_engine::diagnostics::Stage;
+use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
+use wobble_engine::scene::format::{
+    BodyDesc, ColliderDesc, MotionDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc,
+};
+use wobble_engine::scene::{SceneOrigin, build_scene};
+
+use crate::CliError;
+use crate::report::{median_p95, millis, stage_millis};
+
+/// The experiment to reproduce.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
+pub enum Experiment {
+    /// Figure 5-1: K nearest neighbours rebuilt every frame.
+    #[value(name = "fig5-1")]
+    #[serde(rename = "fig5-1")]
+    Fig5_1,
+    /// Figure 5-3: K nearest neighbours fixed at creation.
+    #[value(name = "fig5-3")]
+    #[serde(rename = "fig5-3")]
+    Fig5_3,
+}
+
+impl Experiment {
+    fn name(self) -> &'static str {
+        match self {
+            Experiment::Fig5_1 => "fig5-1",
+            Experiment::Fig5_3 => "fig5-3",
+        }
+    }
+}
+
+/// Springs per point, as in the dissertation's figures.
+const SPRINGS_PER_POINT: [u32; 6] = [48, 40, 32, 24, 16, 8];
+/// Cube sides: 1,000, 4,096, 8,000, 32,768 and 64,000 points (the last only while every cell of
+/// the one before took under a minute).
+const FULL_SIDES: [u32; 5] = [10, 16, 20, 32, 40];
+/// A full sweep stops growing once the slowest cell of a size took this long.
+const MAX_CELL_TIME: Duration = Duration::from_secs(60);
+
+/// Arguments of `wobble bench`.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// fig5-1 (neighbours rebuilt every frame) or fig5-3 (fixed neighbours).
+    pub experiment: Experiment,
+    /// A small sweep that runs in under a minute.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output folder (default: results/<experiment>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Arguments of one measurement, run in its own process.
+#[derive(Args, Debug, Clone, Serialize, Deserialize)]
+pub struct CellArgs {
+    #[arg(long)]
+    pub experiment: Experiment,
+    #[arg(long, value_parser = crate::run::parse_arch)]
+    #[serde(with = "arch_name")]
+    pub arch: Arch,
+    /// Points along each side of the cube.
+    #[arg(long)]
+    pub side: u32,
+    /// K, the neighbours each point picks.
+    #[arg(long)]
+    pub k: u32,
+    #[arg(long)]
+    pub threads: u64,
+    #[arg(long)]
+    pub warmup: u32,
+    #[arg(long)]
+    pub frames: u32,
+}
+
+mod arch_name {
+    use serde::{Deserialize, Deserializer, Serializer};
+    use wobble_engine::architectures::Arch;
+
+    pub fn serialize<S: Serializer>(arch: &Arch, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(arch.name())
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Arch, D::Error> {
+        let name = String::deserialize(d)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
+}
+
+/// One measurement.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Cell {
+    #[serde(flatten)]
+    pub args: CellArgs,
+    pub points: usize,
+    pub springs: usize,
+    pub ms_per_frame: f64,
+    pub fps: f64,
+    pub stage_ms: [f64; 4],
+    pub wall_s: f64,
+}
+
+/// The scene of one cell: a cube lattice on the ground, springs to each point's K nearest.
+fn cell_scene(experiment: Experiment, side: u32, k: u32) -> SceneFile {
+    let spacing = 0.05;
+    let springs = match experiment {
+        Experiment::Fig5_1 => SpringsDesc::NearestNeighbours { k: k as i64 },
+        Experiment::Fig5_3 => SpringsDesc::FixedNearest { k: k as i64 },
+    };
+    SceneFile {
+        name: Some(format!("{}-{side}-{k}", experiment.name())),
+        gravity: glam::Vec3::new(0.0, -9.81, 0.0),
+        drag: 0.0,
+        frame_time: 1.0 / 60.0,
+        substeps: 10,
+        bodies: vec![BodyDesc {
+            name: Some("body".into()),
+            shape: ShapeDesc::Lattice {
+                counts: (side, side, side),
+                spacing,
+            },
+            position: glam::Vec3::new(0.0, 0.1 + 0.5 * spacing * side as f32, 0.0),
+            velocity: glam::Vec3::ZERO,
+            mass: 0.01,
+            radius: None,
+            // The same total stiffness per point whatever K, so every cell is stable.
+            stiffness: 960.0 / k as f32,
+            damping: 0.05,
+            springs: Some(springs),
+            rest_length: RestLengthDesc::Initial,
+            friction: 0.5,
+            pinned: Vec::new(),
+            pinned_region: None,
+            collide_with_bodies: true,
+        }],
+        colliders: vec![ColliderDesc {
+            name: Some("ground".into()),
+            center: glam::Vec3::new(0.0, -0.5, 0.0),
+            half_extents: glam::Vec3::new(50.0, 0.5, 50.0),
+            friction: 0.5,
+            motion: MotionDesc::Static,
+        }],
+    }
+}
+
+/// Runs one cell in this process and prints it as one JSON line.
+pub fn run_cell(args: &CellArgs) -> Result<(), CliError> {
+    let started = Instant::now();
+    init_thread_pool(Some(args.threads as usize));
+    let origin = SceneOrigin::File(PathBuf::from(format!("bench-{}.ron", args.experiment.name())));
+    let (model, _) = build_scene(&cell_scene(args.experiment, args.side, args.k), &origin).map_err(|problems| {
+        wobble_engine::scene::SceneError::Invalid {
+            path: origin.path(),
+            problems,
+        }
+    })?;
+    let mut sim = args.arch.build(&model, SimulationOptions::default());
+    for _ in 0..args.warmup {
+        sim.step_frame()?;
+    }
+    let (mut frames, mut stages) = (Vec::new(), Vec::new());
+    for _ in 0..args.frames {
+        let t0 = Instant::now();
+        let report = sim.step_frame()?;
+        frames.push(millis(t0.elapsed()));
+        stages.push(stage_millis(&report.timings));
+    }
+    let (median, _) = median_p95(&frames);
+    let stage_ms = std::array::from_fn(|s| median_p95(&stages.iter().map(|t| t[s]).collect::<Vec<_>>()).0);
+    let cell = Cell {
+        args: args.clone(),
+        points: sim.point_count(),
+        springs: sim.spring_count(),
+        ms_per_frame: median,
+        fps: if median > 0.0 { 1000.0 / median } else { f64::INFINITY },
+        stage_ms,
+        wall_s: started.elapsed().as_secs_f64(),
+    };
+    println!(
+        "{}",
+        serde_json::to_string(&cell).map_err(|e| CliError::Bench(e.to_string()))?
+    );
+    Ok(())
+}
+
+fn measure(args: &CellArgs) -> Result<Cell, CliError> {
+    let exe = std::env::current_exe().map_err(|e| CliError::Bench(format!("cannot find the wobble binary: {e}")))?;
+    let mut cmd = Command::new(exe);
+    cmd.args([
+        "bench-cell",
+        "--experiment",
+        args.experiment.name(),
+        "--arch",
+        args.arch.name(),
+    ]);
+    for (flag, value) in [
+        ("--side", args.side.to_string()),
+        ("--k", args.k.to_string()),
+        ("--threads", args.threads.to_string()),
+        ("--warmup", args.warmup.to_string()),
+        ("--frames", args.frames.to_string()),
+    ] {
+        cmd.args([flag, &value]);
+    }
+    let out = cmd
+        .output()
+        .map_err(|e| CliError::Bench(format!("cannot run a measurement: {e}")))?;
+    if !out.status.success() {
+        return Err(CliError::Bench(format!(
+            "measurement {} {}^3 points K={} on {} threads failed: {}",
+            args.arch,
+            args.side,
+            args.k,
+            args.threads,
+            String::from_utf8_lossy(&out.stderr).trim()
+        )));
+    }
+    let line = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(line.trim())
+        .map_err(|e| CliError::Bench(format!("unreadable measurement `{}`: {e}", line.trim())))
+}
+
+/// Runs the sweep and writes its CSV.
+pub fn run(args: &BenchArgs) -> Result<(), CliError> {
+    let out_dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(args.experiment.name()));
+    fs::create_dir_all(&out_dir).map_err(|source| CliError::Output {
+        path: out_dir.clone(),
+        source,
+    })?;
+    let all_threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
+    let thread_counts: Vec<u64> = if all_threads > 1 { vec![1, all_threads] } else { vec![1] };
+    let (sides, ks, warmup, frames): (&[u32], &[u32], u32, u32) = if args.quick {
+        (&[10, 16], &[48, 24, 8], 2, 5)
+    } else {
+        (&FULL_SIDES, &SPRINGS_PER_POINT, 3, 15)
+    };
+    // Single-threaded architectures are measured once, at one thread.
+    let plan_for = |threads: u64| -> Vec<Arch> {
+        Arch::ALL
+            .into_iter()
+            .filter(|a| threads == 1 || matches!(a, Arch::Ecs | Arch::Soa))
+            .collect()
+    };
+    let total: usize = thread_counts
+        .iter()
+        .map(|&t| plan_for(t).len() * ks.len() * sides.len())
+        .sum();
+    let bar = ProgressBar::new(total as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{msg:<36} [{bar:30}] {pos}/{len} cells, eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut cells = Vec::new();
+    'sizes: for &side in sides {
+        let mut slowest = Duration::ZERO;
+        for &threads in &thread_counts {
+            for &k in ks {
+                for arch in plan_for(threads) {
+                    bar.set_message(format!("{arch} {} points K={k} {threads}t", side * side * side));
+                    let cell = measure(&CellArgs {
+                        experiment: args.experiment,
+                        arch,
+                        side,
+                        k,
+                        threads,
+                        warmup,
+                        frames,
+                    })?;
+                    slowest = slowest.max(Duration::from_secs_f64(cell.wall_s));
+                    cells.push(cell);
+                    bar.inc(1);
+                }
+            }
+        }
+        if !args.quick && slowest > MAX_CELL_TIME {
+            break 'sizes;
+        }
+    }
+    bar.finish_and_clear();
+    let csv = out_dir.join("measurements.csv");
+    write_csv(&csv, &cells)?;
+    let plots = crate::plots::write_plots(&cells, &out_dir, args.experiment.name())?;
+    print_table(&cells);
+    println!("wrote {}", csv.display());
+    for p in plots {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn write_csv(path: &Path, cells: &[Cell]) -> Result<(), CliError> {
+    let err = |source| CliError::Output {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut f = std::io::BufWriter::new(fs::File::create(path).map_err(err)?);
+    let stages: Vec<String> = Stage::ALL.iter().map(|s| format!("{}_ms", s.name())).collect();
+    writeln!(
+        f,
+        "experiment,arch,threads,points,k,springs,warmup_frames,frames,ms_per_frame,fps,{}",
+        stages.join(",")
+    )
+    .map_err(err)?;
+    for c in cells {
+        let a = &c.args;
+        writeln!(
+            f,
+            "{},{},{},{},{},{},{},{},{:.4},{:.2},{:.4},{:.4},{:.4},{:.4}",
+            a.experiment.name(),
+            a.arch,
+            a.threads,
+            c.points,
+            a.k,
+            c.springs,
+            a.warmup,
+            a.frames,
+            c.ms_per_frame,
+            c.fps,
+            c.stage_ms[0],
+            c.stage_ms[1],
+            c.stage_ms[2],
+            c.stage_ms[3]
+        )
+        .map_err(err)?;
+    }
+    f.flush().map_err(err)
+}
+
+fn print_table(cells: &[Cell]) {
+    println!(
+        "{:<11} {:>7} {:>8} {:>4} {:>9} {:>11} {:>9}",
+        "arch", "threads", "points", "K", "springs", "ms/frame", "fps"
+    );
+    for c in cells {
+        println!(
+            "{:<11} {:>7} {:>8} {:>4} {:>9} {:>11.3} {:>9.1}",
+            c.args.arch.name(),
+            c.args.threads,
+            c.points,
+            c.args.k,
+            c.springs,
+            c.ms_per_frame,
+            c.fps
+        );
+    }
+}

@@ -1,0 +1,218 @@
+//! Plots of a benchmark sweep in the dissertation's style, as SVG and PNG: frames per second
+//! against springs per point (one line per architecture, size and thread count, like its
+//! Figures 5-1 and 5-3), and a stacked bar of the time per stage (like its Entity Debugger).
+
+use std::path::{Path, PathBuf};
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use wobble_engine::architectures::Arch;
+use wobble_engine::diagnostics::Stage;
+
+use crate::CliError;
+use crate::bench::Cell;
+
+const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+const SIZE: (u32, u32) = (1100, 700);
+
+fn colour(arch: Arch) -> RGBColor {
+    match arch {
+        Arch::Oop => RGBColor(214, 96, 77),
+        Arch::OopMaster => RGBColor(244, 165, 130),
+        Arch::Ecs => RGBColor(67, 147, 195),
+        Arch::Soa => RGBColor(33, 102, 172),
+    }
+}
+
+fn stage_colour(stage: Stage) -> RGBColor {
+    match stage {
+        Stage::Topology => RGBColor(27, 158, 119),
+        Stage::Forces => RGBColor(217, 95, 2),
+        Stage::Collisions => RGBColor(117, 112, 179),
+        Stage::Integration => RGBColor(231, 41, 138),
+    }
+}
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+/// Writes both plots as SVG and PNG into `dir`; returns the files written.
+pub fn write_plots(cells: &[Cell], dir: &Path, experiment: &str) -> Result<Vec<PathBuf>, CliError> {
+    // Registering twice (a second sweep in one process) is harmless.
+    let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    let mut written = Vec::new();
+    let svg = |stem: &str| dir.join(format!("{stem}.svg"));
+    let png = |stem: &str| dir.join(format!("{stem}.png"));
+    for path in [
+        svg("fps_vs_springs"),
+        png("fps_vs_springs"),
+        svg("stage_time"),
+        png("stage_time"),
+    ] {
+        let stages = path.file_stem().is_some_and(|s| s == "stage_time");
+        let result = if path.extension().is_some_and(|e| e == "svg") {
+            let area = SVGBackend::new(&path, SIZE).into_drawing_area();
+            if stages {
+                draw_stages(cells, experiment, area)
+            } else {
+                draw_fps(cells, experiment, area)
+            }
+        } else {
+            let area = BitMapBackend::new(&path, SIZE).into_drawing_area();
+            if stages {
+                draw_stages(cells, experiment, area)
+            } else {
+                draw_fps(cells, experiment, area)
+            }
+        };
+        result.map_err(|e| plot_error(&path, e))?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+fn plot_error(path: &Path, e: Box<dyn std::error::Error>) -> CliError {
+    CliError::Output {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e.to_string()),
+    }
+}
+
+/// Frames per second against springs per point (K).
+fn draw_fps<DB: DrawingBackend>(cells: &[Cell], experiment: &str, root: DrawingArea<DB, Shift>) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let max_fps = cells
+        .iter()
+        .map(|c| c.fps)
+        .filter(|f| f.is_finite())
+        .fold(1.0, f64::max);
+    let max_k = cells.iter().map(|c| c.args.k).max().unwrap_or(48) as f64;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("{experiment}: frames per second against springs per point"),
+            ("sans-serif", 24),
+        )
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..max_k + 4.0, (1.0..max_fps * 1.5).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("K (springs each point picks)")
+        .y_desc("frames per second (log)")
+        .draw()?;
+    let mut series: Vec<(Arch, usize, u64)> = cells.iter().map(|c| (c.args.arch, c.points, c.args.threads)).collect();
+    series.sort_by_key(|&(a, p, t)| (a.name(), p, t));
+    series.dedup();
+    let sizes: Vec<usize> = {
+        let mut s: Vec<usize> = cells.iter().map(|c| c.points).collect();
+        s.sort_unstable();
+        s.dedup();
+        s
+    };
+    for (arch, points, threads) in series {
+        let mut line: Vec<(f64, f64)> = cells
+            .iter()
+            .filter(|c| c.args.arch == arch && c.points == points && c.args.threads == threads)
+            .map(|c| (c.args.k as f64, c.fps))
+            .collect();
+        line.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let shade = sizes.iter().position(|&s| s == points).unwrap_or(0);
+        let width = 1 + shade as u32;
+        let style = ShapeStyle {
+            color: colour(arch).to_rgba(),
+            filled: threads > 1,
+            stroke_width: width,
+        };
+        chart
+            .draw_series(LineSeries::new(line.clone(), style))?
+            .label(format!(
+                "{arch} {points} points, {threads} thread{}",
+                if threads > 1 { "s" } else { "" }
+            ))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+        chart.draw_series(line.iter().map(|&(x, y)| {
+            if threads > 1 {
+                Circle::new((x, y), 4, style.filled()).into_dyn()
+            } else {
+                Circle::new((x, y), 4, style).into_dyn()
+            }
+        }))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Time per stage for the largest size and K, one stacked bar per architecture and threads.
+fn draw_stages<DB: DrawingBackend>(cells: &[Cell], experiment: &str, root: DrawingArea<DB, Shift>) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let points = cells.iter().map(|c| c.points).max().unwrap_or(0);
+    let k = cells
+        .iter()
+        .filter(|c| c.points == points)
+        .map(|c| c.args.k)
+        .max()
+        .unwrap_or(0);
+    let bars: Vec<&Cell> = cells.iter().filter(|c| c.points == points && c.args.k == k).collect();
+    let top = bars.iter().map(|c| c.stage_ms.iter().sum::<f64>()).fold(0.1, f64::max) * 1.15;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!("{experiment}: time per stage, {points} points, K = {k}"),
+            ("sans-serif", 24),
+        )
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(70)
+        .build_cartesian_2d(-0.5..bars.len() as f64 - 0.5, 0.0..top)?;
+    let labels: Vec<String> = bars
+        .iter()
+        .map(|c| format!("{} {}t", c.args.arch, c.args.threads))
+        .collect();
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_labels(bars.len().max(1))
+        // Ticks fall on whole numbers: the bars' centres.
+        .x_label_formatter(&|x| {
+            if (x - x.round()).abs() < 1e-6 && *x >= 0.0 {
+                labels.get(x.round() as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        })
+        .y_desc("ms per frame (median)")
+        .draw()?;
+    for (s, stage) in Stage::ALL.iter().enumerate() {
+        let rects = bars.iter().enumerate().map(|(i, c)| {
+            let below: f64 = c.stage_ms[..s].iter().sum();
+            let x = i as f64;
+            Rectangle::new(
+                [(x - 0.35, below), (x + 0.35, below + c.stage_ms[s])],
+                stage_colour(*stage).filled(),
+            )
+        });
+        chart
+            .draw_series(rects)?
+            .label(stage.name())
+            .legend(move |(x, y)| Rectangle::new([(x, y - 6), (x + 14, y + 6)], stage_colour(*stage).filled()));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
