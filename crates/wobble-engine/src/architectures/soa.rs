@@ -86,31 +86,38 @@ fn for_each_index<T: Send>(mut items: &mut [T], update: impl Fn(usize, &mut T) +
     }
 }
 
-/// Runs `update(i, position, velocity)` for every point, in parallel chunks for large bodies.
+/// Runs `update(i, position, velocity)` for every point, in parallel chunks for large bodies, and
+/// returns the sum of what it returned (each task sums its own, so no counter is shared per point).
 fn for_each_pair(
     positions: &mut [Vec3],
     velocities: &mut [Vec3],
-    update: impl Fn(usize, &mut Vec3, &mut Vec3) + Send + Sync,
-) {
+    update: impl Fn(usize, &mut Vec3, &mut Vec3) -> u32 + Send + Sync,
+) -> u32 {
     if let Some(chunk_len) = parallel_chunk(positions.len()) {
         let update = &update;
-        ComputeTaskPool::get().scope(|scope| {
+        let sums = ComputeTaskPool::get().scope(|scope| {
             for (chunk, (ps, vs)) in positions
                 .chunks_mut(chunk_len)
                 .zip(velocities.chunks_mut(chunk_len))
                 .enumerate()
             {
                 scope.spawn(async move {
-                    for (k, (p, v)) in ps.iter_mut().zip(vs.iter_mut()).enumerate() {
-                        update(chunk * chunk_len + k, p, v);
-                    }
+                    ps.iter_mut()
+                        .zip(vs.iter_mut())
+                        .enumerate()
+                        .map(|(k, (p, v))| update(chunk * chunk_len + k, p, v))
+                        .sum::<u32>()
                 });
             }
         });
+        sums.into_iter().sum()
     } else {
-        for (i, (p, v)) in positions.iter_mut().zip(velocities.iter_mut()).enumerate() {
-            update(i, p, v);
-        }
+        positions
+            .iter_mut()
+            .zip(velocities.iter_mut())
+            .enumerate()
+            .map(|(i, (p, v))| update(i, p, v))
+            .sum()
     }
 }
 
@@ -200,21 +207,19 @@ fn resolve_packed_contacts(
             continue;
         }
         let first = body.first_global;
-        let touched = std::sync::atomic::AtomicU32::new(0);
-        for_each_pair(&mut positions.0, &mut velocities.0, |i, p, v| {
+        let touched = for_each_pair(&mut positions.0, &mut velocities.0, |i, p, v| {
             let Some(k) = contacts.index_of_global(first + i as u32) else {
-                return;
+                return 0;
             };
             let response = contacts.response(k);
-            if response.contacts > 0 {
-                *v += response.velocity_change;
-                *p += response.position_change;
-                touched.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if response.contacts == 0 {
+                return 0;
             }
+            *v += response.velocity_change;
+            *p += response.position_change;
+            1
         });
-        counters
-            .soft
-            .fetch_add(touched.into_inner(), std::sync::atomic::Ordering::Relaxed);
+        counters.soft.fetch_add(touched, std::sync::atomic::Ordering::Relaxed);
     }
 }
 
@@ -230,16 +235,14 @@ fn resolve_packed_scene_contacts(
     let (dt, boxes) = (config.dt, &poses.0);
     for (body, radii, masses, mut positions, mut velocities) in &mut bodies {
         let friction = body.settings.friction;
-        let touched = std::sync::atomic::AtomicU32::new(0);
-        for_each_pair(&mut positions.0, &mut velocities.0, |i, p, v| {
-            if masses.inverse[i] != 0.0 {
-                let n = collide_point_with_scene(p, v, radii.0[i], friction, boxes, dt);
-                touched.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+        let touched = for_each_pair(&mut positions.0, &mut velocities.0, |i, p, v| {
+            if masses.inverse[i] == 0.0 {
+                0
+            } else {
+                collide_point_with_scene(p, v, radii.0[i], friction, boxes, dt)
             }
         });
-        counters
-            .scene
-            .fetch_add(touched.into_inner(), std::sync::atomic::Ordering::Relaxed);
+        counters.scene.fetch_add(touched, std::sync::atomic::Ordering::Relaxed);
     }
 }
 
