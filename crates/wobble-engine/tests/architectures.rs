@@ -88,3 +88,24 @@ fn every_topology_is_bit_identical_in_every_architecture() {
         assert_all_architectures_agree(springs, &model, 120);
     }
 }
+
+#[test]
+fn large_bodies_take_the_parallel_paths_and_still_agree() {
+    // 1,728 points: above every parallel threshold (per-point systems, packed chunks, the packed
+    // neighbour rebuild), on the test process's pool of one thread per core.
+    for springs in [
+        "NearestNeighbours(k: 16)",
+        "ClosestPoints(radius: 0.08)",
+        "FixedNearest(k: 20)",
+    ] {
+        let text = format!(
+            "Scene(bodies: [Body(shape: Lattice(counts: (12, 12, 12), spacing: 0.05), position: (0.0, 0.4, 0.0), springs: {springs}, stiffness: 40.0),
+                            Body(shape: Lattice(counts: (12, 12, 12), spacing: 0.05), position: (0.1, 1.1, 0.0), stiffness: 40.0)],
+                   colliders: [Collider(center: (0.0, -0.5, 0.0), half_extents: (5.0, 0.5, 5.0))])"
+        );
+        let model = parse_scene(&text, &SceneOrigin::File(PathBuf::from("large.ron")))
+            .unwrap()
+            .model;
+        assert_all_architectures_agree(springs, &model, 40);
+    }
+}

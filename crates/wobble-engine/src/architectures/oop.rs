@@ -231,6 +231,7 @@ impl Stages for ObjectOriented {
                 body.body.settings.spring_rule(),
                 &body.graph,
                 &mut body.grid,
+                false,
             );
             link(&body.points, &body.graph);
         }

@@ -136,6 +136,7 @@ impl Stages for MasterScript {
                 body.settings.spring_rule(),
                 &body.graph,
                 &mut body.grid,
+                false,
             );
             for i in 0..body.len {
                 self.springs[body.first + i] = rows_of(&body.graph, i, body.first);

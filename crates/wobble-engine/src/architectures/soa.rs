@@ -130,6 +130,7 @@ fn rebuild_packed_springs(mut bodies: Query<(&PackedBody, &Positions, &mut Sprin
             body.settings.spring_rule(),
             &rows.0,
             &mut scratch.grid,
+            true,
         );
         rows.0 = graph;
     }

@@ -114,22 +114,41 @@ pub fn build_springs(
 }
 
 /// Rebuilds the springs of a body whose topology runs `query` every frame, from its current
-/// positions, reusing `grid`. This is the sequential form of what the ECS does point by point
-/// in parallel; both produce the same graph.
+/// positions, reusing `grid`. With `parallel`, large bodies pick their neighbours in chunks on the
+/// compute thread pool; the picks are merged in point order, so the graph is the same either way
+/// (and the same as the ECS's point-by-point rebuild).
 pub fn rebuild_springs(
     positions: &[Vec3],
     query: NeighbourQuery,
     rule: SpringRule,
     previous: &SpringGraph,
     grid: &mut PointGrid,
+    parallel: bool,
 ) -> SpringGraph {
+    /// Points per parallel task.
+    const CHUNK: usize = 256;
     grid.rebuild(positions, query.cell_size(positions));
-    let (mut out, mut scratch) = (Vec::new(), Vec::new());
-    let mut pairs = Vec::new();
-    for i in 0..positions.len() {
-        query.picks(grid, positions, i, &mut out, &mut scratch);
-        pairs.extend(out.iter().map(|&j| (i as u32, j)));
-    }
+    let grid = &*grid;
+    let picks_of = |range: std::ops::Range<usize>| {
+        let (mut out, mut scratch, mut pairs) = (Vec::new(), Vec::new(), Vec::new());
+        for i in range {
+            query.picks(grid, positions, i, &mut out, &mut scratch);
+            pairs.extend(out.iter().map(|&j| (i as u32, j)));
+        }
+        pairs
+    };
+    let pool = bevy_tasks::ComputeTaskPool::get_or_init(bevy_tasks::TaskPool::default);
+    let mut pairs = if parallel && positions.len() > 2 * CHUNK && pool.thread_num() > 1 {
+        let picks_of = &picks_of;
+        let chunks = pool.scope(|scope| {
+            for start in (0..positions.len()).step_by(CHUNK) {
+                scope.spawn(async move { picks_of(start..(start + CHUNK).min(positions.len())) });
+            }
+        });
+        chunks.concat()
+    } else {
+        picks_of(0..positions.len())
+    };
     SpringGraph::from_pairs(positions, &mut pairs, rule, Some(previous))
 }
 
