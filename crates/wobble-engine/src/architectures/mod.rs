@@ -13,9 +13,12 @@ mod soa;
 use std::fmt;
 use std::str::FromStr;
 
-pub use oop::ObjectOriented;
-pub use oop_master::MasterScript;
-pub use soa::PackedEcs;
+pub use soa::{Forces, Masses, PackedBody, Positions, Radii, SpringRows, Velocities};
+
+use oop::ObjectOriented;
+use oop_master::MasterScript;
+use pipeline::Driven;
+use soa::PackedEcs;
 
 use crate::diagnostics::{FrameMetrics, FrameReport, SceneState, SimulationError};
 use crate::ecs::{Simulation, SimulationOptions};
@@ -69,10 +72,10 @@ impl Arch {
     /// Builds a simulation of `model` in this architecture.
     pub fn build(self, model: &SceneModel, options: SimulationOptions) -> Box<dyn Architecture> {
         match self {
-            Arch::Oop => Box::new(ObjectOriented::new(model)),
-            Arch::OopMaster => Box::new(MasterScript::new(model)),
+            Arch::Oop => Box::new(Driven::new(ObjectOriented::new(model), model)),
+            Arch::OopMaster => Box::new(Driven::new(MasterScript::new(model), model)),
             Arch::Ecs => Box::new(Simulation::with_options(model, options)),
-            Arch::Soa => Box::new(PackedEcs::new(model, options)),
+            Arch::Soa => Box::new(Driven::new(PackedEcs::new(model, options), model)),
         }
     }
 }

@@ -9,12 +9,9 @@ use std::rc::Rc;
 
 use glam::Vec3;
 
-use super::Architecture;
-use super::pipeline::{Clock, Stages, StepConfig, run_frame};
+use super::pipeline::{Stages, StepConfig};
 use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
-use crate::diagnostics::{
-    BodyState, FrameMetrics, FrameReport, MetricsAccumulator, SceneState, SimulationError, find_non_finite,
-};
+use crate::diagnostics::{BodyState, FrameMetrics, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::point_force;
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
@@ -141,7 +138,6 @@ pub struct ObjectOriented {
     bodies: Vec<BodyTopology>,
     colliders: Rc<ColliderObjects>,
     config: StepConfig,
-    clock: Clock,
     soft: SoftContacts,
 }
 
@@ -190,7 +186,6 @@ impl ObjectOriented {
             bodies,
             colliders,
             config: StepConfig::of(model),
-            clock: Clock::of(model),
             soft: SoftContacts::default(),
         }
     }
@@ -312,39 +307,16 @@ impl Stages for ObjectOriented {
             .collect();
         find_non_finite(frame, points.iter().map(|(b, i, p, v)| (b.name.as_str(), *i, *p, *v)))
     }
-}
 
-impl Drop for ObjectOriented {
-    /// Neighbours hold each other by reference counting: break the cycles so the objects are freed.
-    fn drop(&mut self) {
-        for object in &self.objects {
-            object.borrow_mut().neighbours.clear();
-        }
-    }
-}
-
-impl Architecture for ObjectOriented {
-    fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
-        let mut clock = std::mem::take(&mut self.clock);
-        let result = run_frame(self, &mut clock);
-        self.clock = clock;
-        result
-    }
-
-    fn state(&self) -> SceneState {
-        SceneState {
-            frame: self.clock.frame,
-            time: self.clock.time(self.config.dt),
-            bodies: self
-                .bodies
-                .iter()
-                .map(|b| BodyState {
-                    name: b.body.name.clone(),
-                    positions: b.points.iter().map(|p| p.borrow().position.to_array()).collect(),
-                    velocities: b.points.iter().map(|p| p.borrow().velocity.to_array()).collect(),
-                })
-                .collect(),
-        }
+    fn body_states(&self) -> Vec<BodyState> {
+        self.bodies
+            .iter()
+            .map(|b| BodyState {
+                name: b.body.name.clone(),
+                positions: b.points.iter().map(|p| p.borrow().position.to_array()).collect(),
+                velocities: b.points.iter().map(|p| p.borrow().velocity.to_array()).collect(),
+            })
+            .collect()
     }
 
     fn metrics(&self) -> FrameMetrics {
@@ -359,15 +331,16 @@ impl Architecture for ObjectOriented {
         m.finish()
     }
 
-    fn spring_count(&self) -> usize {
-        Stages::spring_count(self)
-    }
-
     fn point_count(&self) -> usize {
         self.objects.len()
     }
+}
 
-    fn time(&self) -> f64 {
-        self.clock.time(self.config.dt)
+impl Drop for ObjectOriented {
+    /// Neighbours hold each other by reference counting: break the cycles so the objects are freed.
+    fn drop(&mut self) {
+        for object in &self.objects {
+            object.borrow_mut().neighbours.clear();
+        }
     }
 }

@@ -4,12 +4,9 @@
 
 use glam::Vec3;
 
-use super::Architecture;
-use super::pipeline::{Clock, Stages, StepConfig, run_frame};
+use super::pipeline::{Stages, StepConfig};
 use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
-use crate::diagnostics::{
-    BodyState, FrameMetrics, FrameReport, MetricsAccumulator, SceneState, SimulationError, find_non_finite,
-};
+use crate::diagnostics::{BodyState, FrameMetrics, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::point_force;
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
@@ -52,7 +49,6 @@ pub struct MasterScript {
     springs: Vec<Vec<SpringEnd>>,
     bodies: Vec<BodyRecord>,
     config: StepConfig,
-    clock: Clock,
     soft: SoftContacts,
     positions_scratch: Vec<Vec3>,
 }
@@ -93,7 +89,6 @@ impl MasterScript {
             springs,
             bodies,
             config: StepConfig::of(model),
-            clock: Clock::of(model),
             soft: SoftContacts::default(),
             positions_scratch: Vec::new(),
         }
@@ -233,33 +228,19 @@ impl Stages for MasterScript {
             }),
         )
     }
-}
 
-impl Architecture for MasterScript {
-    fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
-        let mut clock = std::mem::take(&mut self.clock);
-        let result = run_frame(self, &mut clock);
-        self.clock = clock;
-        result
-    }
-
-    fn state(&self) -> SceneState {
-        SceneState {
-            frame: self.clock.frame,
-            time: self.clock.time(self.config.dt),
-            bodies: self
-                .bodies
-                .iter()
-                .map(|b| {
-                    let pts = &self.points[b.first..b.first + b.len];
-                    BodyState {
-                        name: b.name.clone(),
-                        positions: pts.iter().map(|p| p.position.to_array()).collect(),
-                        velocities: pts.iter().map(|p| p.velocity.to_array()).collect(),
-                    }
-                })
-                .collect(),
-        }
+    fn body_states(&self) -> Vec<BodyState> {
+        self.bodies
+            .iter()
+            .map(|b| {
+                let pts = &self.points[b.first..b.first + b.len];
+                BodyState {
+                    name: b.name.clone(),
+                    positions: pts.iter().map(|p| p.position.to_array()).collect(),
+                    velocities: pts.iter().map(|p| p.velocity.to_array()).collect(),
+                }
+            })
+            .collect()
     }
 
     fn metrics(&self) -> FrameMetrics {
@@ -277,15 +258,7 @@ impl Architecture for MasterScript {
         m.finish()
     }
 
-    fn spring_count(&self) -> usize {
-        Stages::spring_count(self)
-    }
-
     fn point_count(&self) -> usize {
         self.points.len()
-    }
-
-    fn time(&self) -> f64 {
-        self.clock.time(self.config.dt)
     }
 }

@@ -5,8 +5,9 @@ use std::time::Instant;
 
 use glam::Vec3;
 
+use super::Architecture;
 use crate::collision::{BoxCollider, SceneCollider};
-use crate::diagnostics::{FrameReport, SimulationError, Stage, StageTimings};
+use crate::diagnostics::{BodyState, FrameMetrics, FrameReport, SceneState, SimulationError, Stage, StageTimings};
 use crate::model::SceneModel;
 
 /// Scene-wide settings every stage reads.
@@ -31,7 +32,7 @@ impl StepConfig {
 }
 
 /// Simulated time and the scene's boxes.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub(crate) struct Clock {
     pub step: u64,
     pub frame: u64,
@@ -72,6 +73,57 @@ pub(crate) trait Stages {
     fn spring_count(&self) -> usize;
     /// Fails on the first non-finite point in scene order.
     fn check_finite(&self, frame: u64) -> Result<(), SimulationError>;
+    /// Every body's positions and velocities, in scene order.
+    fn body_states(&self) -> Vec<BodyState>;
+    /// Momentum, energies and extents, summed in scene order.
+    fn metrics(&self) -> FrameMetrics;
+    fn point_count(&self) -> usize;
+}
+
+/// An architecture's stages together with the clock that drives them: the one implementation of
+/// [`Architecture`] for every layout that is not the ECS's own schedules.
+pub(crate) struct Driven<S> {
+    stages: S,
+    clock: Clock,
+}
+
+impl<S: Stages> Driven<S> {
+    pub fn new(stages: S, model: &SceneModel) -> Self {
+        Self {
+            stages,
+            clock: Clock::of(model),
+        }
+    }
+}
+
+impl<S: Stages> Architecture for Driven<S> {
+    fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
+        run_frame(&mut self.stages, &mut self.clock)
+    }
+
+    fn state(&self) -> SceneState {
+        SceneState {
+            frame: self.clock.frame,
+            time: self.time(),
+            bodies: self.stages.body_states(),
+        }
+    }
+
+    fn metrics(&self) -> FrameMetrics {
+        self.stages.metrics()
+    }
+
+    fn spring_count(&self) -> usize {
+        self.stages.spring_count()
+    }
+
+    fn point_count(&self) -> usize {
+        self.stages.point_count()
+    }
+
+    fn time(&self) -> f64 {
+        self.clock.time(self.stages.config().dt)
+    }
 }
 
 /// Runs one frame of `stages`.

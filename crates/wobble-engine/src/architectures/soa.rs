@@ -6,12 +6,9 @@ use bevy_ecs::prelude::*;
 use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
 use glam::Vec3;
 
-use super::Architecture;
-use super::pipeline::{Clock, Stages, StepConfig, run_frame};
+use super::pipeline::{Stages, StepConfig};
 use crate::collision::{BoxCollider, ContactPoint, collide_point_with_scene};
-use crate::diagnostics::{
-    BodyState, FrameMetrics, FrameReport, MetricsAccumulator, SceneState, SimulationError, find_non_finite,
-};
+use crate::diagnostics::{BodyState, FrameMetrics, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationConfig, SoftContactSnapshot};
 use crate::ecs::systems::{MIN_POINTS_PER_TASK, PARALLEL_THRESHOLD};
@@ -265,7 +262,6 @@ pub struct PackedEcs {
     integration: Schedule,
     bodies: Vec<Entity>,
     config: StepConfig,
-    clock: Clock,
     has_dynamic: bool,
 }
 
@@ -349,7 +345,6 @@ impl PackedEcs {
             integration,
             bodies,
             config,
-            clock: Clock::of(model),
             has_dynamic,
         }
     }
@@ -412,29 +407,15 @@ impl Stages for PackedEcs {
             }),
         )
     }
-}
 
-impl Architecture for PackedEcs {
-    fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
-        let mut clock = std::mem::take(&mut self.clock);
-        let result = run_frame(self, &mut clock);
-        self.clock = clock;
-        result
-    }
-
-    fn state(&self) -> SceneState {
-        SceneState {
-            frame: self.clock.frame,
-            time: self.clock.time(self.config.dt),
-            bodies: self
-                .packed()
-                .map(|(body, p, v, ..)| BodyState {
-                    name: body.name.clone(),
-                    positions: p.0.iter().map(|x| x.to_array()).collect(),
-                    velocities: v.0.iter().map(|x| x.to_array()).collect(),
-                })
-                .collect(),
-        }
+    fn body_states(&self) -> Vec<BodyState> {
+        self.packed()
+            .map(|(body, p, v, ..)| BodyState {
+                name: body.name.clone(),
+                positions: p.0.iter().map(|x| x.to_array()).collect(),
+                velocities: v.0.iter().map(|x| x.to_array()).collect(),
+            })
+            .collect()
     }
 
     fn metrics(&self) -> FrameMetrics {
@@ -450,15 +431,7 @@ impl Architecture for PackedEcs {
         m.finish()
     }
 
-    fn spring_count(&self) -> usize {
-        Stages::spring_count(self)
-    }
-
     fn point_count(&self) -> usize {
         self.packed().map(|(_, p, ..)| p.0.len()).sum()
-    }
-
-    fn time(&self) -> f64 {
-        self.clock.time(self.config.dt)
     }
 }
