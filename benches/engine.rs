@@ -1,10 +1,12 @@
-//! Micro-benchmarks of the engine's hot kernels: neighbour search, spring-graph rebuild and one
-//! whole frame of the ECS pipeline. Run with `cargo bench -p wobble-engine`.
+//! Micro-benchmarks of the engine's hot kernels: neighbour search, spring-graph rebuild, and one
+//! whole frame of every architecture on the same scenes (fixed springs and springs rebuilt every
+//! frame). Run with `cargo bench -p wobble-engine`; one group with `cargo bench -p wobble-engine -- frame`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::Vec3;
 use std::hint::black_box;
-use wobble_engine::ecs::Simulation;
+use wobble_engine::architectures::Arch;
+use wobble_engine::ecs::SimulationOptions;
 use wobble_engine::scene::{SceneOrigin, load_scene};
 use wobble_engine::topology::{NeighbourQuery, RestLength, SpringRule, Topology, build_springs};
 
@@ -61,15 +63,19 @@ fn spring_rebuild(c: &mut Criterion) {
     });
 }
 
+/// One frame (10 substeps) of each architecture: `large_body` has fixed springs (the
+/// dissertation's Figure 5-3 case), `nearest_update` rebuilds them every frame (Figure 5-1).
 fn frame(c: &mut Criterion) {
-    let mut group = c.benchmark_group("ecs_frame");
-    group.sample_size(20);
-    for scene in ["large_body", "nearest_update", "viscosity"] {
+    for scene in ["large_body", "nearest_update"] {
         let loaded = load_scene(&SceneOrigin::builtin(scene).unwrap()).unwrap();
-        let mut sim = Simulation::new(&loaded.model);
-        group.bench_function(scene, |b| b.iter(|| black_box(sim.step_frame().unwrap())));
+        let mut group = c.benchmark_group(format!("frame_{scene}"));
+        group.sample_size(20);
+        for arch in Arch::ALL {
+            let mut sim = arch.build(&loaded.model, SimulationOptions::default());
+            group.bench_function(arch.name(), |b| b.iter(|| black_box(sim.step_frame().unwrap())));
+        }
+        group.finish();
     }
-    group.finish();
 }
 
 criterion_group!(benches, neighbour_search, spring_rebuild, frame);

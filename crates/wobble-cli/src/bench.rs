@@ -65,6 +65,15 @@ pub struct BenchArgs {
     /// Output folder (default: results/<experiment>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Rounds of every cell (default 3, quick 1). Within a round the architectures of one size, K
+    /// and thread count run one after another, in an order that rotates each round, so that a slow
+    /// spell of this shared machine falls on all of them; a cell reports the median of its rounds.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=20))]
+    pub rounds: Option<u32>,
+    /// Redraw the plots and reprint the table from the output folder's measurements.csv
+    /// instead of measuring.
+    #[arg(long)]
+    pub replot: bool,
 }
 
 /// Arguments of one measurement, run in its own process.
@@ -114,6 +123,51 @@ pub struct Cell {
     pub fps: f64,
     pub stage_ms: [f64; 4],
     pub wall_s: f64,
+    /// The rounds this cell's median is taken over, and the fastest and slowest round's ms per frame.
+    #[serde(default = "one_round")]
+    pub rounds: u32,
+    #[serde(default)]
+    pub ms_range: (f64, f64),
+}
+
+/// The median (the mean of the middle two for an even count).
+fn median_of_rounds(values: &[f64]) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => 0.0,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+fn one_round() -> u32 {
+    1
+}
+
+impl Cell {
+    /// The median of several rounds of one cell (their args agree but for nothing that matters).
+    fn median_of(rounds: &[Cell]) -> Cell {
+        let ms: Vec<f64> = rounds.iter().map(|c| c.ms_per_frame).collect();
+        let median = median_of_rounds(&ms);
+        let stage_ms =
+            std::array::from_fn(|s| median_of_rounds(&rounds.iter().map(|c| c.stage_ms[s]).collect::<Vec<_>>()));
+        let first = &rounds[0];
+        Cell {
+            args: first.args.clone(),
+            points: first.points,
+            springs: first.springs,
+            ms_per_frame: median,
+            fps: if median > 0.0 { 1000.0 / median } else { f64::INFINITY },
+            stage_ms,
+            wall_s: rounds.iter().map(|c| c.wall_s).fold(0.0, f64::max),
+            rounds: rounds.len() as u32,
+            ms_range: (
+                ms.iter().copied().fold(f64::INFINITY, f64::min),
+                ms.iter().copied().fold(0.0, f64::max),
+            ),
+        }
+    }
 }
 
 /// The scene of one cell: a cube lattice on the ground, springs to each point's K nearest.
@@ -191,6 +245,8 @@ pub fn run_cell(args: &CellArgs) -> Result<(), CliError> {
         fps: if median > 0.0 { 1000.0 / median } else { f64::INFINITY },
         stage_ms,
         wall_s: started.elapsed().as_secs_f64(),
+        rounds: 1,
+        ms_range: (median, median),
     };
     println!(
         "{}",
@@ -246,6 +302,11 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         path: out_dir.clone(),
         source,
     })?;
+    let csv = out_dir.join("measurements.csv");
+    if args.replot {
+        let cells = read_csv(&csv)?;
+        return finish(&cells, &csv, &out_dir, args.experiment);
+    }
     let all_threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
     let thread_counts: Vec<u64> = if all_threads > 1 { vec![1, all_threads] } else { vec![1] };
     let (sides, ks, warmup, frames): (&[u32], &[u32], u32, u32) = if args.quick {
@@ -253,6 +314,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     } else {
         (&FULL_SIDES, &SPRINGS_PER_POINT, 3, 15)
     };
+    let rounds = args.rounds.unwrap_or(if args.quick { 1 } else { 3 }) as usize;
     // Single-threaded architectures are measured once, at one thread.
     let plan_for = |threads: u64| -> Vec<Arch> {
         Arch::ALL
@@ -262,7 +324,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     };
     let total: usize = thread_counts
         .iter()
-        .map(|&t| plan_for(t).len() * ks.len() * sides.len())
+        .map(|&t| plan_for(t).len() * ks.len() * sides.len() * rounds)
         .sum();
     let bar = ProgressBar::new(total as u64);
     bar.set_style(
@@ -272,9 +334,17 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let mut cells = Vec::new();
     'sizes: for &side in sides {
         let mut slowest = Duration::ZERO;
-        for &threads in &thread_counts {
-            for &k in ks {
-                for arch in plan_for(threads) {
+        for &k in ks {
+            // Every architecture at every thread count of this size and K, side by side.
+            let plan: Vec<(Arch, u64)> = thread_counts
+                .iter()
+                .flat_map(|&t| plan_for(t).into_iter().map(move |a| (a, t)))
+                .collect();
+            let mut measured: Vec<Vec<Cell>> = vec![Vec::new(); plan.len()];
+            for round in 0..rounds {
+                for turn in 0..plan.len() {
+                    let which = (turn + round) % plan.len();
+                    let (arch, threads) = plan[which];
                     bar.set_message(format!("{arch} {} points K={k} {threads}t", side * side * side));
                     let cell = measure(&CellArgs {
                         experiment: args.experiment,
@@ -286,20 +356,25 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
                         frames,
                     })?;
                     slowest = slowest.max(Duration::from_secs_f64(cell.wall_s));
-                    cells.push(cell);
+                    measured[which].push(cell);
                     bar.inc(1);
                 }
             }
+            cells.extend(measured.iter().map(|r| Cell::median_of(r)));
         }
         if !args.quick && slowest > MAX_CELL_TIME {
             break 'sizes;
         }
     }
     bar.finish_and_clear();
-    let csv = out_dir.join("measurements.csv");
     write_csv(&csv, &cells)?;
-    let plots = crate::plots::write_plots(&cells, &out_dir, args.experiment.name())?;
-    print_table(&cells);
+    finish(&cells, &csv, &out_dir, args.experiment)
+}
+
+/// Draws the plots and prints the table of a sweep's cells.
+fn finish(cells: &[Cell], csv: &Path, out_dir: &Path, experiment: Experiment) -> Result<(), CliError> {
+    let plots = crate::plots::write_plots(cells, out_dir, experiment.name())?;
+    print_table(cells);
     println!("wrote {}", csv.display());
     for p in plots {
         println!("wrote {}", p.display());
@@ -314,17 +389,12 @@ fn write_csv(path: &Path, cells: &[Cell]) -> Result<(), CliError> {
     };
     let mut f = std::io::BufWriter::new(fs::File::create(path).map_err(err)?);
     let stages: Vec<String> = Stage::ALL.iter().map(|s| format!("{}_ms", s.name())).collect();
-    writeln!(
-        f,
-        "experiment,arch,threads,points,k,springs,warmup_frames,frames,ms_per_frame,fps,{}",
-        stages.join(",")
-    )
-    .map_err(err)?;
+    writeln!(f, "{CSV_HEADER},{}", stages.join(",")).map_err(err)?;
     for c in cells {
         let a = &c.args;
         writeln!(
             f,
-            "{},{},{},{},{},{},{},{},{:.4},{:.2},{:.4},{:.4},{:.4},{:.4}",
+            "{},{},{},{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.2},{:.4},{:.4},{:.4},{:.4}",
             a.experiment.name(),
             a.arch,
             a.threads,
@@ -333,7 +403,10 @@ fn write_csv(path: &Path, cells: &[Cell]) -> Result<(), CliError> {
             c.springs,
             a.warmup,
             a.frames,
+            c.rounds,
             c.ms_per_frame,
+            c.ms_range.0,
+            c.ms_range.1,
             c.fps,
             c.stage_ms[0],
             c.stage_ms[1],
@@ -343,6 +416,62 @@ fn write_csv(path: &Path, cells: &[Cell]) -> Result<(), CliError> {
         .map_err(err)?;
     }
     f.flush().map_err(err)
+}
+
+/// The CSV's columns before the per-stage ones.
+const CSV_HEADER: &str = "experiment,arch,threads,points,k,springs,warmup_frames,frames,rounds,ms_per_frame,ms_fastest_round,ms_slowest_round,fps";
+
+/// Reads back a CSV written by [`write_csv`].
+fn read_csv(path: &Path) -> Result<Vec<Cell>, CliError> {
+    let text = fs::read_to_string(path).map_err(|source| CliError::Output {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let bad = |line: usize, why: String| {
+        CliError::Bench(format!(
+            "{}:{line}: {why}; rerun the sweep without --replot to write it again",
+            path.display()
+        ))
+    };
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, header)) if header.starts_with(CSV_HEADER) => {}
+        _ => return Err(bad(1, format!("the header is not `{CSV_HEADER},...`"))),
+    }
+    let mut cells = Vec::new();
+    for (i, line) in lines.filter(|(_, l)| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 17 {
+            return Err(bad(i + 1, format!("{} fields where 17 were expected", f.len())));
+        }
+        let num = |j: usize| -> Result<f64, CliError> {
+            f[j].trim()
+                .parse::<f64>()
+                .map_err(|_| bad(i + 1, format!("field {} `{}` is not a number", j + 1, f[j])))
+        };
+        let experiment = Experiment::from_str(f[0], false).map_err(|e| bad(i + 1, e))?;
+        let arch: Arch = f[1].parse().map_err(|e| bad(i + 1, format!("{e}")))?;
+        cells.push(Cell {
+            args: CellArgs {
+                experiment,
+                arch,
+                threads: num(2)? as u64,
+                side: (num(3)?).cbrt().round() as u32,
+                k: num(4)? as u32,
+                warmup: num(6)? as u32,
+                frames: num(7)? as u32,
+            },
+            points: num(3)? as usize,
+            springs: num(5)? as usize,
+            rounds: num(8)? as u32,
+            ms_per_frame: num(9)?,
+            ms_range: (num(10)?, num(11)?),
+            fps: num(12)?,
+            stage_ms: [num(13)?, num(14)?, num(15)?, num(16)?],
+            wall_s: 0.0,
+        });
+    }
+    Ok(cells)
 }
 
 fn print_table(cells: &[Cell]) {

@@ -13,7 +13,7 @@ use crate::CliError;
 use crate::bench::Cell;
 
 const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
-const SIZE: (u32, u32) = (1100, 700);
+const SIZE: (u32, u32) = (1500, 900);
 
 fn colour(arch: Arch) -> RGBColor {
     match arch {
@@ -77,78 +77,97 @@ fn plot_error(path: &Path, e: Box<dyn std::error::Error>) -> CliError {
     }
 }
 
-/// Frames per second against springs per point (K).
+/// Frames per second against springs per point (K): one panel per size, one line per architecture
+/// and thread count (solid one thread, dashed all threads), and a legend in a panel of its own.
 fn draw_fps<DB: DrawingBackend>(cells: &[Cell], experiment: &str, root: DrawingArea<DB, Shift>) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let max_fps = cells
-        .iter()
-        .map(|c| c.fps)
-        .filter(|f| f.is_finite())
-        .fold(1.0, f64::max);
-    let max_k = cells.iter().map(|c| c.args.k).max().unwrap_or(48) as f64;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("{experiment}: frames per second against springs per point"),
-            ("sans-serif", 24),
-        )
-        .margin(16)
-        .x_label_area_size(48)
-        .y_label_area_size(70)
-        .build_cartesian_2d(0.0..max_k + 4.0, (1.0..max_fps * 1.5).log_scale())?;
-    chart
-        .configure_mesh()
-        .x_desc("K (springs each point picks)")
-        .y_desc("frames per second (log)")
-        .draw()?;
-    let mut series: Vec<(Arch, usize, u64)> = cells.iter().map(|c| (c.args.arch, c.points, c.args.threads)).collect();
-    series.sort_by_key(|&(a, p, t)| (a.name(), p, t));
+    let root = root.titled(
+        &format!("{experiment}: frames per second against springs per point"),
+        ("sans-serif", 26),
+    )?;
+    let mut sizes: Vec<usize> = cells.iter().map(|c| c.points).collect();
+    sizes.sort_unstable();
+    sizes.dedup();
+    let mut series: Vec<(Arch, u64)> = cells.iter().map(|c| (c.args.arch, c.args.threads)).collect();
+    series.sort_by_key(|&(a, t)| (Arch::ALL.iter().position(|&b| b == a), t));
     series.dedup();
-    let sizes: Vec<usize> = {
-        let mut s: Vec<usize> = cells.iter().map(|c| c.points).collect();
-        s.sort_unstable();
-        s.dedup();
-        s
-    };
-    for (arch, points, threads) in series {
-        let mut line: Vec<(f64, f64)> = cells
+    // One panel per size plus one for the legend, three to a row.
+    let columns = (sizes.len() + 1).min(3);
+    let rows = (sizes.len() + 1).div_ceil(columns);
+    let panels = root.split_evenly((rows, columns));
+    let max_k = cells.iter().map(|c| c.args.k).max().unwrap_or(48) as f64;
+    for (panel, &points) in panels.iter().zip(&sizes) {
+        let of_size: Vec<&Cell> = cells
             .iter()
-            .filter(|c| c.args.arch == arch && c.points == points && c.args.threads == threads)
-            .map(|c| (c.args.k as f64, c.fps))
+            .filter(|c| c.points == points && c.fps.is_finite())
             .collect();
-        line.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let shade = sizes.iter().position(|&s| s == points).unwrap_or(0);
-        let width = 1 + shade as u32;
-        let style = ShapeStyle {
-            color: colour(arch).to_rgba(),
-            filled: threads > 1,
-            stroke_width: width,
+        let lowest = of_size.iter().map(|c| c.fps).fold(f64::INFINITY, f64::min);
+        let highest = of_size.iter().map(|c| c.fps).fold(0.0, f64::max);
+        let (lowest, highest) = if lowest.is_finite() && highest > 0.0 {
+            (lowest / 1.4, highest * 1.4)
+        } else {
+            (1.0, 10.0)
         };
+        let mut chart = ChartBuilder::on(panel)
+            .caption(format!("{points} points"), ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..max_k + 4.0, (lowest..highest).log_scale())?;
         chart
-            .draw_series(LineSeries::new(line.clone(), style))?
-            .label(format!(
-                "{arch} {points} points, {threads} thread{}",
-                if threads > 1 { "s" } else { "" }
-            ))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-        chart.draw_series(line.iter().map(|&(x, y)| {
+            .configure_mesh()
+            .x_desc("K (springs each point picks)")
+            .y_desc("frames per second (log)")
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .light_line_style(WHITE)
+            .draw()?;
+        for &(arch, threads) in &series {
+            let mut line: Vec<(f64, f64)> = of_size
+                .iter()
+                .filter(|c| c.args.arch == arch && c.args.threads == threads)
+                .map(|c| (c.args.k as f64, c.fps))
+                .collect();
+            line.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let style = series_style(arch, threads);
             if threads > 1 {
-                Circle::new((x, y), 4, style.filled()).into_dyn()
+                chart.draw_series(DashedLineSeries::new(line.clone(), 8, 5, style))?;
             } else {
-                Circle::new((x, y), 4, style).into_dyn()
+                chart.draw_series(LineSeries::new(line.clone(), style))?;
             }
-        }))?;
+            chart.draw_series(line.iter().map(|&(x, y)| {
+                let marker = if threads > 1 { style.filled() } else { style };
+                Circle::new((x, y), 4, marker)
+            }))?;
+        }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()?;
+    if let Some(legend) = panels.get(sizes.len()) {
+        for (row, &(arch, threads)) in series.iter().enumerate() {
+            let y = 40 + 30 * row as i32;
+            let style = series_style(arch, threads);
+            let marker = if threads > 1 { style.filled() } else { style };
+            legend.draw(&PathElement::new(vec![(30, y), (80, y)], style))?;
+            legend.draw(&Circle::new((55, y), 4, marker))?;
+            let label = format!(
+                "{arch}, {threads} thread{}",
+                if threads > 1 { "s (dashed)" } else { "" }
+            );
+            legend.draw(&Text::new(label, (95, y - 9), ("sans-serif", 18)))?;
+        }
+    }
     root.present()?;
     Ok(())
+}
+
+fn series_style(arch: Arch, threads: u64) -> ShapeStyle {
+    ShapeStyle {
+        color: colour(arch).to_rgba(),
+        filled: false,
+        stroke_width: if threads > 1 { 2 } else { 3 },
+    }
 }
 
 /// Time per stage for the largest size and K, one stacked bar per architecture and threads.

@@ -34,9 +34,9 @@ pub struct RunArgs {
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_THREADS))]
     pub threads: Option<u64>,
     /// Architecture: oop (an object per point), oop-master (one object, an array of structs),
-    /// ecs (an entity per point) or soa (an entity per body, packed arrays). All give the same
-    /// trajectories.
-    #[arg(long, default_value = "ecs", value_parser = parse_arch)]
+    /// ecs (an entity per point) or soa (an entity per body, packed arrays; the fastest). All give
+    /// the same trajectories.
+    #[arg(long, default_value_t = Arch::default(), value_parser = parse_arch)]
     pub arch: Arch,
     /// Run each stage's systems on Bevy's multi-threaded executor (side by side where they share
     /// no data) instead of one after another; results are identical, small scenes run slower.

@@ -94,39 +94,47 @@ fn one_thread_and_two_threads_give_bit_identical_state() {
         "stairs",
         interleaved.to_str().unwrap(),
     ];
-    for scene in scenes {
-        let mut states = Vec::new();
-        for threads in ["1", "2"] {
-            for parallel_systems in [false, true] {
-                let path = dir
-                    .path()
-                    .join(format!("state-{}-{threads}-{parallel_systems}.json", states.len()));
-                let mut args = vec![
-                    "run",
-                    scene,
-                    "--frames",
-                    "60",
-                    "--threads",
-                    threads,
-                    "--state-out",
-                    path.to_str().unwrap(),
-                ];
-                if parallel_systems {
-                    args.push("--parallel-systems");
+    // The two parallel architectures: the entity-per-point ECS and the packed default.
+    for arch in ["ecs", "soa"] {
+        for scene in scenes {
+            let mut states = Vec::new();
+            for threads in ["1", "2"] {
+                for parallel_systems in [false, true] {
+                    let path = dir.path().join(format!(
+                        "state-{arch}-{}-{threads}-{parallel_systems}.json",
+                        states.len()
+                    ));
+                    let mut args = vec![
+                        "run",
+                        scene,
+                        "--arch",
+                        arch,
+                        "--frames",
+                        "60",
+                        "--threads",
+                        threads,
+                        "--state-out",
+                        path.to_str().unwrap(),
+                    ];
+                    if parallel_systems {
+                        args.push("--parallel-systems");
+                    }
+                    let o = wobble(&args);
+                    assert!(o.status.success(), "{arch} {scene}: {}", stderr(&o));
+                    let out = stdout(&o);
+                    assert!(
+                        out.contains(&format!("threads      {threads} in the pool")),
+                        "{arch} {scene}: ran on another thread count"
+                    );
+                    assert!(out.contains(&format!("architecture {arch}")), "{out}");
+                    states.push(std::fs::read(&path).unwrap());
                 }
-                let o = wobble(&args);
-                assert!(o.status.success(), "{scene}: {}", stderr(&o));
-                assert!(
-                    stdout(&o).contains(&format!("threads      {threads} in the pool")),
-                    "{scene}: ran on another thread count"
-                );
-                states.push(std::fs::read(&path).unwrap());
             }
+            assert!(
+                states.iter().all(|s| *s == states[0]),
+                "{arch} {scene}: state differs between thread counts or executors"
+            );
         }
-        assert!(
-            states.iter().all(|s| *s == states[0]),
-            "{scene}: state differs between thread counts or executors"
-        );
     }
 }
 
@@ -474,13 +482,16 @@ fn every_architecture_runs_from_the_command_line_with_the_same_result() {
 fn quick_benchmarks_write_their_measurements_and_plots() {
     for experiment in ["fig5-1", "fig5-3"] {
         let dir = tempfile::tempdir().unwrap();
-        let o = wobble(&["bench", experiment, "--quick", "--out", dir.path().to_str().unwrap()]);
+        let out = dir.path().to_str().unwrap();
+        // fig5-3 measures every cell twice, interleaved; the CSV says so.
+        let rounds = if experiment == "fig5-3" { "2" } else { "1" };
+        let o = wobble(&["bench", experiment, "--quick", "--rounds", rounds, "--out", out]);
         assert!(o.status.success(), "{experiment}: {}", stderr(&o));
         let csv = std::fs::read_to_string(dir.path().join("measurements.csv")).unwrap();
         let mut lines = csv.lines();
         assert_eq!(
             lines.next().unwrap(),
-            "experiment,arch,threads,points,k,springs,warmup_frames,frames,ms_per_frame,fps,topology_ms,forces_ms,collisions_ms,integration_ms"
+            "experiment,arch,threads,points,k,springs,warmup_frames,frames,rounds,ms_per_frame,ms_fastest_round,ms_slowest_round,fps,topology_ms,forces_ms,collisions_ms,integration_ms"
         );
         let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
         for arch in ["oop", "oop-master", "ecs", "soa"] {
@@ -491,8 +502,11 @@ fn quick_benchmarks_write_their_measurements_and_plots() {
         }
         for r in &rows {
             assert_eq!(r[0], experiment);
-            let ms: f64 = r[8].parse().unwrap();
+            let ms: f64 = r[9].parse().unwrap();
             assert!(ms > 0.0 && ms.is_finite(), "{r:?}");
+            let (fastest, slowest): (f64, f64) = (r[10].parse().unwrap(), r[11].parse().unwrap());
+            assert!(fastest <= ms && ms <= slowest, "{r:?}");
+            assert_eq!(r[8], rounds, "{r:?}");
             let springs: usize = r[5].parse().unwrap();
             let (points, k): (usize, usize) = (r[3].parse().unwrap(), r[4].parse().unwrap());
             // Symmetrised K-nearest: between n·K/2 and n·K springs.
@@ -507,5 +521,45 @@ fn quick_benchmarks_write_their_measurements_and_plots() {
             let size = std::fs::metadata(dir.path().join(plot)).map(|m| m.len()).unwrap_or(0);
             assert!(size > 1000, "{experiment}: {plot} missing or empty");
         }
+        // --replot redraws the plots from the CSV alone, without measuring.
+        for plot in ["fps_vs_springs.png", "stage_time.svg"] {
+            std::fs::remove_file(dir.path().join(plot)).unwrap();
+        }
+        let o = wobble(&["bench", experiment, "--replot", "--out", out]);
+        assert!(o.status.success(), "{experiment} --replot: {}", stderr(&o));
+        // Quick: 2 sizes x 3 K x (one thread, and all threads where there are several) rows of soa.
+        let thread_counts = if std::thread::available_parallelism().map_or(1, |n| n.get()) > 1 {
+            2
+        } else {
+            1
+        };
+        let soa_rows = rows.iter().filter(|r| r[1] == "soa").count();
+        assert_eq!(soa_rows, 6 * thread_counts);
+        assert_eq!(stdout(&o).lines().filter(|l| l.starts_with("soa ")).count(), soa_rows);
+        for plot in ["fps_vs_springs.png", "stage_time.svg"] {
+            assert!(
+                dir.path().join(plot).exists(),
+                "{experiment}: --replot did not redraw {plot}"
+            );
+        }
     }
+}
+
+#[test]
+fn replot_of_a_missing_or_damaged_csv_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let o = wobble(&["bench", "fig5-3", "--replot", "--out", out]);
+    assert!(!o.status.success());
+    assert_mentions(&stderr(&o), &["measurements.csv"]);
+    let csv = dir.path().join("measurements.csv");
+    std::fs::write(
+        &csv,
+        "experiment,arch,threads,points,k,springs,warmup_frames,frames,rounds,ms_per_frame,ms_fastest_round,ms_slowest_round,fps,topology_ms,forces_ms,collisions_ms,integration_ms\n\
+         fig5-3,soa,1,1000,48,27000,2,5,1,fast,2.0,2.0,500.0,0.0,1.9,0.1,0.0\n",
+    )
+    .unwrap();
+    let o = wobble(&["bench", "fig5-3", "--replot", "--out", out]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_mentions(&stderr(&o), &["measurements.csv:2", "`fast` is not a number"]);
 }

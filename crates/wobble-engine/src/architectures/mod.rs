@@ -49,9 +49,10 @@ pub enum Arch {
     /// One object owning an array of mass-point structs; single-threaded (section 5.5).
     OopMaster,
     /// An entity per mass point, parallel systems (sections 4.4 and 4.5).
-    #[default]
     Ecs,
-    /// An entity per body whose components are packed arrays, parallel over points.
+    /// An entity per body whose components are packed arrays, parallel over points. The default:
+    /// the fastest layout in the measurements of `docs/results.md`.
+    #[default]
     Soa,
 }
 
