@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Times every built-in scene with every architecture (`wobble run SCENE --arch A --threads T`,
-# 300 frames; oop and oop-master at one thread only, ecs and soa at 1 and 2 threads) and prints the
-# Markdown table recorded in docs/results.md: the median over ROUNDS rounds (default 3) of each
+# FRAMES frames, default 1000; oop and oop-master at one thread only, ecs and soa at 1 and 2 threads) and prints the
+# Markdown table recorded in docs/results.md: the median over ROUNDS rounds (default 5) of each
 # run's median ms per frame. Within a round the configurations of one scene run one after another,
 # in an order that rotates each round, so that a slow spell of the machine falls on all of them.
 #
-#   bash benches/architectures.sh [ROUNDS]
+#   bash benches/architectures.sh [ROUNDS] [FRAMES]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-rounds=${1:-3}
+rounds=${1:-5}
+frames=${2:-1000}
 cargo build --release --quiet
 wobble=target/release/wobble
 configs=("oop 1" "oop-master 1" "ecs 1" "soa 1" "ecs 2" "soa 2")
@@ -28,7 +29,7 @@ for scene in $("$wobble" scenes | awk '{print $1}'); do
     for ((turn = 0; turn < ${#configs[@]}; turn++)); do
       c=${configs[$(((turn + round) % ${#configs[@]}))]}
       read -r arch threads <<<"$c"
-      out=$("$wobble" run "$scene" --arch "$arch" --threads "$threads")
+      out=$("$wobble" run "$scene" --arch "$arch" --threads "$threads" --frames "$frames")
       points=$(awk '/^points/ {print $2}' <<<"$out")
       springs=$(awk '/^springs/ {print $2}' <<<"$out")
       ms=$(sed -n 's/^ms\/frame *median \([0-9.]*\),.*/\1/p' <<<"$out")
@@ -50,4 +51,4 @@ for scene in $("$wobble" scenes | awk '{print $1}'); do
   unset samples
 done
 echo
-echo "ms per frame (median of $rounds rounds of 300 frames); 1t/2t: threads in the pool."
+echo "ms per frame (median of $rounds rounds of $frames frames); 1t/2t: threads in the pool."
