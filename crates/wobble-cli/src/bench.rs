@@ -146,7 +146,7 @@ fn one_round() -> u32 {
 }
 
 impl Cell {
-    /// The median of several rounds of one cell (their args agree but for nothing that matters).
+    /// One cell from its rounds (all run with the same arguments): the median of each time.
     fn median_of(rounds: &[Cell]) -> Cell {
         let ms: Vec<f64> = rounds.iter().map(|c| c.ms_per_frame).collect();
         let median = median_of_rounds(&ms);
@@ -371,11 +371,17 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     finish(&cells, &csv, &out_dir, args.experiment)
 }
 
-/// Draws the plots and prints the table of a sweep's cells.
+/// Draws the plots, writes the Markdown summary and prints the table of a sweep's cells.
 fn finish(cells: &[Cell], csv: &Path, out_dir: &Path, experiment: Experiment) -> Result<(), CliError> {
     let plots = crate::plots::write_plots(cells, out_dir, experiment.name())?;
+    let summary = out_dir.join("summary.md");
+    fs::write(&summary, markdown_summary(cells, experiment)).map_err(|source| CliError::Output {
+        path: summary.clone(),
+        source,
+    })?;
     print_table(cells);
     println!("wrote {}", csv.display());
+    println!("wrote {}", summary.display());
     for p in plots {
         println!("wrote {}", p.display());
     }
@@ -472,6 +478,97 @@ fn read_csv(path: &Path) -> Result<Vec<Cell>, CliError> {
         });
     }
     Ok(cells)
+}
+
+/// The sweep as Markdown, as docs/results.md shows it: frames per second for every size, K,
+/// architecture and thread count, with the fastest; the time per stage at the largest size and K;
+/// and how far the rounds of a cell spread.
+fn markdown_summary(cells: &[Cell], experiment: Experiment) -> String {
+    use std::fmt::Write as _;
+    let mut columns: Vec<(Arch, u64)> = cells.iter().map(|c| (c.args.arch, c.args.threads)).collect();
+    columns.sort_by_key(|&(a, t)| (t, Arch::ALL.iter().position(|&b| b == a)));
+    columns.dedup();
+    let mut rows: Vec<(usize, u32)> = cells.iter().map(|c| (c.points, c.args.k)).collect();
+    rows.sort_by_key(|&(p, k)| (p, std::cmp::Reverse(k)));
+    rows.dedup();
+    let find = |points: usize, k: u32, (arch, threads): (Arch, u64)| {
+        cells
+            .iter()
+            .find(|c| c.points == points && c.args.k == k && c.args.arch == arch && c.args.threads == threads)
+    };
+    let mut md = String::new();
+    let label = |(arch, threads): (Arch, u64)| format!("{arch} {threads}t");
+    let _ = writeln!(
+        md,
+        "**{}**: frames per second (median of each cell's rounds); `1t` one thread, `{}t` all threads\n",
+        experiment.name(),
+        columns.iter().map(|c| c.1).max().unwrap_or(1)
+    );
+    let _ = writeln!(
+        md,
+        "| points | K | springs | {} | fastest |",
+        columns.iter().map(|&c| label(c)).collect::<Vec<_>>().join(" | ")
+    );
+    let _ = writeln!(md, "|---|---|---|{}---|", "---|".repeat(columns.len()));
+    for &(points, k) in &rows {
+        let measured: Vec<Option<&Cell>> = columns.iter().map(|&c| find(points, k, c)).collect();
+        let springs = measured.iter().flatten().map(|c| c.springs).next().unwrap_or(0);
+        let fastest = columns
+            .iter()
+            .zip(&measured)
+            .filter_map(|(&col, c)| c.map(|c| (col, c.fps)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or_else(String::new, |(col, _)| label(col));
+        let fps: Vec<String> = measured
+            .iter()
+            .map(|c| c.map_or_else(|| "-".to_string(), |c| format!("{:.1}", c.fps)))
+            .collect();
+        let _ = writeln!(md, "| {points} | {k} | {springs} | {} | {fastest} |", fps.join(" | "));
+    }
+    if let Some(&(points, _)) = rows.last() {
+        let k = rows.iter().filter(|r| r.0 == points).map(|r| r.1).max().unwrap_or(0);
+        let _ = writeln!(md, "\nMedian ms per frame at {points} points, K = {k}:\n");
+        let stages: Vec<&str> = Stage::ALL.iter().map(|s| s.name()).collect();
+        let _ = writeln!(
+            md,
+            "| arch | threads | ms/frame | fastest-slowest round | {} |",
+            stages.join(" | ")
+        );
+        let _ = writeln!(md, "|---|---|---|---|{}", "---|".repeat(stages.len()));
+        for &col in &columns {
+            if let Some(c) = find(points, k, col) {
+                let split: Vec<String> = c.stage_ms.iter().map(|ms| format!("{ms:.2}")).collect();
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {:.1} | {:.1}-{:.1} | {} |",
+                    col.0,
+                    col.1,
+                    c.ms_per_frame,
+                    c.ms_range.0,
+                    c.ms_range.1,
+                    split.join(" | ")
+                );
+            }
+        }
+    }
+    let mut spreads: Vec<f64> = cells
+        .iter()
+        .filter(|c| c.rounds > 1 && c.ms_range.0 > 0.0)
+        .map(|c| c.ms_range.1 / c.ms_range.0 - 1.0)
+        .collect();
+    if !spreads.is_empty() {
+        spreads.sort_by(f64::total_cmp);
+        let _ = writeln!(
+            md,
+            "\nSpread of the rounds (slowest over fastest round, minus one) over {} cells: median {:.0}%, \
+             90th percentile {:.0}%, largest {:.0}%.",
+            spreads.len(),
+            100.0 * spreads[spreads.len() / 2],
+            100.0 * spreads[(spreads.len() - 1) * 9 / 10],
+            100.0 * spreads[spreads.len() - 1]
+        );
+    }
+    md
 }
 
 fn print_table(cells: &[Cell]) {

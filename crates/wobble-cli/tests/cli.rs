@@ -521,6 +521,20 @@ fn quick_benchmarks_write_their_measurements_and_plots() {
             let size = std::fs::metadata(dir.path().join(plot)).map(|m| m.len()).unwrap_or(0);
             assert!(size > 1000, "{experiment}: {plot} missing or empty");
         }
+        let summary = std::fs::read_to_string(dir.path().join("summary.md")).unwrap();
+        assert!(
+            summary.contains("| points | K | springs | oop 1t | oop-master 1t | ecs 1t | soa 1t |"),
+            "{summary}"
+        );
+        // One table row per size and K, and the per-stage table at 4,096 points, K = 48.
+        assert_eq!(
+            summary
+                .lines()
+                .filter(|l| l.starts_with("| 1000 | ") || l.starts_with("| 4096 | "))
+                .count(),
+            6
+        );
+        assert!(summary.contains("at 4096 points, K = 48"), "{summary}");
         // --replot redraws the plots from the CSV alone, without measuring.
         for plot in ["fps_vs_springs.png", "stage_time.svg"] {
             std::fs::remove_file(dir.path().join(plot)).unwrap();
