@@ -2,6 +2,7 @@
 
 mod bench;
 mod plots;
+mod render;
 mod report;
 mod run;
 
@@ -33,6 +34,8 @@ enum Command {
     Scenes,
     /// Reproduces the dissertation's experiments (fig5-1, fig5-3) for every architecture.
     Bench(bench::BenchArgs),
+    /// Renders a scene offscreen into a GIF or a folder of PNGs (any wgpu adapter, software ones too).
+    Render(render::RenderArgs),
     /// One measurement of a benchmark sweep (run by `wobble bench` in a process of its own).
     #[command(hide = true)]
     BenchCell(bench::CellArgs),
@@ -53,13 +56,16 @@ pub enum CliError {
     /// The simulation diverged (exit status 1).
     #[error(transparent)]
     Simulation(#[from] SimulationError),
+    /// Rendering failed (exit status 1).
+    #[error("render: {0}")]
+    Render(#[from] wobble_view::RenderError),
 }
 
 impl CliError {
     fn exit_code(&self) -> u8 {
         match self {
             CliError::Scene(_) | CliError::Output { .. } => 2,
-            CliError::Simulation(_) | CliError::Bench(_) => 1,
+            CliError::Simulation(_) | CliError::Bench(_) | CliError::Render(_) => 1,
         }
     }
 }
@@ -71,6 +77,7 @@ fn main() -> ExitCode {
         Command::Check { scene } => check(&scene),
         Command::Bench(args) => bench::run(&args),
         Command::BenchCell(args) => bench::run_cell(&args),
+        Command::Render(args) => render::run(&args),
         Command::Scenes => {
             for b in BUILTIN_SCENES {
                 let default = if b.name == DEFAULT_SCENE { " (default)" } else { "" };

@@ -56,6 +56,8 @@ pub struct BodyModel {
     pub pinned: Vec<bool>,
     /// Surface triangles, when the shape has them (mesh, cloth).
     pub triangles: Vec<[u32; 3]>,
+    /// The skin a renderer draws over the points (see [`crate::scene::shapes::ShapePoints::surface`]).
+    pub surface: Vec<[u32; 3]>,
     /// The springs at creation.
     pub springs: SpringGraph,
 }

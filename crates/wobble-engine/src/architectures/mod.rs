@@ -70,6 +70,17 @@ impl Arch {
         }
     }
 
+    /// Builds the architecture as one that can move to another thread (a Bevy resource, a worker):
+    /// every architecture but `oop`, whose objects share `Rc`s and so never leave their thread.
+    pub fn build_send(self, model: &SceneModel, options: SimulationOptions) -> Option<Box<dyn Architecture + Send>> {
+        match self {
+            Arch::Oop => None,
+            Arch::OopMaster => Some(Box::new(Driven::new(MasterScript::new(model), model))),
+            Arch::Ecs => Some(Box::new(Simulation::with_options(model, options))),
+            Arch::Soa => Some(Box::new(Driven::new(PackedEcs::new(model, options), model))),
+        }
+    }
+
     /// Builds a simulation of `model` in this architecture.
     pub fn build(self, model: &SceneModel, options: SimulationOptions) -> Box<dyn Architecture> {
         match self {

@@ -252,7 +252,7 @@ fn build_shape(
             Some((
                 ShapePoints {
                     positions: points.clone(),
-                    triangles: Vec::new(),
+                    ..ShapePoints::default()
                 },
                 None,
             ))
@@ -386,6 +386,7 @@ fn build_body(
         radii: vec![radius.max(1e-6); n],
         pinned,
         triangles: shape.triangles,
+        surface: shape.surface,
         springs,
         positions,
     })

@@ -8,8 +8,12 @@ use glam::Vec3;
 pub struct ShapePoints {
     /// Point positions.
     pub positions: Vec<Vec3>,
-    /// Triangles, for shapes that have a surface.
+    /// Triangles, for shapes that have a surface (cloth, mesh); the mesh topologies build their
+    /// springs along them.
     pub triangles: Vec<[u32; 3]>,
+    /// The skin a renderer draws over the points: the triangles of a cloth or mesh, the outer
+    /// faces of a lattice; empty for shapes drawn as points only.
+    pub surface: Vec<[u32; 3]>,
 }
 
 /// A filled box lattice, index `x + nx (y + ny z)`.
@@ -27,7 +31,78 @@ pub fn lattice(counts: (u32, u32, u32), spacing: f32) -> ShapePoints {
     ShapePoints {
         positions,
         triangles: Vec::new(),
+        surface: lattice_surface(counts),
     }
+}
+
+/// The outer faces of a lattice of `counts` points (index `x + nx (y + ny z)`), two triangles per
+/// quad, wound counter-clockwise seen from outside. A flat lattice gets its one layer's faces twice,
+/// once per side.
+pub fn lattice_surface(counts: (u32, u32, u32)) -> Vec<[u32; 3]> {
+    let (nx, ny, nz) = counts;
+    let index = |x: u32, y: u32, z: u32| x + nx * (y + ny * z);
+    let mut triangles = Vec::new();
+    // Each face: the fixed axis and its value, the two axes it spans (in an order that makes
+    // u x v point outwards), as closures from (u, v) to a point index.
+    let mut quad = |a: u32, b: u32, c: u32, d: u32| {
+        triangles.push([a, b, c]);
+        triangles.push([a, c, d]);
+    };
+    for z in 0..nz.saturating_sub(1) {
+        for y in 0..ny.saturating_sub(1) {
+            // x = 0 faces -x, x = nx - 1 faces +x.
+            quad(
+                index(0, y, z),
+                index(0, y, z + 1),
+                index(0, y + 1, z + 1),
+                index(0, y + 1, z),
+            );
+            let x = nx - 1;
+            quad(
+                index(x, y, z),
+                index(x, y + 1, z),
+                index(x, y + 1, z + 1),
+                index(x, y, z + 1),
+            );
+        }
+    }
+    for z in 0..nz.saturating_sub(1) {
+        for x in 0..nx.saturating_sub(1) {
+            // y = 0 faces -y, y = ny - 1 faces +y.
+            quad(
+                index(x, 0, z),
+                index(x + 1, 0, z),
+                index(x + 1, 0, z + 1),
+                index(x, 0, z + 1),
+            );
+            let y = ny - 1;
+            quad(
+                index(x, y, z),
+                index(x, y, z + 1),
+                index(x + 1, y, z + 1),
+                index(x + 1, y, z),
+            );
+        }
+    }
+    for y in 0..ny.saturating_sub(1) {
+        for x in 0..nx.saturating_sub(1) {
+            // z = 0 faces -z, z = nz - 1 faces +z.
+            quad(
+                index(x, y, 0),
+                index(x, y + 1, 0),
+                index(x + 1, y + 1, 0),
+                index(x + 1, y, 0),
+            );
+            let z = nz - 1;
+            quad(
+                index(x, y, z),
+                index(x + 1, y, z),
+                index(x + 1, y + 1, z),
+                index(x, y + 1, z),
+            );
+        }
+    }
+    triangles
 }
 
 /// The lattice points of `spacing` inside a ball of `radius`.
@@ -47,6 +122,7 @@ pub fn sphere(radius: f32, spacing: f32) -> ShapePoints {
     ShapePoints {
         positions,
         triangles: Vec::new(),
+        surface: Vec::new(),
     }
 }
 
@@ -68,7 +144,11 @@ pub fn cloth(counts: (u32, u32), spacing: f32) -> ShapePoints {
             triangles.push([i, i + nx + 1, i + nx]);
         }
     }
-    ShapePoints { positions, triangles }
+    ShapePoints {
+        positions,
+        surface: triangles.clone(),
+        triangles,
+    }
 }
 
 /// Parses an OBJ file's text: one point per `v` line, in file order (so that `pinned` indices mean
@@ -157,6 +237,7 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
             *p -= centre;
         }
     }
+    shape.surface = shape.triangles.clone();
     Ok(shape)
 }
 
@@ -170,6 +251,29 @@ mod tests {
         assert_eq!(s.positions.len(), 24);
         let mean: Vec3 = s.positions.iter().copied().sum::<Vec3>() / 24.0;
         assert!(mean.length() < 1e-6);
+    }
+
+    #[test]
+    fn lattice_surface_covers_every_outer_face_facing_outwards() {
+        for counts in [(2, 2, 2), (3, 4, 5), (4, 1, 3)] {
+            let s = lattice(counts, 0.1);
+            let (nx, ny, nz) = counts;
+            let quads = 2 * ((ny - 1) * (nz - 1) + (nx - 1) * (nz - 1) + (nx - 1) * (ny - 1));
+            assert_eq!(s.surface.len() as u32, 2 * quads, "{counts:?}");
+            // The lattice is centred on the origin: every face's normal points away from it
+            // (or lies in the plane of a flat lattice, whose two sides are both drawn).
+            let mut outward = 0;
+            for t in &s.surface {
+                let [a, b, c] = t.map(|i| s.positions[i as usize]);
+                let normal = (b - a).cross(c - a);
+                let centroid = (a + b + c) / 3.0;
+                assert!(normal.dot(centroid) >= -1e-6, "{counts:?} {t:?} faces inwards");
+                if normal.dot(centroid) > 1e-6 {
+                    outward += 1;
+                }
+            }
+            assert!(outward > 0);
+        }
     }
 
     #[test]

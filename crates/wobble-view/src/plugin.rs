@@ -1,0 +1,309 @@
+//! `WobblePlugin`: Wobble's simulation inside a Bevy app, stepped in the app's fixed-timestep
+//! schedule, and drawn as a smooth skin per body plus the scene's boxes.
+
+use std::sync::Mutex;
+
+use bevy::asset::RenderAssetUsages;
+use bevy::mesh::{Indices, PrimitiveTopology, VertexAttributeValues};
+use bevy::prelude::*;
+use wobble_engine::architectures::{Arch, Architecture};
+use wobble_engine::diagnostics::{FrameReport, SimulationError};
+use wobble_engine::ecs::SimulationOptions;
+use wobble_engine::model::SceneModel;
+
+use crate::skin::Skin;
+
+/// Adds a Wobble scene to the app: steps it in [`FixedUpdate`] at the scene's frame rate (one
+/// fixed step is one scene frame of `substeps` steps) and keeps a mesh per body and a box per
+/// scene collider in step with it.
+///
+/// ```no_run
+/// use bevy::prelude::*;
+/// use wobble_view::{WobblePlugin, WobbleScene};
+///
+/// App::new()
+///     .add_plugins((DefaultPlugins, WobblePlugin))
+///     .insert_resource(WobbleScene::builtin("cloth").unwrap())
+///     .run();
+/// ```
+pub struct WobblePlugin;
+
+impl Plugin for WobblePlugin {
+    fn build(&self, app: &mut App) {
+        app.init_resource::<WobbleControls>()
+            .add_systems(
+                PreUpdate,
+                start_scene.run_if(resource_exists_and_changed::<WobbleScene>),
+            )
+            .add_systems(FixedUpdate, step_scene.run_if(resource_exists::<WobbleSimulation>))
+            .add_systems(
+                Update,
+                (sync_skins, sync_points, sync_colliders).run_if(resource_exists::<WobbleSimulation>),
+            );
+    }
+}
+
+/// The scene to simulate. Inserting or replacing it (re)starts the simulation.
+#[derive(Resource, Clone)]
+pub struct WobbleScene {
+    /// The scene, as the engine builds it from a scene file.
+    pub model: SceneModel,
+    /// The architecture that simulates it (any but `oop`, which cannot leave its thread).
+    pub arch: Arch,
+}
+
+impl WobbleScene {
+    /// A built-in scene by name (see `wobble scenes`), in the default architecture.
+    pub fn builtin(name: &str) -> Option<Self> {
+        let origin = wobble_engine::scene::SceneOrigin::builtin(name)?;
+        let loaded = wobble_engine::scene::load_scene(&origin).ok()?;
+        Some(Self::new(loaded.model))
+    }
+
+    /// A scene model, in the default architecture.
+    pub fn new(model: SceneModel) -> Self {
+        Self {
+            model,
+            arch: Arch::default(),
+        }
+    }
+}
+
+/// Run controls: pause and single steps.
+#[derive(Resource, Default, Debug)]
+pub struct WobbleControls {
+    /// While paused, fixed steps do nothing.
+    pub paused: bool,
+    /// Frames to step while paused (each fixed step uses one).
+    pub pending_steps: u32,
+}
+
+/// The running simulation, with the last frame's report.
+#[derive(Resource)]
+pub struct WobbleSimulation {
+    simulation: Mutex<Box<dyn Architecture + Send>>,
+    /// The last frame's timings and counts.
+    pub last_report: Option<FrameReport>,
+    /// Why the simulation stopped, if it diverged.
+    pub error: Option<SimulationError>,
+    colliders: Vec<wobble_engine::collision::SceneCollider>,
+}
+
+impl WobbleSimulation {
+    /// Builds the scene's simulation; `None` for an architecture that cannot be a resource.
+    pub fn new(scene: &WobbleScene) -> Option<Self> {
+        let simulation = scene.arch.build_send(&scene.model, SimulationOptions::default())?;
+        Some(Self {
+            simulation: Mutex::new(simulation),
+            last_report: None,
+            error: None,
+            colliders: scene.model.colliders.clone(),
+        })
+    }
+
+    /// Runs one scene frame, unless a previous frame diverged.
+    pub fn step_frame(&mut self) -> Result<(), SimulationError> {
+        if let Some(e) = &self.error {
+            return Err(e.clone());
+        }
+        let sim = self.simulation.get_mut().unwrap_or_else(|e| e.into_inner());
+        match sim.step_frame() {
+            Ok(report) => {
+                self.last_report = Some(report);
+                Ok(())
+            }
+            Err(e) => {
+                self.error = Some(e.clone());
+                Err(e)
+            }
+        }
+    }
+
+    /// Runs `f` on the simulation.
+    pub fn with<R>(&self, f: impl FnOnce(&dyn Architecture) -> R) -> R {
+        let sim = self.simulation.lock().unwrap_or_else(|e| e.into_inner());
+        f(sim.as_ref())
+    }
+}
+
+/// A body's skin mesh, and which body it draws.
+#[derive(Component)]
+pub struct BodySkin {
+    /// The body's index in the scene.
+    pub body: usize,
+    skin: Skin,
+}
+
+/// One mass point drawn as a small sphere (bodies without a surface); every sphere of a body
+/// shares one mesh and one material, so Bevy draws them as instances.
+#[derive(Component)]
+pub struct PointSphere {
+    /// The body's index in the scene.
+    pub body: usize,
+    /// The point's index in the body.
+    pub point: usize,
+}
+
+/// A scene collider's box, and which collider it draws.
+#[derive(Component)]
+pub struct ColliderBox {
+    /// The collider's index in the scene.
+    pub collider: usize,
+}
+
+/// Everything the plugin spawned for the current scene.
+#[derive(Component)]
+struct SceneVisual;
+
+const BODY_COLOURS: [Color; 4] = [
+    Color::srgb(0.90, 0.35, 0.25),
+    Color::srgb(0.25, 0.55, 0.90),
+    Color::srgb(0.35, 0.75, 0.35),
+    Color::srgb(0.85, 0.70, 0.25),
+];
+
+fn start_scene(
+    mut commands: Commands,
+    scene: Res<WobbleScene>,
+    old: Query<Entity, With<SceneVisual>>,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+    mut fixed: ResMut<Time<Fixed>>,
+) {
+    for e in &old {
+        commands.entity(e).despawn();
+    }
+    let Some(simulation) = WobbleSimulation::new(&scene) else {
+        error!("the {} architecture cannot run inside Bevy; choose another", scene.arch);
+        commands.remove_resource::<WobbleSimulation>();
+        return;
+    };
+    fixed.set_timestep_seconds(f64::from(scene.model.frame_time));
+    for (b, body) in scene.model.bodies.iter().enumerate() {
+        let skin = Skin::of(body);
+        let material = materials.add(StandardMaterial {
+            base_color: BODY_COLOURS[b % BODY_COLOURS.len()],
+            perceptual_roughness: 0.6,
+            // Cloth is seen from both sides.
+            cull_mode: None,
+            double_sided: true,
+            ..default()
+        });
+        if skin.is_empty() {
+            let radius = body.radii.first().copied().unwrap_or(0.01);
+            let sphere = meshes.add(
+                Sphere::new(radius)
+                    .mesh()
+                    .ico(1)
+                    .unwrap_or_else(|_| Sphere::new(radius).into()),
+            );
+            for (i, &p) in body.positions.iter().enumerate() {
+                commands.spawn((
+                    SceneVisual,
+                    PointSphere { body: b, point: i },
+                    Mesh3d(sphere.clone()),
+                    MeshMaterial3d(material.clone()),
+                    Transform::from_translation(p),
+                ));
+            }
+            continue;
+        }
+        let mesh = meshes.add(skin_mesh(&skin, &body.positions));
+        commands.spawn((
+            SceneVisual,
+            BodySkin { body: b, skin },
+            Mesh3d(mesh),
+            MeshMaterial3d(material),
+            Transform::IDENTITY,
+        ));
+    }
+    let box_material = materials.add(StandardMaterial {
+        base_color: Color::srgb(0.55, 0.57, 0.60),
+        perceptual_roughness: 0.9,
+        ..default()
+    });
+    for (c, collider) in scene.model.colliders.iter().enumerate() {
+        let size = collider.half_extents * 2.0;
+        commands.spawn((
+            SceneVisual,
+            ColliderBox { collider: c },
+            Mesh3d(meshes.add(Cuboid::new(size.x, size.y, size.z))),
+            MeshMaterial3d(box_material.clone()),
+            Transform::from_translation(collider.center),
+        ));
+    }
+    commands.insert_resource(simulation);
+}
+
+fn step_scene(mut simulation: ResMut<WobbleSimulation>, mut controls: ResMut<WobbleControls>) {
+    if controls.paused {
+        if controls.pending_steps == 0 {
+            return;
+        }
+        controls.pending_steps -= 1;
+    }
+    if let Err(e) = simulation.step_frame() {
+        error!("{e}");
+        controls.paused = true;
+    }
+}
+
+/// A triangle mesh over the skin's vertices, with normals; kept in main-world memory so it can be
+/// rewritten every frame.
+pub(crate) fn skin_mesh(skin: &Skin, positions: &[Vec3]) -> Mesh {
+    let vertices: Vec<[f32; 3]> = skin
+        .vertices
+        .iter()
+        .map(|&i| positions[i as usize].to_array())
+        .collect();
+    let mut mesh = Mesh::new(
+        PrimitiveTopology::TriangleList,
+        RenderAssetUsages::MAIN_WORLD | RenderAssetUsages::RENDER_WORLD,
+    );
+    mesh.insert_attribute(Mesh::ATTRIBUTE_POSITION, vertices);
+    mesh.insert_indices(Indices::U32(skin.triangles.clone()));
+    mesh.compute_smooth_normals();
+    mesh
+}
+
+fn sync_skins(simulation: Res<WobbleSimulation>, skins: Query<(&BodySkin, &Mesh3d)>, mut meshes: ResMut<Assets<Mesh>>) {
+    if !simulation.is_changed() {
+        return;
+    }
+    let state = simulation.with(|sim| sim.state());
+    for (skin, mesh) in &skins {
+        let (Some(body), Some(mut mesh)) = (state.bodies.get(skin.body), meshes.get_mut(&mesh.0)) else {
+            continue;
+        };
+        if let Some(VertexAttributeValues::Float32x3(vertices)) = mesh.attribute_mut(Mesh::ATTRIBUTE_POSITION) {
+            for (v, &i) in vertices.iter_mut().zip(&skin.skin.vertices) {
+                *v = body.positions[i as usize];
+            }
+        }
+        mesh.compute_smooth_normals();
+    }
+}
+
+fn sync_points(simulation: Res<WobbleSimulation>, mut points: Query<(&PointSphere, &mut Transform)>) {
+    if !simulation.is_changed() || points.is_empty() {
+        return;
+    }
+    let state = simulation.with(|sim| sim.state());
+    for (point, mut transform) in &mut points {
+        if let Some(p) = state.bodies.get(point.body).and_then(|b| b.positions.get(point.point)) {
+            transform.translation = Vec3::from_array(*p);
+        }
+    }
+}
+
+fn sync_colliders(simulation: Res<WobbleSimulation>, mut boxes: Query<(&ColliderBox, &mut Transform)>) {
+    if !simulation.is_changed() {
+        return;
+    }
+    let time = simulation.with(|sim| sim.time());
+    for (collider, mut transform) in &mut boxes {
+        if let Some(c) = simulation.colliders.get(collider.collider) {
+            transform.translation = c.at_time(time as f32).center;
+        }
+    }
+}
