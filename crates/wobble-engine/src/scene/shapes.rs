@@ -260,19 +260,25 @@ mod tests {
             let (nx, ny, nz) = counts;
             let quads = 2 * ((ny - 1) * (nz - 1) + (nx - 1) * (nz - 1) + (nx - 1) * (ny - 1));
             assert_eq!(s.surface.len() as u32, 2 * quads, "{counts:?}");
-            // The lattice is centred on the origin: every face's normal points away from it
-            // (or lies in the plane of a flat lattice, whose two sides are both drawn).
-            let mut outward = 0;
+            // The lattice is centred on the origin: every face's normal points away from it. A flat
+            // lattice (one layer) has each face twice, once facing each way.
+            let flat = nx == 1 || ny == 1 || nz == 1;
+            let mut facing = Vec3::ZERO;
             for t in &s.surface {
                 let [a, b, c] = t.map(|i| s.positions[i as usize]);
                 let normal = (b - a).cross(c - a);
                 let centroid = (a + b + c) / 3.0;
-                assert!(normal.dot(centroid) >= -1e-6, "{counts:?} {t:?} faces inwards");
-                if normal.dot(centroid) > 1e-6 {
-                    outward += 1;
+                if flat {
+                    assert!(normal.dot(centroid).abs() < 1e-6, "{counts:?} {t:?}");
+                    facing += normal;
+                } else {
+                    assert!(normal.dot(centroid) > 1e-6, "{counts:?} {t:?} faces inwards");
                 }
             }
-            assert!(outward > 0);
+            assert!(
+                facing.length() < 1e-5,
+                "{counts:?}: the two sides do not cancel: {facing}"
+            );
         }
     }
 
