@@ -268,16 +268,9 @@ fn framing(model: &SceneModel) -> (Vec3, Vec3) {
 
 /// Writes the frames as an animated GIF, `delay_cs` hundredths of a second apart, looping.
 pub fn write_gif(frames: &Frames, path: &Path, delay_cs: u16) -> Result<(), RenderError> {
-    let file = fs::File::create(path).map_err(|source| RenderError::Write {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let encode = |reason: String| RenderError::Encode {
-        path: path.to_path_buf(),
-        reason,
-    };
+    let (file, encode) = (create(path)?, encode_error(path));
     let (w, h) = (frames.width as u16, frames.height as u16);
-    let mut encoder = gif::Encoder::new(std::io::BufWriter::new(file), w, h, &[]).map_err(|e| encode(e.to_string()))?;
+    let mut encoder = gif::Encoder::new(file, w, h, &[]).map_err(|e| encode(e.to_string()))?;
     encoder
         .set_repeat(gif::Repeat::Infinite)
         .map_err(|e| encode(e.to_string()))?;
@@ -306,18 +299,29 @@ pub fn write_pngs(frames: &Frames, dir: &Path) -> Result<Vec<PathBuf>, RenderErr
 }
 
 fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<(), RenderError> {
-    let file = fs::File::create(path).map_err(|source| RenderError::Write {
-        path: path.to_path_buf(),
-        source,
-    })?;
-    let encode = |reason: String| RenderError::Encode {
-        path: path.to_path_buf(),
-        reason,
-    };
-    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), width, height);
+    let (file, encode) = (create(path)?, encode_error(path));
+    let mut encoder = png::Encoder::new(file, width, height);
     encoder.set_color(png::ColorType::Rgba);
     encoder.set_depth(png::BitDepth::Eight);
     let mut writer = encoder.write_header().map_err(|e| encode(e.to_string()))?;
     writer.write_image_data(rgba).map_err(|e| encode(e.to_string()))?;
     writer.finish().map_err(|e| encode(e.to_string()))
+}
+
+/// Creates an output file, buffered.
+fn create(path: &Path) -> Result<std::io::BufWriter<fs::File>, RenderError> {
+    fs::File::create(path)
+        .map(std::io::BufWriter::new)
+        .map_err(|source| RenderError::Write {
+            path: path.to_path_buf(),
+            source,
+        })
+}
+
+/// The error for an encoder failing on `path`.
+fn encode_error(path: &Path) -> impl Fn(String) -> RenderError + '_ {
+    move |reason| RenderError::Encode {
+        path: path.to_path_buf(),
+        reason,
+    }
 }
