@@ -38,7 +38,7 @@ impl Plugin for WobblePlugin {
             .add_systems(FixedUpdate, step_scene.run_if(resource_exists::<WobbleSimulation>))
             .add_systems(
                 Update,
-                (sync_skins, sync_points, sync_colliders).run_if(resource_exists::<WobbleSimulation>),
+                (sync_bodies, sync_colliders).run_if(resource_exists::<WobbleSimulation>),
             );
     }
 }
@@ -266,7 +266,14 @@ pub(crate) fn skin_mesh(skin: &Skin, positions: &[Vec3]) -> Mesh {
     mesh
 }
 
-fn sync_skins(simulation: Res<WobbleSimulation>, skins: Query<(&BodySkin, &Mesh3d)>, mut meshes: ResMut<Assets<Mesh>>) {
+/// Moves every body's skin vertices and point spheres to the simulation's latest state (read once
+/// per frame for all of them).
+fn sync_bodies(
+    simulation: Res<WobbleSimulation>,
+    skins: Query<(&BodySkin, &Mesh3d)>,
+    mut points: Query<(&PointSphere, &mut Transform)>,
+    mut meshes: ResMut<Assets<Mesh>>,
+) {
     if !simulation.is_changed() {
         return;
     }
@@ -282,13 +289,6 @@ fn sync_skins(simulation: Res<WobbleSimulation>, skins: Query<(&BodySkin, &Mesh3
         }
         mesh.compute_smooth_normals();
     }
-}
-
-fn sync_points(simulation: Res<WobbleSimulation>, mut points: Query<(&PointSphere, &mut Transform)>) {
-    if !simulation.is_changed() || points.is_empty() {
-        return;
-    }
-    let state = simulation.with(|sim| sim.state());
     for (point, mut transform) in &mut points {
         if let Some(p) = state.bodies.get(point.body).and_then(|b| b.positions.get(point.point)) {
             transform.translation = Vec3::from_array(*p);

@@ -91,9 +91,6 @@ pub fn render_frames(
     if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
         return Err(RenderError::Size { width, height });
     }
-    if WobbleSimulation::new(&scene).is_none() {
-        return Err(RenderError::Architecture(scene.arch));
-    }
     let mut app = App::new();
     app.add_plugins(
         DefaultPlugins
@@ -138,14 +135,7 @@ pub fn render_frames(
         app.world_mut().resource_mut::<Assets<Image>>().add(image)
     };
     let (eye, look_at) = framing(&scene.model);
-    let start_centre = bodies_centre(
-        &scene
-            .model
-            .bodies
-            .iter()
-            .map(|b| b.positions.clone())
-            .collect::<Vec<_>>(),
-    );
+    let start_centre = bodies_centre(scene.model.bodies.iter().flat_map(|b| b.positions.iter().copied()));
     let camera = app
         .world_mut()
         .spawn((
@@ -168,9 +158,14 @@ pub fn render_frames(
         },
         Transform::from_xyz(-4.0, 2.0, -1.0).looking_at(Vec3::ZERO, Vec3::Y),
     ));
+    let arch = scene.arch;
     app.insert_resource(scene);
     for _ in 0..WARM_UP_UPDATES {
         app.update();
+    }
+    // The plugin builds the simulation when the scene arrives, unless the architecture cannot run here.
+    if !app.world().contains_resource::<WobbleSimulation>() {
+        return Err(RenderError::Architecture(arch));
     }
 
     let captured: Arc<Mutex<Option<Vec<u8>>>> = Arc::default();
@@ -190,12 +185,11 @@ pub fn render_frames(
                 && let Some(start) = start_centre
             {
                 let state = simulation.with(|sim| sim.state());
-                let positions: Vec<Vec<Vec3>> = state
+                let positions = state
                     .bodies
                     .iter()
-                    .map(|b| b.positions.iter().map(|p| Vec3::from_array(*p)).collect())
-                    .collect();
-                if let Some(now) = bodies_centre(&positions) {
+                    .flat_map(|b| b.positions.iter().map(|p| Vec3::from_array(*p)));
+                if let Some(now) = bodies_centre(positions) {
                     let shift = now - start;
                     let mut camera = app.world_mut().entity_mut(camera);
                     if let Some(mut transform) = camera.get_mut::<Transform>() {
@@ -229,23 +223,26 @@ pub fn render_frames(
     Ok(frames)
 }
 
-/// The centre of the bodies' bounding box, if there are points.
-fn bodies_centre(bodies: &[Vec<Vec3>]) -> Option<Vec3> {
-    let (lo, hi) = bodies.iter().flatten().fold(
+/// The bounding box (lowest and highest corner) of the points, if there are any.
+fn bounds(points: impl Iterator<Item = Vec3>) -> Option<(Vec3, Vec3)> {
+    let (lo, hi) = points.fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+        |(lo, hi), p| (lo.min(p), hi.max(p)),
     );
-    (lo.is_finite() && hi.is_finite()).then(|| (lo + hi) * 0.5)
+    (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
+}
+
+/// The centre of the points' bounding box, if there are any.
+fn bodies_centre(points: impl Iterator<Item = Vec3>) -> Option<Vec3> {
+    bounds(points).map(|(lo, hi)| (lo + hi) * 0.5)
 }
 
 /// Where the camera stands and what it looks at: the bodies' starting bounds seen from the front,
 /// a little above, far enough to keep them and their path in view.
 fn framing(model: &SceneModel) -> (Vec3, Vec3) {
-    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for p in model.bodies.iter().flat_map(|b| &b.positions) {
-        lo = lo.min(*p);
-        hi = hi.max(*p);
-    }
+    let Some((mut lo, mut hi)) = bounds(model.bodies.iter().flat_map(|b| b.positions.iter().copied())) else {
+        return (Vec3::new(0.0, 1.5, 4.0), Vec3::ZERO);
+    };
     // Colliders of a size with the bodies (steps, plates) are in the shot; a ground plane is not.
     let body_size = (hi - lo).max_element().max(0.1);
     for c in &model.colliders {
@@ -253,9 +250,6 @@ fn framing(model: &SceneModel) -> (Vec3, Vec3) {
             lo = lo.min(c.center - c.half_extents);
             hi = hi.max(c.center + c.half_extents);
         }
-    }
-    if !lo.is_finite() || !hi.is_finite() {
-        return (Vec3::new(0.0, 1.5, 4.0), Vec3::ZERO);
     }
     // Falling bodies end lower: aim a little below the centre.
     let centre = (lo + hi) * 0.5 - Vec3::Y * 0.15 * (hi - lo).y;
