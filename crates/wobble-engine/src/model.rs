@@ -7,6 +7,7 @@
 use glam::Vec3;
 
 use crate::collision::SceneCollider;
+use crate::diagnostics::SceneState;
 use crate::topology::{RestLength, SpringGraph, SpringRule, Topology};
 
 /// Shared settings of one soft body.
@@ -91,6 +92,46 @@ pub struct SceneModel {
     pub bodies: Vec<BodyModel>,
     /// The scene's boxes.
     pub colliders: Vec<SceneCollider>,
+    /// Where the clock starts: zero for a new scene, later for one resumed from a state.
+    pub start: SceneStart,
+}
+
+/// Frame count and simulated time at which a simulation starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SceneStart {
+    /// Frames already simulated.
+    pub frame: u64,
+    /// Simulated time, seconds.
+    pub time: f64,
+}
+
+/// A state that does not fit the scene it is resumed into.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StateMismatch {
+    /// Another number of bodies.
+    #[error("the state has {state} bodies but the scene has {scene}")]
+    BodyCount {
+        /// Bodies in the state.
+        state: usize,
+        /// Bodies in the scene.
+        scene: usize,
+    },
+    /// A body with another number of points.
+    #[error("body \"{body}\" has {scene} points in the scene but {state} in the state")]
+    PointCount {
+        /// Body name in the scene.
+        body: String,
+        /// Points in the state.
+        state: usize,
+        /// Points in the scene.
+        scene: usize,
+    },
+    /// A non-finite position, velocity or time.
+    #[error("the state is not finite (body \"{body}\"): it cannot be resumed")]
+    NotFinite {
+        /// Body name, or empty for the time.
+        body: String,
+    },
 }
 
 impl SceneModel {
@@ -102,6 +143,58 @@ impl SceneModel {
     /// Total number of mass points.
     pub fn point_count(&self) -> usize {
         self.bodies.iter().map(|b| b.point_count()).sum()
+    }
+
+    /// Makes the scene start from `state` (another simulation's positions, velocities, frame and
+    /// time) instead of from its initial shape, keeping everything else: springs and their rest
+    /// lengths still come from the shape the scene was built from, so a body deformed in the state
+    /// keeps its rest shape. Used to carry a running scene over into new settings (stiffness,
+    /// damping, substeps, another architecture) without a restart. Fails, leaving the model as it
+    /// was, if the state has other bodies or point counts.
+    pub fn resume_from(&mut self, state: &SceneState) -> Result<(), StateMismatch> {
+        if state.bodies.len() != self.bodies.len() {
+            return Err(StateMismatch::BodyCount {
+                state: state.bodies.len(),
+                scene: self.bodies.len(),
+            });
+        }
+        for (body, saved) in self.bodies.iter().zip(&state.bodies) {
+            if saved.positions.len() != body.point_count() || saved.velocities.len() != body.point_count() {
+                return Err(StateMismatch::PointCount {
+                    body: body.name.clone(),
+                    state: saved.positions.len().min(saved.velocities.len()),
+                    scene: body.point_count(),
+                });
+            }
+            let finite = |v: &[[f32; 3]]| v.iter().all(|p| Vec3::from_array(*p).is_finite());
+            if !finite(&saved.positions) || !finite(&saved.velocities) {
+                return Err(StateMismatch::NotFinite {
+                    body: body.name.clone(),
+                });
+            }
+        }
+        if !state.time.is_finite() || state.time < 0.0 {
+            return Err(StateMismatch::NotFinite { body: String::new() });
+        }
+        for (body, saved) in self.bodies.iter_mut().zip(&state.bodies) {
+            body.positions = saved.positions.iter().map(|&p| Vec3::from_array(p)).collect();
+            body.velocities = saved
+                .velocities
+                .iter()
+                .zip(&body.pinned)
+                .map(|(&v, &pinned)| if pinned { Vec3::ZERO } else { Vec3::from_array(v) })
+                .collect();
+        }
+        self.start = SceneStart {
+            frame: state.frame,
+            time: state.time,
+        };
+        Ok(())
+    }
+
+    /// The step the clock starts at: the start time in whole steps of [`Self::step_time`].
+    pub fn start_step(&self) -> u64 {
+        (self.start.time / f64::from(self.step_time())).round() as u64
     }
 
     /// Total number of springs at creation.

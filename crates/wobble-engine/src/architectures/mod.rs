@@ -22,6 +22,7 @@ use soa::PackedEcs;
 
 use crate::diagnostics::{FrameMetrics, FrameReport, SceneState, SimulationError};
 use crate::ecs::{Simulation, SimulationOptions};
+use crate::forces::{Pull, PullError};
 use crate::model::SceneModel;
 
 /// A running simulation of a scene, whatever its data layout.
@@ -32,6 +33,10 @@ pub trait Architecture {
     fn state(&self) -> SceneState;
     /// Momentum, energies and extents, summed in scene order.
     fn metrics(&self) -> FrameMetrics;
+    /// Pulls one point towards a target with a spring in every step from now on (a mouse grab);
+    /// `None` releases it. A pull naming a point that does not exist, or with non-finite or
+    /// negative values, is refused and the previous pull stays.
+    fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError>;
     /// Springs in the scene now.
     fn spring_count(&self) -> usize;
     /// Mass points in the scene.
@@ -122,6 +127,9 @@ impl Architecture for Simulation {
     }
     fn metrics(&self) -> FrameMetrics {
         Simulation::metrics(self)
+    }
+    fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError> {
+        Simulation::set_pull(self, pull)
     }
     fn spring_count(&self) -> usize {
         Simulation::spring_count(self)

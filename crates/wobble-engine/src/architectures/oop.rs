@@ -12,7 +12,7 @@ use glam::Vec3;
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MetricsAccumulator, SimulationError, find_non_finite};
-use crate::forces::point_force;
+use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
 use crate::topology::{NeighbourQuery, PointGrid, SpringGraph, rebuild_springs};
@@ -242,6 +242,17 @@ impl Stages for ObjectOriented {
             let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
             behaviour.update_velocity(config.dt);
         }
+    }
+
+    fn pull(&mut self, pull: &Pull, dt: f32) {
+        if let Some(object) = self.bodies.get(pull.body).and_then(|b| b.points.get(pull.point)) {
+            let mut p = object.borrow_mut();
+            p.velocity = pulled_velocity(p.position, p.velocity, p.inverse_mass, pull, dt);
+        }
+    }
+
+    fn body_sizes(&self) -> Vec<usize> {
+        self.bodies.iter().map(|b| b.points.len()).collect()
     }
 
     fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {

@@ -7,7 +7,7 @@ use glam::Vec3;
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MetricsAccumulator, SimulationError, find_non_finite};
-use crate::forces::point_force;
+use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
 use crate::topology::{NeighbourQuery, PointGrid, SpringGraph, rebuild_springs};
@@ -154,6 +154,18 @@ impl Stages for MasterScript {
         for p in &mut self.points {
             p.velocity = integrate_velocity(p.velocity, p.force, p.inverse_mass, c.dt);
         }
+    }
+
+    fn pull(&mut self, pull: &Pull, dt: f32) {
+        let Some(body) = self.bodies.get(pull.body).filter(|b| pull.point < b.len) else {
+            return;
+        };
+        let p = &mut self.points[body.first + pull.point];
+        p.velocity = pulled_velocity(p.position, p.velocity, p.inverse_mass, pull, dt);
+    }
+
+    fn body_sizes(&self) -> Vec<usize> {
+        self.bodies.iter().map(|b| b.len).collect()
     }
 
     fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {

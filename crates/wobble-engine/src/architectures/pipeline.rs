@@ -8,6 +8,7 @@ use glam::Vec3;
 use super::Architecture;
 use crate::collision::{BoxCollider, SceneCollider};
 use crate::diagnostics::{BodyState, FrameMetrics, FrameReport, SceneState, SimulationError, Stage, StageTimings};
+use crate::forces::{Pull, PullError};
 use crate::model::SceneModel;
 
 /// Scene-wide settings every stage reads.
@@ -44,8 +45,8 @@ pub(crate) struct Clock {
 impl Clock {
     pub fn of(model: &SceneModel) -> Self {
         Self {
-            step: 0,
-            frame: 0,
+            step: model.start_step(),
+            frame: model.start.frame,
             substeps: model.substeps,
             colliders: model.colliders.clone(),
             poses: Vec::new(),
@@ -68,6 +69,10 @@ pub(crate) trait Stages {
     fn forces(&mut self);
     /// Soft-soft then scene contacts; returns the contacts of the step.
     fn collisions(&mut self, boxes: &[BoxCollider]) -> u32;
+    /// Applies a pull to its point's velocity, after the force stage's velocity update.
+    fn pull(&mut self, pull: &Pull, dt: f32);
+    /// Points per body, in scene order.
+    fn body_sizes(&self) -> Vec<usize>;
     /// The position update.
     fn integration(&mut self);
     fn spring_count(&self) -> usize;
@@ -85,6 +90,7 @@ pub(crate) trait Stages {
 pub(crate) struct Driven<S> {
     stages: S,
     clock: Clock,
+    pull: Option<Pull>,
 }
 
 impl<S: Stages> Driven<S> {
@@ -92,13 +98,22 @@ impl<S: Stages> Driven<S> {
         Self {
             stages,
             clock: Clock::of(model),
+            pull: None,
         }
     }
 }
 
 impl<S: Stages> Architecture for Driven<S> {
     fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
-        run_frame(&mut self.stages, &mut self.clock)
+        run_frame(&mut self.stages, &mut self.clock, self.pull.as_ref())
+    }
+
+    fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError> {
+        if let Some(pull) = &pull {
+            pull.validate(&self.stages.body_sizes())?;
+        }
+        self.pull = pull;
+        Ok(())
     }
 
     fn state(&self) -> SceneState {
@@ -127,7 +142,11 @@ impl<S: Stages> Architecture for Driven<S> {
 }
 
 /// Runs one frame of `stages`.
-pub(crate) fn run_frame(stages: &mut impl Stages, clock: &mut Clock) -> Result<FrameReport, SimulationError> {
+pub(crate) fn run_frame(
+    stages: &mut impl Stages,
+    clock: &mut Clock,
+    pull: Option<&Pull>,
+) -> Result<FrameReport, SimulationError> {
     let config = stages.config();
     let mut timings = StageTimings::default();
     if stages.has_dynamic_topology() {
@@ -142,6 +161,9 @@ pub(crate) fn run_frame(stages: &mut impl Stages, clock: &mut Clock) -> Result<F
         clock.poses.clear();
         clock.poses.extend(clock.colliders.iter().map(|c| c.at_time(t)));
         stages.forces();
+        if let Some(pull) = pull {
+            stages.pull(pull, config.dt);
+        }
         let forces_done = Instant::now();
         timings.add(Stage::Forces, forces_done - start);
         contacts = stages.collisions(&clock.poses);

@@ -12,7 +12,7 @@ use crate::diagnostics::{BodyState, FrameMetrics, MetricsAccumulator, Simulation
 use crate::ecs::SimulationOptions;
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationConfig, SoftContactSnapshot};
 use crate::ecs::systems::{MIN_POINTS_PER_TASK, PARALLEL_THRESHOLD};
-use crate::forces::point_force;
+use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
 use crate::topology::{NeighbourQuery, PointGrid, SpringGraph, rebuild_springs};
@@ -378,6 +378,27 @@ impl Stages for PackedEcs {
 
     fn forces(&mut self) {
         self.forces.run(&mut self.world);
+    }
+
+    fn pull(&mut self, pull: &Pull, dt: f32) {
+        let Some(&entity) = self.bodies.get(pull.body) else {
+            return;
+        };
+        let Ok((positions, mut velocities, masses)) = self
+            .world
+            .query::<(&Positions, &mut Velocities, &Masses)>()
+            .get_mut(&mut self.world, entity)
+        else {
+            return;
+        };
+        if let (Some(&x), Some(&inverse_mass)) = (positions.0.get(pull.point), masses.inverse.get(pull.point)) {
+            let v = &mut velocities.0[pull.point];
+            *v = pulled_velocity(x, *v, inverse_mass, pull, dt);
+        }
+    }
+
+    fn body_sizes(&self) -> Vec<usize> {
+        self.packed().map(|(_, p, ..)| p.0.len()).collect()
     }
 
     fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {

@@ -6,6 +6,7 @@ use bevy_ecs::prelude::*;
 use glam::Vec3;
 
 use crate::collision::{BoxCollider, SoftContacts};
+use crate::forces::Pull;
 use crate::topology::{NeighbourQuery, PointGrid, SpringGraph};
 
 /// Scene-wide simulation settings.
@@ -63,6 +64,10 @@ impl ContactCounters {
         self.scene.load(Ordering::Relaxed) + self.soft.load(Ordering::Relaxed)
     }
 }
+
+/// The pull on one point (a mouse grab), if any, with the point's entity.
+#[derive(Resource, Clone, Copy, Debug, Default)]
+pub struct ActivePull(pub Option<(Entity, Pull)>);
 
 /// The soft-soft contact snapshot of the current step.
 #[derive(Resource, Debug, Default)]

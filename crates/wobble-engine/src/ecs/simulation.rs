@@ -14,6 +14,7 @@ use super::systems::{collision, forces, integration, topology};
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MetricsAccumulator, SceneState, SimulationError, Stage, StageTimings,
 };
+use crate::forces::{Pull, PullError};
 use crate::model::SceneModel;
 
 /// Schedule of the topology stage, run once per frame.
@@ -90,10 +91,14 @@ impl Simulation {
             dt,
             soft_contacts: colliding_bodies >= 2,
         });
-        world.insert_resource(SimulationClock::default());
+        world.insert_resource(SimulationClock {
+            step: model.start_step(),
+            frame: model.start.frame,
+        });
         world.init_resource::<ColliderPoses>();
         world.init_resource::<ContactCounters>();
         world.init_resource::<SoftContactSnapshot>();
+        world.init_resource::<ActivePull>();
 
         let mut dynamic = DynamicTopology::default();
         let mut bodies = Vec::new();
@@ -187,7 +192,7 @@ impl Simulation {
         // executor runs it beside them.
         force_schedule.add_systems((
             collision::update_collider_poses,
-            (forces::accumulate_forces, forces::apply_forces).chain(),
+            (forces::accumulate_forces, forces::apply_forces, forces::apply_pull).chain(),
         ));
         let mut collision_schedule = Schedule::new(CollisionStage);
         collision_schedule.add_systems(
@@ -249,6 +254,26 @@ impl Simulation {
     /// Springs in the scene now.
     pub fn spring_count(&self) -> usize {
         self.spring_counts.iter().sum()
+    }
+
+    /// Pulls one point towards a target in every step from now on; `None` releases it.
+    pub fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError> {
+        let entity = match &pull {
+            None => None,
+            Some(pull) => {
+                let sizes: Vec<usize> = self
+                    .bodies
+                    .iter()
+                    .map(|&b| self.world.get::<SoftBody>(b).map_or(0, |s| s.points.len()))
+                    .collect();
+                pull.validate(&sizes)?;
+                self.world
+                    .get::<SoftBody>(self.bodies[pull.body])
+                    .map(|s| (s.points[pull.point], *pull))
+            }
+        };
+        self.world.resource_mut::<ActivePull>().0 = entity;
+        Ok(())
     }
 
     /// Number of mass points.

@@ -85,6 +85,90 @@ pub fn point_force(
     total
 }
 
+/// A spring of zero rest length from one mass point to a point in space: what a mouse grab
+/// applies. It acts in every step until replaced or released.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pull {
+    /// The body's index in the scene.
+    pub body: usize,
+    /// The point's index in the body.
+    pub point: usize,
+    /// Where the point is pulled to, metres.
+    pub target: Vec3,
+    /// Spring stiffness, N/m.
+    pub stiffness: f32,
+    /// Damping on the point's velocity, N·s/m.
+    pub damping: f32,
+}
+
+/// A pull that cannot be applied.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PullError {
+    /// The body or point does not exist.
+    #[error("there is no point {point} in body {body}: the scene has {bodies} bodies and that body {points} points")]
+    NoSuchPoint {
+        /// Body asked for.
+        body: usize,
+        /// Point asked for.
+        point: usize,
+        /// Bodies in the scene.
+        bodies: usize,
+        /// Points of that body (0 if it does not exist).
+        points: usize,
+    },
+    /// Target, stiffness or damping is not a finite value, or stiffness or damping is negative.
+    #[error(
+        "a pull needs a finite target and finite, non-negative stiffness and damping (got target {target}, stiffness {stiffness}, damping {damping})"
+    )]
+    BadValue {
+        /// Target asked for.
+        target: Vec3,
+        /// Stiffness asked for.
+        stiffness: f32,
+        /// Damping asked for.
+        damping: f32,
+    },
+}
+
+impl Pull {
+    /// Checks the pull against the scene's body sizes (points per body, in scene order).
+    pub fn validate(&self, body_sizes: &[usize]) -> Result<(), PullError> {
+        if !self.target.is_finite()
+            || !self.stiffness.is_finite()
+            || !self.damping.is_finite()
+            || self.stiffness < 0.0
+            || self.damping < 0.0
+        {
+            return Err(PullError::BadValue {
+                target: self.target,
+                stiffness: self.stiffness,
+                damping: self.damping,
+            });
+        }
+        let points = body_sizes.get(self.body).copied().unwrap_or(0);
+        if self.point >= points {
+            return Err(PullError::NoSuchPoint {
+                body: self.body,
+                point: self.point,
+                bodies: body_sizes.len(),
+                points,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The pulled point's velocity after one step of the pull, applied after the spring forces'
+/// velocity update. The pull is integrated implicitly (backward Euler on the point alone):
+/// `v' = (v + h/m k (target - x)) / (1 + h/m c + h²/m k)`, so it is stable for any stiffness and
+/// a grab can be as firm as the user likes. A pinned point (`inverse_mass == 0`) does not move.
+#[inline]
+pub fn pulled_velocity(position: Vec3, velocity: Vec3, inverse_mass: f32, pull: &Pull, dt: f32) -> Vec3 {
+    let h_im = dt * inverse_mass;
+    let numerator = velocity + (pull.target - position) * (h_im * pull.stiffness);
+    numerator / (1.0 + h_im * pull.damping + h_im * dt * pull.stiffness)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -133,5 +217,80 @@ mod tests {
     fn drag_is_mass_proportional() {
         let f = external_force(2.0, Vec3::new(1.0, 0.0, 0.0), Vec3::new(0.0, -9.81, 0.0), 0.5);
         assert_eq!(f, Vec3::new(-1.0, -19.62, 0.0));
+    }
+
+    fn pull_to(target: Vec3, stiffness: f32, damping: f32) -> Pull {
+        Pull {
+            body: 0,
+            point: 0,
+            target,
+            stiffness,
+            damping,
+        }
+    }
+
+    #[test]
+    fn weak_pull_matches_the_explicit_spring_to_first_order() {
+        // For h·k/m and h·c/m small the implicit step is v + h/m (k (t - x) - c v).
+        let pull = pull_to(Vec3::new(1.0, 0.0, 0.0), 2.0, 0.1);
+        let (x, v, dt) = (Vec3::ZERO, Vec3::new(0.0, 0.5, 0.0), 1e-3);
+        let implicit = pulled_velocity(x, v, 1.0, &pull, dt);
+        let explicit = v + (pull.target - x) * pull.stiffness * dt - v * pull.damping * dt;
+        assert!((implicit - explicit).length() < 1e-5, "{implicit} vs {explicit}");
+    }
+
+    #[test]
+    fn stiff_pull_is_stable_and_settles_on_the_target() {
+        // k h²/m = 1e4: an explicit spring would explode in a few steps.
+        let pull = pull_to(Vec3::new(0.3, -0.2, 0.5), 1e6, 0.0);
+        let (mut x, mut v, dt) = (Vec3::ZERO, Vec3::ZERO, 0.1);
+        let mut previous_distance = f32::INFINITY;
+        for _ in 0..50 {
+            v = pulled_velocity(x, v, 1.0, &pull, dt);
+            x += v * dt;
+            let distance = x.distance(pull.target);
+            assert!(distance <= previous_distance + 1e-6, "the pull gained energy");
+            previous_distance = distance;
+        }
+        assert!(previous_distance < 1e-3, "ended {previous_distance} m from the target");
+    }
+
+    #[test]
+    fn pinned_point_ignores_the_pull() {
+        let pull = pull_to(Vec3::ONE, 1e3, 1.0);
+        assert_eq!(pulled_velocity(Vec3::ZERO, Vec3::ZERO, 0.0, &pull, 0.01), Vec3::ZERO);
+    }
+
+    #[test]
+    fn pulls_are_validated() {
+        assert!(pull_to(Vec3::ONE, 1.0, 0.0).validate(&[3]).is_ok());
+        assert!(matches!(
+            Pull {
+                point: 3,
+                ..pull_to(Vec3::ONE, 1.0, 0.0)
+            }
+            .validate(&[3]),
+            Err(PullError::NoSuchPoint { points: 3, .. })
+        ));
+        assert!(matches!(
+            Pull {
+                body: 1,
+                ..pull_to(Vec3::ONE, 1.0, 0.0)
+            }
+            .validate(&[3]),
+            Err(PullError::NoSuchPoint {
+                points: 0,
+                bodies: 1,
+                ..
+            })
+        ));
+        assert!(matches!(
+            pull_to(Vec3::NAN, 1.0, 0.0).validate(&[3]),
+            Err(PullError::BadValue { .. })
+        ));
+        assert!(matches!(
+            pull_to(Vec3::ONE, -1.0, 0.0).validate(&[3]),
+            Err(PullError::BadValue { .. })
+        ));
     }
 }

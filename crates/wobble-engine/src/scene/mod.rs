@@ -148,20 +148,35 @@ pub struct LoadedScene {
     pub warnings: Vec<SceneWarning>,
 }
 
-/// Parses scene text (RON) as if it came from `origin`.
-pub fn parse_scene(text: &str, origin: &SceneOrigin) -> Result<LoadedScene, SceneError> {
+/// Parses scene text (RON) as if it came from `origin`, into the file's description without
+/// building it.
+pub fn parse_scene_file(text: &str, origin: &SceneOrigin) -> Result<SceneFile, SceneError> {
     let options = ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME);
-    let file: SceneFile = options.from_str(text).map_err(|e| SceneError::Parse {
+    options.from_str(text).map_err(|e| SceneError::Parse {
         path: origin.path(),
         line: e.position.line,
         column: e.position.col,
         message: e.code.to_string(),
-    })?;
-    let (model, warnings) = build_scene(&file, origin).map_err(|problems| SceneError::Invalid {
+    })
+}
+
+/// Builds and validates a scene description (for example one edited live in a viewer).
+pub fn build_scene_file(file: &SceneFile, origin: &SceneOrigin) -> Result<LoadedScene, SceneError> {
+    let (model, warnings) = build_scene(file, origin).map_err(|problems| SceneError::Invalid {
         path: origin.path(),
         problems,
     })?;
     Ok(LoadedScene { model, warnings })
+}
+
+/// Parses scene text (RON) as if it came from `origin`.
+pub fn parse_scene(text: &str, origin: &SceneOrigin) -> Result<LoadedScene, SceneError> {
+    build_scene_file(&parse_scene_file(text, origin)?, origin)
+}
+
+/// Reads a scene's description without building it.
+pub fn read_scene_file(origin: &SceneOrigin) -> Result<SceneFile, SceneError> {
+    parse_scene_file(&origin.read_text()?, origin)
 }
 
 /// Loads and validates a scene.

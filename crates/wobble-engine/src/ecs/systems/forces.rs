@@ -4,8 +4,8 @@
 use bevy_ecs::prelude::*;
 
 use crate::ecs::components::{Force, PointMass, PointMaterial, Position, Springs, Velocity};
-use crate::ecs::resources::SimulationConfig;
-use crate::forces::point_force;
+use crate::ecs::resources::{ActivePull, SimulationConfig};
+use crate::forces::{point_force, pulled_velocity};
 use crate::integration::integrate_velocity;
 
 /// Sums every force on each point, in parallel. Each point reads its neighbours' positions and
@@ -40,4 +40,18 @@ pub fn apply_forces(config: Res<SimulationConfig>, mut points: Query<(&mut Veloc
     for_each_point!(points, |(mut vel, force, mass)| {
         vel.0 = integrate_velocity(vel.0, force.0, mass.inverse_mass, dt);
     });
+}
+
+/// Applies the pull on one point, if any, after the velocity update.
+pub fn apply_pull(
+    config: Res<SimulationConfig>,
+    pull: Res<ActivePull>,
+    mut points: Query<(&Position, &mut Velocity, &PointMass)>,
+) {
+    let Some((entity, pull)) = pull.0 else {
+        return;
+    };
+    if let Ok((pos, mut vel, mass)) = points.get_mut(entity) {
+        vel.0 = pulled_velocity(pos.0, vel.0, mass.inverse_mass, &pull, config.dt);
+    }
 }
