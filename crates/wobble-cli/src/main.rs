@@ -5,6 +5,7 @@ mod plots;
 mod render;
 mod report;
 mod run;
+mod view;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,7 +24,10 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Runs a scene headless and prints a summary (the default command).
+    /// Opens the interactive viewer (the default command); without a display, renders the scene to
+    /// a GIF instead.
+    View(view::ViewArgs),
+    /// Runs a scene headless and prints a summary.
     Run(run::RunArgs),
     /// Validates a scene file and prints what it would build.
     Check {
@@ -59,20 +63,25 @@ pub enum CliError {
     /// Rendering failed (exit status 1).
     #[error("render: {0}")]
     Render(#[from] wobble_view::RenderError),
+    /// The viewer could not run, or its autopilot found a control that does not work (exit
+    /// status 1).
+    #[error("view: {0}")]
+    View(#[from] wobble_view::ViewerError),
 }
 
 impl CliError {
     fn exit_code(&self) -> u8 {
         match self {
             CliError::Scene(_) | CliError::Output { .. } => 2,
-            CliError::Simulation(_) | CliError::Bench(_) | CliError::Render(_) => 1,
+            CliError::Simulation(_) | CliError::Bench(_) | CliError::Render(_) | CliError::View(_) => 1,
         }
     }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command.unwrap_or(Command::Run(run::RunArgs::default())) {
+    let result = match cli.command.unwrap_or(Command::View(view::ViewArgs::default())) {
+        Command::View(args) => view::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Check { scene } => check(&scene),
         Command::Bench(args) => bench::run(&args),

@@ -50,21 +50,6 @@ pub struct RunArgs {
     pub state_out: Option<PathBuf>,
 }
 
-impl Default for RunArgs {
-    /// What a bare `wobble` runs: the default scene, for the default number of frames.
-    fn default() -> Self {
-        Self {
-            scene: None,
-            frames: DEFAULT_FRAMES,
-            threads: None,
-            arch: Arch::default(),
-            parallel_systems: false,
-            trace: None,
-            state_out: None,
-        }
-    }
-}
-
 pub fn parse_arch(s: &str) -> Result<Arch, String> {
     s.parse()
         .map_err(|e: wobble_engine::architectures::UnknownArch| e.to_string())

@@ -36,3 +36,21 @@ fn dynamic_topologies_rebuild_springs_every_frame() {
         "spring count never changed: {counts:?}"
     );
 }
+
+#[test]
+fn the_rust_constructors_give_the_scene_file_defaults() {
+    use wobble_engine::scene::format::{BodyDesc, ShapeDesc};
+    use wobble_engine::scene::{SceneFile, SceneOrigin, parse_scene_file};
+    let origin = SceneOrigin::File("defaults.ron".into());
+    let parsed = parse_scene_file(
+        "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))])",
+        &origin,
+    )
+    .unwrap();
+    let mut built = SceneFile::empty();
+    built.bodies.push(BodyDesc::new(ShapeDesc::Lattice {
+        counts: (2, 2, 2),
+        spacing: 0.1,
+    }));
+    assert_eq!(built, parsed);
+}

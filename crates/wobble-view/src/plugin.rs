@@ -1,15 +1,20 @@
 //! `WobblePlugin`: Wobble's simulation inside a Bevy app, stepped in the app's fixed-timestep
 //! schedule, and drawn as a smooth skin per body plus the scene's boxes.
 
+use std::collections::VecDeque;
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use bevy::asset::RenderAssetUsages;
 use bevy::mesh::{Indices, PrimitiveTopology, VertexAttributeValues};
 use bevy::prelude::*;
 use wobble_engine::architectures::{Arch, Architecture};
-use wobble_engine::diagnostics::{FrameReport, SimulationError};
+use wobble_engine::diagnostics::{BodyState, FrameReport, SceneState, SimulationError};
 use wobble_engine::ecs::SimulationOptions;
+use wobble_engine::forces::{Pull, PullError};
 use wobble_engine::model::SceneModel;
+use wobble_engine::scene::format::{BodyDesc, ColliderDesc, ShapeDesc, SpringsDesc};
+use wobble_engine::scene::{SceneFile, SceneOrigin, build_scene_file};
 
 use crate::skin::Skin;
 
@@ -31,9 +36,14 @@ pub struct WobblePlugin;
 impl Plugin for WobblePlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<WobbleControls>()
+            .init_resource::<WobbleWorld>()
             .add_systems(
                 PreUpdate,
-                start_scene.run_if(resource_exists_and_changed::<WobbleScene>),
+                (
+                    adopt_soft_bodies,
+                    start_scene.run_if(resource_exists_and_changed::<WobbleScene>),
+                )
+                    .chain(),
             )
             .add_systems(FixedUpdate, step_scene.run_if(resource_exists::<WobbleSimulation>))
             .add_systems(
@@ -69,6 +79,200 @@ impl WobbleScene {
     }
 }
 
+/// Scene-wide settings for bodies spawned as [`SoftBody`] components.
+#[derive(Resource, Clone, Debug)]
+pub struct WobbleWorld {
+    /// Gravitational acceleration, m/s².
+    pub gravity: Vec3,
+    /// Linear drag rate, 1/s.
+    pub drag: f32,
+    /// Simulated time of one frame (one fixed step of the app), seconds.
+    pub frame_time: f32,
+    /// Integration steps per frame.
+    pub substeps: u32,
+    /// The scene's boxes (a ground, walls, moving plates).
+    pub colliders: Vec<ColliderDesc>,
+    /// The architecture that simulates the bodies.
+    pub arch: Arch,
+}
+
+impl Default for WobbleWorld {
+    fn default() -> Self {
+        let defaults = SceneFile::empty();
+        Self {
+            gravity: defaults.gravity,
+            drag: defaults.drag,
+            frame_time: defaults.frame_time,
+            substeps: defaults.substeps as u32,
+            colliders: Vec::new(),
+            arch: Arch::default(),
+        }
+    }
+}
+
+impl WobbleWorld {
+    /// The default settings with a static ground box whose top is at `y = 0`.
+    pub fn with_ground() -> Self {
+        let mut ground = ColliderDesc::new(Vec3::new(0.0, -0.5, 0.0), Vec3::new(10.0, 0.5, 10.0));
+        ground.name = Some("ground".into());
+        Self {
+            colliders: vec![ground],
+            ..default()
+        }
+    }
+}
+
+/// A soft body as a component: spawn an entity with one and the plugin adds the body to the
+/// simulation (the bodies already running go on from where they are). Use either these with
+/// [`WobbleWorld`], or a whole [`WobbleScene`]; the plugin draws the body itself.
+///
+/// ```no_run
+/// use bevy::prelude::*;
+/// use wobble_view::SoftBody;
+///
+/// fn spawn(mut commands: Commands) {
+///     commands.spawn(SoftBody::lattice((8, 8, 8), 0.05).at(Vec3::new(0.0, 1.0, 0.0)).stiffness(600.0));
+/// }
+/// ```
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct SoftBody(pub BodyDesc);
+
+impl SoftBody {
+    /// A filled box lattice of `counts` points, `spacing` metres apart, with springs to every
+    /// neighbour within 1.75 spacings (edges and diagonals), built once.
+    pub fn lattice(counts: (u32, u32, u32), spacing: f32) -> Self {
+        let mut desc = BodyDesc::new(ShapeDesc::Lattice { counts, spacing });
+        desc.springs = Some(SpringsDesc::FixedRadius { radius: spacing * 1.75 });
+        Self(desc)
+    }
+
+    /// A horizontal sheet of `counts` points, `spacing` apart, with springs along its triangle
+    /// edges and bending springs across them.
+    pub fn cloth(counts: (u32, u32), spacing: f32) -> Self {
+        let mut desc = BodyDesc::new(ShapeDesc::Cloth { counts, spacing });
+        desc.springs = Some(SpringsDesc::MeshBending);
+        Self(desc)
+    }
+
+    /// Centred at `position`, metres.
+    pub fn at(mut self, position: Vec3) -> Self {
+        self.0.position = position;
+        self
+    }
+
+    /// Spring stiffness, N/m.
+    pub fn stiffness(mut self, stiffness: f32) -> Self {
+        self.0.stiffness = stiffness;
+        self
+    }
+
+    /// Spring damping, N·s/m.
+    pub fn damping(mut self, damping: f32) -> Self {
+        self.0.damping = damping;
+        self
+    }
+
+    /// Mass of each point, kg.
+    pub fn point_mass(mut self, mass: f32) -> Self {
+        self.0.mass = mass;
+        self
+    }
+
+    /// How the springs are built.
+    pub fn springs(mut self, springs: SpringsDesc) -> Self {
+        self.0.springs = Some(springs);
+        self
+    }
+}
+
+/// Which body of the running scene a [`SoftBody`] entity became.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SimulatedBody {
+    /// The body's index in the scene (in [`WobbleSimulation::state`], pulls, etc.).
+    pub index: usize,
+}
+
+/// Rebuilds the scene when [`SoftBody`] entities come or go, or [`WobbleWorld`] changes; bodies
+/// that were already running carry their state over.
+fn adopt_soft_bodies(
+    mut commands: Commands,
+    settings: Res<WobbleWorld>,
+    bodies: Query<(Entity, &SoftBody)>,
+    added: Query<(), Added<SoftBody>>,
+    mut removed: RemovedComponents<SoftBody>,
+    simulation: Option<Res<WobbleSimulation>>,
+    mut adopted: Local<Vec<Entity>>,
+) {
+    let gone = removed.read().count() > 0;
+    let settings_changed = settings.is_changed() && !bodies.is_empty();
+    if added.is_empty() && !gone && !settings_changed {
+        return;
+    }
+    // Bodies keep their order; new ones go last.
+    let mut order: Vec<Entity> = adopted.iter().copied().filter(|&e| bodies.contains(e)).collect();
+    let mut fresh: Vec<Entity> = bodies.iter().map(|(e, _)| e).filter(|e| !order.contains(e)).collect();
+    fresh.sort();
+    order.extend(fresh);
+    let mut file = SceneFile::empty();
+    file.name = Some("soft bodies".into());
+    file.gravity = settings.gravity;
+    file.drag = settings.drag;
+    file.frame_time = settings.frame_time;
+    file.substeps = i64::from(settings.substeps);
+    file.colliders = settings.colliders.clone();
+    file.bodies = order
+        .iter()
+        .filter_map(|&e| bodies.get(e).ok())
+        .map(|(_, b)| b.0.clone())
+        .collect();
+    let origin = SceneOrigin::File("soft-bodies.ron".into());
+    let mut model = match build_scene_file(&file, &origin) {
+        Ok(loaded) => {
+            for warning in &loaded.warnings {
+                warn!("{warning}");
+            }
+            loaded.model
+        }
+        Err(e) => {
+            error!("the soft bodies cannot be simulated: {e}");
+            return;
+        }
+    };
+    if let Some(simulation) = simulation.filter(|_| !adopted.is_empty()) {
+        let running = simulation.state();
+        let mut state = SceneState {
+            frame: running.frame,
+            time: running.time,
+            bodies: Vec::new(),
+        };
+        for (i, entity) in order.iter().enumerate() {
+            let carried = adopted
+                .iter()
+                .position(|e| e == entity)
+                .and_then(|j| running.bodies.get(j));
+            state.bodies.push(carried.cloned().unwrap_or_else(|| {
+                let body = &model.bodies[i];
+                BodyState {
+                    name: body.name.clone(),
+                    positions: body.positions.iter().map(|p| p.to_array()).collect(),
+                    velocities: body.velocities.iter().map(|v| v.to_array()).collect(),
+                }
+            }));
+        }
+        if let Err(e) = model.resume_from(&state) {
+            warn!("the running bodies start over: {e}");
+        }
+    }
+    for (index, &entity) in order.iter().enumerate() {
+        commands.entity(entity).insert(SimulatedBody { index });
+    }
+    *adopted = order;
+    commands.insert_resource(WobbleScene {
+        model,
+        arch: settings.arch,
+    });
+}
+
 /// Run controls: pause and single steps.
 #[derive(Resource, Default, Debug)]
 pub struct WobbleControls {
@@ -78,12 +282,18 @@ pub struct WobbleControls {
     pub pending_steps: u32,
 }
 
-/// The running simulation, with the last frame's report.
+/// Frame reports kept in [`WobbleSimulation::history`]: ten seconds at 60 frames a second.
+pub const HISTORY_FRAMES: usize = 600;
+
+/// The running simulation, with the reports of its recent frames.
 #[derive(Resource)]
 pub struct WobbleSimulation {
     simulation: Mutex<Box<dyn Architecture + Send>>,
     /// The last frame's timings and counts.
     pub last_report: Option<FrameReport>,
+    /// The last [`HISTORY_FRAMES`] frames' reports, oldest first, each with the wall-clock time
+    /// it finished at: a live view of where the time goes (the dissertation's Entity Debugger).
+    pub history: VecDeque<(Instant, FrameReport)>,
     /// Why the simulation stopped, if it diverged.
     pub error: Option<SimulationError>,
     colliders: Vec<wobble_engine::collision::SceneCollider>,
@@ -96,6 +306,7 @@ impl WobbleSimulation {
         Some(Self {
             simulation: Mutex::new(simulation),
             last_report: None,
+            history: VecDeque::with_capacity(HISTORY_FRAMES),
             error: None,
             colliders: scene.model.colliders.clone(),
         })
@@ -109,6 +320,10 @@ impl WobbleSimulation {
         let sim = self.simulation.get_mut().unwrap_or_else(|e| e.into_inner());
         match sim.step_frame() {
             Ok(report) => {
+                if self.history.len() == HISTORY_FRAMES {
+                    self.history.pop_front();
+                }
+                self.history.push_back((Instant::now(), report));
                 self.last_report = Some(report);
                 Ok(())
             }
@@ -117,6 +332,17 @@ impl WobbleSimulation {
                 Err(e)
             }
         }
+    }
+
+    /// Pulls a point towards a target from the next step on (see [`Pull`]); `None` releases it.
+    pub fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError> {
+        let sim = self.simulation.get_mut().unwrap_or_else(|e| e.into_inner());
+        sim.set_pull(pull)
+    }
+
+    /// Every point's position and velocity now.
+    pub fn state(&self) -> SceneState {
+        self.with(|sim| sim.state())
     }
 
     /// Runs `f` on the simulation.
@@ -169,6 +395,7 @@ fn start_scene(
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<StandardMaterial>>,
     mut fixed: ResMut<Time<Fixed>>,
+    mut virtual_time: ResMut<Time<Virtual>>,
 ) {
     for e in &old {
         commands.entity(e).despawn();
@@ -179,6 +406,9 @@ fn start_scene(
         return;
     };
     fixed.set_timestep_seconds(f64::from(scene.model.frame_time));
+    // A scene slower than real time runs slower instead of falling ever further behind: at most
+    // a few fixed steps per rendered frame.
+    virtual_time.set_max_delta(Duration::from_secs_f32(scene.model.frame_time * 3.0));
     for (b, body) in scene.model.bodies.iter().enumerate() {
         let skin = Skin::of(body);
         let material = materials.add(StandardMaterial {

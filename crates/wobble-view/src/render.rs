@@ -16,9 +16,9 @@ use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy::window::ExitCondition;
 use bevy::winit::WinitPlugin;
 use wobble_engine::diagnostics::SimulationError;
-use wobble_engine::model::SceneModel;
 
 use crate::plugin::{WobbleControls, WobblePlugin, WobbleScene, WobbleSimulation};
+use crate::scenery::{BACKGROUND, ambient_light, bodies_centre, framing, spawn_lights};
 
 /// What to render.
 #[derive(Clone, Debug)]
@@ -64,6 +64,8 @@ pub enum RenderError {
         "the {0} architecture cannot run inside Bevy (its objects cannot leave their thread); choose soa, ecs or oop-master"
     )]
     Architecture(wobble_engine::architectures::Arch),
+    #[error(transparent)]
+    NoAdapter(#[from] crate::adapter::NoAdapter),
     #[error("the simulation diverged: {0}")]
     Simulation(#[from] SimulationError),
     #[error("frame {frame} was not captured after {updates} updates: the renderer produced no image")]
@@ -91,6 +93,7 @@ pub fn render_frames(
     if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
         return Err(RenderError::Size { width, height });
     }
+    crate::adapter::find_adapter()?;
     let mut app = App::new();
     app.add_plugins(
         DefaultPlugins
@@ -117,12 +120,8 @@ pub fn render_frames(
         paused: true,
         pending_steps: 0,
     })
-    .insert_resource(ClearColor(Color::srgb(0.93, 0.94, 0.96)))
-    .insert_resource(GlobalAmbientLight {
-        color: Color::WHITE,
-        brightness: 300.0,
-        ..default()
-    });
+    .insert_resource(BACKGROUND)
+    .insert_resource(ambient_light());
     while app.plugins_state() == PluginsState::Adding {
         bevy::tasks::tick_global_task_pools_on_main_thread();
     }
@@ -144,20 +143,8 @@ pub fn render_frames(
             Transform::from_translation(eye).looking_at(look_at, Vec3::Y),
         ))
         .id();
-    app.world_mut().spawn((
-        DirectionalLight {
-            illuminance: 9000.0,
-            ..default()
-        },
-        Transform::from_xyz(2.0, 6.0, 3.0).looking_at(Vec3::ZERO, Vec3::Y),
-    ));
-    app.world_mut().spawn((
-        DirectionalLight {
-            illuminance: 2500.0,
-            ..default()
-        },
-        Transform::from_xyz(-4.0, 2.0, -1.0).looking_at(Vec3::ZERO, Vec3::Y),
-    ));
+    spawn_lights(&mut app.world_mut().commands());
+    app.world_mut().flush();
     let arch = scene.arch;
     app.insert_resource(scene);
     for _ in 0..WARM_UP_UPDATES {
@@ -221,43 +208,6 @@ pub fn render_frames(
         progress(frame + 1);
     }
     Ok(frames)
-}
-
-/// The bounding box (lowest and highest corner) of the points, if there are any.
-fn bounds(points: impl Iterator<Item = Vec3>) -> Option<(Vec3, Vec3)> {
-    let (lo, hi) = points.fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(p), hi.max(p)),
-    );
-    (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
-}
-
-/// The centre of the points' bounding box, if there are any.
-fn bodies_centre(points: impl Iterator<Item = Vec3>) -> Option<Vec3> {
-    bounds(points).map(|(lo, hi)| (lo + hi) * 0.5)
-}
-
-/// Where the camera stands and what it looks at: the bodies' starting bounds seen from the front,
-/// a little above, far enough to keep them and their path in view.
-fn framing(model: &SceneModel) -> (Vec3, Vec3) {
-    let Some((mut lo, mut hi)) = bounds(model.bodies.iter().flat_map(|b| b.positions.iter().copied())) else {
-        return (Vec3::new(0.0, 1.5, 4.0), Vec3::ZERO);
-    };
-    // Colliders of a size with the bodies (steps, plates) are in the shot; a ground plane is not.
-    let body_size = (hi - lo).max_element().max(0.1);
-    for c in &model.colliders {
-        if c.half_extents.max_element() < 4.0 * body_size {
-            lo = lo.min(c.center - c.half_extents);
-            hi = hi.max(c.center + c.half_extents);
-        }
-    }
-    // Falling bodies end lower: aim a little below the centre.
-    let centre = (lo + hi) * 0.5 - Vec3::Y * 0.15 * (hi - lo).y;
-    let radius = ((hi - lo).length() * 0.5).max(0.2);
-    // A 45-degree vertical field of view: distance for the radius to fill about two thirds.
-    let distance = radius * 2.2 / (std::f32::consts::FRAC_PI_8).tan() * 0.5;
-    let direction = Vec3::new(0.45, 0.45, 1.0).normalize();
-    (centre + direction * distance, centre)
 }
 
 /// Writes the frames as an animated GIF, `delay_cs` hundredths of a second apart, looping.

@@ -105,6 +105,56 @@ pub struct BodyDesc {
     pub collide_with_bodies: bool,
 }
 
+impl BodyDesc {
+    /// A body of this shape with every other field at its scene-file default.
+    pub fn new(shape: ShapeDesc) -> Self {
+        Self {
+            name: None,
+            shape,
+            position: Vec3::ZERO,
+            velocity: Vec3::ZERO,
+            mass: default_mass(),
+            radius: None,
+            stiffness: default_stiffness(),
+            damping: default_damping(),
+            springs: None,
+            rest_length: RestLengthDesc::default(),
+            friction: default_friction(),
+            pinned: Vec::new(),
+            pinned_region: None,
+            collide_with_bodies: default_true(),
+        }
+    }
+}
+
+impl ColliderDesc {
+    /// A static box centred at `center` with these half extents, default friction.
+    pub fn new(center: Vec3, half_extents: Vec3) -> Self {
+        Self {
+            name: None,
+            center,
+            half_extents,
+            friction: default_friction(),
+            motion: MotionDesc::Static,
+        }
+    }
+}
+
+impl SceneFile {
+    /// A scene with no bodies and no colliders, every setting at its scene-file default.
+    pub fn empty() -> Self {
+        Self {
+            name: None,
+            gravity: default_gravity(),
+            drag: 0.0,
+            frame_time: default_frame_time(),
+            substeps: default_substeps(),
+            bodies: Vec::new(),
+            colliders: Vec::new(),
+        }
+    }
+}
+
 /// An axis-aligned region, in world coordinates (after `position` is applied).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename = "Region")]

@@ -1,0 +1,101 @@
+//! `wobble view`: the interactive viewer, or, where there is no display, the same scene rendered
+//! headlessly to a GIF.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use wobble_engine::architectures::Arch;
+use wobble_engine::scene::{BUILTIN_SCENES, DEFAULT_SCENE, SceneOrigin};
+use wobble_view::{ViewerError, ViewerOptions, run_viewer};
+
+use crate::CliError;
+use crate::render::{RenderArgs, parse_size};
+
+/// Arguments of `wobble view`.
+#[derive(Args, Debug, Clone)]
+pub struct ViewArgs {
+    /// A scene file (.ron) or the name of a built-in scene.
+    #[arg(default_value = DEFAULT_SCENE)]
+    pub scene: String,
+    /// Architecture to start in (switchable in the panel; oop cannot run inside Bevy).
+    #[arg(long, default_value_t = Arch::default(), value_parser = crate::run::parse_arch)]
+    pub arch: Arch,
+    /// Window size, WIDTHxHEIGHT logical pixels.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// A self-test: drive every control (grab, camera, pause, step, slow motion, stiffness,
+    /// damping, substeps, topology and K, architecture, reset) on these scenes, comma-separated
+    /// or `all`, check that each works, print what was checked and exit.
+    #[arg(long, value_name = "SCENES")]
+    pub autopilot: Option<String>,
+    /// Where the no-display fallback writes its GIF.
+    #[arg(long, default_value = "results/view")]
+    pub fallback_dir: PathBuf,
+}
+
+impl Default for ViewArgs {
+    fn default() -> Self {
+        Self {
+            scene: DEFAULT_SCENE.into(),
+            arch: Arch::default(),
+            size: (1280, 720),
+            autopilot: None,
+            fallback_dir: PathBuf::from("results/view"),
+        }
+    }
+}
+
+/// Opens the viewer; without a display, renders the scene to a GIF instead and says where.
+pub fn run(args: &ViewArgs) -> Result<(), CliError> {
+    let autopilot: Option<Vec<String>> = args.autopilot.as_deref().map(|list| {
+        if list == "all" {
+            BUILTIN_SCENES.iter().map(|b| b.name.to_string()).collect()
+        } else {
+            list.split(',')
+                .map(|s| s.trim().to_string())
+                .filter(|s| !s.is_empty())
+                .collect()
+        }
+    });
+    if let Some(scenes) = &autopilot {
+        for scene in scenes {
+            SceneOrigin::resolve(scene)?;
+        }
+    }
+    let options = ViewerOptions {
+        scene: args.scene.clone(),
+        arch: args.arch,
+        width: args.size.0,
+        height: args.size.1,
+        autopilot: autopilot.clone(),
+    };
+    match run_viewer(&options) {
+        Err(ViewerError::NoDisplay(why)) if autopilot.is_none() => {
+            let name = SceneOrigin::resolve(&args.scene)?
+                .path()
+                .file_stem()
+                .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
+            let out = args.fallback_dir.join(format!("{name}.gif"));
+            std::fs::create_dir_all(&args.fallback_dir).map_err(|source| CliError::Output {
+                path: args.fallback_dir.clone(),
+                source,
+            })?;
+            println!(
+                "no display ({why}), so no window: rendering {} headlessly to {} instead",
+                args.scene,
+                out.display()
+            );
+            crate::render::run(&RenderArgs {
+                scene: args.scene.clone(),
+                frames: 90,
+                step: 2,
+                size: (640, 360),
+                out,
+                fixed_camera: false,
+                arch: args.arch,
+            })
+        }
+        Err(e) => Err(CliError::View(e)),
+        Ok(()) => Ok(()),
+    }
+}

@@ -1,0 +1,550 @@
+//! The autopilot: drives the viewer through every control on every scene it is given, the way a
+//! user would (a grab with the pointer, a camera drag and scroll through Bevy's own mouse input,
+//! and the same commands the panel sends), checks that each did what it should, and exits. The
+//! viewer's test runs it under Xvfb; `wobble view --autopilot` runs it anywhere with a display.
+
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use bevy::input::ButtonState;
+use bevy::input::mouse::{MouseButtonInput, MouseMotion, MouseScrollUnit, MouseWheel};
+use bevy::input::touch::TouchPhase;
+use bevy::prelude::*;
+use bevy::window::PrimaryWindow;
+use wobble_engine::architectures::Arch;
+use wobble_engine::scene::format::SpringsDesc;
+use wobble_engine::topology::Topology;
+
+use super::camera::OrbitCamera;
+use super::controls::ViewerCommand;
+use super::grab::{Grab, Pointer, pick_point};
+use super::session::ViewerSession;
+use crate::plugin::{WobbleControls, WobbleScene, WobbleSimulation};
+
+/// Frames any one step may take before the autopilot gives up.
+const STEP_TIMEOUT_FRAMES: u32 = 900;
+/// Frames the grab drags for, and pixels it moves the pointer up each frame.
+const DRAG_FRAMES: u32 = 40;
+const DRAG_PIXELS_PER_FRAME: f32 = 3.0;
+
+/// What the autopilot found: one line per check passed, and the failure if there was one.
+#[derive(Clone, Debug, Default)]
+pub struct AutopilotReport {
+    /// What was checked, in order.
+    pub passed: Vec<String>,
+    /// The check that failed, if any.
+    pub failure: Option<String>,
+}
+
+/// The autopilot's progress.
+#[derive(Resource)]
+pub struct Autopilot {
+    scenes: Vec<String>,
+    scene: usize,
+    step: usize,
+    /// Frames spent in the current step.
+    frames: u32,
+    memo: Memo,
+    report: Arc<Mutex<AutopilotReport>>,
+}
+
+/// Values recorded when a step starts, to compare with when it ends.
+#[derive(Default, Clone)]
+struct Memo {
+    frame: u64,
+    time: f64,
+    real: Option<Instant>,
+    held: Option<(usize, usize, Vec3)>,
+    orbit: Option<OrbitCamera>,
+    value: f32,
+}
+
+impl Autopilot {
+    /// Visits `scenes` in order (the first is the one the viewer opens with); the report is
+    /// shared so it outlives the app.
+    pub fn new(scenes: Vec<String>, report: Arc<Mutex<AutopilotReport>>) -> Self {
+        Self {
+            scenes,
+            scene: 0,
+            step: 0,
+            frames: 0,
+            memo: Memo::default(),
+            report,
+        }
+    }
+}
+
+/// What a step says after a frame.
+enum Progress {
+    /// Not done yet.
+    Wait,
+    /// Done, with what was checked.
+    Passed(String),
+    /// Done: go to the next step without a line in the report.
+    Next,
+    /// A check failed.
+    Failed(String),
+}
+
+const STEPS: usize = 16;
+
+/// Runs one frame of the autopilot.
+pub fn run_autopilot(world: &mut World) {
+    let Some(mut pilot) = world.remove_resource::<Autopilot>() else {
+        return;
+    };
+    let progress = if pilot.frames > STEP_TIMEOUT_FRAMES {
+        Progress::Failed(format!(
+            "step {} did not finish in {STEP_TIMEOUT_FRAMES} frames",
+            pilot.step
+        ))
+    } else {
+        step(world, &mut pilot)
+    };
+    pilot.frames += 1;
+    let scene = pilot.scenes[pilot.scene].clone();
+    let mut finished = false;
+    match progress {
+        Progress::Wait => {}
+        Progress::Next | Progress::Passed(_) => {
+            if let Progress::Passed(line) = progress {
+                let line = format!("{scene}: {line}");
+                println!("autopilot: {line}");
+                pilot.report.lock().unwrap_or_else(|e| e.into_inner()).passed.push(line);
+            }
+            pilot.step += 1;
+            pilot.frames = 0;
+            if pilot.step == STEPS {
+                pilot.step = 0;
+                pilot.scene += 1;
+                if let Some(next) = pilot.scenes.get(pilot.scene) {
+                    world.write_message(ViewerCommand::LoadScene(next.clone()));
+                } else {
+                    finished = true;
+                    world.write_message(AppExit::Success);
+                }
+            }
+        }
+        Progress::Failed(why) => {
+            let why = format!("{scene}: {why}");
+            eprintln!("autopilot: FAILED: {why}");
+            pilot.report.lock().unwrap_or_else(|e| e.into_inner()).failure = Some(why);
+            finished = true;
+            world.write_message(AppExit::error());
+        }
+    }
+    if !finished {
+        world.insert_resource(pilot);
+    }
+}
+
+fn sim_clock(world: &World) -> Option<(u64, f64)> {
+    world
+        .get_resource::<WobbleSimulation>()
+        .map(|s| s.with(|sim| (sim.state().frame, sim.time())))
+}
+
+fn model_of(world: &World) -> Option<&wobble_engine::model::SceneModel> {
+    world.get_resource::<WobbleScene>().map(|s| &s.model)
+}
+
+fn point_of(world: &World, body: usize, point: usize) -> Option<Vec3> {
+    let sim = world.get_resource::<WobbleSimulation>()?;
+    let state = sim.state();
+    state
+        .bodies
+        .get(body)?
+        .positions
+        .get(point)
+        .map(|p| Vec3::from_array(*p))
+}
+
+fn camera(world: &mut World) -> Option<(Camera, GlobalTransform)> {
+    let mut q = world.query_filtered::<(&Camera, &GlobalTransform), With<OrbitCamera>>();
+    q.single(world).ok().map(|(c, t)| (c.clone(), *t))
+}
+
+fn orbit(world: &mut World) -> Option<OrbitCamera> {
+    let mut q = world.query::<&OrbitCamera>();
+    q.single(world).ok().copied()
+}
+
+fn window(world: &mut World) -> Option<Entity> {
+    let mut q = world.query_filtered::<Entity, With<PrimaryWindow>>();
+    q.single(world).ok()
+}
+
+/// The cursor position that picks an unpinned point of the first body, and that point: as near
+/// the top centre of the body's image as can be, so that dragging it up lifts it clear of the
+/// scene's boxes (a moving plate would otherwise push it away from the cursor, as it should).
+fn grab_spot(world: &mut World) -> Option<(Vec2, usize, usize, Vec3)> {
+    let (camera, transform) = camera(world)?;
+    let model = model_of(world)?.clone();
+    let state = world.get_resource::<WobbleSimulation>()?.state();
+    let on_screen: Vec<Vec2> = state
+        .bodies
+        .first()?
+        .positions
+        .iter()
+        .filter_map(|&p| camera.world_to_viewport(&transform, Vec3::from_array(p)).ok())
+        .collect();
+    let centre_x = on_screen.iter().map(|s| s.x).sum::<f32>() / on_screen.len().max(1) as f32;
+    let top = on_screen.iter().map(|s| s.y).fold(f32::INFINITY, f32::min);
+    let aim = Vec2::new(centre_x, top);
+    let mut candidates: Vec<(f32, Vec2)> = on_screen.iter().map(|&s| (s.distance(aim), s)).collect();
+    candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let bodies = || {
+        state
+            .bodies
+            .iter()
+            .enumerate()
+            .map(|(b, body)| (b, body.positions.iter().map(|p| Vec3::from_array(*p)).collect()))
+    };
+    candidates.iter().take(200).find_map(|&(_, cursor)| {
+        let (b, i, p) = pick_point(&camera, &transform, cursor, bodies())?;
+        (!model.bodies[b].pinned[i]).then_some((cursor, b, i, p))
+    })
+}
+
+fn set_pointer(world: &mut World, position: Option<Vec2>, pressed: bool, just_pressed: bool) {
+    *world.resource_mut::<Pointer>() = Pointer {
+        position,
+        pressed,
+        just_pressed,
+        scripted: true,
+    };
+}
+
+/// Runs the current step for one frame.
+fn step(world: &mut World, pilot: &mut Autopilot) -> Progress {
+    let frames = pilot.frames;
+    let Some((frame, time)) = sim_clock(world) else {
+        return Progress::Wait;
+    };
+    let Some(model) = model_of(world).cloned() else {
+        return Progress::Wait;
+    };
+    let frame_time = f64::from(model.frame_time);
+    let session = world.resource::<ViewerSession>().clone();
+    let memo = &mut pilot.memo;
+    match pilot.step {
+        // The scene has loaded and drawn a few frames.
+        0 => {
+            if session.name() != pilot.scenes[pilot.scene] {
+                return Progress::Wait;
+            }
+            if frames < 5 {
+                return Progress::Wait;
+            }
+            world.resource_mut::<WobbleControls>().paused = false;
+            Progress::Passed(format!("loaded, {} points", model.point_count()))
+        }
+        // Press on a point.
+        1 => {
+            if frames == 0 {
+                let Some((cursor, b, i, p)) = grab_spot(world) else {
+                    return Progress::Failed("no unpinned point of the first body is on screen".into());
+                };
+                memo.held = Some((b, i, p));
+                memo.value = cursor.y;
+                set_pointer(world, Some(cursor), true, true);
+                return Progress::Wait;
+            }
+            let pointer = *world.resource::<Pointer>();
+            set_pointer(world, pointer.position, true, false);
+            match world.resource::<Grab>().held() {
+                Some(h) if Some((h.body, h.point)) == memo.held.map(|(b, i, _)| (b, i)) => Progress::Next,
+                Some(h) => Progress::Failed(format!("grabbed point {} instead of {:?}", h.point, memo.held)),
+                None => Progress::Failed("pressing on a point did not grab it".into()),
+            }
+        }
+        // Drag it up the screen.
+        2 => {
+            let Some((b, i, start)) = memo.held else {
+                return Progress::Failed("nothing held".into());
+            };
+            if frames < DRAG_FRAMES {
+                let pointer = *world.resource::<Pointer>();
+                let position = pointer.position.map(|p| p - Vec2::Y * DRAG_PIXELS_PER_FRAME);
+                set_pointer(world, position, true, false);
+                return Progress::Wait;
+            }
+            let Some(target) = world.resource::<Grab>().held().map(|h| h.target) else {
+                return Progress::Failed("the grab let go while dragging".into());
+            };
+            let Some(now) = point_of(world, b, i) else {
+                return Progress::Failed("the held point is gone".into());
+            };
+            let drag = target - start;
+            if drag.length() < 1e-3 {
+                return Progress::Failed("dragging did not move the grab's target".into());
+            }
+            // How far along the drag the point came (a moving box may also push it sideways).
+            let followed = (now - start).dot(drag) / drag.length_squared();
+            if followed < 0.5 {
+                return Progress::Failed(format!(
+                    "the held point did not follow the pointer: it came {:.0}% of the {:.3} m drag",
+                    followed * 100.0,
+                    drag.length()
+                ));
+            }
+            Progress::Passed(format!(
+                "grab: dragged point {i} of body {b}, it came {:.0}% of the {:.3} m drag",
+                followed * 100.0,
+                drag.length()
+            ))
+        }
+        // Let go.
+        3 => {
+            if frames == 0 {
+                let pointer = *world.resource::<Pointer>();
+                set_pointer(world, pointer.position, false, false);
+                return Progress::Wait;
+            }
+            if world.resource::<Grab>().is_holding() {
+                return Progress::Failed("releasing the button did not let go".into());
+            }
+            Progress::Passed("grab released".into())
+        }
+        // Turn the camera with a right-button drag and zoom with the wheel, through Bevy's input.
+        4 => {
+            let Some(window) = window(world) else {
+                return Progress::Failed("no window".into());
+            };
+            let button = |state| MouseButtonInput {
+                button: MouseButton::Right,
+                state,
+                window,
+            };
+            match frames {
+                0 => {
+                    memo.orbit = orbit(world);
+                    world.write_message(button(ButtonState::Pressed));
+                    Progress::Wait
+                }
+                1..=5 => {
+                    world.write_message(MouseMotion {
+                        delta: Vec2::new(25.0, 0.0),
+                    });
+                    Progress::Wait
+                }
+                6 => {
+                    world.write_message(button(ButtonState::Released));
+                    world.write_message(MouseWheel {
+                        unit: MouseScrollUnit::Line,
+                        x: 0.0,
+                        y: 2.0,
+                        window,
+                        phase: TouchPhase::Moved,
+                    });
+                    Progress::Wait
+                }
+                7 | 8 => Progress::Wait,
+                _ => {
+                    let (Some(before), Some(after)) = (memo.orbit, orbit(world)) else {
+                        return Progress::Failed("no orbit camera".into());
+                    };
+                    if (after.yaw - before.yaw).abs() < 0.1 {
+                        return Progress::Failed(format!(
+                            "dragging did not turn the camera (yaw {} -> {})",
+                            before.yaw, after.yaw
+                        ));
+                    }
+                    if after.distance >= before.distance {
+                        return Progress::Failed("scrolling did not bring the camera closer".into());
+                    }
+                    Progress::Passed(format!(
+                        "camera: turned {:.2} rad, zoomed {:.2} -> {:.2} m",
+                        after.yaw - before.yaw,
+                        before.distance,
+                        after.distance
+                    ))
+                }
+            }
+        }
+        // Pause: the frame count stays.
+        5 => match frames {
+            0 => {
+                world.write_message(ViewerCommand::SetPaused(true));
+                Progress::Wait
+            }
+            2 => {
+                memo.frame = frame;
+                Progress::Wait
+            }
+            10 => {
+                if frame != memo.frame || !world.resource::<WobbleControls>().paused {
+                    return Progress::Failed(format!("paused at frame {} but now at {frame}", memo.frame));
+                }
+                Progress::Passed(format!("pause: held at frame {frame} for 8 drawn frames"))
+            }
+            _ => Progress::Wait,
+        },
+        // Step: exactly one frame.
+        6 => match frames {
+            0 => {
+                memo.frame = frame;
+                world.write_message(ViewerCommand::Step);
+                Progress::Wait
+            }
+            8 => {
+                if frame != memo.frame + 1 {
+                    return Progress::Failed(format!("one step went from frame {} to {frame}", memo.frame));
+                }
+                Progress::Passed(format!("step: frame {} -> {frame}", memo.frame))
+            }
+            _ => Progress::Wait,
+        },
+        // Slow motion: simulated time runs at most a quarter of real time.
+        7 => match frames {
+            0 => {
+                world.write_message(ViewerCommand::SetSpeed(0.25));
+                world.write_message(ViewerCommand::SetPaused(false));
+                Progress::Wait
+            }
+            2 => {
+                memo.time = time;
+                memo.real = Some(Instant::now());
+                Progress::Wait
+            }
+            f if f < 30 => Progress::Wait,
+            _ => {
+                let real = memo.real.map_or(0.0, |r| r.elapsed().as_secs_f64());
+                let simulated = time - memo.time;
+                let speed = world.resource::<Time<Virtual>>().relative_speed();
+                world.write_message(ViewerCommand::SetSpeed(1.0));
+                if speed != 0.25 {
+                    return Progress::Failed(format!("speed is {speed}, not 0.25"));
+                }
+                if simulated <= 0.0 || simulated > 0.25 * real + 2.0 * frame_time {
+                    return Progress::Failed(format!("{simulated:.3} s simulated in {real:.3} s at speed 0.25"));
+                }
+                Progress::Passed(format!("slow motion: {simulated:.3} s simulated in {real:.3} s"))
+            }
+        },
+        // Stiffness, damping and substeps, live: the scene goes on from where it was.
+        8..=10 => {
+            let what = pilot.step;
+            if frames == 0 {
+                memo.time = time;
+                let body = &session.file.bodies[0];
+                let command = match what {
+                    8 => {
+                        memo.value = body.stiffness * 1.5;
+                        ViewerCommand::SetStiffness {
+                            body: 0,
+                            stiffness: memo.value,
+                        }
+                    }
+                    9 => {
+                        memo.value = body.damping * 1.5 + 0.01;
+                        ViewerCommand::SetDamping {
+                            body: 0,
+                            damping: memo.value,
+                        }
+                    }
+                    _ => {
+                        memo.value = (session.file.substeps + 1) as f32;
+                        ViewerCommand::SetSubsteps(memo.value as u32)
+                    }
+                };
+                world.write_message(command);
+                return Progress::Wait;
+            }
+            if frames < 4 {
+                return Progress::Wait;
+            }
+            let (name, got) = match what {
+                8 => ("stiffness", model.bodies[0].settings.stiffness),
+                9 => ("damping", model.bodies[0].settings.damping),
+                _ => ("substeps", model.substeps as f32),
+            };
+            if let Some(refusal) = &session.refusal {
+                return Progress::Failed(format!("{name} refused: {refusal}"));
+            }
+            if got != memo.value {
+                return Progress::Failed(format!("{name} is {got}, not {}", memo.value));
+            }
+            if time < memo.time {
+                return Progress::Failed(format!("changing {name} restarted the scene"));
+            }
+            Progress::Passed(format!("{name} -> {got} at t = {time:.2} s, the scene went on"))
+        }
+        // Topology and K.
+        11 | 12 => {
+            let k = if pilot.step == 11 { 8 } else { 5 };
+            if frames == 0 {
+                memo.time = time;
+                world.write_message(ViewerCommand::SetSprings {
+                    body: 0,
+                    springs: SpringsDesc::NearestNeighbours { k },
+                });
+                return Progress::Wait;
+            }
+            if frames < 4 {
+                return Progress::Wait;
+            }
+            if let Some(refusal) = &session.refusal {
+                return Progress::Failed(format!("nearest neighbours K = {k} refused: {refusal}"));
+            }
+            let topology = &model.bodies[0].settings.topology;
+            if *topology != (Topology::NearestNeighbours { k: k as usize }) {
+                return Progress::Failed(format!("the topology is {}, not K = {k} nearest", topology.label()));
+            }
+            let springs = world.resource::<WobbleSimulation>().with(|s| s.spring_count());
+            if springs == 0 {
+                return Progress::Failed("no springs after the topology change".into());
+            }
+            Progress::Passed(format!("topology -> {}, {springs} springs", topology.label()))
+        }
+        // Architectures: each that can run here does, from the same state; oop is refused.
+        13 => {
+            let order = [Arch::Ecs, Arch::OopMaster, Arch::Oop, Arch::Soa];
+            let index = (frames / 4) as usize;
+            if frames.is_multiple_of(4) && index < order.len() {
+                world.write_message(ViewerCommand::SetArch(order[index]));
+                return Progress::Wait;
+            }
+            if frames % 4 != 3 {
+                return Progress::Wait;
+            }
+            let wanted = order[index];
+            let running = world.resource::<WobbleScene>().arch;
+            if wanted == Arch::Oop {
+                if session.refusal.is_none() || running == Arch::Oop {
+                    return Progress::Failed("the oop architecture was not refused".into());
+                }
+            } else if running != wanted || session.arch != wanted {
+                return Progress::Failed(format!("asked for {wanted}, running {running}"));
+            }
+            if index + 1 < order.len() {
+                return Progress::Wait;
+            }
+            Progress::Passed("architecture: ecs, oop-master and soa ran; oop was refused".into())
+        }
+        // Reset: back to the start, keeping the settings.
+        14 => match frames {
+            0 => {
+                memo.time = time;
+                world.write_message(ViewerCommand::Reset);
+                Progress::Wait
+            }
+            f if f < 3 => Progress::Wait,
+            _ => {
+                if time >= memo.time {
+                    return Progress::Failed(format!("reset went on at t = {time:.2} s"));
+                }
+                Progress::Passed(format!("reset: t = {:.2} s -> {time:.2} s", memo.time))
+            }
+        },
+        // Frame the camera again.
+        _ => match frames {
+            0 => {
+                world.write_message(ViewerCommand::FrameCamera);
+                Progress::Wait
+            }
+            f if f < 2 => Progress::Wait,
+            _ => Progress::Next,
+        },
+    }
+}
