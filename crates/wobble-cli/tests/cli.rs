@@ -340,8 +340,8 @@ fn unwritable_output_is_reported() {
 }
 
 #[test]
-fn bare_wobble_runs_the_default_scene_for_300_frames() {
-    let o = wobble(&[]);
+fn run_without_a_scene_runs_the_default_scene_for_300_frames() {
+    let o = wobble(&["run"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     assert!(out.contains("scene        stairs"), "{out}");

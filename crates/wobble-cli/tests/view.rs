@@ -14,16 +14,8 @@ fn required(var: &str) -> bool {
     std::env::var(var).is_ok_and(|v| v == "required")
 }
 
-fn vulkan_driver_present() -> bool {
-    ["/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d"]
-        .iter()
-        .filter_map(|d| std::fs::read_dir(d).ok())
-        .flatten()
-        .any(|e| e.is_ok_and(|e| e.path().extension().is_some_and(|x| x == "json")))
-}
-
 fn can_render() -> bool {
-    if !required("WOBBLE_RENDER_TESTS") && !vulkan_driver_present() {
+    if !required("WOBBLE_RENDER_TESTS") && !wobble_view::adapter::vulkan_driver_installed() {
         eprintln!("skipped: no Vulkan driver (install mesa-vulkan-drivers, or set WOBBLE_RENDER_TESTS=required)");
         return false;
     }

@@ -35,3 +35,13 @@ pub fn find_adapter() -> Result<AdapterSummary, NoAdapter> {
         software: info.device_type == wgpu::DeviceType::Cpu,
     })
 }
+
+/// Whether any Vulkan driver is installed (an ICD manifest in the loader's standard folders):
+/// what the rendering tests check before deciding to skip on a machine that has none.
+pub fn vulkan_driver_installed() -> bool {
+    ["/usr/share/vulkan/icd.d", "/etc/vulkan/icd.d"]
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flatten()
+        .any(|e| e.is_ok_and(|e| e.path().extension().is_some_and(|x| x == "json")))
+}

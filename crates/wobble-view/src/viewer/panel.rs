@@ -27,8 +27,8 @@ const GRAPH_FRAMES: usize = 300;
 pub struct PanelEdits {
     substeps: u32,
     bodies: Vec<BodyEdit>,
-    /// The session these buffers were filled from.
-    filled_from: Option<(String, String)>,
+    /// The session generation these buffers were filled from.
+    filled_from: Option<u64>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -42,8 +42,7 @@ struct BodyEdit {
 
 impl PanelEdits {
     fn refill(&mut self, session: &ViewerSession) {
-        let key = (session.name(), format!("{:?}{:?}", session.file, session.arch));
-        if self.filled_from.as_ref() == Some(&key) {
+        if self.filled_from == Some(session.generation) {
             return;
         }
         self.substeps = session.file.substeps.clamp(1, 100_000) as u32;
@@ -64,7 +63,7 @@ impl PanelEdits {
                 }
             })
             .collect();
-        self.filled_from = Some(key);
+        self.filled_from = Some(session.generation);
     }
 }
 

@@ -22,6 +22,8 @@ pub struct ViewerSession {
     pub warnings: Vec<String>,
     /// Why the last edit was refused, if it was.
     pub refusal: Option<String>,
+    /// Counts the scenes built: changes whenever the running description does.
+    pub generation: u64,
 }
 
 /// How a body's springs can be rebuilt from the panel.
@@ -132,6 +134,7 @@ impl ViewerSession {
             arch,
             warnings: Vec::new(),
             refusal: None,
+            generation: 0,
         };
         let scene = session.build(None)?;
         Ok((session, scene))
@@ -156,6 +159,7 @@ impl ViewerSession {
             warn!("cannot carry the running state over ({e}); the scene restarts");
         }
         self.warnings = loaded.warnings.iter().map(|w| w.to_string()).collect();
+        self.generation += 1;
         Ok(WobbleScene { model, arch: self.arch })
     }
 
@@ -177,6 +181,8 @@ impl ViewerSession {
             );
             self.file = old_file;
             self.arch = old_arch;
+            // The panel shows the running values again.
+            self.generation += 1;
             return None;
         }
         match self.build(resume) {
@@ -188,6 +194,7 @@ impl ViewerSession {
                 self.refusal = Some(e.to_string());
                 self.file = old_file;
                 self.arch = old_arch;
+                self.generation += 1;
                 None
             }
         }
@@ -196,7 +203,9 @@ impl ViewerSession {
     /// Switches to another scene (a file or a built-in name), keeping the architecture.
     pub fn switch(&mut self, arg: &str) -> Option<WobbleScene> {
         match Self::open(arg, self.arch) {
-            Ok((session, scene)) => {
+            Ok((mut session, scene)) => {
+                // Keep counting, so a new scene never looks like the old one.
+                session.generation += self.generation;
                 *self = session;
                 Some(scene)
             }
