@@ -70,6 +70,10 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
     );
     let frames = render_frames(scene, &options, |n| bar.set_position(u64::from(n)))?;
     bar.finish_and_clear();
+    if let (Some(draw), simulate) = frames.median_ms() {
+        let simulate = simulate.map_or_else(|| "not measured (one frame)".into(), |s| format!("{s:.2} ms"));
+        println!("median per frame: drawing {draw:.2} ms (an app update, read-back included), simulating {simulate}");
+    }
     let gif = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("gif"));
     if gif {
         // Play at the simulated speed (GIF delays are whole hundredths of a second).

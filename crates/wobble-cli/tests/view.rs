@@ -168,6 +168,7 @@ fn under_xvfb_the_viewer_runs_every_builtin_scene_and_every_control_works() {
             "topology -> nearest neighbours (K = 5",
             "architecture: ecs, oop-master and soa ran; oop was refused",
             "reset:",
+            "display:",
         ] {
             let line = format!("autopilot: {}: {check}", scene.name);
             assert!(stdout.contains(&line), "missing `{line}` in:\n{stdout}\n{stderr}");

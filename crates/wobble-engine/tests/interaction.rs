@@ -165,3 +165,24 @@ fn a_state_of_another_scene_is_refused() {
     assert!(matches!(model.resume_from(&nan), Err(StateMismatch::NotFinite { .. })));
     assert_eq!(model, stairs);
 }
+
+#[test]
+fn every_architecture_lists_the_same_springs_as_the_model_and_after_rebuilds() {
+    for name in ["stairs", "cloth", "nearest_update", "viscosity"] {
+        let model = builtin(name);
+        let at_start: Vec<Vec<[u32; 2]>> = model.bodies.iter().map(|b| b.springs.pairs()).collect();
+        let mut after: Option<Vec<Vec<[u32; 2]>>> = None;
+        for arch in Arch::ALL {
+            let mut sim = arch.build(&model, SimulationOptions::default());
+            assert_eq!(sim.spring_pairs(), at_start, "{name}: {arch} at the start");
+            step(sim.as_mut(), 20);
+            let pairs = sim.spring_pairs();
+            let count: usize = pairs.iter().map(Vec::len).sum();
+            assert_eq!(count, sim.spring_count(), "{name}: {arch}");
+            match &after {
+                None => after = Some(pairs),
+                Some(a) => assert_eq!(&pairs, a, "{name}: {arch} after 20 frames"),
+            }
+        }
+    }
+}

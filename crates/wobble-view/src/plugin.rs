@@ -6,6 +6,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use bevy::asset::RenderAssetUsages;
+use bevy::gizmos::config::GizmoConfigStore;
 use bevy::mesh::{Indices, PrimitiveTopology, VertexAttributeValues};
 use bevy::prelude::*;
 use wobble_engine::architectures::{Arch, Architecture};
@@ -37,6 +38,8 @@ impl Plugin for WobblePlugin {
     fn build(&self, app: &mut App) {
         app.init_resource::<WobbleControls>()
             .init_resource::<WobbleWorld>()
+            .init_resource::<WobbleDisplay>()
+            .init_resource::<SpringLinesDrawn>()
             .add_systems(
                 PreUpdate,
                 (
@@ -48,7 +51,14 @@ impl Plugin for WobblePlugin {
             .add_systems(FixedUpdate, step_scene.run_if(resource_exists::<WobbleSimulation>))
             .add_systems(
                 Update,
-                (sync_bodies, sync_colliders).run_if(resource_exists::<WobbleSimulation>),
+                (
+                    sync_bodies,
+                    sync_colliders,
+                    apply_display,
+                    // Only in apps that draw gizmos (not, for example, under MinimalPlugins).
+                    draw_springs.run_if(resource_exists::<GizmoConfigStore>),
+                )
+                    .run_if(resource_exists::<WobbleSimulation>),
             );
     }
 }
@@ -77,6 +87,78 @@ impl WobbleScene {
             arch: Arch::default(),
         }
     }
+}
+
+/// What the plugin draws: each body's skin, a sphere per mass point (always for bodies without a
+/// skin), and a line per spring. Change it at any time.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WobbleDisplay {
+    /// The smooth skin of bodies that have a surface.
+    pub skins: bool,
+    /// A sphere per mass point of skinned bodies too.
+    pub points: bool,
+    /// A line per spring.
+    pub springs: bool,
+}
+
+impl Default for WobbleDisplay {
+    fn default() -> Self {
+        Self {
+            skins: true,
+            points: false,
+            springs: false,
+        }
+    }
+}
+
+/// Springs drawn as lines in the last frame (0 unless [`WobbleDisplay::springs`] is on).
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SpringLinesDrawn(pub usize);
+
+/// Shows and hides skins and optional point spheres as [`WobbleDisplay`] says.
+fn apply_display(
+    display: Res<WobbleDisplay>,
+    mut skins: Query<&mut Visibility, (With<BodySkin>, Without<PointSphere>)>,
+    mut points: Query<(&PointSphere, &mut Visibility), Without<BodySkin>>,
+) {
+    if !display.is_changed() {
+        return;
+    }
+    let shown = |on: bool| if on { Visibility::Inherited } else { Visibility::Hidden };
+    for mut visibility in &mut skins {
+        visibility.set_if_neq(shown(display.skins));
+    }
+    for (point, mut visibility) in &mut points {
+        if point.optional {
+            visibility.set_if_neq(shown(display.points));
+        }
+    }
+}
+
+/// Draws a line per spring, when asked to.
+fn draw_springs(
+    display: Res<WobbleDisplay>,
+    simulation: Res<WobbleSimulation>,
+    mut drawn: ResMut<SpringLinesDrawn>,
+    mut gizmos: Gizmos,
+) {
+    if !display.springs {
+        drawn.0 = 0;
+        return;
+    }
+    let (state, pairs) = simulation.with(|sim| (sim.state(), sim.spring_pairs()));
+    let colour = Color::srgba(0.1, 0.1, 0.15, 0.6);
+    let mut count = 0;
+    for (body, pairs) in state.bodies.iter().zip(&pairs) {
+        for &[a, b] in pairs {
+            let (Some(pa), Some(pb)) = (body.positions.get(a as usize), body.positions.get(b as usize)) else {
+                continue;
+            };
+            gizmos.line(Vec3::from_array(*pa), Vec3::from_array(*pb), colour);
+            count += 1;
+        }
+    }
+    drawn.0 = count;
 }
 
 /// Scene-wide settings for bodies spawned as [`SoftBody`] components.
@@ -368,6 +450,8 @@ pub struct PointSphere {
     pub body: usize,
     /// The point's index in the body.
     pub point: usize,
+    /// Whether it is an overlay on a skinned body, shown only with [`WobbleDisplay::points`].
+    pub optional: bool,
 }
 
 /// A scene collider's box, and which collider it draws.
@@ -394,8 +478,8 @@ fn start_scene(
     old: Query<Entity, With<SceneVisual>>,
     mut meshes: ResMut<Assets<Mesh>>,
     mut materials: ResMut<Assets<StandardMaterial>>,
-    mut fixed: ResMut<Time<Fixed>>,
-    mut virtual_time: ResMut<Time<Virtual>>,
+    (mut fixed, mut virtual_time): (ResMut<Time<Fixed>>, ResMut<Time<Virtual>>),
+    display: Res<WobbleDisplay>,
 ) {
     for e in &old {
         commands.entity(e).despawn();
@@ -419,23 +503,44 @@ fn start_scene(
             double_sided: true,
             ..default()
         });
-        if skin.is_empty() {
-            let radius = body.radii.first().copied().unwrap_or(0.01);
-            let sphere = meshes.add(
-                Sphere::new(radius)
-                    .mesh()
-                    .ico(1)
-                    .unwrap_or_else(|_| Sphere::new(radius).into()),
-            );
-            for (i, &p) in body.positions.iter().enumerate() {
-                commands.spawn((
-                    SceneVisual,
-                    PointSphere { body: b, point: i },
-                    Mesh3d(sphere.clone()),
-                    MeshMaterial3d(material.clone()),
-                    Transform::from_translation(p),
-                ));
-            }
+        // Every point gets a sphere: the body's only visual where it has no skin, an optional
+        // overlay (half the size, darker) where it has one.
+        let skinless = skin.is_empty();
+        let radius = body.radii.first().copied().unwrap_or(0.01) * if skinless { 1.0 } else { 0.5 };
+        let sphere = meshes.add(
+            Sphere::new(radius)
+                .mesh()
+                .ico(1)
+                .unwrap_or_else(|_| Sphere::new(radius).into()),
+        );
+        let sphere_material = if skinless {
+            material.clone()
+        } else {
+            materials.add(StandardMaterial {
+                base_color: BODY_COLOURS[b % BODY_COLOURS.len()].darker(0.3),
+                ..default()
+            })
+        };
+        let visibility = if skinless || display.points {
+            Visibility::Inherited
+        } else {
+            Visibility::Hidden
+        };
+        for (i, &p) in body.positions.iter().enumerate() {
+            commands.spawn((
+                SceneVisual,
+                PointSphere {
+                    body: b,
+                    point: i,
+                    optional: !skinless,
+                },
+                Mesh3d(sphere.clone()),
+                MeshMaterial3d(sphere_material.clone()),
+                Transform::from_translation(p),
+                visibility,
+            ));
+        }
+        if skinless {
             continue;
         }
         let mesh = meshes.add(skin_mesh(&skin, &body.positions));
@@ -445,6 +550,11 @@ fn start_scene(
             Mesh3d(mesh),
             MeshMaterial3d(material),
             Transform::IDENTITY,
+            if display.skins {
+                Visibility::Inherited
+            } else {
+                Visibility::Hidden
+            },
         ));
     }
     let box_material = materials.add(StandardMaterial {
@@ -503,8 +613,9 @@ fn sync_bodies(
     skins: Query<(&BodySkin, &Mesh3d)>,
     mut points: Query<(&PointSphere, &mut Transform)>,
     mut meshes: ResMut<Assets<Mesh>>,
+    display: Res<WobbleDisplay>,
 ) {
-    if !simulation.is_changed() {
+    if !simulation.is_changed() && !display.is_changed() {
         return;
     }
     let state = simulation.with(|sim| sim.state());
@@ -520,6 +631,9 @@ fn sync_bodies(
         mesh.compute_smooth_normals();
     }
     for (point, mut transform) in &mut points {
+        if point.optional && !display.points {
+            continue;
+        }
         if let Some(p) = state.bodies.get(point.body).and_then(|b| b.positions.get(point.point)) {
             transform.translation = Vec3::from_array(*p);
         }

@@ -55,6 +55,23 @@ pub struct Frames {
     /// Simulated time of each frame, seconds.
     pub times: Vec<f64>,
     pub images: Vec<Vec<u8>>,
+    /// Wall-clock seconds of one app update (re-meshing, drawing, and for a captured frame its
+    /// read-back), per written frame: the cost of drawing the scene once.
+    pub draw_seconds: Vec<f64>,
+    /// Wall-clock seconds of one simulation frame, per written frame after the first.
+    pub simulate_seconds: Vec<f64>,
+}
+
+impl Frames {
+    /// Median milliseconds to draw a frame and to simulate one, where measured.
+    pub fn median_ms(&self) -> (Option<f64>, Option<f64>) {
+        let median = |v: &[f64]| {
+            let mut v = v.to_vec();
+            v.sort_by(f64::total_cmp);
+            (!v.is_empty()).then(|| v[v.len() / 2] * 1e3)
+        };
+        (median(&self.draw_seconds), median(&self.simulate_seconds))
+    }
 }
 
 /// Why rendering failed.
@@ -161,13 +178,19 @@ pub fn render_frames(
         height,
         times: Vec::new(),
         images: Vec::new(),
+        draw_seconds: Vec::new(),
+        simulate_seconds: Vec::new(),
     };
     for frame in 0..options.frames {
         if frame > 0 {
             let mut simulation = app.world_mut().resource_mut::<WobbleSimulation>();
+            let started = std::time::Instant::now();
             for _ in 0..options.step {
                 simulation.step_frame()?;
             }
+            frames
+                .simulate_seconds
+                .push(started.elapsed().as_secs_f64() / f64::from(options.step));
             if options.follow
                 && let Some(start) = start_centre
             {
@@ -192,6 +215,7 @@ pub fn render_frames(
                 *sink.lock().unwrap_or_else(|e| e.into_inner()) = ev.image.data.clone();
             });
         let mut updates = 0;
+        let drawing = std::time::Instant::now();
         let image = loop {
             app.update();
             updates += 1;
@@ -202,6 +226,9 @@ pub fn render_frames(
                 return Err(RenderError::NoImage { frame, updates });
             }
         };
+        frames
+            .draw_seconds
+            .push(drawing.elapsed().as_secs_f64() / f64::from(updates));
         let time = app.world().resource::<WobbleSimulation>().with(|sim| sim.time());
         frames.times.push(time);
         frames.images.push(image);

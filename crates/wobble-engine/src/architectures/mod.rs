@@ -39,6 +39,8 @@ pub trait Architecture {
     fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError>;
     /// Springs in the scene now.
     fn spring_count(&self) -> usize;
+    /// Every spring now, per body, as `[lower, higher]` point indices in row order (for drawing).
+    fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>>;
     /// Mass points in the scene.
     fn point_count(&self) -> usize;
     /// Simulated time, seconds.
@@ -133,6 +135,9 @@ impl Architecture for Simulation {
     }
     fn spring_count(&self) -> usize {
         Simulation::spring_count(self)
+    }
+    fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
+        Simulation::spring_pairs(self)
     }
     fn point_count(&self) -> usize {
         Simulation::point_count(self)

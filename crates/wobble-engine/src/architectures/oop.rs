@@ -251,6 +251,10 @@ impl Stages for ObjectOriented {
         }
     }
 
+    fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
+        self.bodies.iter().map(|b| b.graph.pairs()).collect()
+    }
+
     fn body_sizes(&self) -> Vec<usize> {
         self.bodies.iter().map(|b| b.points.len()).collect()
     }

@@ -164,6 +164,10 @@ impl Stages for MasterScript {
         p.velocity = pulled_velocity(p.position, p.velocity, p.inverse_mass, pull, dt);
     }
 
+    fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
+        self.bodies.iter().map(|b| b.graph.pairs()).collect()
+    }
+
     fn body_sizes(&self) -> Vec<usize> {
         self.bodies.iter().map(|b| b.len).collect()
     }

@@ -76,6 +76,8 @@ pub(crate) trait Stages {
     /// The position update.
     fn integration(&mut self);
     fn spring_count(&self) -> usize;
+    /// Every spring, per body, as `[lower, higher]` point indices.
+    fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>>;
     /// Fails on the first non-finite point in scene order.
     fn check_finite(&self, frame: u64) -> Result<(), SimulationError>;
     /// Every body's positions and velocities, in scene order.
@@ -130,6 +132,10 @@ impl<S: Stages> Architecture for Driven<S> {
 
     fn spring_count(&self) -> usize {
         self.stages.spring_count()
+    }
+
+    fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
+        self.stages.spring_pairs()
     }
 
     fn point_count(&self) -> usize {

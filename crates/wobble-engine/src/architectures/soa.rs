@@ -397,6 +397,10 @@ impl Stages for PackedEcs {
         }
     }
 
+    fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
+        self.packed().map(|(.., rows)| rows.0.pairs()).collect()
+    }
+
     fn body_sizes(&self) -> Vec<usize> {
         self.packed().map(|(_, p, ..)| p.0.len()).collect()
     }

@@ -276,6 +276,28 @@ impl Simulation {
         Ok(())
     }
 
+    /// Every spring now, per body, as `[lower, higher]` point indices, read from the point
+    /// entities' spring lists.
+    pub fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
+        self.bodies
+            .iter()
+            .filter_map(|&b| self.world.get::<SoftBody>(b))
+            .map(|body| {
+                let mut pairs = Vec::new();
+                for (i, &e) in body.points.iter().enumerate() {
+                    for s in self.world.get::<Springs>(e).map_or(&[][..], |s| &s.0[..]) {
+                        if let Some(other) = self.world.get::<BodyMember>(s.other)
+                            && other.index as usize > i
+                        {
+                            pairs.push([i as u32, other.index]);
+                        }
+                    }
+                }
+                pairs
+            })
+            .collect()
+    }
+
     /// Number of mass points.
     pub fn point_count(&self) -> usize {
         self.bodies

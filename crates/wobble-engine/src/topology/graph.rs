@@ -122,6 +122,18 @@ impl SpringGraph {
         self.links.len() / 2
     }
 
+    /// Every spring once, as `[lower, higher]` point indices, in row order.
+    pub fn pairs(&self) -> Vec<[u32; 2]> {
+        (0..self.point_count())
+            .flat_map(|i| {
+                self.springs_of(i)
+                    .iter()
+                    .filter(move |l| l.other as usize > i)
+                    .map(move |l| [i as u32, l.other])
+            })
+            .collect()
+    }
+
     /// The springs of point `i`, ascending by the index of the other end.
     pub fn springs_of(&self, i: usize) -> &[SpringLink] {
         &self.links[self.offsets[i] as usize..self.offsets[i + 1] as usize]

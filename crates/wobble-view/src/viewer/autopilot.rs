@@ -19,13 +19,17 @@ use super::camera::OrbitCamera;
 use super::controls::ViewerCommand;
 use super::grab::{Grab, Pointer, pick_point};
 use super::session::ViewerSession;
-use crate::plugin::{WobbleControls, WobbleScene, WobbleSimulation};
+use crate::plugin::{PointSphere, SpringLinesDrawn, WobbleControls, WobbleDisplay, WobbleScene, WobbleSimulation};
 
 /// Frames any one step may take before the autopilot gives up.
 const STEP_TIMEOUT_FRAMES: u32 = 900;
-/// Frames the grab drags for, and pixels it moves the pointer up each frame.
-const DRAG_FRAMES: u32 = 40;
-const DRAG_PIXELS_PER_FRAME: f32 = 3.0;
+/// The grab's drag: the pointer moves this many pixels up over this much simulated time, then
+/// holds still while the point catches up. Timed in simulated seconds, not drawn frames, so the
+/// scene does the same whatever the frame rate (in `pusher` the plate starts at 0.5 s and would
+/// sweep into a point held at its height).
+const DRAG_PIXELS: f32 = 120.0;
+const DRAG_SECONDS: f64 = 0.2;
+const SETTLE_SECONDS: f64 = 0.1;
 
 /// What the autopilot found: one line per check passed, and the failure if there was one.
 #[derive(Clone, Debug, Default)]
@@ -86,7 +90,7 @@ enum Progress {
     Failed(String),
 }
 
-const STEPS: usize = 16;
+const STEPS: usize = 17;
 
 /// Runs one frame of the autopilot.
 pub fn run_autopilot(world: &mut World) {
@@ -206,6 +210,17 @@ fn grab_spot(world: &mut World) -> Option<(Vec2, usize, usize, Vec3)> {
     })
 }
 
+/// Optional point spheres (those over skins) shown, and all of them.
+fn optional_spheres(world: &mut World) -> (usize, usize) {
+    let mut q = world.query::<(&PointSphere, &Visibility)>();
+    let optional: Vec<bool> = q
+        .iter(world)
+        .filter(|(p, _)| p.optional)
+        .map(|(_, v)| *v != Visibility::Hidden)
+        .collect();
+    (optional.iter().filter(|&&shown| shown).count(), optional.len())
+}
+
 fn set_pointer(world: &mut World, position: Option<Vec2>, pressed: bool, just_pressed: bool) {
     *world.resource_mut::<Pointer>() = Pointer {
         position,
@@ -263,9 +278,14 @@ fn step(world: &mut World, pilot: &mut Autopilot) -> Progress {
             let Some((b, i, start)) = memo.held else {
                 return Progress::Failed("nothing held".into());
             };
-            if frames < DRAG_FRAMES {
+            if frames == 0 {
+                memo.time = time;
+            }
+            let dragged = time - memo.time;
+            if dragged < DRAG_SECONDS + SETTLE_SECONDS {
+                let up = DRAG_PIXELS * (dragged / DRAG_SECONDS).min(1.0) as f32;
                 let pointer = *world.resource::<Pointer>();
-                let position = pointer.position.map(|p| p - Vec2::Y * DRAG_PIXELS_PER_FRAME);
+                let position = pointer.position.map(|p| Vec2::new(p.x, memo.value - up));
                 set_pointer(world, position, true, false);
                 return Progress::Wait;
             }
@@ -537,6 +557,50 @@ fn step(world: &mut World, pilot: &mut Autopilot) -> Progress {
                 Progress::Passed(format!("reset: t = {:.2} s -> {time:.2} s", memo.time))
             }
         },
+        // Point spheres and spring lines on, then off again.
+        15 => {
+            let all = WobbleDisplay {
+                skins: true,
+                points: true,
+                springs: true,
+            };
+            match frames {
+                0 => {
+                    // Paused, so the springs rebuilt every frame hold still while they are counted.
+                    world.write_message(ViewerCommand::SetPaused(true));
+                    world.write_message(ViewerCommand::SetDisplay(all));
+                    Progress::Wait
+                }
+                f if f < 4 => Progress::Wait,
+                4 => {
+                    let springs = world.resource::<WobbleSimulation>().with(|s| s.spring_count());
+                    let lines = world.resource::<SpringLinesDrawn>().0;
+                    if lines != springs {
+                        return Progress::Failed(format!("{lines} spring lines drawn for {springs} springs"));
+                    }
+                    let (shown, total) = optional_spheres(world);
+                    if shown != total {
+                        return Progress::Failed(format!("{shown} of {total} point spheres shown"));
+                    }
+                    memo.value = total as f32;
+                    world.write_message(ViewerCommand::SetDisplay(WobbleDisplay::default()));
+                    Progress::Wait
+                }
+                f if f < 8 => Progress::Wait,
+                _ => {
+                    let (shown, _) = optional_spheres(world);
+                    let lines = world.resource::<SpringLinesDrawn>().0;
+                    if shown != 0 || lines != 0 {
+                        return Progress::Failed(format!("{shown} spheres and {lines} lines still drawn"));
+                    }
+                    world.write_message(ViewerCommand::SetPaused(false));
+                    Progress::Passed(format!(
+                        "display: {} point spheres and every spring line shown, then hidden",
+                        memo.value
+                    ))
+                }
+            }
+        }
         // Frame the camera again.
         _ => match frames {
             0 => {

@@ -9,7 +9,7 @@ use wobble_engine::scene::format::SpringsDesc;
 
 use super::grab::Grab;
 use super::session::ViewerSession;
-use crate::plugin::{WobbleControls, WobbleScene, WobbleSimulation};
+use crate::plugin::{WobbleControls, WobbleDisplay, WobbleScene, WobbleSimulation};
 
 /// Slowest and fastest simulation speed, as a fraction of real time.
 pub const SPEED_RANGE: (f32, f32) = (0.05, 1.0);
@@ -43,6 +43,8 @@ pub enum ViewerCommand {
     SetSprings { body: usize, springs: SpringsDesc },
     /// Put the camera back where it started.
     FrameCamera,
+    /// What to draw: skins, point spheres, spring lines.
+    SetDisplay(WobbleDisplay),
 }
 
 /// Keyboard shortcuts: Space pauses, N steps, R resets, M toggles slow motion, F frames the
@@ -85,6 +87,7 @@ pub fn apply_commands(
     simulation: Option<Res<WobbleSimulation>>,
     mut grab: ResMut<Grab>,
     mut reframe: ResMut<super::camera::Reframe>,
+    mut display: ResMut<WobbleDisplay>,
 ) {
     let mut next: Option<WobbleScene> = None;
     for message in messages.read() {
@@ -101,6 +104,7 @@ pub fn apply_commands(
                 time.set_relative_speed(speed.clamp(SPEED_RANGE.0, SPEED_RANGE.1));
             }
             ViewerCommand::FrameCamera => reframe.0 = true,
+            ViewerCommand::SetDisplay(wanted) => *display = wanted,
             ViewerCommand::Reset => next = session.apply(None, |_, _| {}),
             ViewerCommand::LoadScene(name) => {
                 next = session.switch(&name);

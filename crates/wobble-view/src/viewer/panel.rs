@@ -16,7 +16,7 @@ use super::camera::OrbitCamera;
 use super::controls::{SPEED_RANGE, ViewerCommand};
 use super::session::{TopologyChoice, ViewerSession, has_triangles, shape_spacing};
 use super::stats::{RenderRate, SimulationStats, stage_colour};
-use crate::plugin::{WobbleControls, WobbleSimulation};
+use crate::plugin::{WobbleControls, WobbleDisplay, WobbleSimulation};
 
 /// Seconds of history the stage graph shows.
 const GRAPH_FRAMES: usize = 300;
@@ -79,6 +79,7 @@ pub fn draw_panels(
     mut contexts: EguiContexts,
     session: Res<ViewerSession>,
     controls: Res<WobbleControls>,
+    display: Res<WobbleDisplay>,
     time: Res<Time<Virtual>>,
     simulation: Option<Res<WobbleSimulation>>,
     rate: Res<RenderRate>,
@@ -102,6 +103,17 @@ pub fn draw_panels(
         .show(&mut root, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| {
                 controls_panel(ui, &session, &controls, &time, &mut edits, &mut commands);
+                ui.separator();
+                let mut wanted = *display;
+                ui.horizontal(|ui| {
+                    ui.label("draw");
+                    ui.checkbox(&mut wanted.skins, "skins");
+                    ui.checkbox(&mut wanted.points, "points");
+                    ui.checkbox(&mut wanted.springs, "springs");
+                });
+                if wanted != *display {
+                    commands.write(ViewerCommand::SetDisplay(wanted));
+                }
             });
         })
         .response
