@@ -23,6 +23,13 @@ use crate::skin::Skin;
 /// fixed step is one scene frame of `substeps` steps) and keeps a mesh per body and a box per
 /// scene collider in step with it.
 ///
+/// The simulation's own entities (for `ecs` and `soa`, bevy_ecs 0.19 entities and systems, the
+/// same version as the app's) live in a world of their own inside the [`WobbleSimulation`]
+/// resource, not in the app's world: so the architecture can be switched while the scene runs,
+/// the app's systems cannot disturb the engine's determinism, and the CLI, the benchmarks and the
+/// app run one and the same engine object. The app sees bodies through [`SoftBody`] entities, the
+/// skin and sphere entities the plugin spawns, and [`WobbleSimulation::state`].
+///
 /// ```no_run
 /// use bevy::prelude::*;
 /// use wobble_view::{WobblePlugin, WobbleScene};
