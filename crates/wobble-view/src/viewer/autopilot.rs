@@ -38,6 +38,8 @@ pub struct AutopilotReport {
     pub passed: Vec<String>,
     /// The check that failed, if any.
     pub failure: Option<String>,
+    /// Every scene was checked to the end.
+    pub finished: bool,
 }
 
 /// The autopilot's progress.
@@ -125,6 +127,7 @@ pub fn run_autopilot(world: &mut World) {
                     world.write_message(ViewerCommand::LoadScene(next.clone()));
                 } else {
                     finished = true;
+                    pilot.report.lock().unwrap_or_else(|e| e.into_inner()).finished = true;
                     world.write_message(AppExit::Success);
                 }
             }
@@ -206,7 +209,8 @@ fn grab_spot(world: &mut World) -> Option<(Vec2, usize, usize, Vec3)> {
     };
     candidates.iter().take(200).find_map(|&(_, cursor)| {
         let (b, i, p) = pick_point(&camera, &transform, cursor, bodies())?;
-        (!model.bodies[b].pinned[i]).then_some((cursor, b, i, p))
+        let pinned = model.bodies.get(b).and_then(|body| body.pinned.get(i)).copied()?;
+        (!pinned).then_some((cursor, b, i, p))
     })
 }
 

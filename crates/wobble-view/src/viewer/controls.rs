@@ -94,8 +94,16 @@ pub fn apply_commands(
         // Edits carry the running state over; a reset or a new scene starts afresh.
         let current = || simulation.as_ref().map(|s| s.state());
         match message.clone() {
-            ViewerCommand::SetPaused(paused) => controls.paused = paused,
-            ViewerCommand::TogglePause => controls.paused = !controls.paused,
+            ViewerCommand::SetPaused(paused) => {
+                controls.paused = paused;
+                if !paused {
+                    controls.pending_steps = 0;
+                }
+            }
+            ViewerCommand::TogglePause => {
+                controls.paused = !controls.paused;
+                controls.pending_steps = 0;
+            }
             ViewerCommand::Step => {
                 controls.paused = true;
                 controls.pending_steps += 1;
@@ -141,6 +149,12 @@ pub fn apply_commands(
         if let Some(scene) = next.take() {
             // The new simulation has no pull; the grab lets go.
             grab.release();
+            // A new scene or a reset runs (also after a divergence paused the old one), with no
+            // steps left over from before.
+            if matches!(message, ViewerCommand::Reset | ViewerCommand::LoadScene(_)) {
+                controls.paused = false;
+                controls.pending_steps = 0;
+            }
             commands.insert_resource(scene);
         }
     }

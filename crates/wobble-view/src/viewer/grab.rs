@@ -126,6 +126,10 @@ pub fn grab_points(
     if pointer.just_pressed
         && let Some(cursor) = pointer.position
     {
+        // A release and a new press can fall in one slow frame: let go of the old point first.
+        if grab.held.take().is_some() {
+            let _ = simulation.set_pull(None);
+        }
         let state = simulation.state();
         let bodies = state
             .bodies
@@ -169,6 +173,7 @@ pub fn grab_points(
         .copied();
     let Some(mass) = mass else {
         grab.held = None;
+        let _ = simulation.set_pull(None);
         return;
     };
     let dt = model.step_time();
@@ -183,6 +188,8 @@ pub fn grab_points(
     if let Err(e) = simulation.set_pull(Some(pull)) {
         warn!("grab: {e}");
         grab.held = None;
+        // A refused pull leaves the previous one on: take it off too.
+        let _ = simulation.set_pull(None);
     }
 }
 

@@ -185,6 +185,11 @@ pub fn run_viewer(options: &ViewerOptions) -> Result<(), ViewerError> {
     if let Some(failure) = report.failure {
         return Err(ViewerError::Autopilot(failure));
     }
+    if options.autopilot.is_some() && !report.finished {
+        return Err(ViewerError::Autopilot(
+            "the viewer closed before every check had run".into(),
+        ));
+    }
     match exit {
         AppExit::Success => Ok(()),
         AppExit::Error(code) => Err(ViewerError::Exit(code.get())),

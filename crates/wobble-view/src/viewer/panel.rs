@@ -229,7 +229,8 @@ fn controls_panel(
     }
     let response = ui.add(
         egui::DragValue::new(&mut edits.substeps)
-            .range(1..=500)
+            .range(1..=100_000)
+            .update_while_editing(false)
             .prefix("substeps "),
     );
     if committed(&response) {

@@ -152,13 +152,15 @@ impl ViewerSession {
     fn build(&mut self, resume: Option<&SceneState>) -> Result<WobbleScene, SceneError> {
         let loaded = scene::build_scene_file(&self.file, &self.origin)?;
         let mut model = loaded.model;
+        self.warnings = loaded.warnings.iter().map(|w| w.to_string()).collect();
         if let Some(state) = resume
             && let Err(e) = model.resume_from(state)
         {
             // Only an edit that changes the points could get here; start afresh instead.
-            warn!("cannot carry the running state over ({e}); the scene restarts");
+            let why = format!("cannot carry the running state over ({e}); the scene restarted");
+            warn!("{why}");
+            self.warnings.push(why);
         }
-        self.warnings = loaded.warnings.iter().map(|w| w.to_string()).collect();
         self.generation += 1;
         Ok(WobbleScene { model, arch: self.arch })
     }
