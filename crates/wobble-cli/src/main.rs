@@ -78,7 +78,26 @@ impl CliError {
     }
 }
 
+/// Where `XDG_RUNTIME_DIR` is unset, points it at a private folder of our own: the Vulkan
+/// loader's window-system code loads libwayland, which otherwise prints "error: XDG_RUNTIME_DIR is
+/// invalid or not set" (harmless, but it reads like a failure of ours) every time an adapter opens.
+fn quiet_missing_runtime_dir() {
+    use std::os::unix::fs::{DirBuilderExt, MetadataExt};
+    if std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir()) {
+        return;
+    }
+    let uid = std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(0);
+    let dir = std::env::temp_dir().join(format!("wobble-runtime-{uid}"));
+    let made = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+    let ours = std::fs::metadata(&dir).is_ok_and(|m| m.is_dir() && m.uid() == uid && m.mode() & 0o077 == 0);
+    if made.is_ok() || ours {
+        // SAFETY: called first thing in `main`, before any other thread exists.
+        unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    }
+}
+
 fn main() -> ExitCode {
+    quiet_missing_runtime_dir();
     let cli = Cli::parse();
     let result = match cli.command.unwrap_or(Command::View(view::ViewArgs::default())) {
         Command::View(args) => view::run(&args),

@@ -72,7 +72,11 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
     bar.finish_and_clear();
     if let (Some(draw), simulate) = frames.median_ms() {
         let simulate = simulate.map_or_else(|| "not measured (one frame)".into(), |s| format!("{s:.2} ms"));
-        println!("median per frame: drawing {draw:.2} ms (an app update, read-back included), simulating {simulate}");
+        let remesh = frames.median_remesh_ms().unwrap_or(0.0);
+        println!(
+            "median per frame: drawing {draw:.2} ms (an app update, read-back included; {remesh:.2} ms of it \
+             re-meshing the skins), simulating {simulate}"
+        );
     }
     let gif = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("gif"));
     if gif {

@@ -15,8 +15,8 @@ pub mod viewer;
 pub use adapter::{AdapterSummary, NoAdapter, find_adapter};
 pub use bevy;
 pub use plugin::{
-    BodySkin, ColliderBox, PointSphere, SimulatedBody, SoftBody, SpringLinesDrawn, WobbleControls, WobbleDisplay,
-    WobblePlugin, WobbleScene, WobbleSimulation, WobbleWorld,
+    BodySkin, ColliderBox, PointSphere, SimulatedBody, SoftBody, SpringLinesDrawn, SyncCost, WobbleControls,
+    WobbleDisplay, WobblePlugin, WobbleScene, WobbleSimulation, WobbleWorld,
 };
 pub use render::{Frames, RenderError, RenderOptions, render_frames, write_gif, write_pngs};
 pub use skin::Skin;

@@ -47,6 +47,7 @@ impl Plugin for WobblePlugin {
             .init_resource::<WobbleWorld>()
             .init_resource::<WobbleDisplay>()
             .init_resource::<SpringLinesDrawn>()
+            .init_resource::<SyncCost>()
             .add_systems(
                 PreUpdate,
                 (
@@ -621,10 +622,12 @@ fn sync_bodies(
     mut points: Query<(&PointSphere, &mut Transform)>,
     mut meshes: ResMut<Assets<Mesh>>,
     display: Res<WobbleDisplay>,
+    mut cost: ResMut<SyncCost>,
 ) {
     if !simulation.is_changed() && !display.is_changed() {
         return;
     }
+    let started = Instant::now();
     let state = simulation.with(|sim| sim.state());
     for (skin, mesh) in &skins {
         let (Some(body), Some(mut mesh)) = (state.bodies.get(skin.body), meshes.get_mut(&mesh.0)) else {
@@ -645,6 +648,16 @@ fn sync_bodies(
             transform.translation = Vec3::from_array(*p);
         }
     }
+    cost.last = started.elapsed();
+}
+
+/// What the plugin's own share of drawing cost in the last frame it ran: reading the state and
+/// re-meshing every skin with smooth normals, and moving the point spheres (the CPU side; Bevy's
+/// rendering comes on top).
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
+pub struct SyncCost {
+    /// Wall-clock time of the last update of skins and spheres.
+    pub last: Duration,
 }
 
 fn sync_colliders(simulation: Res<WobbleSimulation>, mut boxes: Query<(&ColliderBox, &mut Transform)>) {

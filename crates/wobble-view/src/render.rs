@@ -60,6 +60,9 @@ pub struct Frames {
     pub draw_seconds: Vec<f64>,
     /// Wall-clock seconds of one simulation frame, per written frame after the first.
     pub simulate_seconds: Vec<f64>,
+    /// Wall-clock seconds the plugin spent re-meshing skins and moving spheres, per written frame
+    /// (the CPU side of drawing, part of `draw_seconds`).
+    pub remesh_seconds: Vec<f64>,
 }
 
 impl Frames {
@@ -71,6 +74,13 @@ impl Frames {
             (!v.is_empty()).then(|| v[v.len() / 2] * 1e3)
         };
         (median(&self.draw_seconds), median(&self.simulate_seconds))
+    }
+
+    /// Median milliseconds the plugin spent re-meshing per frame, where measured.
+    pub fn median_remesh_ms(&self) -> Option<f64> {
+        let mut v = self.remesh_seconds.clone();
+        v.sort_by(f64::total_cmp);
+        (!v.is_empty()).then(|| v[v.len() / 2] * 1e3)
     }
 }
 
@@ -180,6 +190,7 @@ pub fn render_frames(
         images: Vec::new(),
         draw_seconds: Vec::new(),
         simulate_seconds: Vec::new(),
+        remesh_seconds: Vec::new(),
     };
     for frame in 0..options.frames {
         if frame > 0 {
@@ -229,6 +240,9 @@ pub fn render_frames(
         frames
             .draw_seconds
             .push(drawing.elapsed().as_secs_f64() / f64::from(updates));
+        frames
+            .remesh_seconds
+            .push(app.world().resource::<crate::plugin::SyncCost>().last.as_secs_f64());
         let time = app.world().resource::<WobbleSimulation>().with(|sim| sim.time());
         frames.times.push(time);
         frames.images.push(image);
