@@ -6,7 +6,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use wobble_engine::architectures::Arch;
 use wobble_engine::scene::{SceneOrigin, load_scene};
-use wobble_view::{RenderOptions, WobbleScene, render_frames, write_gif, write_pngs};
+use wobble_view::{RenderOptions, WobbleScene, median_ms, render_frames, write_gif, write_pngs};
 
 use crate::CliError;
 
@@ -70,9 +70,10 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
     );
     let frames = render_frames(scene, &options, |n| bar.set_position(u64::from(n)))?;
     bar.finish_and_clear();
-    if let (Some(draw), simulate) = frames.median_ms() {
-        let simulate = simulate.map_or_else(|| "not measured (one frame)".into(), |s| format!("{s:.2} ms"));
-        let remesh = frames.median_remesh_ms().unwrap_or(0.0);
+    if let Some(draw) = median_ms(&frames.draw_seconds) {
+        let simulate = median_ms(&frames.simulate_seconds)
+            .map_or_else(|| "not measured (one frame)".into(), |s| format!("{s:.2} ms"));
+        let remesh = median_ms(&frames.remesh_seconds).unwrap_or(0.0);
         println!(
             "median per frame: drawing {draw:.2} ms (an app update, read-back included; {remesh:.2} ms of it \
              re-meshing the skins), simulating {simulate}"

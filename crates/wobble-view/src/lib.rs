@@ -18,6 +18,6 @@ pub use plugin::{
     BodySkin, ColliderBox, PointSphere, SimulatedBody, SoftBody, SpringLinesDrawn, SyncCost, WobbleControls,
     WobbleDisplay, WobblePlugin, WobbleScene, WobbleSimulation, WobbleWorld,
 };
-pub use render::{Frames, RenderError, RenderOptions, render_frames, write_gif, write_pngs};
+pub use render::{Frames, RenderError, RenderOptions, median_ms, render_frames, write_gif, write_pngs};
 pub use skin::Skin;
 pub use viewer::{ViewerError, ViewerOptions, display_available, run_viewer};

@@ -628,7 +628,7 @@ fn sync_bodies(
         return;
     }
     let started = Instant::now();
-    let state = simulation.with(|sim| sim.state());
+    let state = simulation.state();
     for (skin, mesh) in &skins {
         let (Some(body), Some(mut mesh)) = (state.bodies.get(skin.body), meshes.get_mut(&mesh.0)) else {
             continue;

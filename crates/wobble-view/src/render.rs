@@ -65,23 +65,11 @@ pub struct Frames {
     pub remesh_seconds: Vec<f64>,
 }
 
-impl Frames {
-    /// Median milliseconds to draw a frame and to simulate one, where measured.
-    pub fn median_ms(&self) -> (Option<f64>, Option<f64>) {
-        let median = |v: &[f64]| {
-            let mut v = v.to_vec();
-            v.sort_by(f64::total_cmp);
-            (!v.is_empty()).then(|| v[v.len() / 2] * 1e3)
-        };
-        (median(&self.draw_seconds), median(&self.simulate_seconds))
-    }
-
-    /// Median milliseconds the plugin spent re-meshing per frame, where measured.
-    pub fn median_remesh_ms(&self) -> Option<f64> {
-        let mut v = self.remesh_seconds.clone();
-        v.sort_by(f64::total_cmp);
-        (!v.is_empty()).then(|| v[v.len() / 2] * 1e3)
-    }
+/// The median of per-frame times in seconds, in milliseconds; `None` when nothing was measured.
+pub fn median_ms(seconds: &[f64]) -> Option<f64> {
+    let mut sorted = seconds.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    (!sorted.is_empty()).then(|| sorted[sorted.len() / 2] * 1e3)
 }
 
 /// Why rendering failed.

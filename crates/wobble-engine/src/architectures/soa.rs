@@ -381,18 +381,20 @@ impl Stages for PackedEcs {
     }
 
     fn pull(&mut self, pull: &Pull, dt: f32) {
+        // Direct component access: no query state built on the per-step path.
         let Some(&entity) = self.bodies.get(pull.body) else {
             return;
         };
-        let Ok((positions, mut velocities, masses)) = self
-            .world
-            .query::<(&Positions, &mut Velocities, &Masses)>()
-            .get_mut(&mut self.world, entity)
-        else {
+        let w = &self.world;
+        let (Some(&x), Some(&inverse_mass)) = (
+            w.get::<Positions>(entity).and_then(|p| p.0.get(pull.point)),
+            w.get::<Masses>(entity).and_then(|m| m.inverse.get(pull.point)),
+        ) else {
             return;
         };
-        if let (Some(&x), Some(&inverse_mass)) = (positions.0.get(pull.point), masses.inverse.get(pull.point)) {
-            let v = &mut velocities.0[pull.point];
+        if let Some(mut velocities) = self.world.get_mut::<Velocities>(entity)
+            && let Some(v) = velocities.0.get_mut(pull.point)
+        {
             *v = pulled_velocity(x, *v, inverse_mass, pull, dt);
         }
     }

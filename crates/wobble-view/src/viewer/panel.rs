@@ -287,12 +287,7 @@ fn body_controls(
             springs_changed |= committed(&r);
         }
         if choice.uses_radius() {
-            let r = ui.add(
-                egui::Slider::new(&mut edit.radius, 0.005..=1.0)
-                    .logarithmic(true)
-                    .text("radius, m"),
-            );
-            springs_changed |= committed(&r);
+            springs_changed |= log_slider(ui, &mut edit.radius, 0.005..=1.0, "radius, m");
         }
         if springs_changed {
             commands.write(ViewerCommand::SetSprings {
@@ -301,28 +296,23 @@ fn body_controls(
             });
         }
     }
-    let r = ui.add(
-        egui::Slider::new(&mut edit.stiffness, 1.0..=1e6)
-            .logarithmic(true)
-            .text("stiffness, N/m"),
-    );
-    if committed(&r) {
+    if log_slider(ui, &mut edit.stiffness, 1.0..=1e6, "stiffness, N/m") {
         commands.write(ViewerCommand::SetStiffness {
             body: b,
             stiffness: edit.stiffness,
         });
     }
-    let r = ui.add(
-        egui::Slider::new(&mut edit.damping, 0.0..=100.0)
-            .logarithmic(true)
-            .text("damping, N·s/m"),
-    );
-    if committed(&r) {
+    if log_slider(ui, &mut edit.damping, 0.0..=100.0, "damping, N·s/m") {
         commands.write(ViewerCommand::SetDamping {
             body: b,
             damping: edit.damping,
         });
     }
+}
+
+/// A logarithmic slider; true when its edit is finished (see [`committed`]).
+fn log_slider(ui: &mut egui::Ui, value: &mut f32, range: std::ops::RangeInclusive<f32>, text: &str) -> bool {
+    committed(&ui.add(egui::Slider::new(value, range).logarithmic(true).text(text)))
 }
 
 fn stats_panel(ui: &mut egui::Ui, simulation: Option<&WobbleSimulation>, rate: &RenderRate) {
