@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use clap::{Args, ValueEnum};
+use clap::{Args, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use wobble_engine::architectures::Arch;
@@ -54,11 +54,34 @@ const FULL_SIDES: [u32; 5] = [10, 16, 20, 32, 40];
 /// A full sweep stops growing once the slowest cell of a size took this long.
 const MAX_CELL_TIME: Duration = Duration::from_secs(60);
 
-/// Arguments of `wobble bench`.
+/// What `wobble bench` measures.
+#[derive(Subcommand, Debug)]
+pub enum BenchCommand {
+    /// Figure 5-1: K nearest neighbours rebuilt every frame, every architecture.
+    #[command(name = "fig5-1")]
+    Fig5_1(SweepArgs),
+    /// Figure 5-3: K nearest neighbours fixed at creation, every architecture.
+    #[command(name = "fig5-3")]
+    Fig5_3(SweepArgs),
+    /// The standard speed workload (the `lattice` scene) at one size.
+    Lattice(crate::speed::LatticeArgs),
+    /// Wobble and every installed peer engine on the standard workload, side by side.
+    Peers(crate::speed::PeersArgs),
+}
+
+/// Runs a `wobble bench` command.
+pub fn run(command: &BenchCommand) -> Result<(), CliError> {
+    match command {
+        BenchCommand::Fig5_1(args) => run_sweep(Experiment::Fig5_1, args),
+        BenchCommand::Fig5_3(args) => run_sweep(Experiment::Fig5_3, args),
+        BenchCommand::Lattice(args) => crate::speed::run_lattice(args),
+        BenchCommand::Peers(args) => crate::speed::run_peers(args),
+    }
+}
+
+/// Arguments of a `wobble bench fig5-1` or `fig5-3` sweep.
 #[derive(Args, Debug)]
-pub struct BenchArgs {
-    /// fig5-1 (neighbours rebuilt every frame) or fig5-3 (fixed neighbours).
-    pub experiment: Experiment,
+pub struct SweepArgs {
     /// A small sweep that runs in under a minute.
     #[arg(long)]
     pub quick: bool,
@@ -293,11 +316,11 @@ fn measure(args: &CellArgs) -> Result<Cell, CliError> {
 }
 
 /// Runs the sweep and writes its CSV.
-pub fn run(args: &BenchArgs) -> Result<(), CliError> {
+fn run_sweep(experiment: Experiment, args: &SweepArgs) -> Result<(), CliError> {
     let out_dir = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(args.experiment.name()));
+        .unwrap_or_else(|| PathBuf::from("results").join(experiment.name()));
     fs::create_dir_all(&out_dir).map_err(|source| CliError::Output {
         path: out_dir.clone(),
         source,
@@ -305,7 +328,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let csv = out_dir.join("measurements.csv");
     if args.replot {
         let cells = read_csv(&csv)?;
-        return finish(&cells, &csv, &out_dir, args.experiment);
+        return finish(&cells, &csv, &out_dir, experiment);
     }
     let all_threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
     let thread_counts: Vec<u64> = if all_threads > 1 { vec![1, all_threads] } else { vec![1] };
@@ -347,7 +370,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
                     let (arch, threads) = plan[which];
                     bar.set_message(format!("{arch} {} points K={k} {threads}t", side * side * side));
                     let cell = measure(&CellArgs {
-                        experiment: args.experiment,
+                        experiment,
                         arch,
                         side,
                         k,
@@ -368,7 +391,7 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     }
     bar.finish_and_clear();
     write_csv(&csv, &cells)?;
-    finish(&cells, &csv, &out_dir, args.experiment)
+    finish(&cells, &csv, &out_dir, experiment)
 }
 
 /// Draws the plots, writes the Markdown summary and prints the table of a sweep's cells.

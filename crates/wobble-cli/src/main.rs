@@ -5,6 +5,7 @@ mod plots;
 mod render;
 mod report;
 mod run;
+mod speed;
 mod view;
 
 use std::path::PathBuf;
@@ -36,8 +37,12 @@ enum Command {
     },
     /// Lists the built-in scenes.
     Scenes,
-    /// Reproduces the dissertation's experiments (fig5-1, fig5-3) for every architecture.
-    Bench(bench::BenchArgs),
+    /// Benchmarks: the dissertation's experiments (fig5-1, fig5-3) for every architecture, the
+    /// standard speed workload (lattice) and the peer engines beside it (peers).
+    Bench {
+        #[command(subcommand)]
+        what: bench::BenchCommand,
+    },
     /// Renders a scene offscreen into a GIF or a folder of PNGs (any wgpu adapter, software ones too).
     Render(render::RenderArgs),
     /// One measurement of a benchmark sweep (run by `wobble bench` in a process of its own).
@@ -103,7 +108,7 @@ fn main() -> ExitCode {
         Command::View(args) => view::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Check { scene } => check(&scene),
-        Command::Bench(args) => bench::run(&args),
+        Command::Bench { what } => bench::run(&what),
         Command::BenchCell(args) => bench::run_cell(&args),
         Command::Render(args) => render::run(&args),
         Command::Scenes => {

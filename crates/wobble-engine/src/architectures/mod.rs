@@ -13,14 +13,14 @@ mod soa;
 use std::fmt;
 use std::str::FromStr;
 
-pub use soa::{Forces, Masses, PackedBody, Positions, Radii, SpringRows, Velocities};
+pub use soa::{Columns, Masses, NextVelocities, PackedBody, Positions, Radii, SpringRows, Velocities};
 
 use oop::ObjectOriented;
 use oop_master::MasterScript;
 use pipeline::Driven;
 use soa::PackedEcs;
 
-use crate::diagnostics::{FrameMetrics, FrameReport, SceneState, SimulationError};
+use crate::diagnostics::{FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError};
 use crate::ecs::{Simulation, SimulationOptions};
 use crate::forces::{Pull, PullError};
 use crate::model::SceneModel;
@@ -45,6 +45,8 @@ pub trait Architecture {
     fn point_count(&self) -> usize;
     /// Simulated time, seconds.
     fn time(&self) -> f64;
+    /// Bytes of simulation state and of topology held now.
+    fn memory(&self) -> MemoryUse;
 }
 
 /// Which architecture to run.
@@ -144,5 +146,8 @@ impl Architecture for Simulation {
     }
     fn time(&self) -> f64 {
         Simulation::time(self)
+    }
+    fn memory(&self) -> MemoryUse {
+        Simulation::memory(self)
     }
 }

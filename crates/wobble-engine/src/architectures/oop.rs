@@ -11,7 +11,7 @@ use glam::Vec3;
 
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
-use crate::diagnostics::{BodyState, FrameMetrics, MetricsAccumulator, SimulationError, find_non_finite};
+use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
@@ -348,6 +348,23 @@ impl Stages for ObjectOriented {
 
     fn point_count(&self) -> usize {
         self.objects.len()
+    }
+
+    fn memory(&self) -> MemoryUse {
+        // Each object sits in its own allocation behind an `Rc` (two counters), and every body's
+        // list holds a second `Rc` to it.
+        let per_object = size_of::<RefCell<MassPoint>>() + 2 * size_of::<usize>();
+        let handles = size_of::<Rc<RefCell<MassPoint>>>();
+        let lists: usize = self.bodies.iter().map(|b| b.points.capacity() * handles).sum();
+        MemoryUse {
+            state_bytes: self.objects.len() * per_object + self.objects.capacity() * handles + lists,
+            topology_bytes: self
+                .objects
+                .iter()
+                .map(|o| o.borrow().neighbours.capacity() * size_of::<Neighbour>())
+                .sum::<usize>()
+                + self.bodies.iter().map(|b| b.graph.memory_bytes()).sum::<usize>(),
+        }
     }
 }
 

@@ -6,7 +6,7 @@ use glam::Vec3;
 
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
-use crate::diagnostics::{BodyState, FrameMetrics, MetricsAccumulator, SimulationError, find_non_finite};
+use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
@@ -276,5 +276,17 @@ impl Stages for MasterScript {
 
     fn point_count(&self) -> usize {
         self.points.len()
+    }
+
+    fn memory(&self) -> MemoryUse {
+        MemoryUse {
+            state_bytes: self.points.capacity() * size_of::<MassPoint>(),
+            topology_bytes: self
+                .springs
+                .iter()
+                .map(|row| size_of::<Vec<SpringEnd>>() + row.capacity() * size_of::<SpringEnd>())
+                .sum::<usize>()
+                + self.bodies.iter().map(|b| b.graph.memory_bytes()).sum::<usize>(),
+        }
     }
 }

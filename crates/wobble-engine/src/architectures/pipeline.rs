@@ -7,7 +7,9 @@ use glam::Vec3;
 
 use super::Architecture;
 use crate::collision::{BoxCollider, SceneCollider};
-use crate::diagnostics::{BodyState, FrameMetrics, FrameReport, SceneState, SimulationError, Stage, StageTimings};
+use crate::diagnostics::{
+    BodyState, FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError, Stage, StageTimings,
+};
 use crate::forces::{Pull, PullError};
 use crate::model::SceneModel;
 
@@ -85,6 +87,8 @@ pub(crate) trait Stages {
     /// Momentum, energies and extents, summed in scene order.
     fn metrics(&self) -> FrameMetrics;
     fn point_count(&self) -> usize;
+    /// Bytes of state and topology.
+    fn memory(&self) -> MemoryUse;
 }
 
 /// An architecture's stages together with the clock that drives them: the one implementation of
@@ -144,6 +148,10 @@ impl<S: Stages> Architecture for Driven<S> {
 
     fn time(&self) -> f64 {
         self.clock.time(self.stages.config().dt)
+    }
+
+    fn memory(&self) -> MemoryUse {
+        self.stages.memory()
     }
 }
 

@@ -3,19 +3,18 @@
 //! point of a body in parallel chunks.
 
 use bevy_ecs::prelude::*;
-use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
 use glam::Vec3;
 
 use super::pipeline::{Stages, StepConfig};
-use crate::collision::{BoxCollider, ContactPoint, collide_point_with_scene};
-use crate::diagnostics::{BodyState, FrameMetrics, MetricsAccumulator, SimulationError, find_non_finite};
+use crate::collision::{BoxCollider, ContactPoint, collide_points_with_scene};
+use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationConfig, SoftContactSnapshot};
 use crate::ecs::systems::{MIN_POINTS_PER_TASK, PARALLEL_THRESHOLD};
-use crate::forces::{Pull, point_force, pulled_velocity};
-use crate::integration::{integrate_position, integrate_velocity};
+use crate::forces::{BandedForces, Pull, banded_velocities, point_force, pulled_velocity};
+use crate::integration::{integrate_positions, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
-use crate::topology::{NeighbourQuery, PointGrid, SpringGraph, rebuild_springs};
+use crate::topology::{NeighbourQuery, PackedSprings, PointGrid, SpringBands, rebuild_springs};
 
 /// Which body this is and where its points start in the scene's order.
 #[derive(Component, Clone, Debug)]
@@ -30,132 +29,287 @@ pub struct PackedBody {
     pub settings: BodySettings,
 }
 
+/// One vector per point as three arrays (x, y, z), padded with zero ghost points on both sides
+/// when the body's springs are in bands, so that a point's neighbours `i ± d` are always in them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Columns {
+    /// x of every point (point `i` at `padding + i`).
+    pub x: Vec<f32>,
+    /// y.
+    pub y: Vec<f32>,
+    /// z.
+    pub z: Vec<f32>,
+    padding: usize,
+    len: usize,
+}
+
+impl Columns {
+    /// `values` with `padding` ghosts in front and zeros up to `padded_len`.
+    pub fn new(values: &[Vec3], padding: usize, padded_len: usize) -> Self {
+        let padded_len = padded_len.max(padding + values.len());
+        let mut c = Self {
+            x: vec![0.0; padded_len],
+            y: vec![0.0; padded_len],
+            z: vec![0.0; padded_len],
+            padding,
+            len: values.len(),
+        };
+        for (i, v) in values.iter().enumerate() {
+            c.set(i, *v);
+        }
+        c
+    }
+
+    /// Points (ghosts not counted).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there are no points.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Point `i`'s vector.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> Vec3 {
+        let k = self.padding + i;
+        Vec3::new(self.x[k], self.y[k], self.z[k])
+    }
+
+    /// Sets point `i`'s vector.
+    #[inline(always)]
+    pub fn set(&mut self, i: usize, v: Vec3) {
+        let k = self.padding + i;
+        (self.x[k], self.y[k], self.z[k]) = (v.x, v.y, v.z);
+    }
+
+    /// Every point's vector, in order.
+    pub fn to_vec3s(&self) -> Vec<Vec3> {
+        (0..self.len).map(|i| self.get(i)).collect()
+    }
+
+    /// The three padded arrays.
+    pub fn padded(&self) -> [&[f32]; 3] {
+        [&self.x, &self.y, &self.z]
+    }
+
+    /// The three arrays from the first point to the end of the padded range `end` (exclusive).
+    fn points_mut(&mut self, end: usize) -> [&mut [f32]; 3] {
+        let range = self.padding..end;
+        [
+            &mut self.x[range.clone()],
+            &mut self.y[range.clone()],
+            &mut self.z[range],
+        ]
+    }
+
+    /// The three arrays over the points only.
+    fn real_mut(&mut self) -> [&mut [f32]; 3] {
+        let end = self.padding + self.len;
+        self.points_mut(end)
+    }
+
+    fn memory_bytes(&self) -> usize {
+        (self.x.capacity() + self.y.capacity() + self.z.capacity()) * size_of::<f32>()
+    }
+}
+
 /// Positions of all the body's points.
 #[derive(Component, Clone, Debug, Default)]
-pub struct Positions(pub Vec<Vec3>);
+pub struct Positions(pub Columns);
 /// Velocities of all the body's points.
 #[derive(Component, Clone, Debug, Default)]
-pub struct Velocities(pub Vec<Vec3>);
-/// Forces on all the body's points.
+pub struct Velocities(pub Columns);
+/// The velocities the force stage writes (read and written arrays are apart because every point
+/// reads its neighbours' velocities); swapped with [`Velocities`] when the stage ends.
 #[derive(Component, Clone, Debug, Default)]
-pub struct Forces(pub Vec<Vec3>);
-/// Masses and inverse masses (zero for pinned points).
+pub struct NextVelocities(pub Columns);
+/// Masses and inverse masses (zero for pinned and ghost points), padded like the columns.
 #[derive(Component, Clone, Debug, Default)]
 pub struct Masses {
     /// kg.
     pub mass: Vec<f32>,
     /// 1/kg.
     pub inverse: Vec<f32>,
+    padding: usize,
 }
-/// Collision half extents.
+/// Collision half extents, by point index.
 #[derive(Component, Clone, Debug, Default)]
 pub struct Radii(pub Vec<f32>);
-/// The body's springs in compressed rows.
-#[derive(Component, Clone, Debug, Default)]
-pub struct SpringRows(pub SpringGraph);
+/// The body's springs, in bands where they fit and compressed rows otherwise.
+#[derive(Component, Clone, Debug)]
+pub struct SpringRows(pub PackedSprings);
 /// Scratch for rebuilding every-frame topologies.
 #[derive(Component, Clone, Debug, Default)]
 pub struct RebuildScratch {
     query: Option<NeighbourQuery>,
     grid: PointGrid,
+    positions: Vec<Vec3>,
 }
 
-/// Points per parallel task for a body of `len` points: one task per thread, never fewer than
-/// [`MIN_POINTS_PER_TASK`]; `None` when the body should be updated on the calling thread (small
-/// body, or a pool of one thread, where a hand-off to the worker only adds latency).
+/// Points per parallel task for a body of `len` points: one task per thread, a multiple of the
+/// widest vector, never fewer than [`MIN_POINTS_PER_TASK`]; `None` when the body should be
+/// updated on the calling thread (small body, or a pool of one thread, where a hand-off to the
+/// worker only adds latency).
 fn parallel_chunk(len: usize) -> Option<usize> {
-    let threads = ComputeTaskPool::get().thread_num();
-    (len >= PARALLEL_THRESHOLD && threads > 1).then(|| len.div_ceil(threads).max(MIN_POINTS_PER_TASK))
+    let threads = rayon::current_num_threads();
+    (len >= PARALLEL_THRESHOLD && threads > 1).then(|| {
+        len.div_ceil(threads)
+            .max(MIN_POINTS_PER_TASK)
+            .next_multiple_of(SpringBands::ALIGN)
+    })
 }
 
-/// Runs `update(i, item)` for every element, in parallel chunks for large bodies.
-fn for_each_index<T: Send>(mut items: &mut [T], update: impl Fn(usize, &mut T) + Send + Sync) {
-    if let Some(chunk_len) = parallel_chunk(items.len()) {
-        items.par_chunk_map_mut(ComputeTaskPool::get(), chunk_len, |chunk, slice| {
-            for (k, item) in slice.iter_mut().enumerate() {
-                update(chunk * chunk_len + k, item);
-            }
-        });
-    } else {
-        for (i, item) in items.iter_mut().enumerate() {
-            update(i, item);
-        }
+/// Splits each of `K` arrays at `at`.
+fn split_columns<'a, const K: usize>(
+    columns: [&'a mut [f32]; K],
+    at: usize,
+) -> ([&'a mut [f32]; K], [&'a mut [f32]; K]) {
+    let mut heads: [&'a mut [f32]; K] = std::array::from_fn(|_| <&mut [f32]>::default());
+    let mut tails: [&'a mut [f32]; K] = std::array::from_fn(|_| <&mut [f32]>::default());
+    for (k, column) in columns.into_iter().enumerate() {
+        let (head, tail) = column.split_at_mut(at.min(column.len()));
+        (heads[k], tails[k]) = (head, tail);
     }
+    (heads, tails)
 }
 
-/// Runs `update(i, position, velocity)` for every point, in parallel chunks for large bodies, and
-/// returns the sum of what it returned (each task sums its own, so no counter is shared per point).
-fn for_each_pair(
-    positions: &mut [Vec3],
-    velocities: &mut [Vec3],
+/// Runs `update(first, chunk)` over `K` arrays of equal length cut into the same chunks, in
+/// parallel tasks for large bodies, and returns the sum of what it returned (each task sums its
+/// own, so no counter is shared per point).
+fn for_each_chunk<const K: usize>(
+    columns: [&mut [f32]; K],
+    update: impl Fn(usize, [&mut [f32]; K]) -> u32 + Send + Sync,
+) -> u32 {
+    let len = columns[0].len();
+    let Some(chunk_len) = parallel_chunk(len) else {
+        return update(0, columns);
+    };
+    split_and_join(columns, 0, chunk_len, &update)
+}
+
+/// Halves the arrays at a chunk boundary until one chunk is left, running the halves with
+/// `rayon::join` (fork-join: the caller waits for both, no task outlives the stage).
+fn split_and_join<const K: usize>(
+    columns: [&mut [f32]; K],
+    first: usize,
+    chunk_len: usize,
+    update: &(impl Fn(usize, [&mut [f32]; K]) -> u32 + Send + Sync),
+) -> u32 {
+    let chunks = columns[0].len().div_ceil(chunk_len);
+    if chunks <= 1 {
+        return update(first, columns);
+    }
+    let mid = chunks / 2 * chunk_len;
+    let (head, tail) = split_columns(columns, mid);
+    let (a, b) = rayon::join(
+        || split_and_join(head, first, chunk_len, update),
+        || split_and_join(tail, first + mid, chunk_len, update),
+    );
+    a + b
+}
+
+/// Runs `update(i, position, velocity)` for every point and returns the sum of what it returned.
+fn for_each_point(
+    positions: &mut Columns,
+    velocities: &mut Columns,
     update: impl Fn(usize, &mut Vec3, &mut Vec3) -> u32 + Send + Sync,
 ) -> u32 {
-    if let Some(chunk_len) = parallel_chunk(positions.len()) {
-        let update = &update;
-        let sums = ComputeTaskPool::get().scope(|scope| {
-            for (chunk, (ps, vs)) in positions
-                .chunks_mut(chunk_len)
-                .zip(velocities.chunks_mut(chunk_len))
-                .enumerate()
-            {
-                scope.spawn(async move {
-                    ps.iter_mut()
-                        .zip(vs.iter_mut())
-                        .enumerate()
-                        .map(|(k, (p, v))| update(chunk * chunk_len + k, p, v))
-                        .sum::<u32>()
-                });
-            }
-        });
-        sums.into_iter().sum()
-    } else {
-        positions
-            .iter_mut()
-            .zip(velocities.iter_mut())
-            .enumerate()
-            .map(|(i, (p, v))| update(i, p, v))
-            .sum()
-    }
+    let [px, py, pz] = positions.real_mut();
+    let [vx, vy, vz] = velocities.real_mut();
+    for_each_chunk([px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
+        let mut sum = 0;
+        for k in 0..px.len() {
+            let mut p = Vec3::new(px[k], py[k], pz[k]);
+            let mut v = Vec3::new(vx[k], vy[k], vz[k]);
+            sum += update(first + k, &mut p, &mut v);
+            (px[k], py[k], pz[k]) = (p.x, p.y, p.z);
+            (vx[k], vy[k], vz[k]) = (v.x, v.y, v.z);
+        }
+        sum
+    })
 }
 
 fn rebuild_packed_springs(mut bodies: Query<(&PackedBody, &Positions, &mut SpringRows, &mut RebuildScratch)>) {
     for (body, positions, mut rows, mut scratch) in &mut bodies {
         let Some(query) = scratch.query else { continue };
+        let PackedSprings::Rows(previous) = &rows.0 else {
+            continue;
+        };
+        let scratch = &mut *scratch;
+        scratch.positions.clear();
+        scratch
+            .positions
+            .extend((0..positions.0.len()).map(|i| positions.0.get(i)));
         let graph = rebuild_springs(
-            &positions.0,
+            &scratch.positions,
             query,
             body.settings.spring_rule(),
-            &rows.0,
+            previous,
             &mut scratch.grid,
             true,
         );
-        rows.0 = graph;
+        rows.0 = PackedSprings::Rows(graph);
     }
 }
 
-fn accumulate_packed_forces(
+/// The force stage: every point's spring and external forces and its new velocity, written to
+/// [`NextVelocities`], which then becomes [`Velocities`].
+fn update_packed_velocities(
     config: Res<SimulationConfig>,
-    mut bodies: Query<(&PackedBody, &Positions, &Velocities, &Masses, &SpringRows, &mut Forces)>,
+    mut bodies: Query<(
+        &PackedBody,
+        &Positions,
+        &mut Velocities,
+        &Masses,
+        &SpringRows,
+        &mut NextVelocities,
+    )>,
 ) {
     let c = *config;
-    for (body, p, v, m, rows, mut forces) in &mut bodies {
-        let (p, v, damping, rows) = (&p.0, &v.0, body.settings.damping, &rows.0);
-        for_each_index(&mut forces.0, |i, force| {
-            let ends = rows
-                .springs_of(i)
-                .iter()
-                .map(|l| (p[l.other as usize], v[l.other as usize], l.rest, l.stiffness));
-            *force = point_force(m.mass[i], p[i], v[i], damping, c.gravity, c.drag, ends);
-        });
-    }
-}
-
-fn apply_packed_forces(config: Res<SimulationConfig>, mut bodies: Query<(&Forces, &Masses, &mut Velocities)>) {
-    let dt = config.dt;
-    for (forces, masses, mut velocities) in &mut bodies {
-        for_each_index(&mut velocities.0, |i, v| {
-            *v = integrate_velocity(*v, forces.0[i], masses.inverse[i], dt)
-        });
+    for (body, p, mut v, m, rows, mut next) in &mut bodies {
+        let (p, damping) = (&p.0, body.settings.damping);
+        match &rows.0 {
+            PackedSprings::Bands(bands) => {
+                let forces = BandedForces {
+                    bands,
+                    positions: p.padded(),
+                    velocities: v.0.padded(),
+                    masses: &m.mass,
+                    inverse_masses: &m.inverse,
+                    damping,
+                    gravity: c.gravity,
+                    drag: c.drag,
+                    dt: c.dt,
+                };
+                // Whole rows of lanes: the ghosts after the last point are computed and ignored.
+                let end = bands.padding() + p.len().next_multiple_of(SpringBands::ALIGN);
+                let start = bands.padding();
+                for_each_chunk(next.0.points_mut(end), |first, out| {
+                    banded_velocities(&forces, start + first, out);
+                    0
+                });
+            }
+            PackedSprings::Rows(graph) => {
+                let v = &v.0;
+                for_each_chunk(next.0.real_mut(), |first, [ox, oy, oz]| {
+                    for k in 0..ox.len() {
+                        let i = first + k;
+                        let ends = graph
+                            .springs_of(i)
+                            .iter()
+                            .map(|l| (p.get(l.other as usize), v.get(l.other as usize), l.rest, l.stiffness));
+                        let velocity = v.get(i);
+                        let force = point_force(m.mass[i], p.get(i), velocity, damping, c.gravity, c.drag, ends);
+                        let new = integrate_velocity(velocity, force, m.inverse[i], c.dt);
+                        (ox[k], oy[k], oz[k]) = (new.x, new.y, new.z);
+                    }
+                    0
+                });
+            }
+        }
+        std::mem::swap(&mut v.0, &mut next.0);
     }
 }
 
@@ -177,10 +331,10 @@ fn snapshot_packed_contacts(
             (
                 body.first_global + i as u32,
                 ContactPoint {
-                    position: p.0[i],
-                    velocity: v.0[i],
+                    position: p.0.get(i),
+                    velocity: v.0.get(i),
                     radius: r.0[i],
-                    inverse_mass: m.inverse[i],
+                    inverse_mass: m.inverse[m.padding + i],
                     friction: body.settings.friction,
                     body: body.index,
                 },
@@ -205,7 +359,7 @@ fn resolve_packed_contacts(
             continue;
         }
         let first = body.first_global;
-        let touched = for_each_pair(&mut positions.0, &mut velocities.0, |i, p, v| {
+        let touched = for_each_point(&mut positions.0, &mut velocities.0, |i, p, v| {
             let Some(k) = contacts.index_of_global(first + i as u32) else {
                 return 0;
             };
@@ -233,12 +387,20 @@ fn resolve_packed_scene_contacts(
     let (dt, boxes) = (config.dt, &poses.0);
     for (body, radii, masses, mut positions, mut velocities) in &mut bodies {
         let friction = body.settings.friction;
-        let touched = for_each_pair(&mut positions.0, &mut velocities.0, |i, p, v| {
-            if masses.inverse[i] == 0.0 {
-                0
-            } else {
-                collide_point_with_scene(p, v, radii.0[i], friction, boxes, dt)
-            }
+        let inverse = &masses.inverse[masses.padding..];
+        let [px, py, pz] = positions.0.real_mut();
+        let [vx, vy, vz] = velocities.0.real_mut();
+        let touched = for_each_chunk([px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
+            let range = first..first + px.len();
+            collide_points_with_scene(
+                [px, py, pz],
+                [vx, vy, vz],
+                &radii.0[range.clone()],
+                &inverse[range],
+                friction,
+                boxes,
+                dt,
+            )
         });
         counters.scene.fetch_add(touched, std::sync::atomic::Ordering::Relaxed);
     }
@@ -247,8 +409,12 @@ fn resolve_packed_scene_contacts(
 fn integrate_packed_positions(config: Res<SimulationConfig>, mut bodies: Query<(&Velocities, &mut Positions)>) {
     let dt = config.dt;
     for (velocities, mut positions) in &mut bodies {
-        for_each_index(&mut positions.0, |i, p| {
-            *p = integrate_position(*p, velocities.0[i], dt)
+        let v = &velocities.0;
+        let from = v.padding;
+        for_each_chunk(positions.0.real_mut(), |first, p| {
+            let range = from + first..from + first + p[0].len();
+            integrate_positions(p, [&v.x[range.clone()], &v.y[range.clone()], &v.z[range]], dt);
+            0
         });
     }
 }
@@ -287,6 +453,21 @@ impl PackedEcs {
             .enumerate()
             .map(|(b, body)| {
                 let n = body.point_count();
+                let springs = if body.settings.topology.is_dynamic() {
+                    PackedSprings::Rows(body.springs.clone())
+                } else {
+                    PackedSprings::pack(body.springs.clone())
+                };
+                let padding = springs.padding();
+                let padded_len = match &springs {
+                    PackedSprings::Bands(b) => b.padded_len(),
+                    PackedSprings::Rows(_) => n,
+                };
+                let padded = |values: Vec<f32>| {
+                    let mut out = vec![0.0; padded_len];
+                    out[padding..padding + n].copy_from_slice(&values);
+                    out
+                };
                 let entity = world.spawn((
                     PackedBody {
                         name: body.name.clone(),
@@ -294,15 +475,16 @@ impl PackedEcs {
                         first_global,
                         settings: body.settings.clone(),
                     },
-                    Positions(body.positions.clone()),
-                    Velocities(body.velocities.clone()),
-                    Forces(vec![Vec3::ZERO; n]),
+                    Positions(Columns::new(&body.positions, padding, padded_len)),
+                    Velocities(Columns::new(&body.velocities, padding, padded_len)),
+                    NextVelocities(Columns::new(&body.velocities, padding, padded_len)),
                     Masses {
-                        mass: body.masses.clone(),
-                        inverse: (0..n).map(|i| body.inverse_mass(i)).collect(),
+                        mass: padded(body.masses.clone()),
+                        inverse: padded((0..n).map(|i| body.inverse_mass(i)).collect()),
+                        padding,
                     },
                     Radii(body.radii.clone()),
-                    SpringRows(body.springs.clone()),
+                    SpringRows(springs),
                     RebuildScratch {
                         query: if body.settings.topology.is_dynamic() {
                             body.settings.topology.query()
@@ -310,6 +492,7 @@ impl PackedEcs {
                             None
                         },
                         grid: PointGrid::default(),
+                        positions: Vec::new(),
                     },
                 ));
                 first_global += n as u32;
@@ -319,7 +502,7 @@ impl PackedEcs {
         let mut topology = Schedule::default();
         topology.add_systems(rebuild_packed_springs);
         let mut forces = Schedule::default();
-        forces.add_systems((accumulate_packed_forces, apply_packed_forces).chain());
+        forces.add_systems(update_packed_velocities);
         let mut collisions = Schedule::default();
         collisions.add_systems(
             (
@@ -386,16 +569,18 @@ impl Stages for PackedEcs {
             return;
         };
         let w = &self.world;
-        let (Some(&x), Some(&inverse_mass)) = (
-            w.get::<Positions>(entity).and_then(|p| p.0.get(pull.point)),
-            w.get::<Masses>(entity).and_then(|m| m.inverse.get(pull.point)),
-        ) else {
+        let (Some(positions), Some(masses)) = (w.get::<Positions>(entity), w.get::<Masses>(entity)) else {
             return;
         };
-        if let Some(mut velocities) = self.world.get_mut::<Velocities>(entity)
-            && let Some(v) = velocities.0.get_mut(pull.point)
-        {
-            *v = pulled_velocity(x, *v, inverse_mass, pull, dt);
+        if pull.point >= positions.0.len() {
+            return;
+        }
+        let (x, inverse_mass) = (positions.0.get(pull.point), masses.inverse[masses.padding + pull.point]);
+        if let Some(mut velocities) = self.world.get_mut::<Velocities>(entity) {
+            let v = velocities.0.get(pull.point);
+            velocities
+                .0
+                .set(pull.point, pulled_velocity(x, v, inverse_mass, pull, dt));
         }
     }
 
@@ -430,7 +615,7 @@ impl Stages for PackedEcs {
         find_non_finite(
             frame,
             self.packed().flat_map(|(body, p, v, ..)| {
-                (0..p.0.len()).map(move |i| (body.name.as_str(), i as u32, p.0[i], v.0[i]))
+                (0..p.0.len()).map(move |i| (body.name.as_str(), i as u32, p.0.get(i), v.0.get(i)))
             }),
         )
     }
@@ -439,8 +624,8 @@ impl Stages for PackedEcs {
         self.packed()
             .map(|(body, p, v, ..)| BodyState {
                 name: body.name.clone(),
-                positions: p.0.iter().map(|x| x.to_array()).collect(),
-                velocities: v.0.iter().map(|x| x.to_array()).collect(),
+                positions: p.0.to_vec3s().iter().map(|x| x.to_array()).collect(),
+                velocities: v.0.to_vec3s().iter().map(|x| x.to_array()).collect(),
             })
             .collect()
     }
@@ -449,10 +634,11 @@ impl Stages for PackedEcs {
         let mut m = MetricsAccumulator::new(self.config.gravity);
         for (_, p, v, masses, rows) in self.packed() {
             for i in 0..p.0.len() {
-                m.add_point(masses.mass[i], p.0[i], v.0[i]);
-                for l in rows.0.springs_of(i) {
-                    m.add_spring_end(p.0[i].distance(p.0[l.other as usize]), l.rest, l.stiffness);
-                }
+                let x = p.0.get(i);
+                m.add_point(masses.mass[masses.padding + i], x, v.0.get(i));
+                rows.0.for_each_link(i, |l| {
+                    m.add_spring_end(x.distance(p.0.get(l.other as usize)), l.rest, l.stiffness)
+                });
             }
         }
         m.finish()
@@ -460,5 +646,24 @@ impl Stages for PackedEcs {
 
     fn point_count(&self) -> usize {
         self.packed().map(|(_, p, ..)| p.0.len()).sum()
+    }
+
+    fn memory(&self) -> MemoryUse {
+        let mut use_ = MemoryUse::default();
+        for &e in &self.bodies {
+            let w = &self.world;
+            let columns = [
+                w.get::<Positions>(e).map(|c| &c.0),
+                w.get::<Velocities>(e).map(|c| &c.0),
+                w.get::<NextVelocities>(e).map(|c| &c.0),
+            ];
+            use_.state_bytes += columns.iter().flatten().map(|c| c.memory_bytes()).sum::<usize>();
+            use_.state_bytes += w
+                .get::<Masses>(e)
+                .map_or(0, |m| (m.mass.capacity() + m.inverse.capacity()) * 4);
+            use_.state_bytes += w.get::<Radii>(e).map_or(0, |r| r.0.capacity() * 4);
+            use_.topology_bytes += w.get::<SpringRows>(e).map_or(0, |r| r.0.memory_bytes());
+        }
+        use_
     }
 }

@@ -5,10 +5,12 @@
 //! a scripted path, and with the points of other bodies. Collisions edit velocity (and push
 //! points out of overlap) between the force stage and the position update.
 
+mod batch;
 mod colliders;
 mod response;
 mod soft;
 
+pub use batch::{collide_points_with_scene, misses_box};
 pub use colliders::{BoxCollider, ColliderMotion, SceneCollider};
 pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,

@@ -95,6 +95,16 @@ pub struct FrameMetrics {
     pub max_speed: f32,
 }
 
+/// Memory an architecture holds for a scene.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct MemoryUse {
+    /// Per-point data: positions, velocities (and their second buffer), forces where stored,
+    /// masses, collision sizes.
+    pub state_bytes: usize,
+    /// Springs: rest lengths, stiffness, neighbour indices.
+    pub topology_bytes: usize,
+}
+
 /// Positions and velocities of one body's points.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct BodyState {

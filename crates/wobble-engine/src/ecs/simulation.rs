@@ -12,7 +12,8 @@ use super::components::*;
 use super::resources::*;
 use super::systems::{collision, forces, integration, topology};
 use crate::diagnostics::{
-    BodyState, FrameMetrics, FrameReport, MetricsAccumulator, SceneState, SimulationError, Stage, StageTimings,
+    BodyState, FrameMetrics, FrameReport, MemoryUse, MetricsAccumulator, SceneState, SimulationError, Stage,
+    StageTimings,
 };
 use crate::forces::{Pull, PullError};
 use crate::model::SceneModel;
@@ -30,13 +31,19 @@ pub struct CollisionStage;
 #[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct IntegrationStage;
 
-/// Sets the size of the thread pool that the ECS scheduler and `par_iter` use, and returns the
-/// size in force. The pool is global to the process: the first call (or the first simulation
-/// built) fixes it, and later calls only report it.
+/// Sets the size of the thread pools that the ECS scheduler and `par_iter` use (Bevy's compute
+/// pool) and that the packed architecture's fork-join loops use (rayon's global pool), and
+/// returns the size in force. The pools are global to the process: the first call (or the first
+/// simulation built) fixes them, and later calls only report the size.
 pub fn init_thread_pool(threads: Option<usize>) -> usize {
     let threads = threads
         .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
         .max(1);
+    // Already built (by an earlier call or by the application) is fine: it is kept.
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("wobble-{i}"))
+        .build_global();
     ComputeTaskPool::get_or_init(|| {
         TaskPoolBuilder::new()
             .num_threads(threads)
@@ -296,6 +303,33 @@ impl Simulation {
                 pairs
             })
             .collect()
+    }
+
+    /// Bytes of component data: the per-point components (state) and every point's springs and
+    /// each body's spring graph (topology); the ECS's own tables and indices are not counted.
+    pub fn memory(&self) -> MemoryUse {
+        let per_point = size_of::<Position>()
+            + size_of::<Velocity>()
+            + size_of::<Force>()
+            + size_of::<PointMass>()
+            + size_of::<PointCollider>()
+            + size_of::<PointMaterial>()
+            + size_of::<BodyMember>()
+            + size_of::<Springs>();
+        let mut use_ = MemoryUse::default();
+        for &b in &self.bodies {
+            let Some(body) = self.world.get::<SoftBody>(b) else {
+                continue;
+            };
+            use_.state_bytes += body.points.len() * per_point;
+            use_.topology_bytes += body
+                .points
+                .iter()
+                .filter_map(|&p| self.world.get::<Springs>(p))
+                .map(|s| s.0.capacity() * size_of::<Spring>())
+                .sum::<usize>();
+        }
+        use_
     }
 
     /// Number of mass points.

@@ -4,7 +4,13 @@
 //! Every architecture calls these functions, so that a difference in speed is a difference of
 //! architecture alone.
 
+mod banded;
+pub mod lanes;
+
 use glam::Vec3;
+
+pub use banded::{BandedForces, banded_velocities};
+use lanes::{Real, V3};
 
 /// Below this distance two points count as coincident: the spring has no direction and exerts no
 /// force (instead of dividing by zero and producing NaN).
@@ -28,16 +34,43 @@ pub struct SpringParams {
 /// same operands up to sign), so the pair of forces is equal and opposite to the last bit.
 #[inline(always)]
 pub fn spring_force(pos_i: Vec3, vel_i: Vec3, pos_j: Vec3, vel_j: Vec3, spring: SpringParams) -> Vec3 {
+    spring_force_of(
+        pos_i.into(),
+        vel_i.into(),
+        pos_j.into(),
+        vel_j.into(),
+        spring.rest,
+        spring.stiffness,
+        spring.damping,
+    )
+    .into()
+}
+
+/// [`spring_force`] on one spring or on a row of springs at once (one per lane): the formula
+/// itself, which every architecture runs.
+#[inline(always)]
+pub fn spring_force_of<R: Real>(
+    pos_i: V3<R>,
+    vel_i: V3<R>,
+    pos_j: V3<R>,
+    vel_j: V3<R>,
+    rest: R,
+    stiffness: R,
+    damping: R,
+) -> V3<R> {
     let delta = pos_j - pos_i;
-    let distance = delta.length();
-    if distance <= MIN_SPRING_LENGTH {
-        return Vec3::ZERO;
-    }
-    let dir = delta / distance;
-    let compression = distance - spring.rest;
+    let distance = delta.dot(delta).sqrt();
+    // Coincident points have no direction: a zero direction makes the force zero. Zeroing the
+    // direction (not the result) keeps the pair exactly antisymmetric even in the sign of a zero,
+    // so a spring may be computed once and applied negated to its other end.
+    let coincident = distance.le(R::splat(MIN_SPRING_LENGTH));
+    // One division, then products: division is the slowest operation here.
+    let inverse = R::select(coincident, R::splat(0.0), R::splat(1.0) / distance);
+    let dir = delta.scale(inverse);
+    let compression = distance - rest;
     let relative_speed = (vel_i - vel_j).dot(dir);
-    let magnitude = spring.stiffness * compression - spring.damping * relative_speed;
-    dir * magnitude
+    let magnitude = stiffness * compression - damping * relative_speed;
+    dir.scale(magnitude)
 }
 
 /// Potential energy stored in a spring of the given stiffness and rest length at `distance`.
@@ -51,7 +84,13 @@ pub fn spring_energy(distance: f32, rest: f32, stiffness: f32) -> f32 {
 /// `drag` is a rate in 1/s, so `F = -drag · m · v` slows every point alike whatever its mass.
 #[inline(always)]
 pub fn external_force(mass: f32, velocity: Vec3, gravity: Vec3, drag: f32) -> Vec3 {
-    gravity * mass - velocity * (drag * mass)
+    external_force_of(mass, velocity.into(), gravity.into(), drag).into()
+}
+
+/// [`external_force`] on one point or a row of points.
+#[inline(always)]
+pub fn external_force_of<R: Real>(mass: R, velocity: V3<R>, gravity: V3<R>, drag: R) -> V3<R> {
+    gravity.scale(mass) - velocity.scale(drag * mass)
 }
 
 /// Total force on one point: external forces, then every spring in the order given. `springs`

@@ -7,16 +7,76 @@
 
 use glam::Vec3;
 
+use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
+
 /// `v += F/m · dt`. A pinned point has `inverse_mass == 0` and keeps its velocity.
 #[inline(always)]
 pub fn integrate_velocity(velocity: Vec3, force: Vec3, inverse_mass: f32, dt: f32) -> Vec3 {
-    velocity + force * (inverse_mass * dt)
+    integrate_velocity_of(velocity.into(), force.into(), inverse_mass, dt).into()
+}
+
+/// [`integrate_velocity`] on one point or a row of points.
+#[inline(always)]
+pub fn integrate_velocity_of<R: Real>(velocity: V3<R>, force: V3<R>, inverse_mass: R, dt: R) -> V3<R> {
+    velocity + force.scale(inverse_mass * dt)
 }
 
 /// `x += v · dt`.
 #[inline(always)]
 pub fn integrate_position(position: Vec3, velocity: Vec3, dt: f32) -> Vec3 {
-    position + velocity * dt
+    integrate_position_of(position.into(), velocity.into(), dt).into()
+}
+
+/// [`integrate_position`] on one point or a row of points.
+#[inline(always)]
+pub fn integrate_position_of<R: Real>(position: V3<R>, velocity: V3<R>, dt: R) -> V3<R> {
+    position + velocity.scale(dt)
+}
+
+/// [`integrate_position`] for every point of packed arrays (three columns each, equal lengths),
+/// in the widest vector lanes the CPU has.
+pub fn integrate_positions(positions: [&mut [f32]; 3], velocities: [&[f32]; 3], dt: f32) {
+    run_in_widest_lanes(PositionRows {
+        positions,
+        velocities,
+        dt,
+    })
+}
+
+struct PositionRows<'a> {
+    positions: [&'a mut [f32]; 3],
+    velocities: [&'a [f32]; 3],
+    dt: f32,
+}
+
+impl LaneKernel for PositionRows<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<W: Real, const L: usize>(self) {
+        let ([px, py, pz], v) = (self.positions, self.velocities);
+        let len = px.len();
+        let mut k = 0;
+        while k + L <= len {
+            let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+            let moved = integrate_position_of(
+                p,
+                V3::new(W::load(v[0], k), W::load(v[1], k), W::load(v[2], k)),
+                W::splat(self.dt),
+            );
+            moved.x.store(px, k);
+            moved.y.store(py, k);
+            moved.z.store(pz, k);
+            k += L;
+        }
+        for k in k..len {
+            let moved = integrate_position_of(
+                V3::new(px[k], py[k], pz[k]),
+                V3::new(v[0][k], v[1][k], v[2][k]),
+                self.dt,
+            );
+            (px[k], py[k], pz[k]) = (moved.x, moved.y, moved.z);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -277,7 +277,8 @@ fn build_body(
     check.non_negative(&format!("{label}.damping"), desc.damping);
     check.non_negative(&format!("{label}.friction"), desc.friction);
     if let Some(r) = desc.radius {
-        check.positive(&format!("{label}.radius"), r);
+        // Zero is a bare point: it touches a box when its centre reaches the face.
+        check.non_negative(&format!("{label}.radius"), r);
     }
     if let RestLengthDesc::Constant(r) = desc.rest_length {
         check.non_negative(&format!("{label}.rest_length"), r);

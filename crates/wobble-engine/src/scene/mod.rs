@@ -44,6 +44,10 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
     builtin!("cloth", "a sheet pinned at two corners draping over a box"),
     builtin!("large_body", "a big lattice cube dropped on the ground"),
     builtin!(
+        "lattice",
+        "the standard speed workload: a 26-neighbour lattice cube dropped on frictionless ground"
+    ),
+    builtin!(
         "nearest_update",
         "a body whose nearest-neighbour springs are rebuilt every frame (Figure 9-2)"
     ),
@@ -183,3 +187,24 @@ pub fn read_scene_file(origin: &SceneOrigin) -> Result<SceneFile, SceneError> {
 pub fn load_scene(origin: &SceneOrigin) -> Result<LoadedScene, SceneError> {
     parse_scene(&origin.read_text()?, origin)
 }
+
+/// The standard speed workload (the built-in `lattice` scene) with `n` points along each side:
+/// the cube keeps its spacing and its lowest layer at y = 0.5 m. `None` for `n == 0`.
+pub fn lattice_workload(n: u32) -> Option<SceneFile> {
+    let origin = SceneOrigin::builtin("lattice")?;
+    let mut file = read_scene_file(&origin).ok()?;
+    let body = file.bodies.first_mut()?;
+    let format::ShapeDesc::Lattice { counts, spacing } = &mut body.shape else {
+        return None;
+    };
+    if n == 0 {
+        return None;
+    }
+    *counts = (n, n, n);
+    body.position.y = LATTICE_WORKLOAD_FLOOR + 0.5 * *spacing * (n - 1) as f32;
+    file.name = Some(format!("lattice-{n}"));
+    Some(file)
+}
+
+/// Height of the standard workload's lowest layer, metres.
+pub const LATTICE_WORKLOAD_FLOOR: f32 = 0.5;

@@ -139,6 +139,11 @@ impl SpringGraph {
         &self.links[self.offsets[i] as usize..self.offsets[i + 1] as usize]
     }
 
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.offsets.capacity() * size_of::<u32>() + self.links.capacity() * size_of::<SpringLink>()
+    }
+
     /// Rest length of the spring between `a` and `b`, if there is one.
     pub fn rest_between(&self, a: u32, b: u32) -> Option<f32> {
         if a as usize >= self.point_count() {

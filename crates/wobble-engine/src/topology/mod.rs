@@ -4,10 +4,12 @@
 //! mesh edges, closest points (rebuilt every frame, weakened by spring count), nearest neighbours
 //! (rebuilt every frame) and fixed neighbours (built once, by radius or by K nearest).
 
+mod bands;
 mod graph;
 mod grid;
 mod search;
 
+pub use bands::{PackedSprings, SpringBands};
 pub use graph::{SpringGraph, SpringLink, SpringRule};
 pub use grid::PointGrid;
 pub use search::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery};

@@ -1,0 +1,256 @@
+//! The force stage over springs in bands ([`SpringBands`]): each point's spring forces, its
+//! external force and its velocity update, for a row of points at once in vector lanes.
+//!
+//! It runs the same formula functions as every other architecture ([`spring_force_of`],
+//! [`external_force_of`], [`integrate_velocity_of`]) with the springs of each point in the same
+//! order (ascending other end), so its results are the bits of the one-point path.
+
+use glam::Vec3;
+
+use super::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
+use super::{external_force_of, spring_force_of};
+use crate::integration::integrate_velocity_of;
+use crate::topology::SpringBands;
+
+/// What the banded force stage reads: padded per-point arrays (point `i` at
+/// `bands.padding() + i`, ghost points zero) and the body's settings.
+#[derive(Clone, Copy, Debug)]
+pub struct BandedForces<'a> {
+    /// The springs.
+    pub bands: &'a SpringBands,
+    /// x, y, z of every point.
+    pub positions: [&'a [f32]; 3],
+    /// x, y, z of every velocity.
+    pub velocities: [&'a [f32]; 3],
+    /// Masses (kg).
+    pub masses: &'a [f32],
+    /// Inverse masses (zero: pinned or ghost).
+    pub inverse_masses: &'a [f32],
+    /// The body's spring damping, N·s/m.
+    pub damping: f32,
+    /// Gravity, m/s².
+    pub gravity: Vec3,
+    /// Linear drag rate, 1/s.
+    pub drag: f32,
+    /// Step, s.
+    pub dt: f32,
+}
+
+/// Writes the velocity after this step's forces of the padded indices `start..start + len` into
+/// `out` (three columns of `len` values each).
+pub fn banded_velocities(forces: &BandedForces, start: usize, out: [&mut [f32]; 3]) {
+    run_in_widest_lanes(BandedRows { forces, start, out })
+}
+
+/// [`banded_velocities`] as a loop over rows of lanes.
+struct BandedRows<'a, 'b> {
+    forces: &'a BandedForces<'a>,
+    start: usize,
+    out: [&'b mut [f32]; 3],
+}
+
+impl LaneKernel for BandedRows<'_, '_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<W: Real, const L: usize>(self) {
+        banded_in_lanes::<W, L>(self.forces, self.start, self.out)
+    }
+}
+
+#[inline(always)]
+fn banded_in_lanes<W: Real, const L: usize>(forces: &BandedForces, start: usize, out: [&mut [f32]; 3]) {
+    let [ox, oy, oz] = out;
+    let len = ox.len();
+    let whole = len / L * L;
+    if whole > 0 {
+        // Taken out of the thread-local rather than used in a closure: closures would not inherit
+        // this function's vector target features.
+        let mut buffer = RING.take();
+        let mut ring = SpringRing::new(&mut buffer, forces.bands, L);
+        // The springs whose lower end lies before this chunk (less than `padding` before).
+        let mut i = start - forces.bands.padding();
+        while i < start {
+            ring.compute::<W>(forces, i);
+            i += L;
+        }
+        for k in (0..whole).step_by(L) {
+            ring.compute::<W>(forces, start + k);
+            let v = ring.velocity::<W>(forces, start + k);
+            v.x.store(ox, k);
+            v.y.store(oy, k);
+            v.z.store(oz, k);
+        }
+        RING.set(buffer);
+    }
+    for k in whole..len {
+        let v = velocity_after_forces::<f32>(forces, start + k);
+        (ox[k], oy[k], oz[k]) = (v.x, v.y, v.z);
+    }
+}
+
+thread_local! {
+    /// Each thread's spring ring (see [`SpringRing`]), kept between steps so that the stage
+    /// allocates only when a body needs a larger one.
+    static RING: std::cell::Cell<Vec<f32>> = const { std::cell::Cell::new(Vec::new()) };
+}
+
+/// The forces of the springs whose lower end is among the last points visited, by offset: each
+/// spring's force is computed once, at its lower end, and read back negated at its upper end
+/// (exactly the force computed from that end: [`spring_force_of`] is antisymmetric to the bit).
+///
+/// Point `i`'s forces sit at slot `i % slots`; the first row of lanes is mirrored after the last
+/// slot so that a row read at any slot is contiguous.
+struct SpringRing<'a> {
+    buffer: &'a mut [f32],
+    slots: usize,
+    lanes: usize,
+}
+
+impl<'a> SpringRing<'a> {
+    fn new(buffer: &'a mut Vec<f32>, bands: &SpringBands, lanes: usize) -> Self {
+        // Room for the farthest backward neighbour, the current row and one more.
+        let slots = (bands.padding() + 2 * lanes).next_multiple_of(lanes);
+        let needed = bands.offsets().len() * 3 * (slots + lanes);
+        if buffer.len() < needed {
+            buffer.resize(needed, 0.0);
+        }
+        Self {
+            buffer: &mut buffer[..needed],
+            slots,
+            lanes,
+        }
+    }
+
+    /// Start of offset `o`'s component `c`.
+    #[inline(always)]
+    fn column(&self, o: usize, c: usize) -> usize {
+        (o * 3 + c) * (self.slots + self.lanes)
+    }
+
+    /// Computes and keeps the forward springs of the row at padded index `i`.
+    #[inline(always)]
+    fn compute<W: Real>(&mut self, f: &BandedForces, i: usize) {
+        let (position, velocity) = (load3::<W>(f.positions, i), load3::<W>(f.velocities, i));
+        let damping = W::splat(f.damping);
+        let slot = i % self.slots;
+        for (o, &d) in f.bands.offsets().iter().enumerate() {
+            let rest = W::load(f.bands.rest(o), i);
+            if !W::any(rest.defined()) {
+                continue;
+            }
+            let j = i + d as usize;
+            let force = spring_force_of(
+                position,
+                velocity,
+                load3(f.positions, j),
+                load3(f.velocities, j),
+                rest,
+                W::splat(f.bands.stiffness(o)),
+                damping,
+            );
+            self.keep(o, 0, slot, force.x);
+            self.keep(o, 1, slot, force.y);
+            self.keep(o, 2, slot, force.z);
+        }
+    }
+
+    /// Stores component `c` of offset `o`'s forces at `slot`, and in the mirror for the first row.
+    #[inline(always)]
+    fn keep<W: Real>(&mut self, o: usize, c: usize, slot: usize, value: W) {
+        let column = self.column(o, c);
+        value.store(self.buffer, column + slot);
+        if slot == 0 {
+            value.store(self.buffer, column + self.slots);
+        }
+    }
+
+    /// The force of offset `o`'s spring whose lower end is the row at padded index `i`.
+    #[inline(always)]
+    fn force<W: Real>(&self, o: usize, i: usize) -> V3<W> {
+        let slot = i % self.slots;
+        V3::new(
+            W::load(self.buffer, self.column(o, 0) + slot),
+            W::load(self.buffer, self.column(o, 1) + slot),
+            W::load(self.buffer, self.column(o, 2) + slot),
+        )
+    }
+
+    /// New velocity of the row at padded index `m`, its springs in ascending order of the other
+    /// end (as [`velocity_after_forces`] adds them).
+    #[inline(always)]
+    fn velocity<W: Real>(&self, f: &BandedForces, m: usize) -> V3<W> {
+        let velocity = load3::<W>(f.velocities, m);
+        let mut total = external_force_of(W::load(f.masses, m), velocity, V3::splat(f.gravity), W::splat(f.drag));
+        let offsets = f.bands.offsets();
+        for o in (0..offsets.len()).rev() {
+            let lower = m - offsets[o] as usize;
+            let present = W::load(f.bands.rest(o), lower).defined();
+            if W::any(present) {
+                total = V3::select(present, total + -self.force::<W>(o, lower), total);
+            }
+        }
+        for o in 0..offsets.len() {
+            let present = W::load(f.bands.rest(o), m).defined();
+            if W::any(present) {
+                total = V3::select(present, total + self.force::<W>(o, m), total);
+            }
+        }
+        integrate_velocity_of(velocity, total, W::load(f.inverse_masses, m), W::splat(f.dt))
+    }
+}
+
+/// The three columns at `k` (closures would not inherit the vector target features, so the
+/// hot path is plain inlined functions).
+#[inline(always)]
+fn load3<R: Real>(columns: [&[f32]; 3], k: usize) -> V3<R> {
+    V3::new(R::load(columns[0], k), R::load(columns[1], k), R::load(columns[2], k))
+}
+
+/// Adds the force of offset `o`'s spring from the points at `at` to those at `other`, where the
+/// spring exists (its rest length, at `rest_at`, is not NaN).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn add_spring<R: Real>(
+    f: &BandedForces,
+    total: V3<R>,
+    position: V3<R>,
+    velocity: V3<R>,
+    damping: R,
+    o: usize,
+    other: usize,
+    rest_at: usize,
+) -> V3<R> {
+    let rest = R::load(f.bands.rest(o), rest_at);
+    let present = rest.defined();
+    if !R::any(present) {
+        return total;
+    }
+    let force = spring_force_of(
+        position,
+        velocity,
+        load3(f.positions, other),
+        load3(f.velocities, other),
+        rest,
+        R::splat(f.bands.stiffness(o)),
+        damping,
+    );
+    V3::select(present, total + force, total)
+}
+
+/// New velocity of the points at padded index `at` (one per lane).
+#[inline(always)]
+fn velocity_after_forces<R: Real>(f: &BandedForces, at: usize) -> V3<R> {
+    let (position, velocity) = (load3::<R>(f.positions, at), load3::<R>(f.velocities, at));
+    let mut total = external_force_of(R::load(f.masses, at), velocity, V3::splat(f.gravity), R::splat(f.drag));
+    let damping = R::splat(f.damping);
+    let offsets = f.bands.offsets();
+    // Ascending other end, as in compressed rows: backward from the farthest, then forward.
+    for o in (0..offsets.len()).rev() {
+        let d = offsets[o] as usize;
+        total = add_spring(f, total, position, velocity, damping, o, at - d, at - d);
+    }
+    for (o, &d) in offsets.iter().enumerate() {
+        total = add_spring(f, total, position, velocity, damping, o, at + d as usize, at);
+    }
+    integrate_velocity_of(velocity, total, R::load(f.inverse_masses, at), R::splat(f.dt))
+}
