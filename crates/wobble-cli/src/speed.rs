@@ -122,7 +122,7 @@ pub fn measure_lattice(args: &LatticeArgs) -> Result<WorkloadRun, CliError> {
     let model = build_scene_file(&file, &origin)?.model;
     let substeps = model.substeps;
     for (flag, value) in [("--steps", args.steps), ("--warmup", args.warmup)] {
-        if value % substeps != 0 {
+        if !value.is_multiple_of(substeps) {
             return Err(CliError::Bench(format!(
                 "{flag} {value} is not a multiple of the scene's {substeps} substeps per frame"
             )));
@@ -365,7 +365,7 @@ fn median_run(runs: &[WorkloadRun]) -> Option<WorkloadRun> {
     sorted.sort_by(|a, b| a.ms_per_step.total_cmp(&b.ms_per_step));
     let mid = sorted.len().checked_sub(1)? / 2;
     let mut median = sorted[mid].clone();
-    if sorted.len() % 2 == 0 {
+    if sorted.len().is_multiple_of(2) {
         median.ms_per_step = 0.5 * (sorted[mid].ms_per_step + sorted[mid + 1].ms_per_step);
         median.spring_updates_per_second = median.springs as f64 * 1e3 / median.ms_per_step.max(f64::MIN_POSITIVE);
     }

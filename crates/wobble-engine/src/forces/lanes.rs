@@ -110,18 +110,30 @@ macro_rules! lane_op {
             #[inline(always)]
             fn $method(self, other: Self) -> Self {
                 let mut out = self.0;
-                for k in 0..N {
-                    out[k] = out[k] $op other.0[k];
+                for (a, b) in out.iter_mut().zip(other.0) {
+                    *a $op b;
                 }
                 Self(out)
             }
         }
     };
 }
-lane_op!(Add, add, +);
-lane_op!(Sub, sub, -);
-lane_op!(Mul, mul, *);
-lane_op!(Div, div, /);
+lane_op!(Add, add, +=);
+lane_op!(Sub, sub, -=);
+lane_op!(Mul, mul, *=);
+lane_op!(Div, div, /=);
+
+impl<const N: usize> Lanes<N> {
+    /// `test(self, other)` in each lane.
+    #[inline(always)]
+    fn compare(self, other: Self, test: fn(f32, f32) -> bool) -> [bool; N] {
+        let mut out = [false; N];
+        for (o, (a, b)) in out.iter_mut().zip(self.0.into_iter().zip(other.0)) {
+            *o = test(a, b);
+        }
+        out
+    }
+}
 
 impl<const N: usize> Neg for Lanes<N> {
     type Output = Self;
@@ -151,33 +163,25 @@ impl<const N: usize> Real for Lanes<N> {
     }
     #[inline(always)]
     fn le(self, other: Self) -> [bool; N] {
-        let mut out = [false; N];
-        for k in 0..N {
-            out[k] = self.0[k] <= other.0[k];
-        }
-        out
+        self.compare(other, |a, b| a <= b)
     }
     #[inline(always)]
     fn ge(self, other: Self) -> [bool; N] {
-        let mut out = [false; N];
-        for k in 0..N {
-            out[k] = self.0[k] >= other.0[k];
-        }
-        out
+        self.compare(other, |a, b| a >= b)
     }
     #[inline(always)]
     fn and(a: [bool; N], b: [bool; N]) -> [bool; N] {
         let mut out = a;
-        for k in 0..N {
-            out[k] &= b[k];
+        for (o, b) in out.iter_mut().zip(b) {
+            *o &= b;
         }
         out
     }
     #[inline(always)]
     fn or(a: [bool; N], b: [bool; N]) -> [bool; N] {
         let mut out = a;
-        for k in 0..N {
-            out[k] |= b[k];
+        for (o, b) in out.iter_mut().zip(b) {
+            *o |= b;
         }
         out
     }
@@ -200,20 +204,16 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn select(mask: [bool; N], a: Self, b: Self) -> Self {
         let mut out = b.0;
-        for k in 0..N {
-            if mask[k] {
-                out[k] = a.0[k];
+        for (o, (m, a)) in out.iter_mut().zip(mask.into_iter().zip(a.0)) {
+            if m {
+                *o = a;
             }
         }
         Self(out)
     }
     #[inline(always)]
     fn defined(self) -> [bool; N] {
-        let mut out = [false; N];
-        for k in 0..N {
-            out[k] = !self.0[k].is_nan();
-        }
-        out
+        self.compare(self, |a, _| !a.is_nan())
     }
     #[inline(always)]
     fn any(mask: [bool; N]) -> bool {

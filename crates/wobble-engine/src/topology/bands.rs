@@ -248,7 +248,7 @@ mod tests {
         let graph = lattice_graph(7);
         let bands = SpringBands::from_graph(&graph).expect("a lattice fits in bands");
         assert_eq!(bands.offsets(), &[1, 7, 8, 49, 57]);
-        assert!(bands.padding() >= 57 && bands.padding() % SpringBands::ALIGN == 0);
+        assert!(bands.padding() >= 57 && bands.padding().is_multiple_of(SpringBands::ALIGN));
         assert_eq!(bands.spring_count(), graph.spring_count());
         for i in 0..graph.point_count() {
             let from_bands: Vec<SpringLink> = bands.links_of(i).collect();

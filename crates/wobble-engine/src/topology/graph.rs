@@ -39,6 +39,42 @@ pub struct SpringGraph {
     links: Vec<SpringLink>,
 }
 
+/// Puts every pair in `(lower, higher)` order, drops self-pairs and duplicates, and sorts them:
+/// a counting sort by the lower end (linear in the pairs: a body rebuilt every frame has hundreds
+/// of thousands), then a sort of each point's few higher ends.
+fn sort_pairs(pairs: &mut Vec<(u32, u32)>, point_count: usize) {
+    let mut starts = vec![0u32; point_count + 1];
+    for &(a, b) in pairs.iter() {
+        if a != b {
+            starts[a.min(b) as usize + 1] += 1;
+        }
+    }
+    for i in 0..point_count {
+        starts[i + 1] += starts[i];
+    }
+    let mut cursor = starts.clone();
+    let mut higher = vec![0u32; starts[point_count] as usize];
+    for &(a, b) in pairs.iter() {
+        if a != b {
+            let low = a.min(b) as usize;
+            higher[cursor[low] as usize] = a.max(b);
+            cursor[low] += 1;
+        }
+    }
+    pairs.clear();
+    for low in 0..point_count {
+        let row = &mut higher[starts[low] as usize..starts[low + 1] as usize];
+        row.sort_unstable();
+        let mut last = None;
+        for &b in row.iter() {
+            if last != Some(b) {
+                pairs.push((low as u32, b));
+                last = Some(b);
+            }
+        }
+    }
+}
+
 impl SpringGraph {
     /// A graph of `point_count` points and no springs.
     pub fn empty(point_count: usize) -> Self {
@@ -58,14 +94,7 @@ impl SpringGraph {
         previous: Option<&SpringGraph>,
     ) -> Self {
         let n = positions.len();
-        for pair in pairs.iter_mut() {
-            if pair.0 > pair.1 {
-                *pair = (pair.1, pair.0);
-            }
-        }
-        pairs.retain(|&(a, b)| a != b);
-        pairs.sort_unstable();
-        pairs.dedup();
+        sort_pairs(pairs, n);
 
         let mut degree = vec![0u32; n];
         for &(a, b) in pairs.iter() {
