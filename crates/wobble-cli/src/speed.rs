@@ -28,7 +28,7 @@ pub struct LatticeArgs {
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
     pub threads: Option<u64>,
     /// Timed steps, a multiple of the scene's 10 substeps.
-    #[arg(long, default_value_t = 600)]
+    #[arg(long, default_value_t = 600, value_parser = clap::value_parser!(u32).range(1..))]
     pub steps: u32,
     /// Untimed steps first, a multiple of the scene's 10 substeps.
     #[arg(long, default_value_t = 10)]
@@ -85,6 +85,9 @@ pub struct WorkloadRun {
     /// What differs from the workload.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub note: Option<String>,
+    /// Simulated time at the end, seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub simulated_seconds: Option<f64>,
     /// Why it could not run.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -160,6 +163,7 @@ pub fn measure_lattice(args: &LatticeArgs) -> Result<WorkloadRun, CliError> {
                 .map(|s| (s.name().to_string(), stages[s as usize] / args.steps as f64))
                 .to_vec(),
         ),
+        simulated_seconds: Some(sim.time()),
         state_bytes: Some(memory.state_bytes as u64),
         topology_bytes: Some(memory.topology_bytes as u64),
         note: Some(format!(
@@ -212,7 +216,7 @@ pub fn run_lattice(args: &LatticeArgs) -> Result<(), CliError> {
         "physics: centre of mass y = {:.4} m, lowest point y = {:.4} m after {:.3} s: {}",
         run.com_y,
         run.min_y,
-        (args.warmup + args.steps) as f64 / 600.0,
+        run.simulated_seconds.unwrap_or_default(),
         if run.physics_ok() {
             "fell, landed, finite"
         } else {

@@ -19,6 +19,11 @@ fn run(arch: Arch, model: &SceneModel, frames: usize) -> (SceneState, Vec<(usize
     (sim.state(), per_frame)
 }
 
+/// Every vector's bit patterns.
+fn bits(vectors: &[[f32; 3]]) -> impl Iterator<Item = [u32; 3]> + '_ {
+    vectors.iter().map(|v| v.map(f32::to_bits))
+}
+
 fn assert_all_architectures_agree(name: &str, model: &SceneModel, frames: usize) {
     let (reference, reference_counts) = run(Arch::Ecs, model, frames);
     for arch in Arch::ALL {
@@ -27,18 +32,22 @@ fn assert_all_architectures_agree(name: &str, model: &SceneModel, frames: usize)
             counts, reference_counts,
             "{name}: springs or contacts per frame differ between {arch} and ecs"
         );
+        assert_eq!(state.bodies.len(), reference.bodies.len(), "{name}: {arch}");
         for (b, (got, want)) in state.bodies.iter().zip(&reference.bodies).enumerate() {
-            let first = got.positions.iter().zip(&want.positions).position(|(g, w)| g != w);
+            // Bits, not `==`: that would take -0 for +0 and never match a NaN.
+            let first = bits(&got.positions)
+                .zip(bits(&want.positions))
+                .position(|(g, w)| g != w);
             assert!(
                 first.is_none(),
                 "{name}: body {b}, point {first:?}: {arch} differs from ecs after {frames} frames"
             );
             assert!(
-                got.velocities == want.velocities,
+                bits(&got.velocities).eq(bits(&want.velocities)),
                 "{name}: body {b}: {arch} velocities differ from ecs"
             );
         }
-        assert_eq!(state, reference, "{name}: {arch}");
+        assert_eq!(state.frame, reference.frame, "{name}: {arch}");
     }
 }
 

@@ -1,6 +1,6 @@
 //! The data-oriented layout on the same ECS: an entity per body whose components are packed
-//! arrays (structure of arrays, springs in compressed rows), with systems that run over every
-//! point of a body in parallel chunks.
+//! arrays (structure of arrays; springs in bands where they fit, in compressed rows otherwise),
+//! with systems that run over every point of a body in parallel chunks, in vector lanes.
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;
@@ -73,6 +73,7 @@ impl Columns {
     /// Point `i`'s vector.
     #[inline(always)]
     pub fn get(&self, i: usize) -> Vec3 {
+        debug_assert!(i < self.len, "point {i} of {}", self.len);
         let k = self.padding + i;
         Vec3::new(self.x[k], self.y[k], self.z[k])
     }
@@ -80,6 +81,7 @@ impl Columns {
     /// Sets point `i`'s vector.
     #[inline(always)]
     pub fn set(&mut self, i: usize, v: Vec3) {
+        debug_assert!(i < self.len, "point {i} of {}", self.len);
         let k = self.padding + i;
         (self.x[k], self.y[k], self.z[k]) = (v.x, v.y, v.z);
     }

@@ -7,9 +7,10 @@ use super::response::collide_point_with_scene;
 use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
 
 /// Whether a point (one per lane) certainly misses `collider` this step: on some axis, both where
-/// it is and where its path ends lie beyond the same face. This is the first test of
-/// [`collide_point_with_box`](super::collide_point_with_box) (which leaves such a point untouched),
-/// computed with the same operations; NaN lanes never count as missing.
+/// it is and where its path ends lie beyond the same face. It is the quick rejection that
+/// [`collide_point_with_box`](super::collide_point_with_box) makes before the slab test (and it
+/// implies that the point is not inside the box), computed with the same operations, so such a
+/// point would be left untouched; NaN lanes never count as missing.
 #[inline(always)]
 pub fn misses_box<R: Real>(position: V3<R>, velocity: V3<R>, radius: R, collider: &BoxCollider, dt: R) -> R::Mask {
     let reach = V3::splat(collider.half_extents) + V3::new(radius, radius, radius);

@@ -15,7 +15,7 @@ use crate::topology::SpringBands;
 /// What the banded force stage reads: padded per-point arrays (point `i` at
 /// `bands.padding() + i`, ghost points zero) and the body's settings.
 #[derive(Clone, Copy, Debug)]
-pub struct BandedForces<'a> {
+pub(crate) struct BandedForces<'a> {
     /// The springs.
     pub bands: &'a SpringBands,
     /// x, y, z of every point.
@@ -37,8 +37,10 @@ pub struct BandedForces<'a> {
 }
 
 /// Writes the velocity after this step's forces of the padded indices `start..start + len` into
-/// `out` (three columns of `len` values each).
-pub fn banded_velocities(forces: &BandedForces, start: usize, out: [&mut [f32]; 3]) {
+/// `out` (three columns of `len` values each). `start` is at least `bands.padding()` and a
+/// multiple of [`SpringBands::ALIGN`] (the ring's rows must fall on its slots), and the range ends
+/// within the points rounded up to `ALIGN`: what the packed architecture passes.
+pub(crate) fn banded_velocities(forces: &BandedForces, start: usize, out: [&mut [f32]; 3]) {
     run_in_widest_lanes(BandedRows { forces, start, out })
 }
 
@@ -253,4 +255,181 @@ fn velocity_after_forces<R: Real>(f: &BandedForces, at: usize) -> V3<R> {
         total = add_spring(f, total, position, velocity, damping, o, at + d as usize, at);
     }
     integrate_velocity_of(velocity, total, R::load(f.inverse_masses, at), R::splat(f.dt))
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::*;
+    use crate::forces::lanes::Lanes;
+    use crate::forces::point_force;
+    use crate::integration::integrate_velocity;
+    use crate::topology::{RestLength, SpringGraph, SpringRule};
+
+    /// A 26-neighbour lattice of 7 x 5 x 9 = 315 points (not a multiple of any lane count), its
+    /// springs made at rest, then every point moved and set moving a little, one point pinned.
+    struct Body {
+        positions: Vec<Vec3>,
+        velocities: Vec<Vec3>,
+        masses: Vec<f32>,
+        inverse: Vec<f32>,
+        graph: SpringGraph,
+    }
+
+    fn body() -> Body {
+        let (nx, ny, nz) = (7i32, 5i32, 9i32);
+        let index = |x: i32, y: i32, z: i32| (x + nx * (y + ny * z)) as u32;
+        let mut rest_positions = Vec::new();
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    rest_positions.push(Vec3::new(x as f32, y as f32, z as f32) * 0.05);
+                }
+            }
+        }
+        let mut pairs = Vec::new();
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    for (dx, dy, dz) in
+                        (-1..=1).flat_map(|a| (-1..=1).flat_map(move |b| (-1..=1).map(move |c| (a, b, c))))
+                    {
+                        let (u, v, w) = (x + dx, y + dy, z + dz);
+                        if (0..nx).contains(&u) && (0..ny).contains(&v) && (0..nz).contains(&w) {
+                            pairs.push((index(x, y, z), index(u, v, w)));
+                        }
+                    }
+                }
+            }
+        }
+        let rule = SpringRule {
+            stiffness: 100.0,
+            rest_length: RestLength::Initial,
+            weaken_by_degree: false,
+        };
+        let graph = SpringGraph::from_pairs(&rest_positions, &mut pairs, rule, None);
+        let wobble = |i: usize, k: f32| (i as f32 * k).sin() * 0.004;
+        let positions: Vec<Vec3> = rest_positions
+            .iter()
+            .enumerate()
+            .map(|(i, p)| *p + Vec3::new(wobble(i, 1.3), wobble(i, 2.1), wobble(i, 0.7)))
+            .collect();
+        let velocities = (0..positions.len())
+            .map(|i| Vec3::new(wobble(i, 0.9), -wobble(i, 1.7), wobble(i, 3.1)) * 100.0)
+            .collect();
+        let masses = vec![0.01; positions.len()];
+        let mut inverse = vec![100.0; positions.len()];
+        inverse[17] = 0.0;
+        Body {
+            positions,
+            velocities,
+            masses,
+            inverse,
+            graph,
+        }
+    }
+
+    const GRAVITY: Vec3 = Vec3::new(0.0, -9.81, 0.0);
+    const DAMPING: f32 = 0.1;
+    const DRAG: f32 = 0.3;
+    const DT: f32 = 1.0 / 600.0;
+
+    /// The one-point path over compressed rows, as every other architecture runs it.
+    fn reference(b: &Body) -> Vec<[u32; 3]> {
+        (0..b.positions.len())
+            .map(|i| {
+                let ends = b.graph.springs_of(i).iter().map(|l| {
+                    let j = l.other as usize;
+                    (b.positions[j], b.velocities[j], l.rest, l.stiffness)
+                });
+                let force = point_force(
+                    b.masses[i],
+                    b.positions[i],
+                    b.velocities[i],
+                    DAMPING,
+                    GRAVITY,
+                    DRAG,
+                    ends,
+                );
+                integrate_velocity(b.velocities[i], force, b.inverse[i], DT)
+                    .to_array()
+                    .map(f32::to_bits)
+            })
+            .collect()
+    }
+
+    /// The banded path in two chunks (so the second starts with a halo), each run by `kernel`.
+    fn banded(b: &Body, kernel: impl Fn(&BandedForces, usize, [&mut [f32]; 3])) -> Vec<[u32; 3]> {
+        let bands = SpringBands::from_graph(&b.graph).expect("a lattice fits in bands");
+        let (pad, len) = (bands.padding(), bands.padded_len());
+        let column = |values: &[f32]| {
+            let mut out = vec![0.0; len];
+            out[pad..pad + values.len()].copy_from_slice(values);
+            out
+        };
+        let split = |v: &[Vec3]| {
+            let (x, y, z): (Vec<f32>, Vec<f32>, Vec<f32>) = (
+                v.iter().map(|p| p.x).collect(),
+                v.iter().map(|p| p.y).collect(),
+                v.iter().map(|p| p.z).collect(),
+            );
+            [column(&x), column(&y), column(&z)]
+        };
+        let (p, v, m, inv) = (
+            split(&b.positions),
+            split(&b.velocities),
+            column(&b.masses),
+            column(&b.inverse),
+        );
+        let forces = BandedForces {
+            bands: &bands,
+            positions: [&p[0], &p[1], &p[2]],
+            velocities: [&v[0], &v[1], &v[2]],
+            masses: &m,
+            inverse_masses: &inv,
+            damping: DAMPING,
+            gravity: GRAVITY,
+            drag: DRAG,
+            dt: DT,
+        };
+        let n = b.positions.len();
+        let end = pad + n.next_multiple_of(SpringBands::ALIGN);
+        let mut out = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
+        let [ox, oy, oz] = &mut out;
+        let cut = pad + 160;
+        kernel(&forces, pad, [&mut ox[pad..cut], &mut oy[pad..cut], &mut oz[pad..cut]]);
+        kernel(&forces, cut, [&mut ox[cut..end], &mut oy[cut..end], &mut oz[cut..end]]);
+        (0..n)
+            .map(|i| [out[0][pad + i], out[1][pad + i], out[2][pad + i]].map(f32::to_bits))
+            .collect()
+    }
+
+    #[test]
+    fn every_lane_width_gives_the_bits_of_the_one_point_path() {
+        let b = body();
+        let expected = reference(&b);
+        assert_eq!(banded(&b, banded_in_lanes::<f32, 1>), expected, "one lane");
+        assert_eq!(banded(&b, banded_in_lanes::<Lanes<8>, 8>), expected, "8 portable lanes");
+        assert_eq!(
+            banded(&b, banded_in_lanes::<Lanes<16>, 16>),
+            expected,
+            "16 portable lanes"
+        );
+        assert_eq!(banded(&b, banded_velocities), expected, "the widest lanes this CPU has");
+        #[cfg(target_arch = "x86_64")]
+        {
+            use crate::forces::lanes::x86;
+            let run = |f: &BandedForces, start: usize, out: [&mut [f32]; 3]| {
+                let rows = BandedRows { forces: f, start, out };
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2, checked just above.
+                    unsafe { x86::run_avx2(rows) }
+                }
+            };
+            if std::arch::is_x86_feature_detected!("avx2") {
+                assert_eq!(banded(&b, run), expected, "AVX2");
+            }
+        }
+    }
 }

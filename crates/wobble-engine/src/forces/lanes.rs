@@ -25,8 +25,6 @@ pub trait Real:
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// Either set.
     fn or(a: Self::Mask, b: Self::Mask) -> Self::Mask;
-    /// Whether every lane is set.
-    fn all(mask: Self::Mask) -> bool;
     /// The mask as bits, lane `k` in bit `k`.
     fn bits(mask: Self::Mask) -> u32;
     /// `if mask { a } else { b }` in each lane.
@@ -66,10 +64,6 @@ impl Real for f32 {
     #[inline(always)]
     fn or(a: bool, b: bool) -> bool {
         a || b
-    }
-    #[inline(always)]
-    fn all(mask: bool) -> bool {
-        mask
     }
     #[inline(always)]
     fn bits(mask: bool) -> u32 {
@@ -184,14 +178,6 @@ impl<const N: usize> Real for Lanes<N> {
             *o |= b;
         }
         out
-    }
-    #[inline(always)]
-    fn all(mask: [bool; N]) -> bool {
-        let mut all = true;
-        for m in mask {
-            all &= m;
-        }
-        all
     }
     #[inline(always)]
     fn bits(mask: [bool; N]) -> u32 {
@@ -343,8 +329,10 @@ impl From<V3<f32>> for glam::Vec3 {
     }
 }
 
-/// Vector registers of x86-64: 16 lanes with AVX-512, 8 with AVX2. Only for functions compiled
-/// with that target feature, after the CPU was checked for it (`banded_velocities` does both).
+/// Vector registers of x86-64: 16 lanes with AVX-512, 8 with AVX2. The lane types are private to
+/// this module and reached only through [`run_avx512`](x86::run_avx512) and
+/// [`run_avx2`](x86::run_avx2), which [`run_in_widest_lanes`] calls only after checking the CPU:
+/// that is what makes their intrinsics safe to execute.
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod x86 {
     use std::arch::x86_64::*;
@@ -352,7 +340,9 @@ pub(crate) mod x86 {
 
     use super::{LaneKernel, Real};
 
-    /// `kernel` compiled for AVX-512 (its `run` is inlined here, so it gets the feature).
+    /// `kernel` compiled for AVX-512: its `run` and the lane operations are `#[inline(always)]`,
+    /// so they are compiled here with the feature (were one not inlined, it would still only be
+    /// reached from here, after the check, only slower).
     #[target_feature(enable = "avx512f")]
     pub(crate) fn run_avx512<K: LaneKernel>(kernel: K) -> K::Output {
         kernel.run::<F32x16, 16>()
@@ -366,11 +356,11 @@ pub(crate) mod x86 {
 
     /// 16 lanes in an AVX-512 register.
     #[derive(Clone, Copy, Debug)]
-    pub(crate) struct F32x16(__m512);
+    struct F32x16(__m512);
 
     /// 8 lanes in an AVX register.
     #[derive(Clone, Copy, Debug)]
-    pub(crate) struct F32x8(__m256);
+    struct F32x8(__m256);
 
     macro_rules! ops {
         ($t:ident, $add:ident, $sub:ident, $mul:ident, $div:ident) => {
@@ -378,7 +368,8 @@ pub(crate) mod x86 {
                 type Output = Self;
                 #[inline(always)]
                 fn add(self, o: Self) -> Self {
-                    // SAFETY: only used inside functions compiled for this feature (module docs).
+                    // SAFETY: reachable only through `run_avx512`/`run_avx2`, which are called
+                    // only after the CPU was checked for the feature (module docs).
                     Self(unsafe { $add(self.0, o.0) })
                 }
             }
@@ -436,8 +427,9 @@ pub(crate) mod x86 {
     }
     ops!(F32x8, _mm256_add_ps, _mm256_sub_ps, _mm256_mul_ps, _mm256_div_ps);
 
-    // SAFETY (every `unsafe` below): only used inside functions compiled for the feature, and
-    // loads and stores go through a bounds-checked slice of exactly the lanes' length.
+    // SAFETY (every `unsafe` below): reachable only through `run_avx512`/`run_avx2`, called only
+    // after the CPU was checked for the feature; loads and stores go through a bounds-checked
+    // slice of exactly the lanes' length.
     impl Real for F32x16 {
         type Mask = __mmask16;
         #[inline(always)]
@@ -463,10 +455,6 @@ pub(crate) mod x86 {
         #[inline(always)]
         fn or(a: __mmask16, b: __mmask16) -> __mmask16 {
             a | b
-        }
-        #[inline(always)]
-        fn all(mask: __mmask16) -> bool {
-            mask == u16::MAX
         }
         #[inline(always)]
         fn bits(mask: __mmask16) -> u32 {
@@ -521,10 +509,6 @@ pub(crate) mod x86 {
         #[inline(always)]
         fn or(a: __m256, b: __m256) -> __m256 {
             unsafe { _mm256_or_ps(a, b) }
-        }
-        #[inline(always)]
-        fn all(mask: __m256) -> bool {
-            unsafe { _mm256_movemask_ps(mask) == 0xff }
         }
         #[inline(always)]
         fn bits(mask: __m256) -> u32 {

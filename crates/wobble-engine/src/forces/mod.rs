@@ -9,7 +9,7 @@ pub mod lanes;
 
 use glam::Vec3;
 
-pub use banded::{BandedForces, banded_velocities};
+pub(crate) use banded::{BandedForces, banded_velocities};
 use lanes::{Real, V3};
 
 /// Below this distance two points count as coincident: the spring has no direction and exerts no
@@ -30,8 +30,12 @@ pub struct SpringParams {
 /// Force on point `i` from the spring joining it to point `j` (Figure 4-1):
 /// `F = (k (d - rest) - c (v_i - v_j)·dir) dir`, with `dir` the unit vector from `i` to `j`.
 ///
-/// Swapping `i` and `j` gives exactly the negated vector (every floating-point operation sees the
-/// same operands up to sign), so the pair of forces is equal and opposite to the last bit.
+/// Swapping `i` and `j` gives exactly the negated vector in every nonzero component (every
+/// floating-point operation sees the same operands up to sign), so the pair of forces is equal
+/// and opposite to the last bit. A zero component comes out with the same sign both ways (`p - p`
+/// is `+0` in either order); adding `+0` or `-0` to a sum gives the same bits unless the sum is
+/// `-0`, which a point's total never is (see [`external_force_of`]), so applying the negated
+/// force to the other end gives the same state as computing it there.
 #[inline(always)]
 pub fn spring_force(pos_i: Vec3, vel_i: Vec3, pos_j: Vec3, vel_j: Vec3, spring: SpringParams) -> Vec3 {
     spring_force_of(
@@ -60,9 +64,8 @@ pub fn spring_force_of<R: Real>(
 ) -> V3<R> {
     let delta = pos_j - pos_i;
     let distance = delta.dot(delta).sqrt();
-    // Coincident points have no direction: a zero direction makes the force zero. Zeroing the
-    // direction (not the result) keeps the pair exactly antisymmetric even in the sign of a zero,
-    // so a spring may be computed once and applied negated to its other end.
+    // Coincident points have no direction: a zero direction makes the force zero (zeroing the
+    // direction rather than the result keeps the pair antisymmetric as described above).
     let coincident = distance.le(R::splat(MIN_SPRING_LENGTH));
     // One division, then products: division is the slowest operation here.
     let inverse = R::select(coincident, R::splat(0.0), R::splat(1.0) / distance);
@@ -87,7 +90,10 @@ pub fn external_force(mass: f32, velocity: Vec3, gravity: Vec3, drag: f32) -> Ve
     external_force_of(mass, velocity.into(), gravity.into(), drag).into()
 }
 
-/// [`external_force`] on one point or a row of points.
+/// [`external_force`] on one point or a row of points. No component of the result is `-0`:
+/// scenes have their gravity's zeros made `+0` when they are built, `g·m` is then never `-0`,
+/// and `a - b` is `-0` only for `a = -0`. A sum that starts from it never becomes `-0` either
+/// (only `-0 + -0` is), which is why spring forces may be added in either sign of zero.
 #[inline(always)]
 pub fn external_force_of<R: Real>(mass: R, velocity: V3<R>, gravity: V3<R>, drag: R) -> V3<R> {
     gravity.scale(mass) - velocity.scale(drag * mass)

@@ -141,7 +141,8 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
 
     let model = SceneModel {
         name: file.name.clone().unwrap_or_else(|| origin.default_name()),
-        gravity: file.gravity,
+        // `+ 0.0` turns a written `-0.0` into `+0`: see `forces::external_force_of`.
+        gravity: file.gravity + Vec3::ZERO,
         drag: file.drag,
         frame_time: file.frame_time,
         substeps: file.substeps.clamp(1, 100_000) as u32,

@@ -32,8 +32,8 @@ impl SpringBands {
     pub const ALIGN: usize = 16;
 
     /// The graph in bands, if it fits: at most [`Self::MAX_OFFSETS`] distinct offsets, one
-    /// stiffness per offset, and at least half of every band filled (a sparser body is faster in
-    /// compressed rows).
+    /// stiffness per offset, and the bands at least half filled on average (a sparser body is
+    /// faster in compressed rows).
     pub fn from_graph(graph: &SpringGraph) -> Option<Self> {
         let points = graph.point_count();
         let mut forward: Vec<(u32, f32)> = Vec::new();
@@ -134,7 +134,9 @@ impl SpringBands {
 
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
-        self.rest.iter().map(|r| r.capacity() * 4).sum::<usize>() + self.forward.capacity() * 8
+        self.rest.iter().map(|r| r.capacity() * size_of::<f32>()).sum::<usize>()
+            + self.forward.capacity() * size_of::<u32>()
+            + self.stiffness.capacity() * size_of::<f32>()
     }
 }
 
