@@ -63,31 +63,31 @@ impl LaneKernel for BandedRows<'_, '_> {
 fn banded_in_lanes<W: Real, const L: usize>(forces: &BandedForces, start: usize, out: [&mut [f32]; 3]) {
     let [ox, oy, oz] = out;
     let len = ox.len();
-    let whole = len / L * L;
-    if whole > 0 {
-        // Taken out of the thread-local rather than used in a closure: closures would not inherit
-        // this function's vector target features.
-        let mut buffer = RING.take();
-        let mut ring = SpringRing::new(&mut buffer, forces.bands, L);
-        // The springs whose lower end lies before this chunk (less than `padding` before).
-        let mut i = start - forces.bands.padding();
-        while i < start {
-            ring.compute::<W>(forces, i);
-            i += L;
-        }
-        for k in (0..whole).step_by(L) {
-            ring.compute::<W>(forces, start + k);
-            let v = ring.velocity::<W>(forces, start + k);
-            v.x.store(ox, k);
-            v.y.store(oy, k);
-            v.z.store(oz, k);
-        }
-        RING.set(buffer);
+    // Taken out of the thread-local rather than used in a closure: closures would not inherit
+    // this function's vector target features.
+    let mut buffer = RING.take();
+    let mut ring = SpringRing::new(&mut buffer, forces.bands, L);
+    // The springs whose lower end lies before this chunk (less than `padding` before).
+    let mut i = start - forces.bands.padding();
+    while i < start {
+        ring.compute::<W>(forces, i);
+        i += L;
     }
+    let whole = len / L * L;
+    for k in (0..whole).step_by(L) {
+        ring.compute::<W>(forces, start + k);
+        let v = ring.velocity::<W>(forces, start + k);
+        v.x.store(ox, k);
+        v.y.store(oy, k);
+        v.z.store(oz, k);
+    }
+    // A last partial row, one point at a time through the same ring.
     for k in whole..len {
-        let v = velocity_after_forces::<f32>(forces, start + k);
+        ring.compute::<f32>(forces, start + k);
+        let v = ring.velocity::<f32>(forces, start + k);
         (ox[k], oy[k], oz[k]) = (v.x, v.y, v.z);
     }
+    RING.set(buffer);
 }
 
 thread_local! {
@@ -178,7 +178,7 @@ impl<'a> SpringRing<'a> {
     }
 
     /// New velocity of the row at padded index `m`, its springs in ascending order of the other
-    /// end (as [`velocity_after_forces`] adds them).
+    /// end (as compressed rows give them to [`point_force`](super::point_force)).
     #[inline(always)]
     fn velocity<W: Real>(&self, f: &BandedForces, m: usize) -> V3<W> {
         let velocity = load3::<W>(f.velocities, m);
@@ -206,55 +206,6 @@ impl<'a> SpringRing<'a> {
 #[inline(always)]
 fn load3<R: Real>(columns: [&[f32]; 3], k: usize) -> V3<R> {
     V3::new(R::load(columns[0], k), R::load(columns[1], k), R::load(columns[2], k))
-}
-
-/// Adds the force of offset `o`'s spring from the points at `at` to those at `other`, where the
-/// spring exists (its rest length, at `rest_at`, is not NaN).
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn add_spring<R: Real>(
-    f: &BandedForces,
-    total: V3<R>,
-    position: V3<R>,
-    velocity: V3<R>,
-    damping: R,
-    o: usize,
-    other: usize,
-    rest_at: usize,
-) -> V3<R> {
-    let rest = R::load(f.bands.rest(o), rest_at);
-    let present = rest.defined();
-    if !R::any(present) {
-        return total;
-    }
-    let force = spring_force_of(
-        position,
-        velocity,
-        load3(f.positions, other),
-        load3(f.velocities, other),
-        rest,
-        R::splat(f.bands.stiffness(o)),
-        damping,
-    );
-    V3::select(present, total + force, total)
-}
-
-/// New velocity of the points at padded index `at` (one per lane).
-#[inline(always)]
-fn velocity_after_forces<R: Real>(f: &BandedForces, at: usize) -> V3<R> {
-    let (position, velocity) = (load3::<R>(f.positions, at), load3::<R>(f.velocities, at));
-    let mut total = external_force_of(R::load(f.masses, at), velocity, V3::splat(f.gravity), R::splat(f.drag));
-    let damping = R::splat(f.damping);
-    let offsets = f.bands.offsets();
-    // Ascending other end, as in compressed rows: backward from the farthest, then forward.
-    for o in (0..offsets.len()).rev() {
-        let d = offsets[o] as usize;
-        total = add_spring(f, total, position, velocity, damping, o, at - d, at - d);
-    }
-    for (o, &d) in offsets.iter().enumerate() {
-        total = add_spring(f, total, position, velocity, damping, o, at + d as usize, at);
-    }
-    integrate_velocity_of(velocity, total, R::load(f.inverse_masses, at), R::splat(f.dt))
 }
 
 #[cfg(test)]
@@ -394,7 +345,8 @@ mod tests {
             dt: DT,
         };
         let n = b.positions.len();
-        let end = pad + n.next_multiple_of(SpringBands::ALIGN);
+        // The second chunk ends at the last point: a partial row of lanes at its end.
+        let end = pad + n;
         let mut out = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
         let [ox, oy, oz] = &mut out;
         let cut = pad + 160;
