@@ -154,7 +154,7 @@ pub struct Cell {
 }
 
 /// The median (the mean of the middle two for an even count).
-fn median_of_rounds(values: &[f64]) -> f64 {
+pub(crate) fn median_of_rounds(values: &[f64]) -> f64 {
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
     match v.len() {

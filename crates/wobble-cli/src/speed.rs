@@ -16,6 +16,7 @@ use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{LATTICE_WORKLOAD_FLOOR, SceneOrigin, build_scene_file, lattice_workload, read_scene_file};
 
 use crate::CliError;
+use crate::bench::median_of_rounds;
 use crate::report::stage_millis;
 
 /// Arguments of `wobble bench lattice`.
@@ -367,12 +368,9 @@ fn run_once(cmd: &mut Command, timeout: Duration, log: &Path) -> Result<Workload
 fn median_run(runs: &[WorkloadRun]) -> Option<WorkloadRun> {
     let mut sorted = runs.to_vec();
     sorted.sort_by(|a, b| a.ms_per_step.total_cmp(&b.ms_per_step));
-    let mid = sorted.len().checked_sub(1)? / 2;
-    let mut median = sorted[mid].clone();
-    if sorted.len().is_multiple_of(2) {
-        median.ms_per_step = 0.5 * (sorted[mid].ms_per_step + sorted[mid + 1].ms_per_step);
-        median.spring_updates_per_second = median.springs as f64 * 1e3 / median.ms_per_step.max(f64::MIN_POSITIVE);
-    }
+    let mut median = sorted.get(sorted.len().checked_sub(1)? / 2)?.clone();
+    median.ms_per_step = median_of_rounds(&sorted.iter().map(|r| r.ms_per_step).collect::<Vec<_>>());
+    median.spring_updates_per_second = median.springs as f64 * 1e3 / median.ms_per_step.max(f64::MIN_POSITIVE);
     Some(median)
 }
 
