@@ -5,6 +5,9 @@
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use super::crew::{Crew, DisjointColumns};
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{BoxCollider, ContactPoint, collide_points_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
@@ -112,6 +115,12 @@ impl Columns {
         self.points_mut(end)
     }
 
+    /// Whether every value, ghosts included, is finite.
+    fn all_finite(&self) -> bool {
+        let finite = |values: &[f32]| values.iter().fold(true, |all, v| all & v.is_finite());
+        finite(&self.x) && finite(&self.y) && finite(&self.z)
+    }
+
     fn memory_bytes(&self) -> usize {
         (self.x.capacity() + self.y.capacity() + self.z.capacity()) * size_of::<f32>()
     }
@@ -150,77 +159,83 @@ pub struct RebuildScratch {
     positions: Vec<Vec3>,
 }
 
-/// Points per parallel task for a body of `len` points: one task per thread, a multiple of the
-/// widest vector, never fewer than [`MIN_POINTS_PER_TASK`]; `None` when the body should be
-/// updated on the calling thread (small body, or a pool of one thread, where a hand-off to the
-/// worker only adds latency).
-fn parallel_chunk(len: usize) -> Option<usize> {
-    let threads = rayon::current_num_threads();
-    (len >= PARALLEL_THRESHOLD && threads > 1).then(|| {
-        len.div_ceil(threads)
-            .max(MIN_POINTS_PER_TASK)
-            .next_multiple_of(SpringBands::ALIGN)
-    })
+/// How a body's points are cut into one chunk per crew member.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Chunking {
+    len: usize,
+    first_len: usize,
+    rest_len: usize,
 }
 
-/// Splits each of `K` arrays at `at`.
-fn split_columns<'a, const K: usize>(
-    columns: [&'a mut [f32]; K],
-    at: usize,
-) -> ([&'a mut [f32]; K], [&'a mut [f32]; K]) {
-    let mut heads: [&'a mut [f32]; K] = std::array::from_fn(|_| <&mut [f32]>::default());
-    let mut tails: [&'a mut [f32]; K] = std::array::from_fn(|_| <&mut [f32]>::default());
-    for (k, column) in columns.into_iter().enumerate() {
-        let (head, tail) = column.split_at_mut(at.min(column.len()));
-        (heads[k], tails[k]) = (head, tail);
+impl Chunking {
+    /// The chunks for a body of `len` points on `members` threads, where every chunk but the
+    /// first also does the work of `lead` extra points (the banded force stage's halo): the
+    /// first chunk is longer by `lead` so that all take the same time. Chunks are multiples of
+    /// the widest vector and never shorter than [`MIN_POINTS_PER_TASK`]. `None` when the body
+    /// should be updated on the calling thread alone (small body, or one thread).
+    fn of(len: usize, members: usize, lead: usize) -> Option<Self> {
+        let members = members.min(len / MIN_POINTS_PER_TASK);
+        if len < PARALLEL_THRESHOLD || members < 2 {
+            return None;
+        }
+        let even = (len + (members - 1) * lead).div_ceil(members);
+        let rest_len = even.saturating_sub(lead).max(MIN_POINTS_PER_TASK);
+        Some(Self {
+            len,
+            first_len: even.next_multiple_of(SpringBands::ALIGN),
+            rest_len: rest_len.next_multiple_of(SpringBands::ALIGN),
+        })
     }
-    (heads, tails)
+
+    /// Member `m`'s points (empty when the body has run out; the last member takes the rest).
+    fn range(&self, m: usize, members: usize) -> std::ops::Range<usize> {
+        let start = |m: usize| match m {
+            0 => 0,
+            m => (self.first_len + (m - 1) * self.rest_len).min(self.len),
+        };
+        let end = if m + 1 == members { self.len } else { start(m + 1) };
+        start(m)..end
+    }
 }
 
-/// Runs `update(first, chunk)` over `K` arrays of equal length cut into the same chunks, in
-/// parallel tasks for large bodies, and returns the sum of what it returned (each task sums its
-/// own, so no counter is shared per point).
+/// Runs `update(first, chunk)` over `K` arrays of equal length cut into the same chunks (see
+/// [`Chunking`]; `lead` extra points of work per chunk after the first), one chunk per crew
+/// member for large bodies, and returns the sum of what it returned (each member sums its own,
+/// so no counter is shared per point).
 fn for_each_chunk<const K: usize>(
+    crew: &Crew,
     columns: [&mut [f32]; K],
-    update: impl Fn(usize, [&mut [f32]; K]) -> u32 + Send + Sync,
+    lead: usize,
+    update: impl Fn(usize, [&mut [f32]; K]) -> u32 + Sync,
 ) -> u32 {
-    let len = columns[0].len();
-    let Some(chunk_len) = parallel_chunk(len) else {
+    let members = crew.members();
+    let Some(chunking) = Chunking::of(columns[0].len(), members, lead) else {
         return update(0, columns);
     };
-    split_and_join(columns, 0, chunk_len, &update)
-}
-
-/// Halves the arrays at a chunk boundary until one chunk is left, running the halves with
-/// `rayon::join` (fork-join: the caller waits for both, no task outlives the stage).
-fn split_and_join<const K: usize>(
-    columns: [&mut [f32]; K],
-    first: usize,
-    chunk_len: usize,
-    update: &(impl Fn(usize, [&mut [f32]; K]) -> u32 + Send + Sync),
-) -> u32 {
-    let chunks = columns[0].len().div_ceil(chunk_len);
-    if chunks <= 1 {
-        return update(first, columns);
-    }
-    let mid = chunks / 2 * chunk_len;
-    let (head, tail) = split_columns(columns, mid);
-    let (a, b) = rayon::join(
-        || split_and_join(head, first, chunk_len, update),
-        || split_and_join(tail, first + mid, chunk_len, update),
-    );
-    a + b
+    let columns = DisjointColumns::new(columns);
+    let sum = AtomicU32::new(0);
+    crew.run(&|member| {
+        let range = chunking.range(member, members);
+        if !range.is_empty() {
+            let first = range.start;
+            // SAFETY: each member takes the one range its index names; ranges do not overlap.
+            let chunk = unsafe { columns.chunk(range) };
+            sum.fetch_add(update(first, chunk), Ordering::Relaxed);
+        }
+    });
+    sum.into_inner()
 }
 
 /// Runs `update(i, position, velocity)` for every point and returns the sum of what it returned.
 fn for_each_point(
     positions: &mut Columns,
     velocities: &mut Columns,
-    update: impl Fn(usize, &mut Vec3, &mut Vec3) -> u32 + Send + Sync,
+    crew: &Crew,
+    update: impl Fn(usize, &mut Vec3, &mut Vec3) -> u32 + Sync,
 ) -> u32 {
     let [px, py, pz] = positions.real_mut();
     let [vx, vy, vz] = velocities.real_mut();
-    for_each_chunk([px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
+    for_each_chunk(crew, [px, py, pz, vx, vy, vz], 0, |first, [px, py, pz, vx, vy, vz]| {
         let mut sum = 0;
         for k in 0..px.len() {
             let mut p = Vec3::new(px[k], py[k], pz[k]);
@@ -260,6 +275,7 @@ fn rebuild_packed_springs(mut bodies: Query<(&PackedBody, &Positions, &mut Sprin
 /// [`NextVelocities`], which then becomes [`Velocities`].
 fn update_packed_velocities(
     config: Res<SimulationConfig>,
+    crew: Res<Crew>,
     mut bodies: Query<(
         &PackedBody,
         &Positions,
@@ -288,14 +304,14 @@ fn update_packed_velocities(
                 // Whole rows of lanes: the ghosts after the last point are computed and ignored.
                 let end = bands.padding() + p.len().next_multiple_of(SpringBands::ALIGN);
                 let start = bands.padding();
-                for_each_chunk(next.0.points_mut(end), |first, out| {
+                for_each_chunk(&crew, next.0.points_mut(end), start, |first, out| {
                     banded_velocities(&forces, start + first, out);
                     0
                 });
             }
             PackedSprings::Rows(graph) => {
                 let v = &v.0;
-                for_each_chunk(next.0.real_mut(), |first, [ox, oy, oz]| {
+                for_each_chunk(&crew, next.0.real_mut(), 0, |first, [ox, oy, oz]| {
                     for k in 0..ox.len() {
                         let i = first + k;
                         let ends = graph
@@ -348,6 +364,7 @@ fn snapshot_packed_contacts(
 
 fn resolve_packed_contacts(
     config: Res<SimulationConfig>,
+    crew: Res<Crew>,
     snapshot: Res<SoftContactSnapshot>,
     counters: Res<ContactCounters>,
     mut bodies: Query<(&PackedBody, &mut Positions, &mut Velocities)>,
@@ -361,7 +378,7 @@ fn resolve_packed_contacts(
             continue;
         }
         let first = body.first_global;
-        let touched = for_each_point(&mut positions.0, &mut velocities.0, |i, p, v| {
+        let touched = for_each_point(&mut positions.0, &mut velocities.0, &crew, |i, p, v| {
             let Some(k) = contacts.index_of_global(first + i as u32) else {
                 return 0;
             };
@@ -379,6 +396,7 @@ fn resolve_packed_contacts(
 
 fn resolve_packed_scene_contacts(
     config: Res<SimulationConfig>,
+    crew: Res<Crew>,
     poses: Res<ColliderPoses>,
     counters: Res<ContactCounters>,
     mut bodies: Query<(&PackedBody, &Radii, &Masses, &mut Positions, &mut Velocities)>,
@@ -392,7 +410,7 @@ fn resolve_packed_scene_contacts(
         let inverse = &masses.inverse[masses.padding..];
         let [px, py, pz] = positions.0.real_mut();
         let [vx, vy, vz] = velocities.0.real_mut();
-        let touched = for_each_chunk([px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
+        let touched = for_each_chunk(&crew, [px, py, pz, vx, vy, vz], 0, |first, [px, py, pz, vx, vy, vz]| {
             let range = first..first + px.len();
             collide_points_with_scene(
                 [px, py, pz],
@@ -408,12 +426,16 @@ fn resolve_packed_scene_contacts(
     }
 }
 
-fn integrate_packed_positions(config: Res<SimulationConfig>, mut bodies: Query<(&Velocities, &mut Positions)>) {
+fn integrate_packed_positions(
+    config: Res<SimulationConfig>,
+    crew: Res<Crew>,
+    mut bodies: Query<(&Velocities, &mut Positions)>,
+) {
     let dt = config.dt;
     for (velocities, mut positions) in &mut bodies {
         let v = &velocities.0;
         let from = v.padding;
-        for_each_chunk(positions.0.real_mut(), |first, p| {
+        for_each_chunk(&crew, positions.0.real_mut(), 0, |first, p| {
             let range = from + first..from + first + p[0].len();
             integrate_positions(p, [&v.x[range.clone()], &v.y[range.clone()], &v.z[range]], dt);
             0
@@ -436,9 +458,15 @@ pub struct PackedEcs {
 impl PackedEcs {
     /// Spawns an entity per body with packed components.
     pub fn new(model: &SceneModel, options: SimulationOptions) -> Self {
-        crate::ecs::init_thread_pool(None);
+        let threads = crate::ecs::init_thread_pool(None);
         let config = StepConfig::of(model);
         let mut world = World::new();
+        // Worker threads only where some body is big enough to be split.
+        let splits = model
+            .bodies
+            .iter()
+            .any(|b| Chunking::of(b.point_count(), threads, 0).is_some());
+        world.insert_resource(Crew::new(if splits { threads } else { 1 }));
         world.insert_resource(SimulationConfig {
             gravity: config.gravity,
             drag: config.drag,
@@ -614,6 +642,11 @@ impl Stages for PackedEcs {
     }
 
     fn check_finite(&self, frame: u64) -> Result<(), SimulationError> {
+        // The common case in one vectorised pass over the arrays (ghosts are zero); the search
+        // for the first bad point only when there is one.
+        if self.packed().all(|(_, p, v, ..)| p.0.all_finite() && v.0.all_finite()) {
+            return Ok(());
+        }
         find_non_finite(
             frame,
             self.packed().flat_map(|(body, p, v, ..)| {
@@ -667,5 +700,48 @@ impl Stages for PackedEcs {
             use_.topology_bytes += w.get::<SpringRows>(e).map_or(0, |r| r.0.memory_bytes());
         }
         use_
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunks_cover_the_body_once_in_order_and_balance_the_halo() {
+        for (len, members, lead) in [
+            (32_768, 2, 1_056),
+            (32_768, 3, 1_056),
+            (5_000, 4, 0),
+            (1_100, 8, 64),
+            (64_000, 16, 1_640),
+        ] {
+            let chunking = Chunking::of(len, members, lead).expect("big enough to split");
+            let ranges: Vec<_> = (0..members).map(|m| chunking.range(m, members)).collect();
+            assert_eq!(ranges[0].start, 0);
+            assert_eq!(ranges[members - 1].end, len);
+            for pair in ranges.windows(2) {
+                assert_eq!(pair[0].end, pair[1].start, "{len} points on {members}: {ranges:?}");
+            }
+            for r in ranges.iter().filter(|r| !r.is_empty()) {
+                assert_eq!(r.start % SpringBands::ALIGN, 0);
+                assert!(r.len() >= MIN_POINTS_PER_TASK.min(len) || r.end == len, "{r:?}");
+            }
+            // Work per chunk (its points plus the halo after the first) within a vector row
+            // and the rounding of the last chunk.
+            let work: Vec<_> = ranges
+                .iter()
+                .enumerate()
+                .filter(|(_, r)| !r.is_empty())
+                .map(|(m, r)| r.len() + if m > 0 { lead } else { 0 })
+                .collect();
+            let (lo, hi) = (work.iter().min().unwrap(), work.iter().max().unwrap());
+            assert!(
+                hi - lo <= members * SpringBands::ALIGN + MIN_POINTS_PER_TASK,
+                "{work:?}"
+            );
+        }
+        assert_eq!(Chunking::of(1_000, 2, 0), None);
+        assert_eq!(Chunking::of(100_000, 1, 0), None);
     }
 }

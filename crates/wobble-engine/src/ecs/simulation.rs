@@ -31,19 +31,15 @@ pub struct CollisionStage;
 #[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
 pub struct IntegrationStage;
 
-/// Sets the size of the thread pools that the ECS scheduler and `par_iter` use (Bevy's compute
-/// pool) and that the packed architecture's fork-join loops use (rayon's global pool), and
-/// returns the size in force. The pools are global to the process: the first call (or the first
-/// simulation built) fixes them, and later calls only report the size.
+/// Sets the number of threads the simulations use (the size of Bevy's compute pool, which the ECS
+/// scheduler and `par_iter` use, and of each packed simulation's crew), and returns the number in
+/// force. It is global to the process: the first call (or the first simulation built) fixes it,
+/// and later calls only report it.
 pub fn init_thread_pool(threads: Option<usize>) -> usize {
     let threads = threads
         .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1))
         .max(1);
     // Already built (by an earlier call or by the application) is fine: it is kept.
-    let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .thread_name(|i| format!("wobble-{i}"))
-        .build_global();
     ComputeTaskPool::get_or_init(|| {
         TaskPoolBuilder::new()
             .num_threads(threads)
