@@ -82,26 +82,26 @@ struct SceneContacts<'a> {
 impl LaneKernel for SceneContacts<'_> {
     type Output = u32;
     #[inline(always)]
-    fn run<W: Real, const L: usize>(self) -> u32 {
-        collide_in_lanes::<W, L>(self.points, self.friction, self.boxes, self.dt)
+    fn run<W: Real>(self) -> u32 {
+        collide_in_lanes::<W>(self.points, self.friction, self.boxes, self.dt)
     }
 }
 
 #[inline(always)]
-fn collide_in_lanes<W: Real, const L: usize>(points: Points, friction: f32, boxes: &[BoxCollider], dt: f32) -> u32 {
+fn collide_in_lanes<W: Real>(points: Points, friction: f32, boxes: &[BoxCollider], dt: f32) -> u32 {
     let Points {
         positions: [px, py, pz],
         velocities: [vx, vy, vz],
         radii,
         inverse_masses,
     } = points;
-    let len = px.len();
+    let (len, lanes) = (px.len(), W::LANES);
     let (mut touched, mut k) = (0, 0);
     while k < len {
-        let group = L.min(len - k);
+        let group = lanes.min(len - k);
         // Lanes some box may touch: all of a short row at the end.
-        let mut candidates = if group == L {
-            boxes_may_touch::<W, L>([px, py, pz], [vx, vy, vz], radii, k, boxes, dt)
+        let mut candidates = if group == lanes {
+            boxes_may_touch::<W>([px, py, pz], [vx, vy, vz], radii, k, boxes, dt)
         } else {
             (1u32 << group) - 1
         };
@@ -124,7 +124,7 @@ fn collide_in_lanes<W: Real, const L: usize>(points: Points, friction: f32, boxe
 
 /// The lanes of the row starting at `k` that some box may touch, as bits.
 #[inline(always)]
-fn boxes_may_touch<W: Real, const L: usize>(
+fn boxes_may_touch<W: Real>(
     p: [&[f32]; 3],
     v: [&[f32]; 3],
     radii: &[f32],
@@ -135,7 +135,7 @@ fn boxes_may_touch<W: Real, const L: usize>(
     let position = V3::new(W::load(p[0], k), W::load(p[1], k), W::load(p[2], k));
     let velocity = V3::new(W::load(v[0], k), W::load(v[1], k), W::load(v[2], k));
     let (radius, dt) = (W::load(radii, k), W::splat(dt));
-    let every_lane = u32::MAX >> (32 - L);
+    let every_lane = u32::MAX >> (32 - W::LANES);
     let mut may_touch = 0;
     for collider in boxes {
         may_touch |= !W::bits(misses_box(position, velocity, radius, collider, dt)) & every_lane;

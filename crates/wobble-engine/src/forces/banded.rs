@@ -54,37 +54,59 @@ struct BandedRows<'a, 'b> {
 impl LaneKernel for BandedRows<'_, '_> {
     type Output = ();
     #[inline(always)]
-    fn run<W: Real, const L: usize>(self) {
-        banded_in_lanes::<W, L>(self.forces, self.start, self.out)
+    fn run<W: Real>(self) {
+        banded_in_lanes::<W>(self.forces, self.start, self.out)
     }
 }
 
 #[inline(always)]
-fn banded_in_lanes<W: Real, const L: usize>(forces: &BandedForces, start: usize, out: [&mut [f32]; 3]) {
+fn banded_in_lanes<W: Real>(forces: &BandedForces, start: usize, out: [&mut [f32]; 3]) {
     let [ox, oy, oz] = out;
-    let len = ox.len();
+    let (len, lanes, padding) = (ox.len(), W::LANES, forces.bands.padding());
+    let whole = len / lanes * lanes;
+    // The bounds of every row read below, checked once here so that the loads in the loop need
+    // not be: rows start at `start - padding` or later and, with their farthest neighbour
+    // (`padding` ahead), end by `start + whole + padding`.
+    assert!(
+        start >= padding && start % SpringBands::ALIGN == 0 && padding % lanes == 0,
+        "the banded stage starts at a whole row after the padding"
+    );
+    let end = start + whole + padding;
+    let arrays = forces.positions.iter().chain(&forces.velocities);
+    let arrays = arrays.copied().chain([forces.masses, forces.inverse_masses]);
+    let bands = (0..forces.bands.offsets().len()).map(|o| forces.bands.rest(o));
+    assert!(
+        arrays.chain(bands).all(|a| a.len() >= end),
+        "the banded stage's arrays hold the rows it reads"
+    );
     // Taken out of the thread-local rather than used in a closure: closures would not inherit
     // this function's vector target features.
     let mut buffer = RING.take();
-    let mut ring = SpringRing::new(&mut buffer, forces.bands, L);
+    let mut ring = SpringRing::new(&mut buffer, forces.bands, lanes);
     // The springs whose lower end lies before this chunk (less than `padding` before).
-    let mut i = start - forces.bands.padding();
+    let mut i = start - padding;
     while i < start {
-        ring.compute::<W>(forces, i);
-        i += L;
+        // SAFETY: `start - padding <= i` and `i + padding + lanes <= start + padding <= end`.
+        unsafe { ring.compute::<W>(forces, i) };
+        i += lanes;
     }
-    let whole = len / L * L;
-    for k in (0..whole).step_by(L) {
-        ring.compute::<W>(forces, start + k);
-        let v = ring.velocity::<W>(forces, start + k);
+    for k in (0..whole).step_by(lanes) {
+        // SAFETY: `start <= start + k` and `start + k + padding + lanes <= end`.
+        let v = unsafe {
+            ring.compute::<W>(forces, start + k);
+            ring.velocity::<W>(forces, start + k)
+        };
         v.x.store(ox, k);
         v.y.store(oy, k);
         v.z.store(oz, k);
     }
     // A last partial row, one point at a time through the same ring.
     for k in whole..len {
-        ring.compute::<f32>(forces, start + k);
-        let v = ring.velocity::<f32>(forces, start + k);
+        // SAFETY: one lane at a time the loads are checked (`f32` has no unchecked load).
+        let v = unsafe {
+            ring.compute::<f32>(forces, start + k);
+            ring.velocity::<f32>(forces, start + k)
+        };
         (ox[k], oy[k], oz[k]) = (v.x, v.y, v.z);
     }
     RING.set(buffer);
@@ -106,6 +128,7 @@ struct SpringRing<'a> {
     buffer: &'a mut [f32],
     slots: usize,
     lanes: usize,
+    offsets: usize,
 }
 
 impl<'a> SpringRing<'a> {
@@ -120,6 +143,7 @@ impl<'a> SpringRing<'a> {
             buffer: &mut buffer[..needed],
             slots,
             lanes,
+            offsets: bands.offsets().len(),
         }
     }
 
@@ -130,82 +154,123 @@ impl<'a> SpringRing<'a> {
     }
 
     /// Computes and keeps the forward springs of the row at padded index `i`.
+    ///
+    /// # Safety
+    /// Every array of `f` holds `i + padding + W::LANES` values, and `W::LANES` is at most the
+    /// ring's lanes.
     #[inline(always)]
-    fn compute<W: Real>(&mut self, f: &BandedForces, i: usize) {
-        let (position, velocity) = (load3::<W>(f.positions, i), load3::<W>(f.velocities, i));
+    unsafe fn compute<W: Real>(&mut self, f: &BandedForces, i: usize) {
+        // SAFETY (loads): the rows at `i` and at `i + d` (`d <= padding`) are in every array.
+        let (position, velocity) = unsafe { (load3::<W>(f.positions, i), load3::<W>(f.velocities, i)) };
         let damping = W::splat(f.damping);
         let slot = i % self.slots;
         for (o, &d) in f.bands.offsets().iter().enumerate() {
-            let rest = W::load(f.bands.rest(o), i);
+            let rest = unsafe { W::load_unchecked(f.bands.rest(o), i) };
             if !W::any(rest.defined()) {
                 continue;
             }
             let j = i + d as usize;
+            let (other, other_velocity) = unsafe { (load3(f.positions, j), load3(f.velocities, j)) };
             let force = spring_force_of(
                 position,
                 velocity,
-                load3(f.positions, j),
-                load3(f.velocities, j),
+                other,
+                other_velocity,
                 rest,
                 W::splat(f.bands.stiffness(o)),
                 damping,
             );
-            self.keep(o, 0, slot, force.x);
-            self.keep(o, 1, slot, force.y);
-            self.keep(o, 2, slot, force.z);
+            // SAFETY: `slot < slots`; the lanes as the caller guarantees.
+            unsafe {
+                self.keep(o, 0, slot, force.x);
+                self.keep(o, 1, slot, force.y);
+                self.keep(o, 2, slot, force.z);
+            }
         }
     }
 
     /// Stores component `c` of offset `o`'s forces at `slot`, and in the mirror for the first row.
+    ///
+    /// # Safety
+    /// `W::LANES` is at most the ring's lanes, `slot < slots`, `o` one of the body's offsets.
     #[inline(always)]
-    fn keep<W: Real>(&mut self, o: usize, c: usize, slot: usize, value: W) {
+    unsafe fn keep<W: Real>(&mut self, o: usize, c: usize, slot: usize, value: W) {
+        debug_assert!(W::LANES <= self.lanes && slot < self.slots && o < self.offsets);
         let column = self.column(o, c);
-        value.store(self.buffer, column + slot);
+        // SAFETY: a column holds `slots + lanes` values (the constructor sized the buffer for
+        // every offset's three columns), and by the caller's bounds the lanes fit.
+        unsafe { value.store_unchecked(self.buffer, column + slot) };
         if slot == 0 {
-            value.store(self.buffer, column + self.slots);
+            // SAFETY: as above, the mirror being the column's last `lanes` values.
+            unsafe { value.store_unchecked(self.buffer, column + self.slots) };
         }
     }
 
     /// The force of offset `o`'s spring whose lower end is the row at padded index `i`.
+    ///
+    /// # Safety
+    /// `W::LANES` is at most the ring's lanes, `o` one of the body's offsets.
     #[inline(always)]
-    fn force<W: Real>(&self, o: usize, i: usize) -> V3<W> {
+    unsafe fn force<W: Real>(&self, o: usize, i: usize) -> V3<W> {
+        debug_assert!(W::LANES <= self.lanes && o < self.offsets);
         let slot = i % self.slots;
-        V3::new(
-            W::load(self.buffer, self.column(o, 0) + slot),
-            W::load(self.buffer, self.column(o, 1) + slot),
-            W::load(self.buffer, self.column(o, 2) + slot),
-        )
+        let column = |c| self.column(o, c) + slot;
+        // SAFETY: as in `keep`: `slot < slots`, a column holds `slots + lanes` values.
+        unsafe {
+            V3::new(
+                W::load_unchecked(self.buffer, column(0)),
+                W::load_unchecked(self.buffer, column(1)),
+                W::load_unchecked(self.buffer, column(2)),
+            )
+        }
     }
 
     /// New velocity of the row at padded index `m`, its springs in ascending order of the other
     /// end (as compressed rows give them to [`point_force`](super::point_force)).
+    ///
+    /// # Safety
+    /// `m >= padding`, every array of `f` holds `m + W::LANES` values, and `W::LANES` is at most
+    /// the ring's lanes.
     #[inline(always)]
-    fn velocity<W: Real>(&self, f: &BandedForces, m: usize) -> V3<W> {
-        let velocity = load3::<W>(f.velocities, m);
-        let mut total = external_force_of(W::load(f.masses, m), velocity, V3::splat(f.gravity), W::splat(f.drag));
+    unsafe fn velocity<W: Real>(&self, f: &BandedForces, m: usize) -> V3<W> {
+        // SAFETY (loads): the rows at `m` and at `m - d` (`d <= padding <= m`) are in every array.
+        let velocity = unsafe { load3::<W>(f.velocities, m) };
+        let mass = unsafe { W::load_unchecked(f.masses, m) };
+        let mut total = external_force_of(mass, velocity, V3::splat(f.gravity), W::splat(f.drag));
         let offsets = f.bands.offsets();
         for o in (0..offsets.len()).rev() {
             let lower = m - offsets[o] as usize;
-            let present = W::load(f.bands.rest(o), lower).defined();
+            let present = unsafe { W::load_unchecked(f.bands.rest(o), lower) }.defined();
             if W::any(present) {
-                total = V3::select(present, total + -self.force::<W>(o, lower), total);
+                total = V3::select(present, total + -unsafe { self.force::<W>(o, lower) }, total);
             }
         }
         for o in 0..offsets.len() {
-            let present = W::load(f.bands.rest(o), m).defined();
+            let present = unsafe { W::load_unchecked(f.bands.rest(o), m) }.defined();
             if W::any(present) {
-                total = V3::select(present, total + self.force::<W>(o, m), total);
+                total = V3::select(present, total + unsafe { self.force::<W>(o, m) }, total);
             }
         }
-        integrate_velocity_of(velocity, total, W::load(f.inverse_masses, m), W::splat(f.dt))
+        let inverse_mass = unsafe { W::load_unchecked(f.inverse_masses, m) };
+        integrate_velocity_of(velocity, total, inverse_mass, W::splat(f.dt))
     }
 }
 
 /// The three columns at `k` (closures would not inherit the vector target features, so the
 /// hot path is plain inlined functions).
+///
+/// # Safety
+/// Each column holds `k + R::LANES` values.
 #[inline(always)]
-fn load3<R: Real>(columns: [&[f32]; 3], k: usize) -> V3<R> {
-    V3::new(R::load(columns[0], k), R::load(columns[1], k), R::load(columns[2], k))
+unsafe fn load3<R: Real>(columns: [&[f32]; 3], k: usize) -> V3<R> {
+    // SAFETY: the caller's bound.
+    unsafe {
+        V3::new(
+            R::load_unchecked(columns[0], k),
+            R::load_unchecked(columns[1], k),
+            R::load_unchecked(columns[2], k),
+        )
+    }
 }
 
 #[cfg(test)]
@@ -361,10 +426,10 @@ mod tests {
     fn every_lane_width_gives_the_bits_of_the_one_point_path() {
         let b = body();
         let expected = reference(&b);
-        assert_eq!(banded(&b, banded_in_lanes::<f32, 1>), expected, "one lane");
-        assert_eq!(banded(&b, banded_in_lanes::<Lanes<8>, 8>), expected, "8 portable lanes");
+        assert_eq!(banded(&b, banded_in_lanes::<f32>), expected, "one lane");
+        assert_eq!(banded(&b, banded_in_lanes::<Lanes<8>>), expected, "8 portable lanes");
         assert_eq!(
-            banded(&b, banded_in_lanes::<Lanes<16>, 16>),
+            banded(&b, banded_in_lanes::<Lanes<16>>),
             expected,
             "16 portable lanes"
         );

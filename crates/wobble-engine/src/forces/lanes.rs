@@ -13,6 +13,8 @@ pub trait Real:
 {
     /// Per-lane truth values.
     type Mask: Copy;
+    /// Values side by side.
+    const LANES: usize;
     /// Every lane `v`.
     fn splat(v: f32) -> Self;
     /// Square root, correctly rounded.
@@ -37,10 +39,28 @@ pub trait Real:
     fn load(values: &[f32], start: usize) -> Self;
     /// Writes the lanes to `values[start..]`.
     fn store(self, values: &mut [f32], start: usize);
+    /// [`load`](Real::load) without the bounds check where the type can skip it (the hot loops
+    /// prove their bounds once per call instead of once per load).
+    ///
+    /// # Safety
+    /// `start + Self::LANES <= values.len()`.
+    #[inline(always)]
+    unsafe fn load_unchecked(values: &[f32], start: usize) -> Self {
+        Self::load(values, start)
+    }
+    /// [`store`](Real::store) without the bounds check where the type can skip it.
+    ///
+    /// # Safety
+    /// `start + Self::LANES <= values.len()`.
+    #[inline(always)]
+    unsafe fn store_unchecked(self, values: &mut [f32], start: usize) {
+        self.store(values, start)
+    }
 }
 
 impl Real for f32 {
     type Mask = bool;
+    const LANES: usize = 1;
     #[inline(always)]
     fn splat(v: f32) -> Self {
         v
@@ -143,6 +163,7 @@ impl<const N: usize> Neg for Lanes<N> {
 
 impl<const N: usize> Real for Lanes<N> {
     type Mask = [bool; N];
+    const LANES: usize = N;
     #[inline(always)]
     fn splat(v: f32) -> Self {
         Self([v; N])
@@ -226,8 +247,9 @@ impl<const N: usize> Real for Lanes<N> {
 pub trait LaneKernel {
     /// What the loop returns.
     type Output;
-    /// The loop, on lanes `W` of `L` values (a row), one `f32` at a time for what is left over.
-    fn run<W: Real, const L: usize>(self) -> Self::Output;
+    /// The loop, on lanes `W` (a row of `W::LANES` values), one `f32` at a time for what is left
+    /// over.
+    fn run<W: Real>(self) -> Self::Output;
 }
 
 /// Runs `kernel` with 16 AVX-512 lanes, or 8 AVX2 lanes, or 8 portable lanes, whichever is the
@@ -245,7 +267,7 @@ pub fn run_in_widest_lanes<K: LaneKernel>(kernel: K) -> K::Output {
             return unsafe { x86::run_avx2(kernel) };
         }
     }
-    kernel.run::<Lanes<8>, 8>()
+    kernel.run::<Lanes<8>>()
 }
 
 /// A 3-vector of [`Real`]s: one vector, or one per lane.
@@ -345,13 +367,13 @@ pub(crate) mod x86 {
     /// reached from here, after the check, only slower).
     #[target_feature(enable = "avx512f")]
     pub(crate) fn run_avx512<K: LaneKernel>(kernel: K) -> K::Output {
-        kernel.run::<F32x16, 16>()
+        kernel.run::<F32x16>()
     }
 
     /// `kernel` compiled for AVX2.
     #[target_feature(enable = "avx2")]
     pub(crate) fn run_avx2<K: LaneKernel>(kernel: K) -> K::Output {
-        kernel.run::<F32x8, 8>()
+        kernel.run::<F32x8>()
     }
 
     /// 16 lanes in an AVX-512 register.
@@ -432,6 +454,7 @@ pub(crate) mod x86 {
     // slice of exactly the lanes' length.
     impl Real for F32x16 {
         type Mask = __mmask16;
+        const LANES: usize = 16;
         #[inline(always)]
         fn splat(v: f32) -> Self {
             Self(unsafe { _mm512_set1_ps(v) })
@@ -482,10 +505,23 @@ pub(crate) mod x86 {
             let lanes = &mut values[start..start + 16];
             unsafe { _mm512_storeu_ps(lanes.as_mut_ptr(), self.0) }
         }
+        #[inline(always)]
+        unsafe fn load_unchecked(values: &[f32], start: usize) -> Self {
+            debug_assert!(start + 16 <= values.len(), "lanes {start}.. of {}", values.len());
+            // SAFETY: the caller keeps `start + 16` within `values`.
+            Self(unsafe { _mm512_loadu_ps(values.as_ptr().add(start)) })
+        }
+        #[inline(always)]
+        unsafe fn store_unchecked(self, values: &mut [f32], start: usize) {
+            debug_assert!(start + 16 <= values.len(), "lanes {start}.. of {}", values.len());
+            // SAFETY: the caller keeps `start + 16` within `values`.
+            unsafe { _mm512_storeu_ps(values.as_mut_ptr().add(start), self.0) }
+        }
     }
 
     impl Real for F32x8 {
         type Mask = __m256;
+        const LANES: usize = 8;
         #[inline(always)]
         fn splat(v: f32) -> Self {
             Self(unsafe { _mm256_set1_ps(v) })
@@ -535,6 +571,18 @@ pub(crate) mod x86 {
         fn store(self, values: &mut [f32], start: usize) {
             let lanes = &mut values[start..start + 8];
             unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), self.0) }
+        }
+        #[inline(always)]
+        unsafe fn load_unchecked(values: &[f32], start: usize) -> Self {
+            debug_assert!(start + 8 <= values.len(), "lanes {start}.. of {}", values.len());
+            // SAFETY: the caller keeps `start + 8` within `values`.
+            Self(unsafe { _mm256_loadu_ps(values.as_ptr().add(start)) })
+        }
+        #[inline(always)]
+        unsafe fn store_unchecked(self, values: &mut [f32], start: usize) {
+            debug_assert!(start + 8 <= values.len(), "lanes {start}.. of {}", values.len());
+            // SAFETY: the caller keeps `start + 8` within `values`.
+            unsafe { _mm256_storeu_ps(values.as_mut_ptr().add(start), self.0) }
         }
     }
 }

@@ -52,11 +52,11 @@ struct PositionRows<'a> {
 impl LaneKernel for PositionRows<'_> {
     type Output = ();
     #[inline(always)]
-    fn run<W: Real, const L: usize>(self) {
+    fn run<W: Real>(self) {
         let ([px, py, pz], v) = (self.positions, self.velocities);
         let len = px.len();
         let mut k = 0;
-        while k + L <= len {
+        while k + W::LANES <= len {
             let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
             let moved = integrate_position_of(
                 p,
@@ -66,7 +66,7 @@ impl LaneKernel for PositionRows<'_> {
             moved.x.store(px, k);
             moved.y.store(py, k);
             moved.z.store(pz, k);
-            k += L;
+            k += W::LANES;
         }
         for k in k..len {
             let moved = integrate_position_of(
