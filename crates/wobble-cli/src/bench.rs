@@ -67,6 +67,9 @@ pub enum BenchCommand {
     Lattice(crate::speed::LatticeArgs),
     /// Wobble and every installed peer engine on the standard workload, side by side.
     Peers(crate::speed::PeersArgs),
+    /// Soft bodies among a field of static boxes, touching each other: one size, or the scaling
+    /// curve over the point count.
+    Collisions(crate::collisions::CollisionsArgs),
 }
 
 /// Runs a `wobble bench` command.
@@ -76,6 +79,7 @@ pub fn run(command: &BenchCommand) -> Result<(), CliError> {
         BenchCommand::Fig5_3(args) => run_sweep(Experiment::Fig5_3, args),
         BenchCommand::Lattice(args) => crate::speed::run_lattice(args),
         BenchCommand::Peers(args) => crate::speed::run_peers(args),
+        BenchCommand::Collisions(args) => crate::collisions::run_collisions(args),
     }
 }
 

@@ -1,6 +1,7 @@
 //! `wobble`: run, check and trace soft-body scenes from the command line.
 
 mod bench;
+mod collisions;
 mod plots;
 mod render;
 mod report;

@@ -133,18 +133,7 @@ pub fn measure_lattice(args: &LatticeArgs) -> Result<WorkloadRun, CliError> {
         }
     }
     let mut sim = args.arch.build(&model, SimulationOptions::default());
-    for _ in 0..args.warmup / substeps {
-        sim.step_frame()?;
-    }
-    let start = Instant::now();
-    let mut stages = [0.0f64; 4];
-    for _ in 0..args.steps / substeps {
-        let report = sim.step_frame()?;
-        for (total, ms) in stages.iter_mut().zip(stage_millis(&report.timings)) {
-            *total += ms as f64;
-        }
-    }
-    let seconds = start.elapsed().as_secs_f64();
+    let Timed { seconds, stages, .. } = time_frames(sim.as_mut(), args.warmup / substeps, args.steps / substeps)?;
     let metrics = sim.metrics();
     let springs = sim.spring_count() as u64;
     let memory = sim.memory();
@@ -172,6 +161,41 @@ pub fn measure_lattice(args: &LatticeArgs) -> Result<WorkloadRun, CliError> {
             if args.stairs { "; plus a flight of 5 stairs" } else { "" }
         )),
         error: None,
+    })
+}
+
+/// What [`time_frames`] measured.
+pub(crate) struct Timed {
+    /// Wall-clock seconds of the timed frames.
+    pub seconds: f64,
+    /// Milliseconds in each stage, summed over the timed frames.
+    pub stages: [f64; 4],
+    /// Contacts of each timed frame's last step, summed.
+    pub contacts: u64,
+}
+
+/// Runs `warmup` frames untimed, then times `frames` frames.
+pub(crate) fn time_frames(
+    sim: &mut dyn wobble_engine::architectures::Architecture,
+    warmup: u32,
+    frames: u32,
+) -> Result<Timed, CliError> {
+    for _ in 0..warmup {
+        sim.step_frame()?;
+    }
+    let start = Instant::now();
+    let (mut stages, mut contacts) = ([0.0f64; 4], 0);
+    for _ in 0..frames {
+        let report = sim.step_frame()?;
+        for (total, ms) in stages.iter_mut().zip(stage_millis(&report.timings)) {
+            *total += ms as f64;
+        }
+        contacts += report.contacts as u64;
+    }
+    Ok(Timed {
+        seconds: start.elapsed().as_secs_f64(),
+        stages,
+        contacts,
     })
 }
 

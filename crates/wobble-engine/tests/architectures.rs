@@ -118,3 +118,35 @@ fn large_bodies_take_the_parallel_paths_and_still_agree() {
         assert_all_architectures_agree(springs, &model, 40);
     }
 }
+
+#[test]
+fn a_field_of_boxes_takes_the_broad_phase_and_still_agrees() {
+    // 48 small pillars (above the broad phase's threshold), two of them moving, the ground, and
+    // two bodies falling onto them and onto each other.
+    let mut colliders = vec!["Collider(center: (0.0, -0.5, 0.0), half_extents: (5.0, 0.5, 5.0))".to_string()];
+    for i in 0..48 {
+        let (x, z) = ((i % 8) as f32 * 0.12 - 0.42, (i / 8) as f32 * 0.12 - 0.3);
+        let h = 0.02 + 0.01 * (i % 5) as f32;
+        let motion = if i % 23 == 5 {
+            ", motion: Oscillate(amplitude: (0.0, 0.05, 0.0), period: 0.4)"
+        } else {
+            ""
+        };
+        colliders.push(format!(
+            "Collider(center: ({x}, {h}, {z}), half_extents: (0.03, {h}, 0.03){motion})"
+        ));
+    }
+    let text = format!(
+        "Scene(bodies: [Body(shape: Lattice(counts: (10, 6, 10), spacing: 0.05), position: (0.0, 0.3, 0.0), radius: 0.02, stiffness: 40.0, friction: 0.4),
+                        Body(shape: Lattice(counts: (8, 6, 8), spacing: 0.05), position: (0.05, 0.62, 0.0), radius: 0.02, stiffness: 40.0)],
+               colliders: [{}])",
+        colliders.join(", ")
+    );
+    let model = parse_scene(&text, &SceneOrigin::File(PathBuf::from("field.ron")))
+        .unwrap()
+        .model;
+    assert!(model.colliders.len() >= wobble_engine::collision::BROAD_PHASE_FROM_BOXES);
+    let (_, counts) = run(Arch::Soa, &model, 90);
+    assert!(counts.iter().any(|&(_, contacts)| contacts > 200), "the bodies land on the pillars");
+    assert_all_architectures_agree("field of boxes", &model, 90);
+}

@@ -208,18 +208,19 @@ fn spin_until(mut done: impl FnMut() -> bool) -> bool {
 /// `K` arrays of one length that the members of a job cut into disjoint chunks, each member
 /// writing its own (what a crew job cannot get from `split_at_mut` without allocating a list of
 /// pieces per stage).
-pub(crate) struct DisjointColumns<'a, const K: usize> {
-    starts: [*mut f32; K],
+pub(crate) struct DisjointColumns<'a, T, const K: usize> {
+    starts: [*mut T; K],
     len: usize,
-    _borrow: std::marker::PhantomData<&'a mut [f32]>,
+    _borrow: std::marker::PhantomData<&'a mut [T]>,
 }
 
-// SAFETY: the arrays are borrowed mutably for 'a and handed out only as disjoint chunks.
-unsafe impl<const K: usize> Sync for DisjointColumns<'_, K> {}
+// SAFETY: the arrays are borrowed mutably for 'a and handed out only as disjoint chunks, each
+// to one thread (hence `T: Send`).
+unsafe impl<T: Send, const K: usize> Sync for DisjointColumns<'_, T, K> {}
 
-impl<'a, const K: usize> DisjointColumns<'a, K> {
+impl<'a, T, const K: usize> DisjointColumns<'a, T, K> {
     /// Takes the arrays, which must all have the same length.
-    pub fn new(columns: [&'a mut [f32]; K]) -> Self {
+    pub fn new(columns: [&'a mut [T]; K]) -> Self {
         let len = columns.first().map_or(0, |c| c.len());
         assert!(
             columns.iter().all(|c| c.len() == len),
@@ -236,7 +237,7 @@ impl<'a, const K: usize> DisjointColumns<'a, K> {
     ///
     /// # Safety
     /// No two calls on one value may be given overlapping ranges while both results live.
-    pub unsafe fn chunk(&self, range: std::ops::Range<usize>) -> [&'a mut [f32]; K] {
+    pub unsafe fn chunk(&self, range: std::ops::Range<usize>) -> [&'a mut [T]; K] {
         let end = range.end.min(self.len);
         let start = range.start.min(end);
         // SAFETY: `start..end` lies within every array (all are `len` long), and the caller

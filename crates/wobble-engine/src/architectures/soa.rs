@@ -9,7 +9,10 @@ use std::sync::atomic::{AtomicU32, Ordering};
 
 use super::crew::{Crew, DisjointColumns};
 use super::pipeline::{Stages, StepConfig};
-use crate::collision::{BoxCollider, ContactPoint, collide_points_with_scene};
+use crate::collision::{
+    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, SoftContactResponse, body_bounds, collide_points_with_scene,
+    points_near,
+};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationConfig, SoftContactSnapshot};
@@ -110,6 +113,12 @@ impl Columns {
     }
 
     /// The three arrays over the points only.
+    fn real(&self) -> [&[f32]; 3] {
+        let range = self.padding..self.padding + self.len;
+        [&self.x[range.clone()], &self.y[range.clone()], &self.z[range]]
+    }
+
+    /// The three arrays over the points only, to write.
     fn real_mut(&mut self) -> [&mut [f32]; 3] {
         let end = self.padding + self.len;
         self.points_mut(end)
@@ -226,28 +235,6 @@ fn for_each_chunk<const K: usize>(
     sum.into_inner()
 }
 
-/// Runs `update(i, position, velocity)` for every point and returns the sum of what it returned.
-fn for_each_point(
-    positions: &mut Columns,
-    velocities: &mut Columns,
-    crew: &Crew,
-    update: impl Fn(usize, &mut Vec3, &mut Vec3) -> u32 + Sync,
-) -> u32 {
-    let [px, py, pz] = positions.real_mut();
-    let [vx, vy, vz] = velocities.real_mut();
-    for_each_chunk(crew, [px, py, pz, vx, vy, vz], 0, |first, [px, py, pz, vx, vy, vz]| {
-        let mut sum = 0;
-        for k in 0..px.len() {
-            let mut p = Vec3::new(px[k], py[k], pz[k]);
-            let mut v = Vec3::new(vx[k], vy[k], vz[k]);
-            sum += update(first + k, &mut p, &mut v);
-            (px[k], py[k], pz[k]) = (p.x, p.y, p.z);
-            (vx[k], vy[k], vz[k]) = (v.x, v.y, v.z);
-        }
-        sum
-    })
-}
-
 fn rebuild_packed_springs(mut bodies: Query<(&PackedBody, &Positions, &mut SpringRows, &mut RebuildScratch)>) {
     for (body, positions, mut rows, mut scratch) in &mut bodies {
         let Some(query) = scratch.query else { continue };
@@ -331,9 +318,24 @@ fn update_packed_velocities(
     }
 }
 
+/// Per-step scratch of the soft-soft stage.
+#[derive(Resource, Debug, Default)]
+pub(crate) struct SoftScratch {
+    /// Per body in scene order, the indices of its points near another body.
+    near: Vec<Vec<u32>>,
+    /// The bounds of the other bodies near one body.
+    others: Vec<(Vec3, Vec3)>,
+    /// Each snapshot point's response.
+    responses: Vec<SoftContactResponse>,
+}
+
+/// Takes the soft-soft snapshot: every body's bounds in lanes, then in each body the points
+/// whose box reaches another body's bounds, found a row at a time (the same points
+/// [`SoftContacts::rebuild`] would select from every point), then the grid and contact counts.
 fn snapshot_packed_contacts(
     config: Res<SimulationConfig>,
     mut snapshot: ResMut<SoftContactSnapshot>,
+    mut scratch: ResMut<SoftScratch>,
     bodies: Query<(&PackedBody, &Positions, &Velocities, &Radii, &Masses)>,
 ) {
     if !config.soft_contacts {
@@ -344,8 +346,34 @@ fn snapshot_packed_contacts(
         .filter(|(b, ..)| b.settings.collides_with_bodies)
         .collect();
     ordered.sort_by_key(|(b, ..)| b.index);
-    snapshot.0.rebuild(ordered.iter().flat_map(|(body, p, v, r, m)| {
-        (0..p.0.len()).map(move |i| {
+    let mut bounds = snapshot.0.take_body_bounds();
+    bounds.clear();
+    for (body, p, _, r, _) in &ordered {
+        let b = body.index as usize;
+        if bounds.len() <= b {
+            bounds.resize(b + 1, None);
+        }
+        bounds[b] = body_bounds(p.0.real(), &r.0);
+    }
+    let SoftScratch { near, others, .. } = &mut *scratch;
+    near.resize_with(ordered.len(), Vec::new);
+    for ((body, p, _, r, _), near) in ordered.iter().zip(near.iter_mut()) {
+        near.clear();
+        let Some((lo, hi)) = bounds[body.index as usize] else {
+            continue;
+        };
+        // Only the bodies whose bounds reach this one's can be near any of its points.
+        others.clear();
+        others.extend(bounds.iter().enumerate().filter_map(|(b, other)| {
+            other.filter(|&(olo, ohi)| b != body.index as usize && lo.cmple(ohi).all() && hi.cmpge(olo).all())
+        }));
+        if !others.is_empty() {
+            points_near(p.0.real(), &r.0, others, near);
+        }
+    }
+    let points = ordered.iter().zip(near.iter()).flat_map(|((body, p, v, r, m), near)| {
+        near.iter().map(move |&i| {
+            let i = i as usize;
             (
                 body.first_global + i as u32,
                 ContactPoint {
@@ -358,45 +386,77 @@ fn snapshot_packed_contacts(
                 },
             )
         })
-    }));
+    });
+    snapshot.0.rebuild_from_near(bounds, points);
     snapshot.0.count_all_contacts(true);
 }
 
+/// Applies the soft-soft responses: computed for the snapshot's points in parallel, then added
+/// to their bodies' points.
 fn resolve_packed_contacts(
     config: Res<SimulationConfig>,
     crew: Res<Crew>,
     snapshot: Res<SoftContactSnapshot>,
     counters: Res<ContactCounters>,
+    mut scratch: ResMut<SoftScratch>,
     mut bodies: Query<(&PackedBody, &mut Positions, &mut Velocities)>,
 ) {
     if !config.soft_contacts || snapshot.0.is_empty() {
         return;
     }
     let contacts = &snapshot.0;
+    let responses = &mut scratch.responses;
+    responses.clear();
+    responses.resize(contacts.len(), SoftContactResponse::default());
+    let len = responses.len();
+    if len < PARALLEL_THRESHOLD || crew.members() < 2 {
+        for (k, response) in responses.iter_mut().enumerate() {
+            *response = contacts.response(k);
+        }
+    } else {
+        let chunk = len.div_ceil(crew.members());
+        let columns = DisjointColumns::new([&mut responses[..]]);
+        crew.run(&|member| {
+            let first = member * chunk;
+            // SAFETY: each member takes the one range its index names; ranges do not overlap.
+            let [out] = unsafe { columns.chunk(first..first + chunk) };
+            for (k, response) in out.iter_mut().enumerate() {
+                *response = contacts.response(first + k);
+            }
+        });
+    }
+    let ids = contacts.ids();
+    let mut touched = 0;
     for (body, mut positions, mut velocities) in &mut bodies {
         if !body.settings.collides_with_bodies {
             continue;
         }
-        let first = body.first_global;
-        let touched = for_each_point(&mut positions.0, &mut velocities.0, &crew, |i, p, v| {
-            let Some(k) = contacts.index_of_global(first + i as u32) else {
-                return 0;
-            };
-            let response = contacts.response(k);
+        let (first, end) = (body.first_global, body.first_global + positions.0.len() as u32);
+        let range = ids.partition_point(|&id| id < first)..ids.partition_point(|&id| id < end);
+        for k in range {
+            let response = &responses[k];
             if response.contacts == 0 {
-                return 0;
+                continue;
             }
-            *v += response.velocity_change;
-            *p += response.position_change;
-            1
-        });
-        counters.soft.fetch_add(touched, std::sync::atomic::Ordering::Relaxed);
+            let i = (ids[k] - first) as usize;
+            let (v, p) = (velocities.0.get(i), positions.0.get(i));
+            velocities.0.set(i, v + response.velocity_change);
+            positions.0.set(i, p + response.position_change);
+            touched += 1;
+        }
     }
+    counters.soft.fetch_add(touched, std::sync::atomic::Ordering::Relaxed);
 }
+
+/// The broad phase over the scene's boxes (kept between steps: rebuilt only when a static box
+/// changes).
+#[derive(Resource, Debug, Default)]
+pub(crate) struct SceneBoxGrid(pub BoxGrid);
 
 fn resolve_packed_scene_contacts(
     config: Res<SimulationConfig>,
     crew: Res<Crew>,
+    mut grid: ResMut<SceneBoxGrid>,
     poses: Res<ColliderPoses>,
     counters: Res<ContactCounters>,
     mut bodies: Query<(&PackedBody, &Radii, &Masses, &mut Positions, &mut Velocities)>,
@@ -405,6 +465,10 @@ fn resolve_packed_scene_contacts(
         return;
     }
     let (dt, boxes) = (config.dt, &poses.0);
+    let grid = (boxes.len() >= BROAD_PHASE_FROM_BOXES).then(|| {
+        grid.0.update(boxes);
+        &grid.0
+    });
     for (body, radii, masses, mut positions, mut velocities) in &mut bodies {
         let friction = body.settings.friction;
         let inverse = &masses.inverse[masses.padding..];
@@ -419,6 +483,7 @@ fn resolve_packed_scene_contacts(
                 &inverse[range],
                 friction,
                 boxes,
+                grid,
                 dt,
             )
         });
@@ -474,6 +539,8 @@ impl PackedEcs {
             soft_contacts: config.soft_contacts,
         });
         world.init_resource::<ColliderPoses>();
+        world.init_resource::<SceneBoxGrid>();
+        world.init_resource::<SoftScratch>();
         world.init_resource::<ContactCounters>();
         world.init_resource::<SoftContactSnapshot>();
         let mut first_global = 0u32;

@@ -1,9 +1,14 @@
-//! The scene-collision stage over packed per-point arrays: rows of points that no box can touch
-//! this step are recognised in vector lanes and left alone; every other point goes through
-//! [`collide_point_with_scene`], so the results are those of the one-point path to the bit.
+//! The scene-collision stage over packed per-point arrays: each row of points asks the broad
+//! phase ([`BoxGrid`]) for the boxes near it, rows that none of them can touch this step are
+//! recognised in vector lanes and left alone, and every other point goes through the boxes
+//! [`collide_point_with_box`] in scene order, so the results are those of the one-point path
+//! ([`collide_point_with_scene`] over every box) to the bit.
 
+use glam::Vec3;
+
+use super::broad_phase::BoxGrid;
 use super::colliders::BoxCollider;
-use super::response::collide_point_with_scene;
+use super::response::{collide_point_with_box, collide_point_with_scene};
 use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
 
 /// Whether a point (one per lane) certainly misses `collider` this step: on some axis, both where
@@ -40,6 +45,8 @@ fn beyond_a_face<R: Real>(start: R, end: R, reach: R) -> R::Mask {
 /// Collides every point of a packed body with every scene box in turn (as
 /// [`collide_point_with_scene`] does point by point) and returns the contacts. Points with zero
 /// inverse mass (pinned) are skipped. The arrays are one body's points (or a chunk of them).
+/// With a `grid` built for `boxes`, each row of points tests only the boxes near it (with the
+/// same result); without, every box.
 #[allow(clippy::too_many_arguments)]
 pub fn collide_points_with_scene(
     positions: [&mut [f32]; 3],
@@ -48,6 +55,7 @@ pub fn collide_points_with_scene(
     inverse_masses: &[f32],
     friction: f32,
     boxes: &[BoxCollider],
+    grid: Option<&BoxGrid>,
     dt: f32,
 ) -> u32 {
     run_in_widest_lanes(SceneContacts {
@@ -59,8 +67,36 @@ pub fn collide_points_with_scene(
         },
         friction,
         boxes,
+        grid,
         dt,
     })
+}
+
+/// [`collide_point_with_scene`] over the `listed` boxes only (ascending indices into `boxes`):
+/// the boxes a broad phase found near the point's path this step. A static box that touches a
+/// point without pushing it out only slows it (each velocity component shrinks towards zero),
+/// so its path stays within the bounds the list was made for; after a moving box touches it, or
+/// a box pushes it out, the point may leave them, and it goes on through every later box.
+fn collide_point_with_listed(
+    position: &mut Vec3,
+    velocity: &mut Vec3,
+    radius: f32,
+    friction: f32,
+    boxes: &[BoxCollider],
+    listed: &[u32],
+    dt: f32,
+) -> u32 {
+    let mut touched = 0;
+    for &b in listed {
+        let (b, before) = (b as usize, *position);
+        if collide_point_with_box(position, velocity, radius, friction, &boxes[b], dt) {
+            touched += 1;
+            if *position != before || boxes[b].velocity != Vec3::ZERO {
+                return touched + collide_point_with_scene(position, velocity, radius, friction, &boxes[b + 1..], dt);
+            }
+        }
+    }
+    touched
 }
 
 /// One body's points (or a chunk of them).
@@ -76,6 +112,7 @@ struct SceneContacts<'a> {
     points: Points<'a>,
     friction: f32,
     boxes: &'a [BoxCollider],
+    grid: Option<&'a BoxGrid>,
     dt: f32,
 }
 
@@ -83,12 +120,23 @@ impl LaneKernel for SceneContacts<'_> {
     type Output = u32;
     #[inline(always)]
     fn run<W: Real>(self) -> u32 {
-        collide_in_lanes::<W>(self.points, self.friction, self.boxes, self.dt)
+        collide_in_lanes::<W>(self.points, self.friction, self.boxes, self.grid, self.dt)
     }
 }
 
+thread_local! {
+    /// Each thread's list of a row's candidate boxes, kept between rows and steps.
+    static CANDIDATES: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
+}
+
 #[inline(always)]
-fn collide_in_lanes<W: Real>(points: Points, friction: f32, boxes: &[BoxCollider], dt: f32) -> u32 {
+fn collide_in_lanes<W: Real>(
+    points: Points,
+    friction: f32,
+    boxes: &[BoxCollider],
+    grid: Option<&BoxGrid>,
+    dt: f32,
+) -> u32 {
     let Points {
         positions: [px, py, pz],
         velocities: [vx, vy, vz],
@@ -96,14 +144,44 @@ fn collide_in_lanes<W: Real>(points: Points, friction: f32, boxes: &[BoxCollider
         inverse_masses,
     } = points;
     let (len, lanes) = (px.len(), W::LANES);
+    let mut listed = CANDIDATES.take();
     let (mut touched, mut k) = (0, 0);
     while k < len {
         let group = lanes.min(len - k);
-        // Lanes some box may touch: all of a short row at the end.
-        let mut candidates = if group == lanes {
-            boxes_may_touch::<W>([px, py, pz], [vx, vy, vz], radii, k, boxes, dt)
+        // (No closures here: they would not inherit the vector target features.)
+        let row = if group == lanes {
+            let position = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+            let velocity = V3::new(W::load(vx, k), W::load(vy, k), W::load(vz, k));
+            Some((position, velocity, W::load(radii, k)))
         } else {
-            (1u32 << group) - 1
+            None
+        };
+        // The boxes near this row, or `None` for every box (no grid, a short row, or points
+        // that are not finite).
+        let mut near = None;
+        if let (Some(grid), Some((position, velocity, radius))) = (grid, row)
+            && let Some((lo, hi)) = swept_bounds(position, velocity, radius, dt)
+        {
+            grid.candidates(lo, hi, &mut listed);
+            near = Some(&listed[..]);
+        }
+        // Lanes some box may touch: all of a short row at the end.
+        let mut candidates = match (row, near) {
+            (Some((position, velocity, radius)), Some(near)) => {
+                let mut may_touch = 0;
+                for &b in near {
+                    may_touch |= box_may_touch(position, velocity, radius, &boxes[b as usize], dt);
+                }
+                may_touch
+            }
+            (Some((position, velocity, radius)), None) => {
+                let mut may_touch = 0;
+                for collider in boxes {
+                    may_touch |= box_may_touch(position, velocity, radius, collider, dt);
+                }
+                may_touch
+            }
+            (None, _) => (1u32 << group) - 1,
         };
         while candidates != 0 {
             let i = k + candidates.trailing_zeros() as usize;
@@ -111,34 +189,294 @@ fn collide_in_lanes<W: Real>(points: Points, friction: f32, boxes: &[BoxCollider
             if inverse_masses[i] == 0.0 {
                 continue;
             }
-            let mut p = glam::Vec3::new(px[i], py[i], pz[i]);
-            let mut v = glam::Vec3::new(vx[i], vy[i], vz[i]);
-            touched += collide_point_with_scene(&mut p, &mut v, radii[i], friction, boxes, dt);
+            let mut p = Vec3::new(px[i], py[i], pz[i]);
+            let mut v = Vec3::new(vx[i], vy[i], vz[i]);
+            touched += match near {
+                Some(near) => collide_point_with_listed(&mut p, &mut v, radii[i], friction, boxes, near, dt),
+                None => collide_point_with_scene(&mut p, &mut v, radii[i], friction, boxes, dt),
+            };
             (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
             (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
         }
         k += group;
     }
+    CANDIDATES.set(listed);
     touched
 }
 
-/// The lanes of the row starting at `k` that some box may touch, as bits.
+/// Bounds of a row's point boxes swept along this step's path (where each point is and where
+/// its velocity takes it, grown by its radius), widened a little for the rounding of the
+/// box-relative arithmetic in [`collide_point_with_box`]. `None` if a lane is not finite.
 #[inline(always)]
-fn boxes_may_touch<W: Real>(
-    p: [&[f32]; 3],
-    v: [&[f32]; 3],
-    radii: &[f32],
-    k: usize,
-    boxes: &[BoxCollider],
-    dt: f32,
-) -> u32 {
-    let position = V3::new(W::load(p[0], k), W::load(p[1], k), W::load(p[2], k));
-    let velocity = V3::new(W::load(v[0], k), W::load(v[1], k), W::load(v[2], k));
-    let (radius, dt) = (W::load(radii, k), W::splat(dt));
+fn swept_bounds<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: f32) -> Option<(Vec3, Vec3)> {
+    let end = position + velocity.scale(W::splat(dt));
+    // Plain inlined functions rather than closures, which would not inherit the target features.
+    let x = axis_bounds(position.x, end.x, radius);
+    let y = axis_bounds(position.y, end.y, radius);
+    let z = axis_bounds(position.z, end.z, radius);
     let every_lane = u32::MAX >> (32 - W::LANES);
-    let mut may_touch = 0;
-    for collider in boxes {
-        may_touch |= !W::bits(misses_box(position, velocity, radius, collider, dt)) & every_lane;
+    let (lo, hi) = (Vec3::new(x.0, y.0, z.0), Vec3::new(x.1, y.1, z.1));
+    if x.2 & y.2 & z.2 != every_lane || !(lo.is_finite() && hi.is_finite()) {
+        return None;
     }
-    may_touch
+    let margin = 1e-4 * (1.0 + lo.abs().max(hi.abs()).max_element());
+    Some((lo - Vec3::splat(margin), hi + Vec3::splat(margin)))
+}
+
+/// The lowest and highest of `start` and `end` less and plus `radius` over the lanes, and the
+/// lanes (as bits) where both are defined.
+#[inline(always)]
+fn axis_bounds<W: Real>(start: W, end: W, radius: W) -> (f32, f32, u32) {
+    let (lo, hi) = (W::select(start.le(end), start, end), W::select(start.ge(end), start, end));
+    let defined = W::and(start.defined(), end.defined());
+    ((lo - radius).min_lane(), (hi + radius).max_lane(), W::bits(defined))
+}
+
+/// The lanes of a row that `collider` may touch, as bits.
+#[inline(always)]
+fn box_may_touch<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, collider: &BoxCollider, dt: f32) -> u32 {
+    let every_lane = u32::MAX >> (32 - W::LANES);
+    !W::bits(misses_box(position, velocity, radius, collider, W::splat(dt))) & every_lane
+}
+
+/// The bounds of a packed body's point boxes (the union of every point's centre less and plus
+/// its radius), equal as numbers to the soft-soft stage's own fold; `None` for no points.
+pub fn body_bounds(positions: [&[f32]; 3], radii: &[f32]) -> Option<(Vec3, Vec3)> {
+    run_in_widest_lanes(BodyBounds { positions, radii })
+}
+
+struct BodyBounds<'a> {
+    positions: [&'a [f32]; 3],
+    radii: &'a [f32],
+}
+
+impl LaneKernel for BodyBounds<'_> {
+    type Output = Option<(Vec3, Vec3)>;
+    #[inline(always)]
+    fn run<W: Real>(self) -> Option<(Vec3, Vec3)> {
+        let [px, py, pz] = self.positions;
+        let (len, lanes) = (px.len(), W::LANES);
+        if len == 0 {
+            return None;
+        }
+        let mut bounds = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        let mut k = 0;
+        if len >= lanes {
+            let (mut lo, mut hi) = (V3::splat(Vec3::INFINITY), V3::splat(Vec3::NEG_INFINITY));
+            while k + lanes <= len {
+                let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+                let r = W::load(self.radii, k);
+                lo = lane_min(lo, p - V3::new(r, r, r));
+                hi = lane_max(hi, p + V3::new(r, r, r));
+                k += lanes;
+            }
+            bounds = (
+                Vec3::new(lo.x.min_lane(), lo.y.min_lane(), lo.z.min_lane()),
+                Vec3::new(hi.x.max_lane(), hi.y.max_lane(), hi.z.max_lane()),
+            );
+        }
+        for k in k..len {
+            let (lo, hi) = super::soft::point_box(Vec3::new(px[k], py[k], pz[k]), self.radii[k]);
+            bounds = (bounds.0.min(lo), bounds.1.max(hi));
+        }
+        Some(bounds)
+    }
+}
+
+#[inline(always)]
+fn lane_min<W: Real>(a: V3<W>, b: V3<W>) -> V3<W> {
+    V3::new(
+        W::select(a.x.le(b.x), a.x, b.x),
+        W::select(a.y.le(b.y), a.y, b.y),
+        W::select(a.z.le(b.z), a.z, b.z),
+    )
+}
+
+#[inline(always)]
+fn lane_max<W: Real>(a: V3<W>, b: V3<W>) -> V3<W> {
+    V3::new(
+        W::select(a.x.ge(b.x), a.x, b.x),
+        W::select(a.y.ge(b.y), a.y, b.y),
+        W::select(a.z.ge(b.z), a.z, b.z),
+    )
+}
+
+/// Appends to `out` the index of every point of a packed body whose box overlaps (closed) one
+/// of `others` (the bounds of the other bodies near it): the points
+/// [`near_another_body`](super::soft::near_another_body) selects, found a row at a time.
+pub fn points_near(positions: [&[f32]; 3], radii: &[f32], others: &[(Vec3, Vec3)], out: &mut Vec<u32>) {
+    run_in_widest_lanes(PointsNear {
+        positions,
+        radii,
+        others,
+        out,
+    })
+}
+
+struct PointsNear<'a> {
+    positions: [&'a [f32]; 3],
+    radii: &'a [f32],
+    others: &'a [(Vec3, Vec3)],
+    out: &'a mut Vec<u32>,
+}
+
+impl LaneKernel for PointsNear<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<W: Real>(self) {
+        let [px, py, pz] = self.positions;
+        let (len, lanes) = (px.len(), W::LANES);
+        let mut k = 0;
+        while k + lanes <= len {
+            let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+            let mut near = near_bits(p, W::load(self.radii, k), self.others);
+            while near != 0 {
+                self.out.push((k + near.trailing_zeros() as usize) as u32);
+                near &= near - 1;
+            }
+            k += lanes;
+        }
+        for k in k..len {
+            let p = V3::new(px[k], py[k], pz[k]);
+            if near_bits(p, self.radii[k], self.others) != 0 {
+                self.out.push(k as u32);
+            }
+        }
+    }
+}
+
+/// The lanes whose point box overlaps one of `others`, as bits (the comparisons of
+/// [`near_another_body`](super::soft::near_another_body), lane by lane).
+#[inline(always)]
+fn near_bits<W: Real>(p: V3<W>, r: W, others: &[(Vec3, Vec3)]) -> u32 {
+    let (lo, hi) = (p - V3::new(r, r, r), p + V3::new(r, r, r));
+    let mut near = 0;
+    for &(blo, bhi) in others {
+        let (blo, bhi) = (V3::<W>::splat(blo), V3::<W>::splat(bhi));
+        let below = W::and(W::and(lo.x.le(bhi.x), lo.y.le(bhi.y)), lo.z.le(bhi.z));
+        let above = W::and(W::and(hi.x.ge(blo.x), hi.y.ge(blo.y)), hi.z.ge(blo.z));
+        near |= W::bits(W::and(below, above));
+    }
+    near
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Per point, every box in scene order: what the other architectures run.
+    fn one_point_at_a_time(
+        points: &[(Vec3, Vec3, f32, f32)],
+        boxes: &[BoxCollider],
+        friction: f32,
+        dt: f32,
+    ) -> (Vec<[u32; 6]>, u32) {
+        let mut touched = 0;
+        let state = points
+            .iter()
+            .map(|&(mut p, mut v, radius, inverse_mass)| {
+                if inverse_mass != 0.0 {
+                    touched += collide_point_with_scene(&mut p, &mut v, radius, friction, boxes, dt);
+                }
+                [p.x, p.y, p.z, v.x, v.y, v.z].map(f32::to_bits)
+            })
+            .collect();
+        (state, touched)
+    }
+
+    fn in_rows(
+        points: &[(Vec3, Vec3, f32, f32)],
+        boxes: &[BoxCollider],
+        grid: Option<&BoxGrid>,
+        friction: f32,
+        dt: f32,
+    ) -> (Vec<[u32; 6]>, u32) {
+        let column = |f: fn(&(Vec3, Vec3, f32, f32)) -> f32| points.iter().map(f).collect::<Vec<f32>>();
+        let (mut px, mut py, mut pz) = (column(|p| p.0.x), column(|p| p.0.y), column(|p| p.0.z));
+        let (mut vx, mut vy, mut vz) = (column(|p| p.1.x), column(|p| p.1.y), column(|p| p.1.z));
+        let (radii, inverse) = (column(|p| p.2), column(|p| p.3));
+        let touched = collide_points_with_scene(
+            [&mut px, &mut py, &mut pz],
+            [&mut vx, &mut vy, &mut vz],
+            &radii,
+            &inverse,
+            friction,
+            boxes,
+            grid,
+            dt,
+        );
+        let state = (0..points.len())
+            .map(|i| [px[i], py[i], pz[i], vx[i], vy[i], vz[i]].map(f32::to_bits))
+            .collect();
+        (state, touched)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        /// Points falling and sliding through a field of small boxes (some moving, one large,
+        /// some overlapping the points already), with and without the broad phase.
+        #[test]
+        fn the_broad_phase_changes_no_bit(
+            field in prop::collection::vec((0.0f32..4.0, 0.0f32..1.0, 0.0f32..4.0, 0.02f32..0.3, 0u8..12), 16..80),
+            raw in prop::collection::vec((0usize..1000, -1.6f32..1.6, -1.6f32..1.6, -1.6f32..1.6, -30.0f32..30.0, -30.0f32..30.0, -30.0f32..30.0, (0.0f32..0.05, 0u8..20)), 1..200),
+        ) {
+            let mut boxes: Vec<BoxCollider> = field
+                .iter()
+                .map(|&(x, y, z, half, kind)| BoxCollider {
+                    center: Vec3::new(x, y, z),
+                    half_extents: Vec3::new(half, half * 0.5, half * 1.5),
+                    velocity: if kind == 0 { Vec3::new(2.0, 0.0, -1.0) } else { Vec3::ZERO },
+                    friction: 0.2 + kind as f32 * 0.05,
+                })
+                .collect();
+            boxes.insert(3, BoxCollider {
+                center: Vec3::new(0.0, -50.0, 0.0),
+                half_extents: Vec3::new(1000.0, 50.0, 1000.0),
+                velocity: Vec3::ZERO,
+                friction: 0.5,
+            });
+            // Each point near one of the boxes: inside, beside or about to enter it.
+            let points: Vec<_> = raw
+                .iter()
+                .map(|&(near, x, y, z, vx, vy, vz, (radius, pinned))| {
+                    let b = &boxes[near % boxes.len()];
+                    let offset = Vec3::new(x, y, z) * b.half_extents.min(Vec3::splat(2.0));
+                    (b.center + offset, Vec3::new(vx, vy, vz), radius, if pinned == 0 { 0.0 } else { 100.0 })
+                })
+                .collect();
+            let mut grid = BoxGrid::default();
+            grid.update(&boxes);
+            prop_assert!(grid.gridded_boxes() > 0);
+            // A long step, so that paths cross several boxes.
+            let (friction, dt) = (0.4, 1.0 / 60.0);
+            let expected = one_point_at_a_time(&points, &boxes, friction, dt);
+            prop_assume!(expected.1 > 0, "a case without contacts tests nothing");
+            prop_assert_eq!(&in_rows(&points, &boxes, None, friction, dt), &expected);
+            prop_assert_eq!(&in_rows(&points, &boxes, Some(&grid), friction, dt), &expected);
+        }
+    }
+
+    /// A fast moving box pushes a row of resting points out into the path of a static box far
+    /// from where they were: the broad phase's list, made for where they were, does not hold
+    /// that box, and the points must go on through every later box.
+    #[test]
+    fn a_point_a_moving_box_throws_meets_boxes_outside_its_list() {
+        let small = |center: Vec3, velocity: Vec3| BoxCollider {
+            center,
+            half_extents: Vec3::splat(0.05),
+            velocity,
+            friction: 0.0,
+        };
+        let mut boxes: Vec<BoxCollider> = (0..20).map(|i| small(Vec3::new(-5.0 - i as f32, 0.0, 0.0), Vec3::ZERO)).collect();
+        boxes.push(small(Vec3::new(-0.04, 0.0, 0.4), Vec3::new(50.0, 0.0, 0.0)));
+        boxes.push(small(Vec3::new(0.5, 0.0, 0.4), Vec3::ZERO));
+        let points = vec![(Vec3::new(0.0, 0.0, 0.4), Vec3::ZERO, 0.01, 100.0); 16];
+        let mut grid = BoxGrid::default();
+        grid.update(&boxes);
+        let dt = 1.0 / 60.0;
+        let expected = one_point_at_a_time(&points, &boxes, 0.0, dt);
+        assert_eq!(expected.1, 32, "every point is thrown by the moving box into the static one");
+        assert_eq!(in_rows(&points, &boxes, Some(&grid), 0.0, dt), expected);
+    }
 }

@@ -6,14 +6,16 @@
 //! points out of overlap) between the force stage and the position update.
 
 mod batch;
+mod broad_phase;
 mod colliders;
 mod response;
 mod soft;
 
-pub use batch::{collide_points_with_scene, misses_box};
+pub use batch::{body_bounds, collide_points_with_scene, misses_box, points_near};
+pub use broad_phase::{BROAD_PHASE_FROM_BOXES, BoxGrid};
 pub use colliders::{BoxCollider, ColliderMotion, SceneCollider};
 pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,
     soft_contact_response,
 };
-pub use soft::{ContactPoint, SoftContactResponse, SoftContacts};
+pub use soft::{ContactPoint, SoftContactResponse, SoftContacts, near_another_body, point_box};

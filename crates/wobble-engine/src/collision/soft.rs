@@ -58,31 +58,70 @@ impl SoftContacts {
     /// those enter the grid (a body-level broad phase: bodies apart from each other cost nothing).
     /// [`Self::index_of_global`] maps an id to its index in the snapshot, if it is there.
     pub fn rebuild(&mut self, points: impl IntoIterator<Item = (u32, ContactPoint)>) {
-        self.incoming.clear();
-        self.incoming.extend(points);
-        self.body_bounds.clear();
-        for (_, p) in &self.incoming {
+        let mut incoming = std::mem::take(&mut self.incoming);
+        incoming.clear();
+        incoming.extend(points);
+        let mut bounds = std::mem::take(&mut self.body_bounds);
+        bounds.clear();
+        for (_, p) in &incoming {
             let body = p.body as usize;
-            if self.body_bounds.len() <= body {
-                self.body_bounds.resize(body + 1, None);
+            if bounds.len() <= body {
+                bounds.resize(body + 1, None);
             }
-            let (lo, hi) = (p.position - Vec3::splat(p.radius), p.position + Vec3::splat(p.radius));
-            let b = self.body_bounds[body].get_or_insert((lo, hi));
+            let (lo, hi) = point_box(p.position, p.radius);
+            let b = bounds[body].get_or_insert((lo, hi));
             *b = (b.0.min(lo), b.1.max(hi));
         }
+        let near = incoming
+            .iter()
+            .copied()
+            .filter(|(_, p)| near_another_body(&bounds, p.body, p.position, p.radius));
         self.ids.clear();
         self.points.clear();
-        for &(id, p) in &self.incoming {
+        for (id, p) in near {
             debug_assert!(self.ids.last().is_none_or(|&last| last < id), "ids must ascend");
-            let (lo, hi) = (p.position - Vec3::splat(p.radius), p.position + Vec3::splat(p.radius));
-            let near_another_body = self.body_bounds.iter().enumerate().any(|(body, bounds)| {
-                body != p.body as usize && bounds.is_some_and(|(blo, bhi)| lo.cmple(bhi).all() && hi.cmpge(blo).all())
-            });
-            if near_another_body {
-                self.ids.push(id);
-                self.points.push(p);
-            }
+            self.ids.push(id);
+            self.points.push(p);
         }
+        self.body_bounds = bounds;
+        self.incoming = incoming;
+        self.finish();
+    }
+
+    /// Takes a new snapshot from the points already known to be near another body: `bounds` are
+    /// the bodies' bounds (by body index: the union of their point boxes, equal as numbers to
+    /// what [`Self::rebuild`] computes) and `near` yields, in ascending id order, exactly the
+    /// points whose box overlaps another body's bounds ([`near_another_body`]). The same
+    /// snapshot as [`Self::rebuild`] over every point, for a caller that filters faster.
+    pub fn rebuild_from_near(
+        &mut self,
+        bounds: Vec<Option<(Vec3, Vec3)>>,
+        near: impl IntoIterator<Item = (u32, ContactPoint)>,
+    ) {
+        self.body_bounds = bounds;
+        self.ids.clear();
+        self.points.clear();
+        for (id, p) in near {
+            debug_assert!(self.ids.last().is_none_or(|&last| last < id), "ids must ascend");
+            debug_assert!(near_another_body(&self.body_bounds, p.body, p.position, p.radius));
+            self.ids.push(id);
+            self.points.push(p);
+        }
+        self.finish();
+    }
+
+    /// The bodies' bounds the last snapshot was taken with, to be reused for the next one.
+    pub fn take_body_bounds(&mut self) -> Vec<Option<(Vec3, Vec3)>> {
+        std::mem::take(&mut self.body_bounds)
+    }
+
+    /// Ids of the snapshot's points, ascending.
+    pub fn ids(&self) -> &[u32] {
+        &self.ids
+    }
+
+    /// The grid and the contact counts over the snapshot's points.
+    fn finish(&mut self) {
         self.positions.clear();
         self.positions.extend(self.points.iter().map(|p| p.position));
         self.max_radius = self.points.iter().map(|p| p.radius).fold(0.0, f32::max);
@@ -210,6 +249,22 @@ impl SoftContacts {
         pairs.sort_unstable();
         pairs
     }
+}
+
+/// The box of a point: its centre less and plus its radius.
+#[inline]
+pub fn point_box(position: Vec3, radius: f32) -> (Vec3, Vec3) {
+    (position - Vec3::splat(radius), position + Vec3::splat(radius))
+}
+
+/// Whether a point's box overlaps (closed) the bounds of a body other than its own: the
+/// body-level broad phase of the soft-soft stage.
+#[inline]
+pub fn near_another_body(bounds: &[Option<(Vec3, Vec3)>], body: u32, position: Vec3, radius: f32) -> bool {
+    let (lo, hi) = point_box(position, radius);
+    bounds.iter().enumerate().any(|(other, b)| {
+        other != body as usize && b.is_some_and(|(blo, bhi)| lo.cmple(bhi).all() && hi.cmpge(blo).all())
+    })
 }
 
 #[cfg(test)]

@@ -35,6 +35,10 @@ pub trait Real:
     fn defined(self) -> Self::Mask;
     /// Whether any lane is set.
     fn any(mask: Self::Mask) -> bool;
+    /// The smallest lane (the lanes must not be NaN for this to mean anything).
+    fn min_lane(self) -> f32;
+    /// The largest lane (likewise).
+    fn max_lane(self) -> f32;
     /// `values[start..]`, as many as there are lanes.
     fn load(values: &[f32], start: usize) -> Self;
     /// Writes the lanes to `values[start..]`.
@@ -100,6 +104,14 @@ impl Real for f32 {
     #[inline(always)]
     fn any(mask: bool) -> bool {
         mask
+    }
+    #[inline(always)]
+    fn min_lane(self) -> f32 {
+        self
+    }
+    #[inline(always)]
+    fn max_lane(self) -> f32 {
+        self
     }
     #[inline(always)]
     fn load(values: &[f32], start: usize) -> Self {
@@ -229,6 +241,14 @@ impl<const N: usize> Real for Lanes<N> {
             any |= m;
         }
         any
+    }
+    #[inline(always)]
+    fn min_lane(self) -> f32 {
+        self.0.into_iter().fold(f32::INFINITY, f32::min)
+    }
+    #[inline(always)]
+    fn max_lane(self) -> f32 {
+        self.0.into_iter().fold(f32::NEG_INFINITY, f32::max)
     }
     #[inline(always)]
     fn load(values: &[f32], start: usize) -> Self {
@@ -496,6 +516,14 @@ pub(crate) mod x86 {
             mask != 0
         }
         #[inline(always)]
+        fn min_lane(self) -> f32 {
+            unsafe { _mm512_reduce_min_ps(self.0) }
+        }
+        #[inline(always)]
+        fn max_lane(self) -> f32 {
+            unsafe { _mm512_reduce_max_ps(self.0) }
+        }
+        #[inline(always)]
         fn load(values: &[f32], start: usize) -> Self {
             let lanes = &values[start..start + 16];
             Self(unsafe { _mm512_loadu_ps(lanes.as_ptr()) })
@@ -561,6 +589,18 @@ pub(crate) mod x86 {
         #[inline(always)]
         fn any(mask: __m256) -> bool {
             unsafe { _mm256_movemask_ps(mask) != 0 }
+        }
+        #[inline(always)]
+        fn min_lane(self) -> f32 {
+            let mut lanes = [0.0; 8];
+            self.store(&mut lanes, 0);
+            lanes.into_iter().fold(f32::INFINITY, f32::min)
+        }
+        #[inline(always)]
+        fn max_lane(self) -> f32 {
+            let mut lanes = [0.0; 8];
+            self.store(&mut lanes, 0);
+            lanes.into_iter().fold(f32::NEG_INFINITY, f32::max)
         }
         #[inline(always)]
         fn load(values: &[f32], start: usize) -> Self {

@@ -8,6 +8,8 @@ pub mod shapes;
 
 use std::path::{Path, PathBuf};
 
+use glam::Vec3;
+
 pub use build::{MAX_K, MAX_SCENE_POINTS, MAX_SCENE_SPRINGS, MIN_STEP, SceneWarning, build_scene, max_stable_step};
 pub use error::{Problem, SceneError};
 pub use format::SceneFile;
@@ -208,3 +210,63 @@ pub fn lattice_workload(n: u32) -> Option<SceneFile> {
 
 /// Height of the standard workload's lowest layer, metres.
 pub const LATTICE_WORKLOAD_FLOOR: f32 = 0.5;
+
+/// Points in each body of the collision workload (25 x 20 x 25).
+pub const COLLISION_WORKLOAD_BODY: (u32, u32, u32) = (25, 20, 25);
+
+/// The collision workload of docs/results.md ("Collisions"): soft lattice bodies of
+/// [`COLLISION_WORKLOAD_BODY`] points (0.05 m apart, the standard workload's springs and mass,
+/// point boxes 0.02 m in half size, friction 0.5) in stacks of two, dropped onto a field of
+/// `boxes` static pillars (0.2 m square, 0.1-0.4 m tall, 0.4 m apart) on the ground, so that
+/// every body meets pillars and the bodies above and beside it. `points` is rounded to whole
+/// bodies (at least one). `None` only if the built-in `lattice` scene it starts from is missing.
+pub fn collision_workload(points: u32, boxes: u32) -> Option<SceneFile> {
+    let mut file = lattice_workload(2)?;
+    let template = file.bodies.pop()?;
+    let (nx, ny, nz) = COLLISION_WORKLOAD_BODY;
+    let spacing = 0.05;
+    let body_points = nx * ny * nz;
+    let bodies = (points as f64 / body_points as f64).round().max(1.0) as u32;
+    let side = (boxes as f64).sqrt().ceil().max(1.0) as u32;
+    let pitch = 0.4;
+    let field = side as f32 * pitch;
+    // Pillar heights from a fixed hash of the index: the same field on every run.
+    let height = |i: u32| 0.05 + 0.15 * ((i.wrapping_mul(2_654_435_761) >> 16) % 1000) as f32 / 1000.0;
+    for i in 0..boxes {
+        let (x, z) = ((i % side) as f32 * pitch, (i / side) as f32 * pitch);
+        let h = height(i);
+        file.colliders.push(format::ColliderDesc {
+            name: Some(format!("pillar{i}")),
+            center: Vec3::new(x - 0.5 * field, h, z - 0.5 * field),
+            half_extents: Vec3::new(0.1, h, 0.1),
+            friction: 0.5,
+            motion: format::MotionDesc::Static,
+        });
+    }
+    // Stacks of two on a square layout 1.5 m apart, centred on the field.
+    let stacks = bodies.div_ceil(2);
+    let columns = (stacks as f64).sqrt().ceil() as u32;
+    let size = Vec3::new((nx - 1) as f32, (ny - 1) as f32, (nz - 1) as f32) * spacing;
+    let (bottom, gap) = (0.45, 0.05);
+    for b in 0..bodies {
+        let (stack, level) = (b / 2, b % 2);
+        let offset = |k: u32| (k as f32 - 0.5 * (columns - 1) as f32) * 1.5;
+        let mut body = template.clone();
+        body.name = Some(format!("body{b}"));
+        body.shape = format::ShapeDesc::Lattice {
+            counts: (nx, ny, nz),
+            spacing,
+        };
+        body.position = Vec3::new(
+            offset(stack % columns),
+            bottom + 0.5 * size.y + level as f32 * (size.y + gap),
+            offset(stack / columns),
+        );
+        body.radius = Some(0.02);
+        body.friction = 0.5;
+        body.collide_with_bodies = true;
+        file.bodies.push(body);
+    }
+    file.name = Some(format!("collisions-{bodies}x{body_points}-{boxes}"));
+    Some(file)
+}

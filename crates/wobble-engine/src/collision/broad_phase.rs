@@ -1,0 +1,268 @@
+//! Broad phase of the scene contacts: a uniform grid over the scene's static boxes, so that a row
+//! of points tests only the boxes near it instead of every box (the dissertation's all-pairs
+//! AABB test, which its conclusion names as a bottleneck).
+//!
+//! The grid is exact, not approximate: a static box can change a point only if the box overlaps
+//! the point's box swept along this step's path (the rejection that
+//! [`collide_point_with_box`](super::collide_point_with_box) makes first), so leaving out every
+//! box that misses a row's swept bounds changes no result. Moving boxes, and boxes too large
+//! for the grid's cells (a ground plane), are candidates of every row.
+
+use glam::Vec3;
+
+use super::colliders::BoxCollider;
+
+/// Scenes with fewer boxes than this test every box in lanes, which is cheaper than asking a grid.
+pub const BROAD_PHASE_FROM_BOXES: usize = 16;
+
+/// Boxes per cell the grid aims at, through its cell size.
+const MAX_CELLS_PER_BOX: usize = 8;
+/// A static box spanning more cells than this on some axis is a candidate of every row.
+const MAX_SPAN_IN_CELLS: f32 = 4.0;
+
+/// The scene's boxes binned into a uniform grid; rebuilt when the static boxes change.
+#[derive(Clone, Debug, Default)]
+pub struct BoxGrid {
+    /// The static boxes the grid was built for (to know when to rebuild).
+    built_for: Vec<(Vec3, Vec3)>,
+    box_count: usize,
+    origin: Vec3,
+    cell_size: f32,
+    dims: [usize; 3],
+    /// Per cell, where its boxes start in `cell_boxes` (one more entry than cells).
+    cell_start: Vec<u32>,
+    /// Box indices by cell, ascending within a cell.
+    cell_boxes: Vec<u32>,
+    /// Candidates of every row: moving and large boxes, ascending.
+    everywhere: Vec<u32>,
+}
+
+impl BoxGrid {
+    /// Brings the grid up to date with `boxes` (a scene's boxes at this step, in scene order).
+    /// Costs a comparison when only moving boxes moved.
+    pub fn update(&mut self, boxes: &[BoxCollider]) {
+        let fixed = |b: &BoxCollider| b.velocity == Vec3::ZERO;
+        let unchanged = self.box_count == boxes.len()
+            && self
+                .built_for
+                .iter()
+                .copied()
+                .eq(boxes.iter().filter(|b| fixed(b)).map(|b| (b.center, b.half_extents)));
+        let moving_unchanged = unchanged && {
+            let mut moving = boxes.iter().enumerate().filter(|(_, b)| !fixed(b)).map(|(i, _)| i as u32);
+            moving.all(|i| self.everywhere.binary_search(&i).is_ok())
+        };
+        if !moving_unchanged {
+            self.rebuild(boxes);
+        }
+    }
+
+    fn rebuild(&mut self, boxes: &[BoxCollider]) {
+        let fixed = |b: &BoxCollider| b.velocity == Vec3::ZERO;
+        self.box_count = boxes.len();
+        self.built_for.clear();
+        self.built_for
+            .extend(boxes.iter().filter(|b| fixed(b)).map(|b| (b.center, b.half_extents)));
+        self.everywhere.clear();
+        self.cell_start.clear();
+        self.cell_boxes.clear();
+
+        // Cell size: the median static box's largest size, so a typical box spans a cell or two.
+        let mut sizes: Vec<f32> = boxes
+            .iter()
+            .filter(|b| fixed(b))
+            .map(|b| 2.0 * b.half_extents.max_element())
+            .filter(|s| s.is_finite() && *s > 0.0)
+            .collect();
+        sizes.sort_unstable_by(f32::total_cmp);
+        let median = sizes.get(sizes.len() / 2).copied().unwrap_or(1.0);
+        let in_grid = |b: &BoxCollider| {
+            fixed(b)
+                && b.center.is_finite()
+                && b.half_extents.is_finite()
+                && 2.0 * b.half_extents.max_element() <= MAX_SPAN_IN_CELLS * median
+        };
+        let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        for (i, b) in boxes.iter().enumerate() {
+            if in_grid(b) {
+                lo = lo.min(b.center - b.half_extents);
+                hi = hi.max(b.center + b.half_extents);
+            } else {
+                self.everywhere.push(i as u32);
+            }
+        }
+        let gridded = boxes.len() - self.everywhere.len();
+        if gridded == 0 {
+            self.dims = [0; 3];
+            return;
+        }
+        let extent = (hi - lo).max(Vec3::splat(median * 1e-3));
+        let mut cell = median.max(extent.max_element() / 1024.0);
+        let dims = |cell: f32| extent.to_array().map(|e| ((e / cell).floor() as usize + 1).max(1));
+        while dims(cell).iter().product::<usize>() > MAX_CELLS_PER_BOX * gridded + 64 {
+            cell *= 1.25;
+        }
+        (self.origin, self.cell_size, self.dims) = (lo, cell, dims(cell));
+
+        // Counting sort of (cell, box) pairs, boxes ascending within a cell.
+        let (origin, cell, dims) = (self.origin, self.cell_size, self.dims);
+        let cells = dims.iter().product::<usize>();
+        let starts = &mut self.cell_start;
+        starts.resize(cells + 1, 0);
+        for b in boxes.iter().filter(|b| in_grid(b)) {
+            for_each_cell_in(origin, cell, dims, b.center - b.half_extents, b.center + b.half_extents, |c| {
+                starts[c + 1] += 1
+            });
+        }
+        for c in 0..cells {
+            starts[c + 1] += starts[c];
+        }
+        self.cell_boxes.resize(starts[cells] as usize, 0);
+        let mut next = starts.clone();
+        for (i, b) in boxes.iter().enumerate().filter(|(_, b)| in_grid(b)) {
+            for_each_cell_in(origin, cell, dims, b.center - b.half_extents, b.center + b.half_extents, |c| {
+                self.cell_boxes[next[c] as usize] = i as u32;
+                next[c] += 1;
+            });
+        }
+    }
+
+    fn for_each_cell(&self, lo: Vec3, hi: Vec3, visit: impl FnMut(usize)) {
+        for_each_cell_in(self.origin, self.cell_size, self.dims, lo, hi, visit);
+    }
+
+    /// Writes into `out`, ascending and without repeats, every box that may touch a point whose
+    /// box swept along this step's path lies within `lo..=hi`: the boxes of the grid cells that
+    /// range overlaps, and the boxes that are candidates everywhere.
+    pub fn candidates(&self, lo: Vec3, hi: Vec3, out: &mut Vec<u32>) {
+        out.clear();
+        out.extend_from_slice(&self.everywhere);
+        if self.dims != [0; 3] {
+            self.for_each_cell(lo, hi, |c| {
+                let range = self.cell_start[c] as usize..self.cell_start[c + 1] as usize;
+                out.extend_from_slice(&self.cell_boxes[range]);
+            });
+        }
+        out.sort_unstable();
+        out.dedup();
+    }
+
+    /// Boxes the grid holds in cells (the others are candidates everywhere).
+    pub fn gridded_boxes(&self) -> usize {
+        self.box_count - self.everywhere.len()
+    }
+}
+
+/// Calls `visit` with the index of every cell of the grid that `lo..=hi` overlaps (clamped to
+/// the grid; nothing when the range lies wholly outside it or is not finite).
+fn for_each_cell_in(origin: Vec3, cell: f32, dims: [usize; 3], lo: Vec3, hi: Vec3, mut visit: impl FnMut(usize)) {
+    if dims.contains(&0) || !(lo.is_finite() && hi.is_finite()) {
+        return;
+    }
+    let last = dims.map(|d| d as f32 - 1.0);
+    let to_cell = |v: Vec3| ((v - origin) / cell).floor().to_array();
+    let (a, b) = (to_cell(lo), to_cell(hi));
+    let mut range = [(0usize, 0usize); 3];
+    for axis in 0..3 {
+        if b[axis] < 0.0 || a[axis] > last[axis] {
+            return;
+        }
+        range[axis] = (a[axis].max(0.0) as usize, b[axis].min(last[axis]) as usize);
+    }
+    for z in range[2].0..=range[2].1 {
+        for y in range[1].0..=range[1].1 {
+            for x in range[0].0..=range[0].1 {
+                visit(x + dims[0] * (y + dims[1] * z));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn static_box(center: Vec3, half_extents: Vec3) -> BoxCollider {
+        BoxCollider {
+            center,
+            half_extents,
+            velocity: Vec3::ZERO,
+            friction: 0.5,
+        }
+    }
+
+    /// Boxes whose closed bounds overlap `lo..=hi`, the brute-force answer.
+    fn overlapping(boxes: &[BoxCollider], lo: Vec3, hi: Vec3) -> Vec<u32> {
+        (0..boxes.len() as u32)
+            .filter(|&i| {
+                let b = &boxes[i as usize];
+                (b.center - b.half_extents).cmple(hi).all() && (b.center + b.half_extents).cmpge(lo).all()
+            })
+            .collect()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn candidates_include_every_overlapping_box_in_ascending_order(
+            raw in prop::collection::vec((-5.0f32..5.0, -5.0f32..5.0, -5.0f32..5.0, 0.01f32..0.6, 0.01f32..0.6, 0.01f32..0.6, 0u8..10), 1..300),
+            queries in prop::collection::vec((-6.0f32..6.0, -6.0f32..6.0, -6.0f32..6.0, 0.0f32..2.0), 1..20),
+        ) {
+            let mut boxes: Vec<BoxCollider> = raw
+                .iter()
+                .map(|&(x, y, z, hx, hy, hz, kind)| {
+                    let mut b = static_box(Vec3::new(x, y, z), Vec3::new(hx, hy, hz));
+                    if kind == 0 {
+                        b.velocity = Vec3::X; // moving
+                    }
+                    if kind == 1 {
+                        b.half_extents *= 40.0; // large
+                    }
+                    b
+                })
+                .collect();
+            boxes.push(static_box(Vec3::new(0.0, -50.0, 0.0), Vec3::new(1000.0, 50.0, 1000.0)));
+            let mut grid = BoxGrid::default();
+            grid.update(&boxes);
+            let mut out = Vec::new();
+            for &(x, y, z, size) in &queries {
+                let (lo, hi) = (Vec3::new(x, y, z), Vec3::new(x, y, z) + Vec3::splat(size));
+                grid.candidates(lo, hi, &mut out);
+                prop_assert!(out.windows(2).all(|w| w[0] < w[1]), "ascending, no repeats");
+                for i in overlapping(&boxes, lo, hi) {
+                    prop_assert!(out.binary_search(&i).is_ok(), "box {} overlaps {:?}..{:?}", i, lo, hi);
+                }
+                // Moving and large boxes are candidates everywhere.
+                for (i, b) in boxes.iter().enumerate() {
+                    if b.velocity != Vec3::ZERO || b.half_extents.max_element() > 100.0 {
+                        prop_assert!(out.binary_search(&(i as u32)).is_ok());
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_field_of_boxes_is_gridded_and_a_query_sees_few_of_them() {
+        let boxes: Vec<BoxCollider> = (0..1000)
+            .map(|i| {
+                let (x, z) = ((i % 32) as f32 * 0.4, (i / 32) as f32 * 0.4);
+                static_box(Vec3::new(x, 0.1, z), Vec3::new(0.1, 0.1, 0.1))
+            })
+            .collect();
+        let mut grid = BoxGrid::default();
+        grid.update(&boxes);
+        assert_eq!(grid.gridded_boxes(), 1000);
+        let mut out = Vec::new();
+        grid.candidates(Vec3::new(1.15, 0.0, 1.15), Vec3::new(1.25, 0.3, 1.25), &mut out);
+        assert!(out.len() <= 4, "{out:?}");
+        assert!(out.contains(&(3 + 32 * 3)));
+        // A moved static box is seen after the next update.
+        let mut moved = boxes.clone();
+        moved[0].center = Vec3::new(1.2, 0.1, 1.2);
+        grid.update(&moved);
+        grid.candidates(Vec3::new(1.15, 0.0, 1.15), Vec3::new(1.25, 0.3, 1.25), &mut out);
+        assert!(out.contains(&0));
+    }
+}
