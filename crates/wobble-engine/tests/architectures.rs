@@ -147,6 +147,9 @@ fn a_field_of_boxes_takes_the_broad_phase_and_still_agrees() {
         .model;
     assert!(model.colliders.len() >= wobble_engine::collision::BROAD_PHASE_FROM_BOXES);
     let (_, counts) = run(Arch::Soa, &model, 90);
-    assert!(counts.iter().any(|&(_, contacts)| contacts > 200), "the bodies land on the pillars");
+    assert!(
+        counts.iter().any(|&(_, contacts)| contacts > 200),
+        "the bodies land on the pillars"
+    );
     assert_all_architectures_agree("field of boxes", &model, 90);
 }

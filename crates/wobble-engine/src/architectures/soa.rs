@@ -10,8 +10,8 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use super::crew::{Crew, DisjointColumns};
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{
-    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, SoftContactResponse, body_bounds, collide_points_with_scene,
-    points_near,
+    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, SharedCells, SoftContactResponse, body_bounds,
+    collide_points_with_scene, points_near,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
@@ -325,13 +325,16 @@ pub(crate) struct SoftScratch {
     near: Vec<Vec<u32>>,
     /// The bounds of the other bodies near one body.
     others: Vec<(Vec3, Vec3)>,
+    /// Where points of two bodies are close.
+    cells: SharedCells,
     /// Each snapshot point's response.
     responses: Vec<SoftContactResponse>,
 }
 
-/// Takes the soft-soft snapshot: every body's bounds in lanes, then in each body the points
-/// whose box reaches another body's bounds, found a row at a time (the same points
-/// [`SoftContacts::rebuild`] would select from every point), then the grid and contact counts.
+/// Takes the soft-soft snapshot: every body's bounds in lanes; in each body the points whose box
+/// reaches another body's bounds, found a row at a time; of those, the ones with a point of
+/// another body in the cells around ([`SharedCells`]); then the grid and contact counts. The
+/// contacts are those of [`SoftContacts::rebuild`] over every point.
 fn snapshot_packed_contacts(
     config: Res<SimulationConfig>,
     mut snapshot: ResMut<SoftContactSnapshot>,
@@ -355,7 +358,9 @@ fn snapshot_packed_contacts(
         }
         bounds[b] = body_bounds(p.0.real(), &r.0);
     }
-    let SoftScratch { near, others, .. } = &mut *scratch;
+    let SoftScratch {
+        near, others, cells, ..
+    } = &mut *scratch;
     near.resize_with(ordered.len(), Vec::new);
     for ((body, p, _, r, _), near) in ordered.iter().zip(near.iter_mut()) {
         near.clear();
@@ -369,6 +374,26 @@ fn snapshot_packed_contacts(
         }));
         if !others.is_empty() {
             points_near(p.0.real(), &r.0, others, near);
+        }
+    }
+    // The fine filter: of those, the points with a point of another body in the cells around.
+    let (mut lo, mut hi, mut reach, mut count) = (Vec3::INFINITY, Vec3::NEG_INFINITY, 0.0f32, 0);
+    for ((body, _, _, r, _), near) in ordered.iter().zip(near.iter()) {
+        if let (false, Some((blo, bhi))) = (near.is_empty(), bounds[body.index as usize]) {
+            (lo, hi, count) = (lo.min(blo), hi.max(bhi), count + near.len());
+            reach = near.iter().fold(reach, |reach, &i| reach.max(2.0 * r.0[i as usize]));
+        }
+    }
+    if count > 0 {
+        cells.reset(lo, hi, reach, count);
+        for ((body, p, ..), near) in ordered.iter().zip(near.iter()) {
+            for &i in near.iter() {
+                cells.add(body.index, p.0.get(i as usize));
+            }
+        }
+        cells.finish();
+        for ((_, p, ..), near) in ordered.iter().zip(near.iter_mut()) {
+            near.retain(|&i| cells.is_near(p.0.get(i as usize)));
         }
     }
     let points = ordered.iter().zip(near.iter()).flat_map(|((body, p, v, r, m), near)| {

@@ -227,7 +227,10 @@ fn swept_bounds<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: f32) -
 /// lanes (as bits) where both are defined.
 #[inline(always)]
 fn axis_bounds<W: Real>(start: W, end: W, radius: W) -> (f32, f32, u32) {
-    let (lo, hi) = (W::select(start.le(end), start, end), W::select(start.ge(end), start, end));
+    let (lo, hi) = (
+        W::select(start.le(end), start, end),
+        W::select(start.ge(end), start, end),
+    );
     let defined = W::and(start.defined(), end.defined());
     ((lo - radius).min_lane(), (hi + radius).max_lane(), W::bits(defined))
 }
@@ -468,7 +471,9 @@ mod tests {
             velocity,
             friction: 0.0,
         };
-        let mut boxes: Vec<BoxCollider> = (0..20).map(|i| small(Vec3::new(-5.0 - i as f32, 0.0, 0.0), Vec3::ZERO)).collect();
+        let mut boxes: Vec<BoxCollider> = (0..20)
+            .map(|i| small(Vec3::new(-5.0 - i as f32, 0.0, 0.0), Vec3::ZERO))
+            .collect();
         boxes.push(small(Vec3::new(-0.04, 0.0, 0.4), Vec3::new(50.0, 0.0, 0.0)));
         boxes.push(small(Vec3::new(0.5, 0.0, 0.4), Vec3::ZERO));
         let points = vec![(Vec3::new(0.0, 0.0, 0.4), Vec3::ZERO, 0.01, 100.0); 16];
@@ -476,7 +481,10 @@ mod tests {
         grid.update(&boxes);
         let dt = 1.0 / 60.0;
         let expected = one_point_at_a_time(&points, &boxes, 0.0, dt);
-        assert_eq!(expected.1, 32, "every point is thrown by the moving box into the static one");
+        assert_eq!(
+            expected.1, 32,
+            "every point is thrown by the moving box into the static one"
+        );
         assert_eq!(in_rows(&points, &boxes, Some(&grid), 0.0, dt), expected);
     }
 }

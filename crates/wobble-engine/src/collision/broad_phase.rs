@@ -27,6 +27,8 @@ pub struct BoxGrid {
     built_for: Vec<(Vec3, Vec3)>,
     box_count: usize,
     origin: Vec3,
+    /// The far corner of the gridded boxes' bounds.
+    region_end: Vec3,
     cell_size: f32,
     dims: [usize; 3],
     /// Per cell, where its boxes start in `cell_boxes` (one more entry than cells).
@@ -49,7 +51,11 @@ impl BoxGrid {
                 .copied()
                 .eq(boxes.iter().filter(|b| fixed(b)).map(|b| (b.center, b.half_extents)));
         let moving_unchanged = unchanged && {
-            let mut moving = boxes.iter().enumerate().filter(|(_, b)| !fixed(b)).map(|(i, _)| i as u32);
+            let mut moving = boxes
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| !fixed(b))
+                .map(|(i, _)| i as u32);
             moving.all(|i| self.everywhere.binary_search(&i).is_ok())
         };
         if !moving_unchanged {
@@ -102,7 +108,7 @@ impl BoxGrid {
         while dims(cell).iter().product::<usize>() > MAX_CELLS_PER_BOX * gridded + 64 {
             cell *= 1.25;
         }
-        (self.origin, self.cell_size, self.dims) = (lo, cell, dims(cell));
+        (self.origin, self.region_end, self.cell_size, self.dims) = (lo, hi, cell, dims(cell));
 
         // Counting sort of (cell, box) pairs, boxes ascending within a cell.
         let (origin, cell, dims) = (self.origin, self.cell_size, self.dims);
@@ -110,9 +116,14 @@ impl BoxGrid {
         let starts = &mut self.cell_start;
         starts.resize(cells + 1, 0);
         for b in boxes.iter().filter(|b| in_grid(b)) {
-            for_each_cell_in(origin, cell, dims, b.center - b.half_extents, b.center + b.half_extents, |c| {
-                starts[c + 1] += 1
-            });
+            for_each_cell_in(
+                origin,
+                cell,
+                dims,
+                b.center - b.half_extents,
+                b.center + b.half_extents,
+                |c| starts[c + 1] += 1,
+            );
         }
         for c in 0..cells {
             starts[c + 1] += starts[c];
@@ -120,10 +131,17 @@ impl BoxGrid {
         self.cell_boxes.resize(starts[cells] as usize, 0);
         let mut next = starts.clone();
         for (i, b) in boxes.iter().enumerate().filter(|(_, b)| in_grid(b)) {
-            for_each_cell_in(origin, cell, dims, b.center - b.half_extents, b.center + b.half_extents, |c| {
-                self.cell_boxes[next[c] as usize] = i as u32;
-                next[c] += 1;
-            });
+            for_each_cell_in(
+                origin,
+                cell,
+                dims,
+                b.center - b.half_extents,
+                b.center + b.half_extents,
+                |c| {
+                    self.cell_boxes[next[c] as usize] = i as u32;
+                    next[c] += 1;
+                },
+            );
         }
     }
 
@@ -137,14 +155,18 @@ impl BoxGrid {
     pub fn candidates(&self, lo: Vec3, hi: Vec3, out: &mut Vec<u32>) {
         out.clear();
         out.extend_from_slice(&self.everywhere);
-        if self.dims != [0; 3] {
+        // Most rows of most scenes are nowhere near the gridded boxes: nothing to sort then.
+        let (region_lo, region_hi) = (self.origin, self.region_end);
+        if self.dims != [0; 3] && lo.cmple(region_hi).all() && hi.cmpge(region_lo).all() {
             self.for_each_cell(lo, hi, |c| {
                 let range = self.cell_start[c] as usize..self.cell_start[c + 1] as usize;
                 out.extend_from_slice(&self.cell_boxes[range]);
             });
+            if out.len() > self.everywhere.len() {
+                out.sort_unstable();
+                out.dedup();
+            }
         }
-        out.sort_unstable();
-        out.dedup();
     }
 
     /// Boxes the grid holds in cells (the others are candidates everywhere).
@@ -159,15 +181,15 @@ fn for_each_cell_in(origin: Vec3, cell: f32, dims: [usize; 3], lo: Vec3, hi: Vec
     if dims.contains(&0) || !(lo.is_finite() && hi.is_finite()) {
         return;
     }
-    let last = dims.map(|d| d as f32 - 1.0);
-    let to_cell = |v: Vec3| ((v - origin) / cell).floor().to_array();
-    let (a, b) = (to_cell(lo), to_cell(hi));
+    let (a, b) = (((lo - origin) / cell).to_array(), ((hi - origin) / cell).to_array());
     let mut range = [(0usize, 0usize); 3];
     for axis in 0..3 {
-        if b[axis] < 0.0 || a[axis] > last[axis] {
+        let last = dims[axis] - 1;
+        // Truncation is the floor for the non-negative values kept (`floor` is a library call).
+        if b[axis] < 0.0 || a[axis].max(0.0) as usize > last {
             return;
         }
-        range[axis] = (a[axis].max(0.0) as usize, b[axis].min(last[axis]) as usize);
+        range[axis] = (a[axis].max(0.0) as usize, (b[axis] as usize).min(last));
     }
     for z in range[2].0..=range[2].1 {
         for y in range[1].0..=range[1].1 {

@@ -38,6 +38,10 @@ pub struct SoftContacts {
     grid: PointGrid,
     max_radius: f32,
     contact_counts: Vec<u32>,
+    /// Every point's contacts (the other point's index, the contact), point after point.
+    contacts: Vec<(u32, PointContact)>,
+    /// Where each point's contacts start in `contacts` (one more entry than points).
+    contact_start: Vec<u32>,
 }
 
 /// The change soft-soft contact makes to one point.
@@ -89,10 +93,11 @@ impl SoftContacts {
     }
 
     /// Takes a new snapshot from the points already known to be near another body: `bounds` are
-    /// the bodies' bounds (by body index: the union of their point boxes, equal as numbers to
-    /// what [`Self::rebuild`] computes) and `near` yields, in ascending id order, exactly the
-    /// points whose box overlaps another body's bounds ([`near_another_body`]). The same
-    /// snapshot as [`Self::rebuild`] over every point, for a caller that filters faster.
+    /// the bodies' bounds (by body index: the union of their point boxes) and `near` yields, in
+    /// ascending id order, at least every point that touches a point of another body (for
+    /// example those [`near_another_body`] or [`SharedCells`] select). Its contacts and
+    /// responses are those of [`Self::rebuild`] over every point, for a caller that filters
+    /// faster.
     pub fn rebuild_from_near(
         &mut self,
         bounds: Vec<Option<(Vec3, Vec3)>>,
@@ -103,7 +108,6 @@ impl SoftContacts {
         self.points.clear();
         for (id, p) in near {
             debug_assert!(self.ids.last().is_none_or(|&last| last < id), "ids must ascend");
-            debug_assert!(near_another_body(&self.body_bounds, p.body, p.position, p.radius));
             self.ids.push(id);
             self.points.push(p);
         }
@@ -126,44 +130,62 @@ impl SoftContacts {
         self.positions.extend(self.points.iter().map(|p| p.position));
         self.max_radius = self.points.iter().map(|p| p.radius).fold(0.0, f32::max);
         // Two boxes can only touch if their centres are within 2 · max radius on every axis.
-        self.grid.rebuild(&self.positions, (2.0 * self.max_radius).max(1e-6));
+        // Contact points lie in thin layers where bodies meet, spread over a large volume: a
+        // dense grid keeps the cells at the contact reach there.
+        self.grid
+            .rebuild_with_density(&self.positions, (2.0 * self.max_radius).max(1e-6), 32);
         self.contact_counts.clear();
         self.contact_counts.resize(self.points.len(), 0);
+        self.contacts.clear();
+        self.contact_start.clear();
+        self.contact_start.resize(self.points.len() + 1, 0);
     }
 
-    /// Counts every point's contacts, which [`Self::response`] needs: on the compute thread pool
+    /// Finds every point's contacts, which [`Self::response`] needs: on the compute thread pool
     /// in chunks when `parallel` and the snapshot is large, else on this thread. Same result
-    /// either way.
+    /// either way. Each point's contacts are kept in ascending order of the other point, so
+    /// that their sum does not depend on the grid.
     pub fn count_all_contacts(&mut self, parallel: bool) {
         const CHUNK: usize = 1024;
         let mut counts = std::mem::take(&mut self.contact_counts);
         counts.clear();
         counts.resize(self.points.len(), 0);
+        let mut contacts = std::mem::take(&mut self.contacts);
+        contacts.clear();
         use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
         if parallel && counts.len() > CHUNK && ComputeTaskPool::get().thread_num() > 1 {
             let shared = &*self;
-            counts.par_chunk_map_mut(ComputeTaskPool::get(), CHUNK, |chunk, slice| {
-                shared.count_contacts(chunk * CHUNK, slice)
+            let found = counts.par_chunk_map_mut(ComputeTaskPool::get(), CHUNK, |chunk, slice| {
+                let mut found = Vec::new();
+                shared.find_contacts(chunk * CHUNK, slice, &mut found);
+                found
             });
+            for chunk in found {
+                contacts.extend_from_slice(&chunk);
+            }
         } else {
-            self.count_contacts(0, &mut counts);
+            self.find_contacts(0, &mut counts, &mut contacts);
         }
+        self.contact_start.clear();
+        self.contact_start.push(0);
+        let mut total = 0;
+        self.contact_start.extend(counts.iter().map(|&n| {
+            total += n;
+            total
+        }));
         self.contact_counts = counts;
+        self.contacts = contacts;
     }
 
-    /// Counts the contacts of points `start..start + counts.len()` into `counts`. Split by
-    /// range so that callers can count ranges in parallel.
-    pub fn count_contacts(&self, start: usize, counts: &mut [u32]) {
+    /// Appends the contacts of points `start..start + counts.len()` to `found` (each point's in
+    /// ascending order of the other point) and their numbers to `counts`.
+    fn find_contacts(&self, start: usize, counts: &mut [u32], found: &mut Vec<(u32, PointContact)>) {
         for (k, count) in counts.iter_mut().enumerate() {
-            let mut n = 0;
-            self.for_each_contact(start + k, |_, _| n += 1);
-            *count = n;
+            let first = found.len();
+            self.for_each_contact(start + k, |j, contact| found.push((j as u32, contact)));
+            found[first..].sort_unstable_by_key(|&(j, _)| j);
+            *count = (found.len() - first) as u32;
         }
-    }
-
-    /// Mutable access to the per-point contact counts, filled by [`Self::count_contacts`].
-    pub fn contact_counts_mut(&mut self) -> &mut [u32] {
-        &mut self.contact_counts
     }
 
     /// Snapshot index of the point with this id, if it is in the snapshot.
@@ -197,11 +219,19 @@ impl SoftContacts {
             });
     }
 
-    /// The response of point `i` to all its contacts. Needs the contact counts.
+    /// The response of point `i` to all its contacts, summed in ascending order of the other
+    /// point (so that the sum's bits depend only on the contacts, not on which other points the
+    /// snapshot holds or how the grid is laid out). Needs [`Self::count_all_contacts`].
     pub fn response(&self, i: usize) -> SoftContactResponse {
+        let range = self.contact_start[i] as usize..self.contact_start[i + 1] as usize;
+        self.sum_responses(i, &self.contacts[range])
+    }
+
+    fn sum_responses(&self, i: usize, contacts: &[(u32, PointContact)]) -> SoftContactResponse {
         let p = self.points[i];
         let mut out = SoftContactResponse::default();
-        self.for_each_contact(i, |j, contact| {
+        for &(j, contact) in contacts {
+            let j = j as usize;
             let q = &self.points[j];
             let share = 1.0 / self.contact_counts[i].max(self.contact_counts[j]).max(1) as f32;
             let friction = combine_friction(p.friction, q.friction);
@@ -217,7 +247,7 @@ impl SoftContacts {
             out.velocity_change += dv;
             out.position_change += dp;
             out.contacts += 1;
-        });
+        }
         out
     }
 
@@ -248,6 +278,108 @@ impl SoftContacts {
         }
         pairs.sort_unstable();
         pairs
+    }
+}
+
+/// A coarse grid that marks where points of two different bodies are close: the fine filter of
+/// the soft-soft broad phase, for bodies whose bounds overlap (bounds alone let in every point of
+/// two bodies pressed into each other's bounding boxes).
+///
+/// Cells are at least the contact reach (twice the largest point radius) wide, so two points in
+/// contact lie in the same or in neighbouring cells; a point is near another body if the cells
+/// around its own hold a point of some other body. That is a superset of the points with a
+/// contact, so a snapshot of those points has the same contacts and responses as one of every
+/// point.
+#[derive(Clone, Debug, Default)]
+pub struct SharedCells {
+    origin: Vec3,
+    cell: f32,
+    dims: [usize; 3],
+    /// Per cell, the first body seen in it (`u32::MAX`: none) and whether another one was too.
+    first: Vec<u32>,
+    mixed: Vec<bool>,
+    /// Per cell: the cells around it hold points of two bodies or more.
+    near: Vec<bool>,
+}
+
+impl SharedCells {
+    /// Most cells per point added.
+    const MAX_CELLS_PER_POINT: usize = 8;
+
+    /// Clears the grid for points within `lo..=hi` whose contacts reach at most `reach`, about
+    /// `points` of them.
+    pub fn reset(&mut self, lo: Vec3, hi: Vec3, reach: f32, points: usize) {
+        let extent = (hi - lo).max(Vec3::ZERO);
+        // A margin over the reach for the rounding of the cell arithmetic.
+        let mut cell = (reach * 1.01).max(extent.max_element() / 1024.0).max(1e-6);
+        let dims = |cell: f32| extent.to_array().map(|e| (e / cell).floor() as usize + 1);
+        while dims(cell).iter().product::<usize>() > Self::MAX_CELLS_PER_POINT * points + 64 {
+            cell *= 1.25;
+        }
+        (self.origin, self.cell, self.dims) = (lo, cell, dims(cell));
+        let cells = self.dims.iter().product();
+        self.first.clear();
+        self.first.resize(cells, u32::MAX);
+        self.mixed.clear();
+        self.mixed.resize(cells, false);
+        self.near.clear();
+    }
+
+    fn cell_of(&self, p: Vec3) -> [usize; 3] {
+        // Truncation is the floor for the non-negative values kept (`floor` is a library call).
+        let c = (p - self.origin) / self.cell;
+        std::array::from_fn(|a| (c[a].max(0.0) as usize).min(self.dims[a] - 1))
+    }
+
+    fn index(&self, c: [usize; 3]) -> usize {
+        c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
+    }
+
+    /// Marks a point of `body` at `position`.
+    #[inline]
+    pub fn add(&mut self, body: u32, position: Vec3) {
+        let k = self.index(self.cell_of(position));
+        match self.first[k] {
+            u32::MAX => self.first[k] = body,
+            first if first != body => self.mixed[k] = true,
+            _ => {}
+        }
+    }
+
+    /// After every point is added: marks the cells whose neighbourhood holds two bodies.
+    pub fn finish(&mut self) {
+        let [nx, ny, nz] = self.dims;
+        self.near.resize(self.first.len(), false);
+        for z in 0..nz {
+            for y in 0..ny {
+                for x in 0..nx {
+                    let k = self.index([x, y, z]);
+                    let own = self.first[k];
+                    if own == u32::MAX {
+                        continue;
+                    }
+                    let mut near = false;
+                    'around: for cz in z.saturating_sub(1)..(z + 2).min(nz) {
+                        for cy in y.saturating_sub(1)..(y + 2).min(ny) {
+                            for cx in x.saturating_sub(1)..(x + 2).min(nx) {
+                                let c = self.index([cx, cy, cz]);
+                                if self.mixed[c] || (self.first[c] != u32::MAX && self.first[c] != own) {
+                                    near = true;
+                                    break 'around;
+                                }
+                            }
+                        }
+                    }
+                    self.near[k] = near;
+                }
+            }
+        }
+    }
+
+    /// Whether a point at `position` (one that was added) may touch a point of another body.
+    #[inline]
+    pub fn is_near(&self, position: Vec3) -> bool {
+        self.near[self.index(self.cell_of(position))]
     }
 }
 
@@ -312,9 +444,7 @@ mod tests {
             })
             .collect();
         contacts.rebuild(pts.iter().copied().enumerate().map(|(i, p)| (i as u32, p)));
-        let mut counts = vec![0; contacts.len()];
-        contacts.count_contacts(0, &mut counts);
-        contacts.contact_counts_mut().copy_from_slice(&counts);
+        contacts.count_all_contacts(false);
         let mut total = Vec3::ZERO;
         let mut touched = 0;
         for (id, p) in pts.iter().enumerate() {

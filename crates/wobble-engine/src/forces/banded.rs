@@ -68,7 +68,7 @@ fn banded_in_lanes<W: Real>(forces: &BandedForces, start: usize, out: [&mut [f32
     // not be: rows start at `start - padding` or later and, with their farthest neighbour
     // (`padding` ahead), end by `start + whole + padding`.
     assert!(
-        start >= padding && start % SpringBands::ALIGN == 0 && padding % lanes == 0,
+        start >= padding && start.is_multiple_of(SpringBands::ALIGN) && padding.is_multiple_of(lanes),
         "the banded stage starts at a whole row after the padding"
     );
     let end = start + whole + padding;
@@ -428,11 +428,7 @@ mod tests {
         let expected = reference(&b);
         assert_eq!(banded(&b, banded_in_lanes::<f32>), expected, "one lane");
         assert_eq!(banded(&b, banded_in_lanes::<Lanes<8>>), expected, "8 portable lanes");
-        assert_eq!(
-            banded(&b, banded_in_lanes::<Lanes<16>>),
-            expected,
-            "16 portable lanes"
-        );
+        assert_eq!(banded(&b, banded_in_lanes::<Lanes<16>>), expected, "16 portable lanes");
         assert_eq!(banded(&b, banded_velocities), expected, "the widest lanes this CPU has");
         #[cfg(target_arch = "x86_64")]
         {

@@ -31,6 +31,12 @@ impl PointGrid {
 
     /// Rebuilds in place, reusing the allocations of the previous build.
     pub fn rebuild(&mut self, positions: &[Vec3], min_cell_size: f32) {
+        self.rebuild_with_density(positions, min_cell_size, MAX_CELLS_PER_POINT);
+    }
+
+    /// [`Self::rebuild`] allowing up to `max_cells_per_point` cells per point before the cells
+    /// grow (more cells: fewer candidates per query over a sparse, spread-out cloud).
+    pub fn rebuild_with_density(&mut self, positions: &[Vec3], min_cell_size: f32, max_cells_per_point: usize) {
         let (lo, hi) = bounds(positions);
         let extent = (hi - lo).max(Vec3::ZERO);
         let mut cell = if min_cell_size.is_finite() && min_cell_size > 0.0 {
@@ -38,7 +44,7 @@ impl PointGrid {
         } else {
             extent.max_element().max(1.0)
         };
-        let max_cells = MAX_CELLS_PER_POINT * positions.len() + 64;
+        let max_cells = max_cells_per_point * positions.len() + 64;
         let mut dims = dims_for(extent, cell);
         while cell_count(dims) > max_cells {
             cell *= 1.5;
@@ -82,7 +88,9 @@ impl PointGrid {
         let rel = (p - self.origin) / self.cell_size;
         let mut c = [0; 3];
         for a in 0..3 {
-            c[a] = (rel[a].floor() as i32).clamp(0, self.dims[a] - 1);
+            // Truncation is the floor for the non-negative values kept (and `floor` is a library
+            // call on baseline x86-64); below the grid, and NaN, clamp to the first cell.
+            c[a] = (rel[a].max(0.0) as i32).min(self.dims[a] - 1);
         }
         c
     }
