@@ -126,3 +126,45 @@ fn bench_peers_refuses_an_unknown_peer() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("unknown peer `havok`"), "{err}");
 }
+
+#[test]
+fn bench_collisions_measures_bodies_among_boxes_and_checks_them() {
+    // Two bodies of 12,500 points stacked over 100 pillars, 300 steps: the lower body lands on
+    // the pillars and the upper one on it.
+    let out = wobble(&[
+        "bench",
+        "collisions",
+        "--points",
+        "25000",
+        "--boxes",
+        "100",
+        "--steps",
+        "300",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), 1, "{text}");
+    let run: serde_json::Value = serde_json::from_str(lines[0]).unwrap();
+    assert_eq!(run["points"], 25_000);
+    assert_eq!(run["bodies"], 2);
+    assert_eq!(run["boxes"], 101, "100 pillars and the ground");
+    assert_eq!(run["steps"], 300);
+    assert_eq!(run["physics_ok"], true, "{text}");
+    assert!(run["contacts_per_step"].as_f64().unwrap() > 500.0, "{text}");
+    let (total, collisions) = (
+        run["ms_per_step"].as_f64().unwrap(),
+        run["collision_ms_per_step"].as_f64().unwrap(),
+    );
+    assert!(collisions > 0.0 && collisions < total, "{text}");
+}
+
+#[test]
+fn bench_collisions_refuses_steps_that_are_not_whole_frames() {
+    let out = wobble(&["bench", "collisions", "--points", "12500", "--steps", "15"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a multiple"));
+}
