@@ -25,6 +25,23 @@ const SPIN_BEFORE_SLEEP: Duration = Duration::from_micros(300);
 /// Spins between looks at the clock.
 const SPINS_PER_CLOCK_READ: u32 = 64;
 
+thread_local! {
+    /// Whether this thread is running a crew job now.
+    static IN_JOB: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` with [`IN_JOB`] set.
+fn in_job<R>(f: impl FnOnce() -> R) -> R {
+    struct Reset(bool);
+    impl Drop for Reset {
+        fn drop(&mut self) {
+            IN_JOB.set(self.0);
+        }
+    }
+    let _reset = Reset(IN_JOB.replace(true));
+    f()
+}
+
 /// A job as the workers see it: its lifetime erased (see [`Crew::run`] for why that is sound).
 type Job = *const (dyn Fn(usize) + Sync);
 
@@ -72,20 +89,21 @@ impl Crew {
             sleep: Mutex::new(()),
             wake: Condvar::new(),
         });
-        let workers = (1..members.max(1))
-            .map(|member| {
-                let shared = Arc::clone(&shared);
-                std::thread::Builder::new()
-                    .name(format!("wobble-crew-{member}"))
-                    .spawn(move || work(&shared, member))
-                    .expect("the operating system refused to start a worker thread")
-            })
-            .collect();
-        Self {
+        let mut crew = Self {
             shared,
-            workers,
+            workers: Vec::with_capacity(members.saturating_sub(1)),
             dispatch: Mutex::new(()),
+        };
+        for member in 1..members.max(1) {
+            let shared = Arc::clone(&crew.shared);
+            // On failure the crew built so far is dropped, which stops the workers already started.
+            let worker = std::thread::Builder::new()
+                .name(format!("wobble-crew-{member}"))
+                .spawn(move || work(&shared, member))
+                .expect("the operating system refused to start a worker thread");
+            crew.workers.push(worker);
         }
+        crew
     }
 
     /// Members, the calling thread included.
@@ -96,9 +114,14 @@ impl Crew {
     /// Runs `job(member)` for every member `0..members()` at once (member 0 on the calling
     /// thread) and returns when all have finished. A panic in any member is raised here after
     /// every member has stopped touching the job's data.
+    ///
+    /// A job that itself calls `run` (on any crew) gets its members run one after another on
+    /// its own thread: the crew is busy with the outer job.
     pub fn run(&self, job: &(dyn Fn(usize) + Sync)) {
-        if self.workers.is_empty() {
-            job(0);
+        if self.workers.is_empty() || IN_JOB.get() {
+            for member in 0..self.members() {
+                job(member);
+            }
             return;
         }
         let _one_at_a_time = self.dispatch.lock().unwrap_or_else(PoisonError::into_inner);
@@ -116,7 +139,7 @@ impl Crew {
             let _guard = shared.sleep.lock().unwrap_or_else(PoisonError::into_inner);
             shared.wake.notify_all();
         }
-        let own = catch_unwind(AssertUnwindSafe(|| job(0)));
+        let own = catch_unwind(AssertUnwindSafe(|| in_job(|| job(0))));
         let finished = || shared.running.load(Ordering::Acquire) == 0;
         if !spin_until(finished) {
             // A worker is late (the machine is oversubscribed): let it have the processor.
@@ -124,10 +147,13 @@ impl Crew {
                 std::thread::yield_now();
             }
         }
+        // Read (and clear) the workers' flag before raising member 0's own panic, so that a
+        // panic in both does not leave the flag set for the next job.
+        let worker_panicked = shared.panicked.swap(false, Ordering::Relaxed);
         if let Err(payload) = own {
             resume_unwind(payload);
         }
-        if shared.panicked.swap(false, Ordering::Relaxed) {
+        if worker_panicked {
             panic!("a crew worker panicked in a parallel stage");
         }
     }
@@ -182,7 +208,7 @@ fn work(shared: &Shared, member: usize) {
         // is visible, and the dispatcher keeps the job alive until `running` reaches zero.
         let job = unsafe { (*shared.job.get()).expect("a job is set before its epoch") };
         // SAFETY: as above; the pointer is valid for the whole call.
-        if catch_unwind(AssertUnwindSafe(|| unsafe { (*job)(member) })).is_err() {
+        if catch_unwind(AssertUnwindSafe(|| in_job(|| unsafe { (*job)(member) }))).is_err() {
             shared.panicked.store(true, Ordering::Relaxed);
         }
         shared.running.fetch_sub(1, Ordering::Release);
@@ -313,5 +339,24 @@ mod tests {
         });
         assert!(a.iter().enumerate().all(|(i, &x)| x == i as f32));
         assert!(b.iter().all(|&y| y == 1.0));
+    }
+
+    #[test]
+    fn a_job_that_runs_a_job_runs_it_serially_instead_of_waiting_for_itself() {
+        let crew = Crew::new(2);
+        let count = AtomicU32::new(0);
+        crew.run(&|_| {
+            crew.run(&|_| {
+                count.fetch_add(1, Ordering::Relaxed);
+            });
+        });
+        assert_eq!(count.load(Ordering::Relaxed), 4);
+    }
+
+    #[test]
+    fn a_panic_in_every_member_leaves_the_next_job_clean() {
+        let crew = Crew::new(2);
+        assert!(catch_unwind(AssertUnwindSafe(|| crew.run(&|_| panic!("every member fails")))).is_err());
+        crew.run(&|_| {});
     }
 }

@@ -215,12 +215,15 @@ fn swept_bounds<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: f32) -
     let y = axis_bounds(position.y, end.y, radius);
     let z = axis_bounds(position.z, end.z, radius);
     let every_lane = u32::MAX >> (32 - W::LANES);
+    // A negative or NaN radius would invert or hide the bounds: such rows test every box.
+    let sized = W::bits(radius.ge(W::splat(0.0)));
     let (lo, hi) = (Vec3::new(x.0, y.0, z.0), Vec3::new(x.1, y.1, z.1));
-    if x.2 & y.2 & z.2 != every_lane || !(lo.is_finite() && hi.is_finite()) {
+    if x.2 & y.2 & z.2 & sized != every_lane {
         return None;
     }
     let margin = 1e-4 * (1.0 + lo.abs().max(hi.abs()).max_element());
-    Some((lo - Vec3::splat(margin), hi + Vec3::splat(margin)))
+    let (lo, hi) = (lo - Vec3::splat(margin), hi + Vec3::splat(margin));
+    (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
 }
 
 /// The lowest and highest of `start` and `end` less and plus `radius` over the lanes, and the

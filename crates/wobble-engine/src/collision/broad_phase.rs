@@ -23,8 +23,8 @@ const MAX_SPAN_IN_CELLS: f32 = 4.0;
 /// The scene's boxes binned into a uniform grid; rebuilt when the static boxes change.
 #[derive(Clone, Debug, Default)]
 pub struct BoxGrid {
-    /// The static boxes the grid was built for (to know when to rebuild).
-    built_for: Vec<(Vec3, Vec3)>,
+    /// The static boxes the grid was built for, with their indices (to know when to rebuild).
+    built_for: Vec<(usize, Vec3, Vec3)>,
     box_count: usize,
     origin: Vec3,
     /// The far corner of the gridded boxes' bounds.
@@ -43,22 +43,9 @@ impl BoxGrid {
     /// Brings the grid up to date with `boxes` (a scene's boxes at this step, in scene order).
     /// Costs a comparison when only moving boxes moved.
     pub fn update(&mut self, boxes: &[BoxCollider]) {
-        let fixed = |b: &BoxCollider| b.velocity == Vec3::ZERO;
-        let unchanged = self.box_count == boxes.len()
-            && self
-                .built_for
-                .iter()
-                .copied()
-                .eq(boxes.iter().filter(|b| fixed(b)).map(|b| (b.center, b.half_extents)));
-        let moving_unchanged = unchanged && {
-            let mut moving = boxes
-                .iter()
-                .enumerate()
-                .filter(|(_, b)| !fixed(b))
-                .map(|(i, _)| i as u32);
-            moving.all(|i| self.everywhere.binary_search(&i).is_ok())
-        };
-        if !moving_unchanged {
+        // Same static boxes at the same indices: the grid stands (moving boxes are not in it).
+        let unchanged = self.box_count == boxes.len() && self.built_for.iter().copied().eq(static_boxes(boxes));
+        if !unchanged {
             self.rebuild(boxes);
         }
     }
@@ -67,8 +54,7 @@ impl BoxGrid {
         let fixed = |b: &BoxCollider| b.velocity == Vec3::ZERO;
         self.box_count = boxes.len();
         self.built_for.clear();
-        self.built_for
-            .extend(boxes.iter().filter(|b| fixed(b)).map(|b| (b.center, b.half_extents)));
+        self.built_for.extend(static_boxes(boxes));
         self.everywhere.clear();
         self.cell_start.clear();
         self.cell_boxes.clear();
@@ -86,13 +72,15 @@ impl BoxGrid {
             fixed(b)
                 && b.center.is_finite()
                 && b.half_extents.is_finite()
+                && b.half_extents.cmpge(Vec3::ZERO).all()
                 && 2.0 * b.half_extents.max_element() <= MAX_SPAN_IN_CELLS * median
         };
         let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
         for (i, b) in boxes.iter().enumerate() {
             if in_grid(b) {
-                lo = lo.min(b.center - b.half_extents);
-                hi = hi.max(b.center + b.half_extents);
+                let (blo, bhi) = widened_bounds(b);
+                lo = lo.min(blo);
+                hi = hi.max(bhi);
             } else {
                 self.everywhere.push(i as u32);
             }
@@ -173,6 +161,26 @@ impl BoxGrid {
     pub fn gridded_boxes(&self) -> usize {
         self.box_count - self.everywhere.len()
     }
+}
+
+/// The static boxes of `boxes` with their indices: what a grid is built for.
+fn static_boxes(boxes: &[BoxCollider]) -> impl Iterator<Item = (usize, Vec3, Vec3)> + '_ {
+    boxes
+        .iter()
+        .enumerate()
+        .filter(|(_, b)| b.velocity == Vec3::ZERO)
+        .map(|(i, b)| (i, b.center, b.half_extents))
+}
+
+/// A box's bounds widened by a little more than the rounding of the box-relative arithmetic of
+/// [`collide_point_with_box`](super::collide_point_with_box) at the box's distance from the
+/// origin (the rows' bounds are widened likewise at theirs).
+fn widened_bounds(b: &BoxCollider) -> (Vec3, Vec3) {
+    let margin = 1e-4 * (1.0 + b.center.abs().max_element() + b.half_extents.max_element());
+    (
+        b.center - b.half_extents - Vec3::splat(margin),
+        b.center + b.half_extents + Vec3::splat(margin),
+    )
 }
 
 /// Calls `visit` with the index of every cell of the grid that `lo..=hi` overlaps (clamped to
@@ -286,5 +294,28 @@ mod tests {
         grid.update(&moved);
         grid.candidates(Vec3::new(1.15, 0.0, 1.15), Vec3::new(1.25, 0.3, 1.25), &mut out);
         assert!(out.contains(&0));
+    }
+
+    #[test]
+    fn the_same_boxes_at_other_indices_rebuild_the_grid() {
+        let mut boxes: Vec<BoxCollider> = (0..20)
+            .map(|i| static_box(Vec3::new(i as f32, 0.0, 0.0), Vec3::splat(0.1)))
+            .collect();
+        let mut moving = static_box(Vec3::new(50.0, 0.0, 0.0), Vec3::splat(0.1));
+        moving.velocity = Vec3::X;
+        boxes.insert(0, moving);
+        let mut grid = BoxGrid::default();
+        grid.update(&boxes);
+        // The moving box moves from the front to the back: every static box's index shifts.
+        let first = boxes.remove(0);
+        boxes.push(first);
+        grid.update(&boxes);
+        let mut out = Vec::new();
+        grid.candidates(Vec3::new(2.95, -0.05, -0.05), Vec3::new(3.05, 0.05, 0.05), &mut out);
+        assert!(out.contains(&3), "the box at x = 3 is now index 3: {out:?}");
+        assert!(
+            out.contains(&20),
+            "the moving box, now last, is a candidate everywhere: {out:?}"
+        );
     }
 }

@@ -66,12 +66,13 @@ fn banded_in_lanes<W: Real>(forces: &BandedForces, start: usize, out: [&mut [f32
     let whole = len / lanes * lanes;
     // The bounds of every row read below, checked once here so that the loads in the loop need
     // not be: rows start at `start - padding` or later and, with their farthest neighbour
-    // (`padding` ahead), end by `start + whole + padding`.
+    // (`padding` ahead), end by `start + len + padding` (whole rows by `start + whole + padding`;
+    // the tail's one-lane loads are checked anyway).
     assert!(
         start >= padding && start.is_multiple_of(SpringBands::ALIGN) && padding.is_multiple_of(lanes),
         "the banded stage starts at a whole row after the padding"
     );
-    let end = start + whole + padding;
+    let end = start + len + padding;
     let arrays = forces.positions.iter().chain(&forces.velocities);
     let arrays = arrays.copied().chain([forces.masses, forces.inverse_masses]);
     let bands = (0..forces.bands.offsets().len()).map(|o| forces.bands.rest(o));
