@@ -8,7 +8,7 @@ use glam::Vec3;
 
 use super::broad_phase::BoxGrid;
 use super::colliders::BoxCollider;
-use super::response::{collide_point_with_box, collide_point_with_scene};
+use super::response::{collide_point_with_box, collide_point_with_box_of, collide_point_with_scene};
 use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
 
 /// Whether a point (one per lane) certainly misses `collider` this step: on some axis, both where
@@ -183,6 +183,24 @@ fn collide_in_lanes<W: Real>(
             }
             (None, _) => (1u32 << group) - 1,
         };
+        // Every box for the whole row in lanes, when the row tests every box.
+        if let (None, Some((position, velocity, radius))) = (near, row)
+            && candidates != 0
+        {
+            let inverse_mass = W::load(inverse_masses, k);
+            let pinned = W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0)));
+            let (position, velocity, row_touched) =
+                collide_row_with_scene(position, velocity, radius, pinned, friction, boxes, dt);
+            position.x.store(px, k);
+            position.y.store(py, k);
+            position.z.store(pz, k);
+            velocity.x.store(vx, k);
+            velocity.y.store(vy, k);
+            velocity.z.store(vz, k);
+            touched += row_touched;
+            k += group;
+            continue;
+        }
         while candidates != 0 {
             let i = k + candidates.trailing_zeros() as usize;
             candidates &= candidates - 1;
@@ -202,6 +220,43 @@ fn collide_in_lanes<W: Real>(
     }
     CANDIDATES.set(listed);
     touched
+}
+
+/// A row of points (one per lane) through every box in scene order, as
+/// [`collide_point_with_scene`] takes each point: the lanes the boxes may touch and that are not
+/// `pinned` take each box's result, the others keep theirs. Returns the row and its contacts.
+#[inline(always)]
+fn collide_row_with_scene<W: Real>(
+    mut position: V3<W>,
+    mut velocity: V3<W>,
+    radius: W,
+    pinned: W::Mask,
+    friction: f32,
+    boxes: &[BoxCollider],
+    dt: f32,
+) -> (V3<W>, V3<W>, u32) {
+    let dt = W::splat(dt);
+    // The lanes some box may touch (the others would come through every box unchanged anyway).
+    let mut may_touch = W::splat(0.0).lt(W::splat(0.0));
+    for collider in boxes {
+        may_touch = W::or(
+            may_touch,
+            W::and_not(
+                W::splat(0.0).le(W::splat(0.0)),
+                misses_box(position, velocity, radius, collider, dt),
+            ),
+        );
+    }
+    let active = W::and_not(may_touch, pinned);
+    let mut touched = 0;
+    for collider in boxes {
+        let (mut p, mut v) = (position, velocity);
+        let touches = collide_point_with_box_of(&mut p, &mut v, radius, friction, collider, dt);
+        position = V3::select(active, p, position);
+        velocity = V3::select(active, v, velocity);
+        touched += W::bits(W::and(touches, active)).count_ones();
+    }
+    (position, velocity, touched)
 }
 
 /// Bounds of a row's point boxes swept along this step's path (where each point is and where

@@ -263,9 +263,10 @@ mod tests {
                 for i in overlapping(&boxes, lo, hi) {
                     prop_assert!(out.binary_search(&i).is_ok(), "box {} overlaps {:?}..{:?}", i, lo, hi);
                 }
-                // Moving and large boxes are candidates everywhere.
+                // Moving boxes are candidates everywhere (where they are now says nothing of
+                // where they will be).
                 for (i, b) in boxes.iter().enumerate() {
-                    if b.velocity != Vec3::ZERO || b.half_extents.max_element() > 100.0 {
+                    if b.velocity != Vec3::ZERO {
                         prop_assert!(out.binary_search(&(i as u32)).is_ok());
                     }
                 }

@@ -3,6 +3,7 @@
 use glam::Vec3;
 
 use super::colliders::BoxCollider;
+use crate::forces::lanes::{Real, V3};
 
 /// Combined friction of two surfaces (geometric mean, as Box2D and Jolt do by default).
 #[inline]
@@ -10,69 +11,143 @@ pub fn combine_friction(a: f32, b: f32) -> f32 {
     (a * b).sqrt()
 }
 
+/// Which axis, as one mask per axis (exactly one set in every lane).
+#[derive(Clone, Copy)]
+struct AxisMask<R: Real> {
+    x: R::Mask,
+    y: R::Mask,
+    z: R::Mask,
+}
+
+impl<R: Real> AxisMask<R> {
+    /// Component `axis` of `v`.
+    #[inline(always)]
+    fn pick(self, v: V3<R>) -> R {
+        R::select(self.x, v.x, R::select(self.y, v.y, v.z))
+    }
+
+    /// `v` with component `axis` replaced by `value`.
+    #[inline(always)]
+    fn replace(self, v: V3<R>, value: R) -> V3<R> {
+        V3::new(
+            R::select(self.x, value, v.x),
+            R::select(self.y, value, v.y),
+            R::select(self.z, value, v.z),
+        )
+    }
+}
+
+/// Both ends of a step's path on one axis at or beyond the face at `r` (or the one at `-r`).
+#[inline(always)]
+fn beyond<R: Real>(d: R, e: R, r: R) -> R::Mask {
+    let (lo, hi) = (R::select(d.le(e), d, e), R::select(d.ge(e), d, e));
+    R::or(lo.ge(r), hi.le(-r))
+}
+
+/// A mask set in every lane.
+#[inline(always)]
+fn every_lane<R: Real>() -> R::Mask {
+    R::splat(0.0).ge(R::splat(0.0))
+}
+
+/// A mask set in no lane.
+#[inline(always)]
+fn no_lane<R: Real>() -> R::Mask {
+    R::splat(0.0).lt(R::splat(0.0))
+}
+
+/// `if mask { a } else { b }` for masks.
+#[inline(always)]
+fn select_mask<R: Real>(mask: R::Mask, a: R::Mask, b: R::Mask) -> R::Mask {
+    R::or(R::and(mask, a), R::and_not(b, mask))
+}
+
 /// Axis of least penetration of two overlapping boxes, given the centre offset `delta` (from the
-/// first to the second) and the summed half extents. Returns `(axis, depth)` or `None` when the
-/// boxes do not overlap.
-#[inline]
-fn least_penetration(delta: Vec3, reach: Vec3) -> Option<(usize, f32)> {
-    let overlap = reach - delta.abs();
-    if overlap.min_element() <= 0.0 {
-        return None;
-    }
-    let mut axis = 0;
-    for a in 1..3 {
-        if overlap[a] < overlap[axis] {
-            axis = a;
-        }
-    }
-    Some((axis, overlap[axis]))
+/// first to the second) and the summed half extents: whether they overlap (on every axis), the
+/// axis (ties to the lower axis) and the depth along it.
+#[inline(always)]
+fn least_penetration<R: Real>(delta: V3<R>, reach: V3<R>) -> (R::Mask, AxisMask<R>, R) {
+    let overlap = reach - V3::new(delta.x.abs(), delta.y.abs(), delta.z.abs());
+    let zero = R::splat(0.0);
+    let overlaps = R::and(R::and(zero.lt(overlap.x), zero.lt(overlap.y)), zero.lt(overlap.z));
+    let y_below_x = overlap.y.lt(overlap.x);
+    let least_of_xy = R::select(y_below_x, overlap.y, overlap.x);
+    let z_least = overlap.z.lt(least_of_xy);
+    let axis = AxisMask {
+        x: R::and_not(R::and_not(every_lane::<R>(), y_below_x), z_least),
+        y: R::and_not(y_below_x, z_least),
+        z: z_least,
+    };
+    (overlaps, axis, R::select(z_least, overlap.z, least_of_xy))
 }
 
 /// Where a point at `delta` from a box's centre, moving by `motion` this step, first enters the
 /// box of half extents `reach` (a slab test on the segment, so thin boxes cannot be tunnelled
-/// through): the axis of the face it enters and its gap to that face now. `None` if it does not
-/// enter during the step.
-#[inline]
-fn entry_face(delta: Vec3, motion: Vec3, reach: Vec3) -> Option<(usize, f32)> {
-    // Cheap rejection first: the box around this step's path misses the box.
+/// through): whether it enters during the step, the axis of the face it enters, and its gap to
+/// that face now.
+#[inline(always)]
+fn entry_face<R: Real>(delta: V3<R>, motion: V3<R>, reach: V3<R>) -> (R::Mask, AxisMask<R>, R) {
+    // The box around this step's path misses the box: on some axis both ends lie beyond a face.
     let end = delta + motion;
-    if (delta.min(end).cmpge(reach) | delta.max(end).cmple(-reach)).any() {
-        return None;
-    }
-    let (mut enter, mut exit, mut axis) = (f32::NEG_INFINITY, f32::INFINITY, 0);
-    for a in 0..3 {
-        let (d, m, r) = (delta[a], motion[a], reach[a]);
-        if m == 0.0 {
-            if d.abs() >= r {
-                return None;
-            }
-            continue;
-        }
+    let mut missed = R::or(
+        R::or(beyond(delta.x, end.x, reach.x), beyond(delta.y, end.y, reach.y)),
+        beyond(delta.z, end.z, reach.z),
+    );
+    let (mut enter, mut exit) = (R::splat(f32::NEG_INFINITY), R::splat(f32::INFINITY));
+    let zero = R::splat(0.0);
+    let mut axis = AxisMask {
+        x: every_lane::<R>(),
+        y: no_lane::<R>(),
+        z: no_lane::<R>(),
+    };
+    for (a, (d, m, r)) in [
+        (delta.x, motion.x, reach.x),
+        (delta.y, motion.y, reach.y),
+        (delta.z, motion.z, reach.z),
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        // Not moving along this axis: outside the slab is a miss, inside it says nothing.
+        let still = R::and(m.le(zero), m.ge(zero));
+        missed = R::or(missed, R::and(still, d.abs().ge(r)));
         let (t1, t2) = ((-r - d) / m, (r - d) / m);
-        let (near, far) = if t1 < t2 { (t1, t2) } else { (t2, t1) };
-        if near > enter {
-            enter = near;
-            axis = a;
+        let ordered = t1.lt(t2);
+        let (near, far) = (R::select(ordered, t1, t2), R::select(ordered, t2, t1));
+        let later = R::and_not(enter.lt(near), still);
+        enter = R::select(later, near, enter);
+        match a {
+            0 => axis.x = R::or(axis.x, later),
+            1 => {
+                axis.x = R::and_not(axis.x, later);
+                axis.y = R::or(axis.y, later);
+            }
+            _ => {
+                axis.x = R::and_not(axis.x, later);
+                axis.y = R::and_not(axis.y, later);
+                axis.z = R::or(axis.z, later);
+            }
         }
-        exit = exit.min(far);
+        exit = R::select(R::and_not(far.lt(exit), still), far, exit);
     }
     // Fractions of the step: it enters before the step ends and leaves after it begins.
-    (enter < exit && exit > 0.0 && enter <= 1.0).then(|| (axis, delta[axis].abs() - reach[axis]))
+    let enters = R::and(R::and(enter.lt(exit), zero.lt(exit)), enter.le(R::splat(1.0)));
+    let gap = axis.pick(V3::new(delta.x.abs(), delta.y.abs(), delta.z.abs())) - axis.pick(reach);
+    (R::and_not(enters, missed), axis, gap)
 }
 
 /// Removes the normal part `dvn` of a velocity change from `rel` (relative velocity), then
 /// applies Coulomb friction: the tangential relative speed drops by at most `friction · dvn`.
-#[inline]
-fn cancel_normal_with_friction(rel: Vec3, normal: Vec3, dvn: f32, friction: f32) -> Vec3 {
-    let rel = rel + normal * dvn;
+#[inline(always)]
+fn cancel_normal_with_friction<R: Real>(rel: V3<R>, normal: V3<R>, dvn: R, friction: R) -> V3<R> {
+    let rel = rel + normal.scale(dvn);
     let vn = rel.dot(normal);
-    let tangential = rel - normal * vn;
-    let speed = tangential.length();
-    if speed <= 0.0 {
-        return rel;
-    }
-    let kept = (1.0 - friction * dvn.abs() / speed).max(0.0);
-    normal * vn + tangential * kept
+    let tangential = rel - normal.scale(vn);
+    let speed = tangential.dot(tangential).sqrt();
+    let kept = R::splat(1.0) - friction * dvn.abs() / speed;
+    let kept = R::select(kept.ge(R::splat(0.0)), kept, R::splat(0.0));
+    let slowed = normal.scale(vn) + tangential.scale(kept);
+    V3::select(speed.le(R::splat(0.0)), rel, slowed)
 }
 
 /// Collides one mass point's axis-aligned box (centre `position`, half extent `radius`) with a
@@ -94,33 +169,59 @@ pub fn collide_point_with_box(
     collider: &BoxCollider,
     dt: f32,
 ) -> bool {
-    let reach = collider.half_extents + Vec3::splat(radius);
-    let relative = *velocity - collider.velocity;
-    let delta = *position - collider.center;
+    let (mut p, mut v) = (V3::from(*position), V3::from(*velocity));
+    let touched = collide_point_with_box_of(&mut p, &mut v, radius, friction, collider, dt);
+    (*position, *velocity) = (p.into(), v.into());
+    touched
+}
 
-    let (axis, separation) = if let Some((axis, depth)) = least_penetration(delta, reach) {
-        // Inside already (a moving box ran into it): push out, no velocity gained from it.
-        let sign = if delta[axis] >= 0.0 { 1.0 } else { -1.0 };
-        position[axis] += sign * depth;
-        (axis, 0.0)
-    } else if let Some(entry) = entry_face(delta, relative * dt, reach) {
-        entry
-    } else {
-        return false;
+/// [`collide_point_with_box`] on one point or on a row of lanes (one point per lane): the one
+/// formula, written with selects so that every lane takes every branch and keeps its own. Lanes
+/// that do not touch the box are left exactly as they were.
+#[inline(always)]
+pub fn collide_point_with_box_of<R: Real>(
+    position: &mut V3<R>,
+    velocity: &mut V3<R>,
+    radius: R,
+    friction: f32,
+    collider: &BoxCollider,
+    dt: R,
+) -> R::Mask {
+    let reach = V3::splat(collider.half_extents) + V3::new(radius, radius, radius);
+    let box_velocity = V3::splat(collider.velocity);
+    let relative = *velocity - box_velocity;
+    let delta = *position - V3::splat(collider.center);
+
+    // Inside already (a moving box ran into it): pushed out, no velocity gained from it.
+    let (inside, inside_axis, depth) = least_penetration(delta, reach);
+    let outward = R::select(inside_axis.pick(delta).ge(R::splat(0.0)), depth, -depth);
+    let pushed = inside_axis.replace(*position, inside_axis.pick(*position) + outward);
+    *position = V3::select(inside, pushed, *position);
+    // Otherwise, entering this step.
+    let (enters, entry_axis, gap) = entry_face(delta, relative.scale(dt), reach);
+    let touched = R::or(inside, enters);
+    let axis = AxisMask {
+        x: select_mask::<R>(inside, inside_axis.x, entry_axis.x),
+        y: select_mask::<R>(inside, inside_axis.y, entry_axis.y),
+        z: select_mask::<R>(inside, inside_axis.z, entry_axis.z),
     };
+    let separation = R::select(inside, R::splat(0.0), gap);
 
-    let delta = *position - collider.center;
-    let mut normal = Vec3::ZERO;
-    normal[axis] = if delta[axis] >= 0.0 { 1.0 } else { -1.0 };
+    let delta = *position - V3::splat(collider.center);
+    let side = R::select(axis.pick(delta).ge(R::splat(0.0)), R::splat(1.0), R::splat(-1.0));
+    let normal = axis.replace(V3::new(R::splat(0.0), R::splat(0.0), R::splat(0.0)), side);
     let vn = relative.dot(normal);
     // Fastest approach that still ends the step on the surface.
     let allowed = -separation / dt;
-    if vn < allowed {
-        let dvn = allowed - vn;
-        let rel = cancel_normal_with_friction(relative, normal, dvn, combine_friction(friction, collider.friction));
-        *velocity = collider.velocity + rel;
-    }
-    true
+    let limits = R::and(touched, vn.lt(allowed));
+    let rel = cancel_normal_with_friction(
+        relative,
+        normal,
+        allowed - vn,
+        R::splat(combine_friction(friction, collider.friction)),
+    );
+    *velocity = V3::select(limits, box_velocity + rel, *velocity);
+    touched
 }
 
 /// Collides one mass point with every scene box in turn (in scene order) and returns how many it
@@ -160,14 +261,18 @@ pub fn point_contact(
     first_is_lower: bool,
 ) -> Option<PointContact> {
     let delta = pos_j - pos_i;
-    let (axis, depth) = least_penetration(delta, Vec3::splat(radius_i + radius_j))?;
-    let sign = if delta[axis] > 0.0 || (delta[axis] == 0.0 && first_is_lower) {
+    let reach = radius_i + radius_j;
+    let (overlaps, axis, depth) = least_penetration::<f32>(delta.into(), V3::new(reach, reach, reach));
+    if !overlaps {
+        return None;
+    }
+    let along = axis.pick(delta.into());
+    let sign = if along > 0.0 || (along == 0.0 && first_is_lower) {
         1.0
     } else {
         -1.0
     };
-    let mut normal = Vec3::ZERO;
-    normal[axis] = sign;
+    let normal = axis.replace(V3::new(0.0, 0.0, 0.0), sign).into();
     Some(PointContact { normal, depth })
 }
 
@@ -202,7 +307,7 @@ pub fn soft_contact_response(
         return (Vec3::ZERO, position_change);
     }
     // Relative velocity change that stops the approach, with friction on the tangential part.
-    let new_rel = cancel_normal_with_friction(rel, n, -approach, friction);
+    let new_rel: Vec3 = cancel_normal_with_friction::<f32>(rel.into(), n.into(), -approach, friction).into();
     let velocity_change = (new_rel - rel) * weight;
     (velocity_change, position_change)
 }

@@ -23,6 +23,12 @@ pub trait Real:
     fn le(self, other: Self) -> Self::Mask;
     /// `self >= other` in each lane (false where either is NaN).
     fn ge(self, other: Self) -> Self::Mask;
+    /// `self < other` in each lane (false where either is NaN).
+    fn lt(self, other: Self) -> Self::Mask;
+    /// `|self|` (the sign bit cleared).
+    fn abs(self) -> Self;
+    /// Set in `a` and not in `b`.
+    fn and_not(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// Both set.
     fn and(a: Self::Mask, b: Self::Mask) -> Self::Mask;
     /// Either set.
@@ -80,6 +86,18 @@ impl Real for f32 {
     #[inline(always)]
     fn ge(self, other: Self) -> bool {
         self >= other
+    }
+    #[inline(always)]
+    fn lt(self, other: Self) -> bool {
+        self < other
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f32::abs(self)
+    }
+    #[inline(always)]
+    fn and_not(a: bool, b: bool) -> bool {
+        a && !b
     }
     #[inline(always)]
     fn and(a: bool, b: bool) -> bool {
@@ -195,6 +213,18 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn ge(self, other: Self) -> [bool; N] {
         self.compare(other, |a, b| a >= b)
+    }
+    #[inline(always)]
+    fn lt(self, other: Self) -> [bool; N] {
+        self.compare(other, |a, b| a < b)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        Self(self.0.map(f32::abs))
+    }
+    #[inline(always)]
+    fn and_not(a: [bool; N], b: [bool; N]) -> [bool; N] {
+        std::array::from_fn(|k| a[k] && !b[k])
     }
     #[inline(always)]
     fn and(a: [bool; N], b: [bool; N]) -> [bool; N] {
@@ -492,6 +522,18 @@ pub(crate) mod x86 {
             unsafe { _mm512_cmp_ps_mask::<_CMP_GE_OQ>(self.0, other.0) }
         }
         #[inline(always)]
+        fn lt(self, other: Self) -> __mmask16 {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_LT_OQ>(self.0, other.0) }
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Self(unsafe { _mm512_abs_ps(self.0) })
+        }
+        #[inline(always)]
+        fn and_not(a: __mmask16, b: __mmask16) -> __mmask16 {
+            a & !b
+        }
+        #[inline(always)]
         fn and(a: __mmask16, b: __mmask16) -> __mmask16 {
             a & b
         }
@@ -565,6 +607,18 @@ pub(crate) mod x86 {
         #[inline(always)]
         fn ge(self, other: Self) -> __m256 {
             unsafe { _mm256_cmp_ps::<_CMP_GE_OQ>(self.0, other.0) }
+        }
+        #[inline(always)]
+        fn lt(self, other: Self) -> __m256 {
+            unsafe { _mm256_cmp_ps::<_CMP_LT_OQ>(self.0, other.0) }
+        }
+        #[inline(always)]
+        fn abs(self) -> Self {
+            Self(unsafe { _mm256_andnot_ps(_mm256_set1_ps(-0.0), self.0) })
+        }
+        #[inline(always)]
+        fn and_not(a: __m256, b: __m256) -> __m256 {
+            unsafe { _mm256_andnot_ps(b, a) }
         }
         #[inline(always)]
         fn and(a: __m256, b: __m256) -> __m256 {
