@@ -182,6 +182,9 @@ fn k_nearest(
     }
     let p = positions[i];
     let centre = grid.cell_of(p);
+    // Cells hold about K/2 points (see `nearest_cell_size`), so a ball of one cell's size around
+    // the point holds about 2 K: the K nearest are usually within it.
+    let likely = grid.cell_size() * grid.cell_size();
     let mut ring = 0;
     loop {
         grid.for_each_cell_in_ring(centre, ring, |cell| {
@@ -195,8 +198,7 @@ fn k_nearest(
             break;
         }
         if candidates.len() >= k {
-            candidates.select_nth_unstable_by(k - 1, order_candidates);
-            let kth = candidates[k - 1].0;
+            let kth = select_k_smallest(candidates, k, likely);
             // Any point not yet visited is at least `bound` away (the grid subtracts a margin for
             // rounding); a strict inequality means none of them can tie with the K-th either.
             let bound = grid.distance_beyond_ring(p, centre, ring);
@@ -208,10 +210,27 @@ fn k_nearest(
     }
     let take = k.min(candidates.len());
     if take > 0 && take < candidates.len() {
-        candidates.select_nth_unstable_by(take - 1, order_candidates);
+        select_k_smallest(candidates, take, likely);
     }
     out.extend(candidates[..take].iter().map(|&(_, j)| j));
     out.sort_unstable();
+}
+
+/// Puts the `k` smallest candidates (by [`order_candidates`]) first and returns the `k`-th
+/// squared distance. Candidates within `likely` (a squared distance that usually holds `k` of
+/// them) are moved to the front and selected among first: when at least `k` are there, they hold
+/// the answer, and the selection runs over a few dozen instead of the few hundred the cells hold.
+fn select_k_smallest(candidates: &mut [(f32, u32)], k: usize, likely: f32) -> f32 {
+    let mut near = 0;
+    for i in 0..candidates.len() {
+        if candidates[i].0 <= likely {
+            candidates.swap(i, near);
+            near += 1;
+        }
+    }
+    let pool = if near >= k { &mut candidates[..near] } else { candidates };
+    pool.select_nth_unstable_by(k - 1, order_candidates);
+    pool[k - 1].0
 }
 
 #[cfg(test)]
