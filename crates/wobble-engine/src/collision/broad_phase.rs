@@ -104,14 +104,8 @@ impl BoxGrid {
         let starts = &mut self.cell_start;
         starts.resize(cells + 1, 0);
         for b in boxes.iter().filter(|b| in_grid(b)) {
-            for_each_cell_in(
-                origin,
-                cell,
-                dims,
-                b.center - b.half_extents,
-                b.center + b.half_extents,
-                |c| starts[c + 1] += 1,
-            );
+            let (lo, hi) = widened_bounds(b);
+            for_each_cell_in(origin, cell, dims, lo, hi, |c| starts[c + 1] += 1);
         }
         for c in 0..cells {
             starts[c + 1] += starts[c];
@@ -119,17 +113,11 @@ impl BoxGrid {
         self.cell_boxes.resize(starts[cells] as usize, 0);
         let mut next = starts.clone();
         for (i, b) in boxes.iter().enumerate().filter(|(_, b)| in_grid(b)) {
-            for_each_cell_in(
-                origin,
-                cell,
-                dims,
-                b.center - b.half_extents,
-                b.center + b.half_extents,
-                |c| {
-                    self.cell_boxes[next[c] as usize] = i as u32;
-                    next[c] += 1;
-                },
-            );
+            let (lo, hi) = widened_bounds(b);
+            for_each_cell_in(origin, cell, dims, lo, hi, |c| {
+                self.cell_boxes[next[c] as usize] = i as u32;
+                next[c] += 1;
+            });
         }
     }
 

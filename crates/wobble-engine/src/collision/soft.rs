@@ -80,13 +80,7 @@ impl SoftContacts {
             .iter()
             .copied()
             .filter(|(_, p)| near_another_body(&bounds, p.body, p.position, p.radius));
-        self.ids.clear();
-        self.points.clear();
-        for (id, p) in near {
-            debug_assert!(self.ids.last().is_none_or(|&last| last < id), "ids must ascend");
-            self.ids.push(id);
-            self.points.push(p);
-        }
+        self.take_points(near);
         self.body_bounds = bounds;
         self.incoming = incoming;
         self.finish();
@@ -104,14 +98,19 @@ impl SoftContacts {
         near: impl IntoIterator<Item = (u32, ContactPoint)>,
     ) {
         self.body_bounds = bounds;
+        self.take_points(near);
+        self.finish();
+    }
+
+    /// The snapshot's points, from `(id, point)` pairs in ascending id order.
+    fn take_points(&mut self, points: impl IntoIterator<Item = (u32, ContactPoint)>) {
         self.ids.clear();
         self.points.clear();
-        for (id, p) in near {
+        for (id, p) in points {
             debug_assert!(self.ids.last().is_none_or(|&last| last < id), "ids must ascend");
             self.ids.push(id);
             self.points.push(p);
         }
-        self.finish();
     }
 
     /// The bodies' bounds the last snapshot was taken with, to be reused for the next one.
