@@ -8,38 +8,18 @@ use glam::Vec3;
 
 use super::broad_phase::BoxGrid;
 use super::colliders::BoxCollider;
-use super::response::{collide_point_with_box, collide_point_with_box_of, collide_point_with_scene};
+use super::response::{collide_point_with_box, collide_point_with_box_of, collide_point_with_scene, path_misses_box};
 use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
 
-/// Whether a point (one per lane) certainly misses `collider` this step: on some axis, both where
-/// it is and where its path ends lie beyond the same face. It is the quick rejection that
-/// [`collide_point_with_box`](super::collide_point_with_box) makes before the slab test (and it
-/// implies that the point is not inside the box), computed with the same operations, so such a
-/// point would be left untouched; NaN lanes never count as missing.
+/// Whether a point (one per lane) certainly misses `collider` this step: the box formula's own
+/// first test ([`path_misses_box`]) on the point's path relative to the box, so such a point
+/// would be left untouched; NaN lanes never count as missing.
 #[inline(always)]
 pub fn misses_box<R: Real>(position: V3<R>, velocity: V3<R>, radius: R, collider: &BoxCollider, dt: R) -> R::Mask {
     let reach = V3::splat(collider.half_extents) + V3::new(radius, radius, radius);
     let relative = velocity - V3::splat(collider.velocity);
     let delta = position - V3::splat(collider.center);
-    let end = delta + relative.scale(dt);
-    R::or(
-        R::or(
-            beyond_a_face(delta.x, end.x, reach.x),
-            beyond_a_face(delta.y, end.y, reach.y),
-        ),
-        beyond_a_face(delta.z, end.z, reach.z),
-    )
-}
-
-/// Start and end both at or past `reach`, or both at or past `-reach`.
-#[inline(always)]
-fn beyond_a_face<R: Real>(start: R, end: R, reach: R) -> R::Mask {
-    // `0 - reach` equals `-reach` in every comparison (they differ only in the sign of a zero).
-    let below = R::splat(0.0) - reach;
-    R::or(
-        R::and(start.ge(reach), end.ge(reach)),
-        R::and(start.le(below), end.le(below)),
-    )
+    path_misses_box(delta, delta + relative.scale(dt), reach)
 }
 
 /// Collides every point of a packed body with every scene box in turn (as
@@ -168,19 +148,9 @@ fn collide_in_lanes<W: Real>(
         // Lanes some box may touch: all of a short row at the end.
         let mut candidates = match (row, near) {
             (Some((position, velocity, radius)), Some(near)) => {
-                let mut may_touch = 0;
-                for &b in near {
-                    may_touch |= box_may_touch(position, velocity, radius, &boxes[b as usize], dt);
-                }
-                may_touch
+                boxes_may_touch(position, velocity, radius, near.iter().map(|&b| &boxes[b as usize]), dt)
             }
-            (Some((position, velocity, radius)), None) => {
-                let mut may_touch = 0;
-                for collider in boxes {
-                    may_touch |= box_may_touch(position, velocity, radius, collider, dt);
-                }
-                may_touch
-            }
+            (Some((position, velocity, radius)), None) => boxes_may_touch(position, velocity, radius, boxes.iter(), dt),
             (None, _) => (1u32 << group) - 1,
         };
         // Every box for the whole row in lanes, when the row tests every box.
@@ -293,11 +263,22 @@ fn axis_bounds<W: Real>(start: W, end: W, radius: W) -> (f32, f32, u32) {
     ((lo - radius).min_lane(), (hi + radius).max_lane(), W::bits(defined))
 }
 
-/// The lanes of a row that `collider` may touch, as bits.
+/// The lanes of a row that one of `boxes` may touch, as bits. (The iterator only picks boxes: the
+/// lane arithmetic is in this function's own body, which inherits the vector target features.)
 #[inline(always)]
-fn box_may_touch<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, collider: &BoxCollider, dt: f32) -> u32 {
-    let every_lane = u32::MAX >> (32 - W::LANES);
-    !W::bits(misses_box(position, velocity, radius, collider, W::splat(dt))) & every_lane
+fn boxes_may_touch<'a, W: Real>(
+    position: V3<W>,
+    velocity: V3<W>,
+    radius: W,
+    boxes: impl Iterator<Item = &'a BoxCollider>,
+    dt: f32,
+) -> u32 {
+    let (dt, every_lane) = (W::splat(dt), u32::MAX >> (32 - W::LANES));
+    let mut may_touch = 0;
+    for collider in boxes {
+        may_touch |= !W::bits(misses_box(position, velocity, radius, collider, dt)) & every_lane;
+    }
+    may_touch
 }
 
 /// The bounds of a packed body's point boxes (the union of every point's centre less and plus
@@ -413,10 +394,7 @@ fn near_bits<W: Real>(p: V3<W>, r: W, others: &[(Vec3, Vec3)]) -> u32 {
     let (lo, hi) = (p - V3::new(r, r, r), p + V3::new(r, r, r));
     let mut near = 0;
     for &(blo, bhi) in others {
-        let (blo, bhi) = (V3::<W>::splat(blo), V3::<W>::splat(bhi));
-        let below = W::and(W::and(lo.x.le(bhi.x), lo.y.le(bhi.y)), lo.z.le(bhi.z));
-        let above = W::and(W::and(hi.x.ge(blo.x), hi.y.ge(blo.y)), hi.z.ge(blo.z));
-        near |= W::bits(W::and(below, above));
+        near |= W::bits(super::soft::boxes_overlap(lo, hi, blo, bhi));
     }
     near
 }

@@ -37,6 +37,18 @@ impl<R: Real> AxisMask<R> {
     }
 }
 
+/// Whether a path from `delta` to `end` (relative to a box's centre) certainly misses the box of
+/// half extents `reach`: on some axis both ends lie at or beyond the same face. The first test of
+/// the box formula, and the quick rejection of the batched contact stage (so a path it rejects is
+/// one the formula leaves alone); NaN lanes never count as missing.
+#[inline(always)]
+pub(crate) fn path_misses_box<R: Real>(delta: V3<R>, end: V3<R>, reach: V3<R>) -> R::Mask {
+    R::or(
+        R::or(beyond(delta.x, end.x, reach.x), beyond(delta.y, end.y, reach.y)),
+        beyond(delta.z, end.z, reach.z),
+    )
+}
+
 /// Both ends of a step's path on one axis at or beyond the face at `r` (or the one at `-r`).
 #[inline(always)]
 fn beyond<R: Real>(d: R, e: R, r: R) -> R::Mask {
@@ -87,12 +99,7 @@ fn least_penetration<R: Real>(delta: V3<R>, reach: V3<R>) -> (R::Mask, AxisMask<
 /// that face now.
 #[inline(always)]
 fn entry_face<R: Real>(delta: V3<R>, motion: V3<R>, reach: V3<R>) -> (R::Mask, AxisMask<R>, R) {
-    // The box around this step's path misses the box: on some axis both ends lie beyond a face.
-    let end = delta + motion;
-    let mut missed = R::or(
-        R::or(beyond(delta.x, end.x, reach.x), beyond(delta.y, end.y, reach.y)),
-        beyond(delta.z, end.z, reach.z),
-    );
+    let mut missed = path_misses_box(delta, delta + motion, reach);
     let (mut enter, mut exit) = (R::splat(f32::NEG_INFINITY), R::splat(f32::INFINITY));
     let zero = R::splat(0.0);
     let mut axis = AxisMask {

@@ -8,6 +8,7 @@
 use glam::Vec3;
 
 use super::response::{PointContact, combine_friction, point_contact, soft_contact_response};
+use crate::forces::lanes::{Real, V3};
 use crate::topology::PointGrid;
 
 /// What the soft-soft stage needs to know about one mass point.
@@ -394,8 +395,17 @@ pub fn point_box(position: Vec3, radius: f32) -> (Vec3, Vec3) {
 pub fn near_another_body(bounds: &[Option<(Vec3, Vec3)>], body: u32, position: Vec3, radius: f32) -> bool {
     let (lo, hi) = point_box(position, radius);
     bounds.iter().enumerate().any(|(other, b)| {
-        other != body as usize && b.is_some_and(|(blo, bhi)| lo.cmple(bhi).all() && hi.cmpge(blo).all())
+        other != body as usize && b.is_some_and(|(blo, bhi)| boxes_overlap::<f32>(lo.into(), hi.into(), blo, bhi))
     })
+}
+
+/// Whether the box `lo..=hi` (one per lane) overlaps the closed box `blo..=bhi`.
+#[inline(always)]
+pub(crate) fn boxes_overlap<R: Real>(lo: V3<R>, hi: V3<R>, blo: Vec3, bhi: Vec3) -> R::Mask {
+    let (blo, bhi) = (V3::<R>::splat(blo), V3::<R>::splat(bhi));
+    let below = R::and(R::and(lo.x.le(bhi.x), lo.y.le(bhi.y)), lo.z.le(bhi.z));
+    let above = R::and(R::and(hi.x.ge(blo.x), hi.y.ge(blo.y)), hi.z.ge(blo.z));
+    R::and(below, above)
 }
 
 #[cfg(test)]
