@@ -53,30 +53,56 @@ pub fn collide_points_with_scene(
 }
 
 /// [`collide_point_with_scene`] over the `listed` boxes only (ascending indices into `boxes`):
-/// the boxes a broad phase found near the point's path this step. A static box that touches a
-/// point without pushing it out only slows it (each velocity component shrinks towards zero),
-/// so its path stays within the bounds the list was made for; after a moving box touches it, or
-/// a box pushes it out, the point may leave them, and it goes on through every later box.
+/// the boxes the broad phase `grid` found near the point's path this step. A static box that
+/// touches a point without pushing it out only slows it (each velocity component shrinks towards
+/// zero), so its path stays within the bounds the list was made for; after a moving box touches
+/// it, or a box pushes it out, the point may leave them, so it asks the grid again for the boxes
+/// near its new path and goes on through those after the box that moved it (every later box if
+/// the new path has no finite bounds). `relisted` is scratch for those lists.
+#[allow(clippy::too_many_arguments)]
 fn collide_point_with_listed(
     position: &mut Vec3,
     velocity: &mut Vec3,
     radius: f32,
     friction: f32,
     boxes: &[BoxCollider],
+    grid: &BoxGrid,
     listed: &[u32],
+    relisted: &mut Vec<u32>,
     dt: f32,
 ) -> u32 {
     let mut touched = 0;
-    for &b in listed {
-        let (b, before) = (b as usize, *position);
-        if collide_point_with_box(position, velocity, radius, friction, &boxes[b], dt) {
-            touched += 1;
-            if *position != before || boxes[b].velocity != Vec3::ZERO {
-                return touched + collide_point_with_scene(position, velocity, radius, friction, &boxes[b + 1..], dt);
+    // Boxes below `after` are done; the first pass goes through `listed`, later ones `relisted`.
+    let (mut after, mut first_pass) = (0, true);
+    loop {
+        let list: &[u32] = if first_pass { listed } else { relisted };
+        let mut moved_by = None;
+        for &b in list {
+            let b = b as usize;
+            if b < after {
+                continue;
+            }
+            let before = *position;
+            if collide_point_with_box(position, velocity, radius, friction, &boxes[b], dt) {
+                touched += 1;
+                if *position != before || boxes[b].velocity != Vec3::ZERO {
+                    moved_by = Some(b);
+                    break;
+                }
             }
         }
+        let Some(b) = moved_by else {
+            return touched;
+        };
+        after = b + 1;
+        match swept_bounds::<f32>((*position).into(), (*velocity).into(), radius, dt) {
+            Some((lo, hi)) => grid.candidates(lo, hi, relisted),
+            None => {
+                return touched + collide_point_with_scene(position, velocity, radius, friction, &boxes[after..], dt);
+            }
+        }
+        first_pass = false;
     }
-    touched
 }
 
 /// One body's points (or a chunk of them).
@@ -107,6 +133,8 @@ impl LaneKernel for SceneContacts<'_> {
 thread_local! {
     /// Each thread's list of a row's candidate boxes, kept between rows and steps.
     static CANDIDATES: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
+    /// Each thread's list of the boxes near a point's path after a box moved it.
+    static RELISTED: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
 #[inline(always)]
@@ -124,7 +152,7 @@ fn collide_in_lanes<W: Real>(
         inverse_masses,
     } = points;
     let (len, lanes) = (px.len(), W::LANES);
-    let mut listed = CANDIDATES.take();
+    let (mut listed, mut relisted) = (CANDIDATES.take(), RELISTED.take());
     let (mut touched, mut k) = (0, 0);
     while k < len {
         let group = lanes.min(len - k);
@@ -143,11 +171,11 @@ fn collide_in_lanes<W: Real>(
             && let Some((lo, hi)) = swept_bounds(position, velocity, radius, dt)
         {
             grid.candidates(lo, hi, &mut listed);
-            near = Some(&listed[..]);
+            near = Some((grid, &listed[..]));
         }
         // Lanes some box may touch: all of a short row at the end.
         let mut candidates = match (row, near) {
-            (Some((position, velocity, radius)), Some(near)) => {
+            (Some((position, velocity, radius)), Some((_, near))) => {
                 boxes_may_touch(position, velocity, radius, near.iter().map(|&b| &boxes[b as usize]), dt)
             }
             (Some((position, velocity, radius)), None) => boxes_may_touch(position, velocity, radius, boxes.iter(), dt),
@@ -180,7 +208,9 @@ fn collide_in_lanes<W: Real>(
             let mut p = Vec3::new(px[i], py[i], pz[i]);
             let mut v = Vec3::new(vx[i], vy[i], vz[i]);
             touched += match near {
-                Some(near) => collide_point_with_listed(&mut p, &mut v, radii[i], friction, boxes, near, dt),
+                Some((grid, near)) => {
+                    collide_point_with_listed(&mut p, &mut v, radii[i], friction, boxes, grid, near, &mut relisted, dt)
+                }
                 None => collide_point_with_scene(&mut p, &mut v, radii[i], friction, boxes, dt),
             };
             (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
@@ -189,6 +219,7 @@ fn collide_in_lanes<W: Real>(
         k += group;
     }
     CANDIDATES.set(listed);
+    RELISTED.set(relisted);
     touched
 }
 
