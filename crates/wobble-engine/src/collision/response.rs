@@ -177,6 +177,14 @@ pub fn collide_point_with_box(
     dt: f32,
 ) -> bool {
     let (mut p, mut v) = (V3::from(*position), V3::from(*velocity));
+    // The formula's own first test, alone: a point whose path misses the box is left as it is,
+    // and most points a broad phase lists miss most of their boxes.
+    let reach = V3::splat(collider.half_extents) + V3::new(radius, radius, radius);
+    let delta = p - V3::splat(collider.center);
+    let relative = v - V3::splat(collider.velocity);
+    if path_misses_box(delta, delta + relative.scale(dt), reach) {
+        return false;
+    }
     let touched = collide_point_with_box_of(&mut p, &mut v, radius, friction, collider, dt);
     (*position, *velocity) = (p.into(), v.into());
     touched
