@@ -37,12 +37,23 @@ pub struct SoftContacts {
     points: Vec<ContactPoint>,
     positions: Vec<Vec3>,
     grid: PointGrid,
+    /// The points in the grid's cell order, so that a query reads them contiguously.
+    in_cell_order: Vec<CellOrdered>,
     max_radius: f32,
     contact_counts: Vec<u32>,
     /// Every point's contacts (the other point's index, the contact), point after point.
     contacts: Vec<(u32, PointContact)>,
     /// Where each point's contacts start in `contacts` (one more entry than points).
     contact_start: Vec<u32>,
+}
+
+/// A snapshot point as the grid's queries read it: what the overlap test needs, and its index.
+#[derive(Clone, Copy, Debug, Default)]
+struct CellOrdered {
+    position: Vec3,
+    radius: f32,
+    body: u32,
+    index: u32,
 }
 
 /// The change soft-soft contact makes to one point.
@@ -134,6 +145,16 @@ impl SoftContacts {
         // dense grid keeps the cells at the contact reach there.
         self.grid
             .rebuild_with_density(&self.positions, (2.0 * self.max_radius).max(1e-6), 32);
+        self.in_cell_order.clear();
+        self.in_cell_order.extend(self.grid.sorted_points().iter().map(|&j| {
+            let q = &self.points[j as usize];
+            CellOrdered {
+                position: q.position,
+                radius: q.radius,
+                body: q.body,
+                index: j,
+            }
+        }));
         self.contact_counts.clear();
         self.contact_counts.resize(self.points.len(), 0);
         self.contacts.clear();
@@ -206,17 +227,20 @@ impl SoftContacts {
     /// Calls `visit(j, contact)` for every point `j` of another body whose box overlaps point `i`'s.
     pub fn for_each_contact(&self, i: usize, mut visit: impl FnMut(usize, PointContact)) {
         let p = self.points[i];
-        self.grid
-            .for_each_candidate(p.position, p.radius + self.max_radius, |j| {
-                let j = j as usize;
-                let q = &self.points[j];
-                if q.body == p.body {
-                    return;
+        let reach = p.radius + self.max_radius;
+        self.grid.for_each_run(p.position, reach, |run| {
+            for q in &self.in_cell_order[run] {
+                // The overlap test first, before the contact's axis and normal.
+                let gap = (q.position - p.position).abs() - Vec3::splat(p.radius + q.radius);
+                if q.body == p.body || gap.max_element() > 0.0 {
+                    continue;
                 }
+                let j = q.index as usize;
                 if let Some(contact) = point_contact(p.position, p.radius, q.position, q.radius, i < j) {
                     visit(j, contact);
                 }
-            });
+            }
+        });
     }
 
     /// The response of point `i` to all its contacts, summed in ascending order of the other
@@ -300,6 +324,9 @@ pub struct SharedCells {
     mixed: Vec<bool>,
     /// Per cell: the cells around it hold points of two bodies or more.
     near: Vec<bool>,
+    /// The cells with a point, each once: the only ones `finish` looks at and the next `reset`
+    /// clears.
+    occupied: Vec<u32>,
 }
 
 impl SharedCells {
@@ -317,12 +344,18 @@ impl SharedCells {
             cell *= 1.25;
         }
         (self.origin, self.cell, self.dims) = (lo, cell, dims(cell));
+        // Only the cells the last points were in hold anything: clear those, not every cell.
+        for &k in &self.occupied {
+            let k = k as usize;
+            self.first[k] = u32::MAX;
+            self.mixed[k] = false;
+            self.near[k] = false;
+        }
+        self.occupied.clear();
         let cells = self.dims.iter().product();
-        self.first.clear();
         self.first.resize(cells, u32::MAX);
-        self.mixed.clear();
         self.mixed.resize(cells, false);
-        self.near.clear();
+        self.near.resize(cells, false);
     }
 
     fn cell_of(&self, p: Vec3) -> [usize; 3] {
@@ -340,7 +373,10 @@ impl SharedCells {
     pub fn add(&mut self, body: u32, position: Vec3) {
         let k = self.index(self.cell_of(position));
         match self.first[k] {
-            u32::MAX => self.first[k] = body,
+            u32::MAX => {
+                self.first[k] = body;
+                self.occupied.push(k as u32);
+            }
             first if first != body => self.mixed[k] = true,
             _ => {}
         }
@@ -349,30 +385,23 @@ impl SharedCells {
     /// After every point is added: marks the cells whose neighbourhood holds two bodies.
     pub fn finish(&mut self) {
         let [nx, ny, nz] = self.dims;
-        self.near.resize(self.first.len(), false);
-        for z in 0..nz {
-            for y in 0..ny {
-                for x in 0..nx {
-                    let k = self.index([x, y, z]);
-                    let own = self.first[k];
-                    if own == u32::MAX {
-                        continue;
-                    }
-                    let mut near = false;
-                    'around: for cz in z.saturating_sub(1)..(z + 2).min(nz) {
-                        for cy in y.saturating_sub(1)..(y + 2).min(ny) {
-                            for cx in x.saturating_sub(1)..(x + 2).min(nx) {
-                                let c = self.index([cx, cy, cz]);
-                                if self.mixed[c] || (self.first[c] != u32::MAX && self.first[c] != own) {
-                                    near = true;
-                                    break 'around;
-                                }
-                            }
+        for &k in &self.occupied {
+            let k = k as usize;
+            let (x, y, z) = (k % nx, k / nx % ny, k / (nx * ny));
+            let own = self.first[k];
+            let mut near = false;
+            'around: for cz in z.saturating_sub(1)..(z + 2).min(nz) {
+                for cy in y.saturating_sub(1)..(y + 2).min(ny) {
+                    for cx in x.saturating_sub(1)..(x + 2).min(nx) {
+                        let c = self.index([cx, cy, cz]);
+                        if self.mixed[c] || (self.first[c] != u32::MAX && self.first[c] != own) {
+                            near = true;
+                            break 'around;
                         }
                     }
-                    self.near[k] = near;
                 }
             }
+            self.near[k] = near;
         }
     }
 

@@ -124,6 +124,30 @@ impl PointGrid {
         }
     }
 
+    /// The points in cell order: cell after cell (x fastest, then y, then z), each cell's in
+    /// ascending index order. [`Self::for_each_run`] names ranges of this slice.
+    pub fn sorted_points(&self) -> &[u32] {
+        &self.sorted_points
+    }
+
+    /// Calls `visit(range)` with the range of [`Self::sorted_points`] in each row of cells (along
+    /// x) that a sphere of `radius` around `centre` can touch: the candidates of
+    /// [`Self::for_each_candidate`], as at most one contiguous run per row instead of one per cell.
+    pub fn for_each_run(&self, centre: Vec3, radius: f32, mut visit: impl FnMut(std::ops::Range<usize>)) {
+        let reach = radius * (1.0 + 1e-5) + self.rounding_margin(centre);
+        let lo = self.cell_of(centre - Vec3::splat(reach));
+        let hi = self.cell_of(centre + Vec3::splat(reach));
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                let first = self.cell_start[self.cell_index([lo[0], y, z])] as usize;
+                let end = self.cell_start[self.cell_index([hi[0], y, z]) + 1] as usize;
+                if first < end {
+                    visit(first..end);
+                }
+            }
+        }
+    }
+
     /// Calls `visit(cell)` for every cell at Chebyshev ring distance exactly `ring` from `centre`
     /// (ring 0 is the centre cell itself), clamped to the grid. Returns whether any cell of the ring lies
     /// inside the grid.
