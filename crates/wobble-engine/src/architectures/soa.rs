@@ -392,8 +392,8 @@ fn snapshot_packed_contacts(
             }
         }
         cells.finish();
-        for ((_, p, ..), near) in ordered.iter().zip(near.iter_mut()) {
-            near.retain(|&i| cells.is_near(p.0.get(i as usize)));
+        for ((body, p, ..), near) in ordered.iter().zip(near.iter_mut()) {
+            near.retain(|&i| cells.is_near(body.index, p.0.get(i as usize)));
         }
     }
     let points = ordered.iter().zip(near.iter()).flat_map(|((body, p, v, r, m), near)| {

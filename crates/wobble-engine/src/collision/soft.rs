@@ -311,22 +311,23 @@ impl SoftContacts {
 ///
 /// Cells are at least the contact reach (twice the largest point radius) wide, so two points in
 /// contact lie in the same or in neighbouring cells; a point is near another body if the cells
-/// around its own hold a point of some other body. That is a superset of the points with a
-/// contact, so a snapshot of those points has the same contacts and responses as one of every
-/// point.
+/// around its own hold a point of a body other than its own. That is a superset of the points
+/// with a contact, so a snapshot of those points has the same contacts and responses as one of
+/// every point. Each cell keeps the lowest and the highest body index among its points; the
+/// neighbourhood's are found by a minimum and a maximum over three cells along each axis in
+/// turn (three passes over the cells, which vectorise, instead of 27 scattered reads per cell).
 #[derive(Clone, Debug, Default)]
 pub struct SharedCells {
     origin: Vec3,
     cell: f32,
     dims: [usize; 3],
-    /// Per cell, the first body seen in it (`u32::MAX`: none) and whether another one was too.
-    first: Vec<u32>,
-    mixed: Vec<bool>,
-    /// Per cell: the cells around it hold points of two bodies or more.
-    near: Vec<bool>,
-    /// The cells with a point, each once: the only ones `finish` looks at and the next `reset`
-    /// clears.
-    occupied: Vec<u32>,
+    /// Per cell, the lowest body index among its points (`u32::MAX` for none), then, after
+    /// `finish`, among the points of the cells around it.
+    lowest: Vec<u32>,
+    /// The same for the highest body index (0 for none).
+    highest: Vec<u32>,
+    /// Scratch for the passes.
+    scratch: Vec<u32>,
 }
 
 impl SharedCells {
@@ -344,18 +345,11 @@ impl SharedCells {
             cell *= 1.25;
         }
         (self.origin, self.cell, self.dims) = (lo, cell, dims(cell));
-        // Only the cells the last points were in hold anything: clear those, not every cell.
-        for &k in &self.occupied {
-            let k = k as usize;
-            self.first[k] = u32::MAX;
-            self.mixed[k] = false;
-            self.near[k] = false;
-        }
-        self.occupied.clear();
         let cells = self.dims.iter().product();
-        self.first.resize(cells, u32::MAX);
-        self.mixed.resize(cells, false);
-        self.near.resize(cells, false);
+        self.lowest.clear();
+        self.lowest.resize(cells, u32::MAX);
+        self.highest.clear();
+        self.highest.resize(cells, 0);
     }
 
     fn cell_of(&self, p: Vec3) -> [usize; 3] {
@@ -372,43 +366,58 @@ impl SharedCells {
     #[inline]
     pub fn add(&mut self, body: u32, position: Vec3) {
         let k = self.index(self.cell_of(position));
-        match self.first[k] {
-            u32::MAX => {
-                self.first[k] = body;
-                self.occupied.push(k as u32);
-            }
-            first if first != body => self.mixed[k] = true,
-            _ => {}
-        }
+        self.lowest[k] = self.lowest[k].min(body);
+        self.highest[k] = self.highest[k].max(body);
     }
 
-    /// After every point is added: marks the cells whose neighbourhood holds two bodies.
+    /// After every point is added: spreads each cell's lowest and highest body to the cells
+    /// around it.
     pub fn finish(&mut self) {
         let [nx, ny, nz] = self.dims;
-        for &k in &self.occupied {
-            let k = k as usize;
-            let (x, y, z) = (k % nx, k / nx % ny, k / (nx * ny));
-            let own = self.first[k];
-            let mut near = false;
-            'around: for cz in z.saturating_sub(1)..(z + 2).min(nz) {
-                for cy in y.saturating_sub(1)..(y + 2).min(ny) {
-                    for cx in x.saturating_sub(1)..(x + 2).min(nx) {
-                        let c = self.index([cx, cy, cz]);
-                        if self.mixed[c] || (self.first[c] != u32::MAX && self.first[c] != own) {
-                            near = true;
-                            break 'around;
-                        }
-                    }
-                }
+        // Along x, then y, then z: the stride between neighbours along each axis.
+        for (stride, along) in [(1, nx), (nx, ny), (nx * ny, nz)] {
+            if along > 1 {
+                spread_along(&mut self.lowest, &mut self.scratch, stride, along, u32::min);
+                spread_along(&mut self.highest, &mut self.scratch, stride, along, u32::max);
             }
-            self.near[k] = near;
         }
     }
 
-    /// Whether a point at `position` (one that was added) may touch a point of another body.
+    /// Whether a point of `body` at `position` (one that was added) may touch a point of
+    /// another body.
     #[inline]
-    pub fn is_near(&self, position: Vec3) -> bool {
-        self.near[self.index(self.cell_of(position))]
+    pub fn is_near(&self, body: u32, position: Vec3) -> bool {
+        let k = self.index(self.cell_of(position));
+        self.lowest[k] < body || self.highest[k] > body
+    }
+}
+
+/// Replaces each value of `values` (cells laid out with `stride` between neighbours along one
+/// axis, `along` cells on that axis) by `pick` of itself and its neighbours before and after on
+/// that axis.
+fn spread_along(values: &mut [u32], scratch: &mut Vec<u32>, stride: usize, along: usize, pick: fn(u32, u32) -> u32) {
+    scratch.clear();
+    scratch.extend_from_slice(values);
+    let len = values.len();
+    // Whole slices shifted by one stride: the loops the compiler turns into vector min and max.
+    // A cell at the start (end) of its axis has no neighbour before (after): the shifted slice
+    // would reach the last (first) cell of the row before (after), so those are put back.
+    for (v, before) in values[stride..].iter_mut().zip(&scratch[..len - stride]) {
+        *v = pick(*v, *before);
+    }
+    for (v, after) in values[..len - stride].iter_mut().zip(&scratch[stride..]) {
+        *v = pick(*v, *after);
+    }
+    let row = stride * along;
+    for start in (0..len).step_by(row) {
+        // The first layer of this row took the last layer of the row before; the last layer
+        // took the first of the row after: recompute both from the scratch copy.
+        for k in start..start + stride {
+            let next = k + stride;
+            values[k] = pick(scratch[k], scratch[next]);
+            let last = k + (along - 1) * stride;
+            values[last] = pick(scratch[last], scratch[last - stride]);
+        }
     }
 }
 
@@ -461,6 +470,37 @@ mod tests {
             let mut contacts = SoftContacts::default();
             contacts.rebuild(points.iter().copied());
             prop_assert_eq!(contacts.pairs(), SoftContacts::pairs_brute_force(&points));
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// A point is near exactly when one of the 27 cells around its own holds a point of
+        /// another body (brute force over every pair of points), and every point with a contact
+        /// is near.
+        #[test]
+        fn shared_cells_mark_exactly_the_points_with_another_body_around(
+            raw in prop::collection::vec((0.0f32..0.5, 0.0f32..0.3, 0.0f32..0.4, 0u32..4), 1..300),
+            reach in 0.02f32..0.2,
+        ) {
+            let positions: Vec<(u32, Vec3)> = raw.iter().map(|&(x, y, z, body)| (body, Vec3::new(x, y, z))).collect();
+            let (lo, hi) = positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (_, p)| (lo.min(*p), hi.max(*p)));
+            let mut cells = SharedCells::default();
+            cells.reset(lo, hi, reach, positions.len());
+            for &(body, p) in &positions {
+                cells.add(body, p);
+            }
+            cells.finish();
+            for &(body, p) in &positions {
+                let c = cells.cell_of(p);
+                let around = positions.iter().any(|&(other, q)| {
+                    let d = cells.cell_of(q);
+                    other != body && (0..3).all(|a| c[a].abs_diff(d[a]) <= 1)
+                });
+                prop_assert_eq!(cells.is_near(body, p), around, "point {} of body {}", p, body);
+                let touches = positions.iter().any(|&(other, q)| other != body && ((q - p).abs().max_element() < reach));
+                prop_assert!(!touches || cells.is_near(body, p));
+            }
         }
     }
 
