@@ -327,6 +327,8 @@ pub(crate) struct SoftScratch {
     others: Vec<(Vec3, Vec3)>,
     /// Where points of two bodies are close.
     cells: SharedCells,
+    /// The cell of each near point, body after body.
+    in_cell: Vec<u32>,
     /// Each snapshot point's response.
     responses: Vec<SoftContactResponse>,
 }
@@ -359,7 +361,11 @@ fn snapshot_packed_contacts(
         bounds[b] = body_bounds(p.0.real(), &r.0);
     }
     let SoftScratch {
-        near, others, cells, ..
+        near,
+        others,
+        cells,
+        in_cell,
+        ..
     } = &mut *scratch;
     near.resize_with(ordered.len(), Vec::new);
     for ((body, p, _, r, _), near) in ordered.iter().zip(near.iter_mut()) {
@@ -386,14 +392,15 @@ fn snapshot_packed_contacts(
     }
     if count > 0 {
         cells.reset(lo, hi, reach, count);
+        in_cell.clear();
         for ((body, p, ..), near) in ordered.iter().zip(near.iter()) {
-            for &i in near.iter() {
-                cells.add(body.index, p.0.get(i as usize));
-            }
+            in_cell.extend(near.iter().map(|&i| cells.add(body.index, p.0.get(i as usize))));
         }
         cells.finish();
-        for ((body, p, ..), near) in ordered.iter().zip(near.iter_mut()) {
-            near.retain(|&i| cells.is_near(body.index, p.0.get(i as usize)));
+        let mut cell = in_cell.iter();
+        for ((body, ..), near) in ordered.iter().zip(near.iter_mut()) {
+            // One cell per near point, in the same order.
+            near.retain(|_| cell.next().is_some_and(|&k| cells.is_near_in(body.index, k)));
         }
     }
     let points = ordered.iter().zip(near.iter()).flat_map(|((body, p, v, r, m), near)| {

@@ -45,6 +45,9 @@ pub struct SoftContacts {
     contacts: Vec<(u32, PointContact)>,
     /// Where each point's contacts start in `contacts` (one more entry than points).
     contact_start: Vec<u32>,
+    /// Scratch: the touching pairs, and where each point's next contact goes.
+    pairs: Vec<(u32, u32)>,
+    cursor: Vec<u32>,
 }
 
 /// A snapshot point as the grid's queries read it: what the overlap test needs, and its index.
@@ -54,6 +57,25 @@ struct CellOrdered {
     radius: f32,
     body: u32,
     index: u32,
+}
+
+/// Whether a point (centre, radius, body) may overlap a snapshot point: a body other than its
+/// own, and no axis on which the centres are farther apart than the radii reach. Cheaper than
+/// [`point_contact`], and true for every pair that overlaps.
+#[inline(always)]
+fn may_touch(position: Vec3, radius: f32, body: u32, q: &CellOrdered) -> bool {
+    let gap = (q.position - position).abs() - Vec3::splat(radius + q.radius);
+    // One branch, nearly always taken (no short circuit: the body test alone is a coin toss
+    // where two bodies mix).
+    !((q.body == body) | (gap.max_element() > 0.0))
+}
+
+/// Whether two snapshot points of different bodies overlap: [`point_contact`]'s own test, which
+/// gives the same answer both ways round.
+#[inline(always)]
+fn touches(p: &CellOrdered, q: &CellOrdered) -> bool {
+    may_touch(p.position, p.radius, p.body, q)
+        && point_contact(p.position, p.radius, q.position, q.radius, true).is_some()
 }
 
 /// The change soft-soft contact makes to one point.
@@ -162,30 +184,40 @@ impl SoftContacts {
         self.contact_start.resize(self.points.len() + 1, 0);
     }
 
-    /// Finds every point's contacts, which [`Self::response`] needs: on the compute thread pool
-    /// in chunks when `parallel` and the snapshot is large, else on this thread. Same result
-    /// either way. Each point's contacts are kept in ascending order of the other point, so
-    /// that their sum does not depend on the grid.
+    /// Finds every point's contacts, which [`Self::response`] needs: each touching pair once
+    /// (from the point that comes first in the grid's cell order), on the compute thread pool in
+    /// chunks when `parallel` and the snapshot is large, else on this thread; then each point's
+    /// contacts, as that point sees them. Same result either way. Each point's contacts are kept
+    /// in ascending order of the other point, so that their sum does not depend on the grid.
     pub fn count_all_contacts(&mut self, parallel: bool) {
         const CHUNK: usize = 1024;
+        let mut pairs = std::mem::take(&mut self.pairs);
+        pairs.clear();
+        use bevy_tasks::{ComputeTaskPool, ParallelSlice};
+        let slots = self.in_cell_order.len();
+        if parallel && slots > CHUNK && ComputeTaskPool::get().thread_num() > 1 {
+            let shared = &*self;
+            let found = self
+                .in_cell_order
+                .par_chunk_map(ComputeTaskPool::get(), CHUNK, |chunk, slice| {
+                    let mut found = Vec::new();
+                    shared.find_pairs(chunk * CHUNK..chunk * CHUNK + slice.len(), &mut found);
+                    found
+                });
+            for chunk in found {
+                pairs.extend_from_slice(&chunk);
+            }
+        } else {
+            self.find_pairs(0..slots, &mut pairs);
+        }
+        // Each pair into both points' lists (a counting sort by point), each list then in
+        // ascending order of the other point, with the contact as that point sees it.
         let mut counts = std::mem::take(&mut self.contact_counts);
         counts.clear();
         counts.resize(self.points.len(), 0);
-        let mut contacts = std::mem::take(&mut self.contacts);
-        contacts.clear();
-        use bevy_tasks::{ComputeTaskPool, ParallelSliceMut};
-        if parallel && counts.len() > CHUNK && ComputeTaskPool::get().thread_num() > 1 {
-            let shared = &*self;
-            let found = counts.par_chunk_map_mut(ComputeTaskPool::get(), CHUNK, |chunk, slice| {
-                let mut found = Vec::new();
-                shared.find_contacts(chunk * CHUNK, slice, &mut found);
-                found
-            });
-            for chunk in found {
-                contacts.extend_from_slice(&chunk);
-            }
-        } else {
-            self.find_contacts(0, &mut counts, &mut contacts);
+        for &(a, b) in &pairs {
+            counts[a as usize] += 1;
+            counts[b as usize] += 1;
         }
         self.contact_start.clear();
         self.contact_start.push(0);
@@ -194,18 +226,53 @@ impl SoftContacts {
             total += n;
             total
         }));
+        let mut contacts = std::mem::take(&mut self.contacts);
+        let unset = PointContact {
+            normal: Vec3::ZERO,
+            depth: 0.0,
+        };
+        contacts.clear();
+        contacts.resize(total as usize, (0, unset));
+        let mut cursor = std::mem::take(&mut self.cursor);
+        cursor.clear();
+        cursor.extend_from_slice(&self.contact_start[..self.points.len()]);
+        for &(a, b) in &pairs {
+            for (i, j) in [(a, b), (b, a)] {
+                contacts[cursor[i as usize] as usize].0 = j;
+                cursor[i as usize] += 1;
+            }
+        }
+        for (i, p) in self.points.iter().enumerate() {
+            let range = self.contact_start[i] as usize..self.contact_start[i + 1] as usize;
+            let list = &mut contacts[range];
+            list.sort_unstable_by_key(|&(j, _)| j);
+            for (j, contact) in list {
+                let q = &self.points[*j as usize];
+                // Some: the overlap test gives the same answer both ways round.
+                if let Some(found) = point_contact(p.position, p.radius, q.position, q.radius, i < *j as usize) {
+                    *contact = found;
+                }
+            }
+        }
+        self.cursor = cursor;
+        self.pairs = pairs;
         self.contact_counts = counts;
         self.contacts = contacts;
     }
 
-    /// Appends the contacts of points `start..start + counts.len()` to `found` (each point's in
-    /// ascending order of the other point) and their numbers to `counts`.
-    fn find_contacts(&self, start: usize, counts: &mut [u32], found: &mut Vec<(u32, PointContact)>) {
-        for (k, count) in counts.iter_mut().enumerate() {
-            let first = found.len();
-            self.for_each_contact(start + k, |j, contact| found.push((j as u32, contact)));
-            found[first..].sort_unstable_by_key(|&(j, _)| j);
-            *count = (found.len() - first) as u32;
+    /// Appends every touching pair `(i, j)` (snapshot indices) found from the points in `slots`
+    /// of the grid's cell order.
+    fn find_pairs(&self, slots: std::ops::Range<usize>, found: &mut Vec<(u32, u32)>) {
+        for slot in slots {
+            let p = self.in_cell_order[slot];
+            let reach = p.radius + self.max_radius;
+            self.grid.for_each_run_after(slot, p.position, reach, |run| {
+                for q in &self.in_cell_order[run] {
+                    if touches(&p, q) {
+                        found.push((p.index, q.index));
+                    }
+                }
+            });
         }
     }
 
@@ -231,8 +298,7 @@ impl SoftContacts {
         self.grid.for_each_run(p.position, reach, |run| {
             for q in &self.in_cell_order[run] {
                 // The overlap test first, before the contact's axis and normal.
-                let gap = (q.position - p.position).abs() - Vec3::splat(p.radius + q.radius);
-                if q.body == p.body || gap.max_element() > 0.0 {
+                if !may_touch(p.position, p.radius, p.body, q) {
                     continue;
                 }
                 let j = q.index as usize;
@@ -362,12 +428,13 @@ impl SharedCells {
         c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
     }
 
-    /// Marks a point of `body` at `position`.
+    /// Marks a point of `body` at `position`; returns its cell, for [`Self::is_near_in`].
     #[inline]
-    pub fn add(&mut self, body: u32, position: Vec3) {
+    pub fn add(&mut self, body: u32, position: Vec3) -> u32 {
         let k = self.index(self.cell_of(position));
         self.lowest[k] = self.lowest[k].min(body);
         self.highest[k] = self.highest[k].max(body);
+        k as u32
     }
 
     /// After every point is added: spreads each cell's lowest and highest body to the cells
@@ -387,7 +454,13 @@ impl SharedCells {
     /// another body.
     #[inline]
     pub fn is_near(&self, body: u32, position: Vec3) -> bool {
-        let k = self.index(self.cell_of(position));
+        self.is_near_in(body, self.index(self.cell_of(position)) as u32)
+    }
+
+    /// [`Self::is_near`] for a point in `cell`, as [`Self::add`] returned it.
+    #[inline]
+    pub fn is_near_in(&self, body: u32, cell: u32) -> bool {
+        let k = cell as usize;
         self.lowest[k] < body || self.highest[k] > body
     }
 }
@@ -395,7 +468,14 @@ impl SharedCells {
 /// Replaces each value of `values` (cells laid out with `stride` between neighbours along one
 /// axis, `along` cells on that axis) by `pick` of itself and its neighbours before and after on
 /// that axis.
-fn spread_along(values: &mut [u32], scratch: &mut Vec<u32>, stride: usize, along: usize, pick: fn(u32, u32) -> u32) {
+#[inline(always)]
+fn spread_along(
+    values: &mut [u32],
+    scratch: &mut Vec<u32>,
+    stride: usize,
+    along: usize,
+    pick: impl Fn(u32, u32) -> u32,
+) {
     scratch.clear();
     scratch.extend_from_slice(values);
     let len = values.len();
@@ -470,6 +550,17 @@ mod tests {
             let mut contacts = SoftContacts::default();
             contacts.rebuild(points.iter().copied());
             prop_assert_eq!(contacts.pairs(), SoftContacts::pairs_brute_force(&points));
+            // The contacts the responses use (each pair found once, from one side) are every
+            // point's own, in ascending order of the other point.
+            contacts.count_all_contacts(false);
+            for i in 0..contacts.len() {
+                let mut own = Vec::new();
+                contacts.for_each_contact(i, |j, contact| own.push((j as u32, contact)));
+                own.sort_unstable_by_key(|&(j, _)| j);
+                let range = contacts.contact_start[i] as usize..contacts.contact_start[i + 1] as usize;
+                prop_assert_eq!(&contacts.contacts[range], &own[..]);
+                prop_assert_eq!(contacts.contact_counts[i] as usize, own.len());
+            }
         }
     }
 

@@ -148,6 +148,36 @@ impl PointGrid {
         }
     }
 
+    /// [`Self::for_each_run`] for the point in `slot` of [`Self::sorted_points`] (at `centre`),
+    /// but only the part of each run after that slot: every pair of points within reach of each
+    /// other is then visited once, from the one that comes first in cell order.
+    pub fn for_each_run_after(
+        &self,
+        slot: usize,
+        centre: Vec3,
+        radius: f32,
+        mut visit: impl FnMut(std::ops::Range<usize>),
+    ) {
+        let own = self.cell_of(centre);
+        let reach = radius * (1.0 + 1e-5) + self.rounding_margin(centre);
+        let lo = self.cell_of(centre - Vec3::splat(reach));
+        let hi = self.cell_of(centre + Vec3::splat(reach));
+        // Rows before the point's own (in z, then y) hold only earlier slots.
+        for z in own[2]..=hi[2] {
+            let first_y = if z == own[2] { own[1] } else { lo[1] };
+            for y in first_y..=hi[1] {
+                let mut first = self.cell_start[self.cell_index([lo[0], y, z])] as usize;
+                let end = self.cell_start[self.cell_index([hi[0], y, z]) + 1] as usize;
+                if (z, y) == (own[2], own[1]) {
+                    first = first.max(slot + 1);
+                }
+                if first < end {
+                    visit(first..end);
+                }
+            }
+        }
+    }
+
     /// Calls `visit(cell)` for every cell at Chebyshev ring distance exactly `ring` from `centre`
     /// (ring 0 is the centre cell itself), clamped to the grid. Returns whether any cell of the ring lies
     /// inside the grid.
