@@ -428,7 +428,7 @@ impl SharedCells {
         c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
     }
 
-    /// Marks a point of `body` at `position`; returns its cell, for [`Self::is_near_in`].
+    /// Marks a point of `body` at `position`; returns its cell.
     #[inline]
     pub fn add(&mut self, body: u32, position: Vec3) -> u32 {
         let k = self.index(self.cell_of(position));
@@ -450,14 +450,8 @@ impl SharedCells {
         }
     }
 
-    /// Whether a point of `body` at `position` (one that was added) may touch a point of
+    /// Whether a point of `body` in `cell` (as [`Self::add`] returned it) may touch a point of
     /// another body.
-    #[inline]
-    pub fn is_near(&self, body: u32, position: Vec3) -> bool {
-        self.is_near_in(body, self.index(self.cell_of(position)) as u32)
-    }
-
-    /// [`Self::is_near`] for a point in `cell`, as [`Self::add`] returned it.
     #[inline]
     pub fn is_near_in(&self, body: u32, cell: u32) -> bool {
         let k = cell as usize;
@@ -578,19 +572,17 @@ mod tests {
             let (lo, hi) = positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (_, p)| (lo.min(*p), hi.max(*p)));
             let mut cells = SharedCells::default();
             cells.reset(lo, hi, reach, positions.len());
-            for &(body, p) in &positions {
-                cells.add(body, p);
-            }
+            let added: Vec<u32> = positions.iter().map(|&(body, p)| cells.add(body, p)).collect();
             cells.finish();
-            for &(body, p) in &positions {
+            for (&(body, p), &cell) in positions.iter().zip(&added) {
                 let c = cells.cell_of(p);
                 let around = positions.iter().any(|&(other, q)| {
                     let d = cells.cell_of(q);
                     other != body && (0..3).all(|a| c[a].abs_diff(d[a]) <= 1)
                 });
-                prop_assert_eq!(cells.is_near(body, p), around, "point {} of body {}", p, body);
+                prop_assert_eq!(cells.is_near_in(body, cell), around, "point {} of body {}", p, body);
                 let touches = positions.iter().any(|&(other, q)| other != body && ((q - p).abs().max_element() < reach));
-                prop_assert!(!touches || cells.is_near(body, p));
+                prop_assert!(!touches || cells.is_near_in(body, cell));
             }
         }
     }

@@ -108,11 +108,7 @@ impl PointGrid {
     /// Calls `visit` for every point in the cells that a sphere of `radius` around `centre` can
     /// touch. Candidates still have to be tested by distance.
     pub fn for_each_candidate(&self, centre: Vec3, radius: f32, mut visit: impl FnMut(u32)) {
-        // Cell coordinates are monotonic in position, so a margin that covers the rounding of
-        // `centre ± reach` (a few ulps of the coordinates) means no point within `radius` is missed.
-        let reach = radius * (1.0 + 1e-5) + self.rounding_margin(centre);
-        let lo = self.cell_of(centre - Vec3::splat(reach));
-        let hi = self.cell_of(centre + Vec3::splat(reach));
+        let (lo, hi) = self.cells_within(centre, radius);
         for z in lo[2]..=hi[2] {
             for y in lo[1]..=hi[1] {
                 for x in lo[0]..=hi[0] {
@@ -122,6 +118,25 @@ impl PointGrid {
                 }
             }
         }
+    }
+
+    /// The first and last cell (clamped) on each axis that a sphere of `radius` around `centre`
+    /// can touch.
+    fn cells_within(&self, centre: Vec3, radius: f32) -> ([i32; 3], [i32; 3]) {
+        // Cell coordinates are monotonic in position, so a margin that covers the rounding of
+        // `centre ± reach` (a few ulps of the coordinates) means no point within `radius` is missed.
+        let reach = radius * (1.0 + 1e-5) + self.rounding_margin(centre);
+        (
+            self.cell_of(centre - Vec3::splat(reach)),
+            self.cell_of(centre + Vec3::splat(reach)),
+        )
+    }
+
+    /// The slots of [`Self::sorted_points`] in the cells `first_x..=last_x` of row `(y, z)`:
+    /// consecutive cells hold consecutive slots.
+    fn row_slots(&self, first_x: i32, last_x: i32, y: i32, z: i32) -> std::ops::Range<usize> {
+        self.cell_start[self.cell_index([first_x, y, z])] as usize
+            ..self.cell_start[self.cell_index([last_x, y, z]) + 1] as usize
     }
 
     /// The points in cell order: cell after cell (x fastest, then y, then z), each cell's in
@@ -134,15 +149,12 @@ impl PointGrid {
     /// x) that a sphere of `radius` around `centre` can touch: the candidates of
     /// [`Self::for_each_candidate`], as at most one contiguous run per row instead of one per cell.
     pub fn for_each_run(&self, centre: Vec3, radius: f32, mut visit: impl FnMut(std::ops::Range<usize>)) {
-        let reach = radius * (1.0 + 1e-5) + self.rounding_margin(centre);
-        let lo = self.cell_of(centre - Vec3::splat(reach));
-        let hi = self.cell_of(centre + Vec3::splat(reach));
+        let (lo, hi) = self.cells_within(centre, radius);
         for z in lo[2]..=hi[2] {
             for y in lo[1]..=hi[1] {
-                let first = self.cell_start[self.cell_index([lo[0], y, z])] as usize;
-                let end = self.cell_start[self.cell_index([hi[0], y, z]) + 1] as usize;
-                if first < end {
-                    visit(first..end);
+                let run = self.row_slots(lo[0], hi[0], y, z);
+                if !run.is_empty() {
+                    visit(run);
                 }
             }
         }
@@ -159,20 +171,17 @@ impl PointGrid {
         mut visit: impl FnMut(std::ops::Range<usize>),
     ) {
         let own = self.cell_of(centre);
-        let reach = radius * (1.0 + 1e-5) + self.rounding_margin(centre);
-        let lo = self.cell_of(centre - Vec3::splat(reach));
-        let hi = self.cell_of(centre + Vec3::splat(reach));
+        let (lo, hi) = self.cells_within(centre, radius);
         // Rows before the point's own (in z, then y) hold only earlier slots.
         for z in own[2]..=hi[2] {
             let first_y = if z == own[2] { own[1] } else { lo[1] };
             for y in first_y..=hi[1] {
-                let mut first = self.cell_start[self.cell_index([lo[0], y, z])] as usize;
-                let end = self.cell_start[self.cell_index([hi[0], y, z]) + 1] as usize;
+                let mut run = self.row_slots(lo[0], hi[0], y, z);
                 if (z, y) == (own[2], own[1]) {
-                    first = first.max(slot + 1);
+                    run.start = run.start.max(slot + 1);
                 }
-                if first < end {
-                    visit(first..end);
+                if !run.is_empty() {
+                    visit(run);
                 }
             }
         }
