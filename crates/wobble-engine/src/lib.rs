@@ -25,5 +25,6 @@ pub mod ecs;
 pub mod forces;
 pub mod integration;
 pub mod model;
+pub mod parallel;
 pub mod scene;
 pub mod topology;

@@ -76,6 +76,16 @@ pub(crate) struct Crew {
     dispatch: Mutex<()>,
 }
 
+impl crate::parallel::Workers for Crew {
+    fn members(&self) -> usize {
+        Crew::members(self)
+    }
+
+    fn run(&self, job: &(dyn Fn(usize) + Sync)) {
+        Crew::run(self, job);
+    }
+}
+
 impl Crew {
     /// A crew of `members` (at least one: the calling thread; `members - 1` workers are started).
     pub fn new(members: usize) -> Self {

@@ -15,7 +15,8 @@ use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator,
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
-use crate::topology::{NeighbourQuery, PointGrid, SpringGraph, rebuild_springs};
+use crate::parallel::OneThread;
+use crate::topology::{NeighbourQuery, RebuildState, SpringGraph, rebuild_springs};
 
 /// A soft body as an object: its settings, shared by its points.
 #[derive(Debug)]
@@ -129,7 +130,7 @@ struct BodyTopology {
     points: Vec<Rc<RefCell<MassPoint>>>,
     query: Option<NeighbourQuery>,
     graph: SpringGraph,
-    grid: PointGrid,
+    state: RebuildState,
 }
 
 /// The object-oriented simulation: a list of mass point objects.
@@ -178,7 +179,7 @@ impl ObjectOriented {
                 points,
                 query: if dynamic { body.settings.topology.query() } else { None },
                 graph: body.springs.clone(),
-                grid: PointGrid::default(),
+                state: RebuildState::default(),
             });
         }
         Self {
@@ -225,8 +226,8 @@ impl Stages for ObjectOriented {
                 query,
                 body.body.settings.spring_rule(),
                 &body.graph,
-                &mut body.grid,
-                false,
+                &mut body.state,
+                &OneThread,
             );
             link(&body.points, &body.graph);
         }

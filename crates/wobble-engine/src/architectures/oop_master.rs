@@ -10,7 +10,8 @@ use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator,
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel};
-use crate::topology::{NeighbourQuery, PointGrid, SpringGraph, rebuild_springs};
+use crate::parallel::OneThread;
+use crate::topology::{NeighbourQuery, RebuildState, SpringGraph, rebuild_springs};
 
 /// One mass point, as the master script stores it.
 #[derive(Clone, Copy, Debug)]
@@ -40,7 +41,7 @@ struct BodyRecord {
     len: usize,
     query: Option<NeighbourQuery>,
     graph: SpringGraph,
-    grid: PointGrid,
+    state: RebuildState,
 }
 
 /// The master-script simulation.
@@ -81,7 +82,7 @@ impl MasterScript {
                 len: body.point_count(),
                 query: if dynamic { body.settings.topology.query() } else { None },
                 graph: body.springs.clone(),
-                grid: PointGrid::default(),
+                state: RebuildState::default(),
             });
         }
         Self {
@@ -130,8 +131,8 @@ impl Stages for MasterScript {
                 query,
                 body.settings.spring_rule(),
                 &body.graph,
-                &mut body.grid,
-                false,
+                &mut body.state,
+                &OneThread,
             );
             for i in 0..body.len {
                 self.springs[body.first + i] = rows_of(&body.graph, i, body.first);

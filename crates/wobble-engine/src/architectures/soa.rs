@@ -17,10 +17,11 @@ use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator,
 use crate::ecs::SimulationOptions;
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationConfig, SoftContactSnapshot};
 use crate::ecs::systems::{MIN_POINTS_PER_TASK, PARALLEL_THRESHOLD};
-use crate::forces::{BandedForces, Pull, banded_velocities, point_force, pulled_velocity};
-use crate::integration::{integrate_positions, integrate_velocity};
+use crate::forces::{BandedForces, Pull, SlicedForces, banded_velocities, pulled_velocity, sliced_velocities};
+use crate::integration::integrate_positions;
 use crate::model::{BodySettings, SceneModel};
-use crate::topology::{NeighbourQuery, PackedSprings, PointGrid, SpringBands, rebuild_springs};
+use crate::parallel::OneThread;
+use crate::topology::{NeighbourQuery, PackedSprings, RebuildState, SpringBands, rebuild_springs};
 
 /// Which body this is and where its points start in the scene's order.
 #[derive(Component, Clone, Debug)]
@@ -164,7 +165,7 @@ pub struct SpringRows(pub PackedSprings);
 #[derive(Component, Clone, Debug, Default)]
 pub struct RebuildScratch {
     query: Option<NeighbourQuery>,
-    grid: PointGrid,
+    state: RebuildState,
     positions: Vec<Vec3>,
 }
 
@@ -235,10 +236,13 @@ fn for_each_chunk<const K: usize>(
     sum.into_inner()
 }
 
-fn rebuild_packed_springs(mut bodies: Query<(&PackedBody, &Positions, &mut SpringRows, &mut RebuildScratch)>) {
+fn rebuild_packed_springs(
+    crew: Res<Crew>,
+    mut bodies: Query<(&PackedBody, &Positions, &mut SpringRows, &mut RebuildScratch)>,
+) {
     for (body, positions, mut rows, mut scratch) in &mut bodies {
         let Some(query) = scratch.query else { continue };
-        let PackedSprings::Rows(previous) = &rows.0 else {
+        let PackedSprings::Slices(previous, _) = &rows.0 else {
             continue;
         };
         let scratch = &mut *scratch;
@@ -251,10 +255,10 @@ fn rebuild_packed_springs(mut bodies: Query<(&PackedBody, &Positions, &mut Sprin
             query,
             body.settings.spring_rule(),
             previous,
-            &mut scratch.grid,
-            true,
+            &mut scratch.state,
+            &*crew,
         );
-        rows.0 = PackedSprings::Rows(graph);
+        rows.0 = PackedSprings::sliced(graph, &*crew);
     }
 }
 
@@ -296,20 +300,20 @@ fn update_packed_velocities(
                     0
                 });
             }
-            PackedSprings::Rows(graph) => {
-                let v = &v.0;
-                for_each_chunk(&crew, next.0.real_mut(), 0, |first, [ox, oy, oz]| {
-                    for k in 0..ox.len() {
-                        let i = first + k;
-                        let ends = graph
-                            .springs_of(i)
-                            .iter()
-                            .map(|l| (p.get(l.other as usize), v.get(l.other as usize), l.rest, l.stiffness));
-                        let velocity = v.get(i);
-                        let force = point_force(m.mass[i], p.get(i), velocity, damping, c.gravity, c.drag, ends);
-                        let new = integrate_velocity(velocity, force, m.inverse[i], c.dt);
-                        (ox[k], oy[k], oz[k]) = (new.x, new.y, new.z);
-                    }
+            PackedSprings::Slices(_, slices) => {
+                let forces = SlicedForces {
+                    slices,
+                    positions: p.padded(),
+                    velocities: v.0.padded(),
+                    masses: &m.mass,
+                    inverse_masses: &m.inverse,
+                    damping,
+                    gravity: c.gravity,
+                    drag: c.drag,
+                    dt: c.dt,
+                };
+                for_each_chunk(&crew, next.0.real_mut(), 0, |first, out| {
+                    sliced_velocities(&forces, first, out);
                     0
                 });
             }
@@ -583,14 +587,14 @@ impl PackedEcs {
             .map(|(b, body)| {
                 let n = body.point_count();
                 let springs = if body.settings.topology.is_dynamic() {
-                    PackedSprings::Rows(body.springs.clone())
+                    PackedSprings::sliced(body.springs.clone(), &OneThread)
                 } else {
-                    PackedSprings::pack(body.springs.clone())
+                    PackedSprings::pack(body.springs.clone(), &OneThread)
                 };
                 let padding = springs.padding();
                 let padded_len = match &springs {
                     PackedSprings::Bands(b) => b.padded_len(),
-                    PackedSprings::Rows(_) => n,
+                    PackedSprings::Slices(..) => n,
                 };
                 let padded = |values: Vec<f32>| {
                     let mut out = vec![0.0; padded_len];
@@ -620,7 +624,7 @@ impl PackedEcs {
                         } else {
                             None
                         },
-                        grid: PointGrid::default(),
+                        state: RebuildState::default(),
                         positions: Vec::new(),
                     },
                 ));

@@ -76,7 +76,12 @@ pub struct Springs(pub Vec<Spring>);
 /// The neighbours a point picked in the latest rebuild, as indices within its body. Only points
 /// of bodies whose topology is rebuilt every frame have it.
 #[derive(Component, Clone, Debug, Default, PartialEq)]
-pub struct NeighbourPicks(pub Vec<u32>);
+pub struct NeighbourPicks {
+    /// The picked neighbours, ascending.
+    pub picked: Vec<u32>,
+    /// The squared distance of the farthest of them: where the next search looks first.
+    pub reach: f32,
+}
 
 /// A soft body: its shared settings and its points in index order.
 #[derive(Component, Clone, Debug)]

@@ -263,7 +263,7 @@ impl<'a> SpringRing<'a> {
 /// # Safety
 /// Each column holds `k + R::LANES` values.
 #[inline(always)]
-unsafe fn load3<R: Real>(columns: [&[f32]; 3], k: usize) -> V3<R> {
+pub(super) unsafe fn load3<R: Real>(columns: [&[f32]; 3], k: usize) -> V3<R> {
     // SAFETY: the caller's bound.
     unsafe {
         V3::new(
@@ -325,7 +325,7 @@ mod tests {
             rest_length: RestLength::Initial,
             weaken_by_degree: false,
         };
-        let graph = SpringGraph::from_pairs(&rest_positions, &mut pairs, rule, None);
+        let graph = SpringGraph::from_pairs(&rest_positions, &pairs, rule, None);
         let wobble = |i: usize, k: f32| (i as f32 * k).sin() * 0.004;
         let positions: Vec<Vec3> = rest_positions
             .iter()

@@ -66,6 +66,11 @@ pub trait Real:
     unsafe fn store_unchecked(self, values: &mut [f32], start: usize) {
         self.store(values, start)
     }
+    /// `values[indices[start + k]]` in lane `k`: a gather, the load of each lane's own element.
+    ///
+    /// # Safety
+    /// `start + Self::LANES <= indices.len()`, and each of those indices is below `values.len()`.
+    unsafe fn gather_unchecked(values: &[f32], indices: &[u32], start: usize) -> Self;
 }
 
 impl Real for f32 {
@@ -138,6 +143,11 @@ impl Real for f32 {
     #[inline(always)]
     fn store(self, values: &mut [f32], start: usize) {
         values[start] = self;
+    }
+    #[inline(always)]
+    unsafe fn gather_unchecked(values: &[f32], indices: &[u32], start: usize) -> Self {
+        // SAFETY: the caller keeps `start` within `indices` and the index within `values`.
+        unsafe { *values.get_unchecked(*indices.get_unchecked(start) as usize) }
     }
 }
 
@@ -289,6 +299,13 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn store(self, values: &mut [f32], start: usize) {
         values[start..start + N].copy_from_slice(&self.0);
+    }
+    #[inline(always)]
+    unsafe fn gather_unchecked(values: &[f32], indices: &[u32], start: usize) -> Self {
+        // SAFETY: as for `f32`, lane by lane.
+        Self(std::array::from_fn(|k| unsafe {
+            f32::gather_unchecked(values, indices, start + k)
+        }))
     }
 }
 
@@ -587,6 +604,16 @@ pub(crate) mod x86 {
             // SAFETY: the caller keeps `start + 16` within `values`.
             unsafe { _mm512_storeu_ps(values.as_mut_ptr().add(start), self.0) }
         }
+        #[inline(always)]
+        unsafe fn gather_unchecked(values: &[f32], indices: &[u32], start: usize) -> Self {
+            debug_assert!(start + 16 <= indices.len(), "lanes {start}.. of {}", indices.len());
+            // SAFETY: the caller keeps the 16 indices within `indices` and each below
+            // `values.len()`, so every lane loads an element of `values` (scale 4: f32s).
+            unsafe {
+                let at = _mm512_loadu_si512(indices.as_ptr().add(start).cast());
+                Self(_mm512_i32gather_ps::<4>(at, values.as_ptr()))
+            }
+        }
     }
 
     impl Real for F32x8 {
@@ -677,6 +704,15 @@ pub(crate) mod x86 {
             debug_assert!(start + 8 <= values.len(), "lanes {start}.. of {}", values.len());
             // SAFETY: the caller keeps `start + 8` within `values`.
             unsafe { _mm256_storeu_ps(values.as_mut_ptr().add(start), self.0) }
+        }
+        #[inline(always)]
+        unsafe fn gather_unchecked(values: &[f32], indices: &[u32], start: usize) -> Self {
+            debug_assert!(start + 8 <= indices.len(), "lanes {start}.. of {}", indices.len());
+            // SAFETY: as for 16 lanes, with 8.
+            unsafe {
+                let at = _mm256_loadu_si256(indices.as_ptr().add(start).cast());
+                Self(_mm256_i32gather_ps::<4>(values.as_ptr(), at))
+            }
         }
     }
 }

@@ -6,11 +6,13 @@
 
 mod banded;
 pub mod lanes;
+mod sliced;
 
 use glam::Vec3;
 
 pub(crate) use banded::{BandedForces, banded_velocities};
 use lanes::{Real, V3};
+pub(crate) use sliced::{SlicedForces, sliced_velocities};
 
 /// Below this distance two points count as coincident: the spring has no direction and exerts no
 /// force (instead of dividing by zero and producing NaN).

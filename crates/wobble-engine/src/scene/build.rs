@@ -550,7 +550,7 @@ fn typical_spacing(positions: &[Vec3]) -> f32 {
     let (mut out, mut scratch) = (Vec::new(), Vec::new());
     let mut d: Vec<f32> = (0..positions.len())
         .map(|i| {
-            query.picks(&grid, positions, i, &mut out, &mut scratch);
+            query.picks(&grid, positions, i, 0.0, &mut out, &mut scratch);
             positions[i].distance(positions[out[0] as usize])
         })
         .filter(|d| *d > 0.0)

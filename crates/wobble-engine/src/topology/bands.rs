@@ -6,7 +6,8 @@
 //! are consecutive, so a whole row of points reads its neighbours with plain vector loads instead
 //! of gathers, and the topology costs one rest length per spring.
 
-use super::{SpringGraph, SpringLink};
+use super::{SpringGraph, SpringLink, SpringSlices};
+use crate::parallel::Workers;
 
 /// Springs in bands, with the body's per-point arrays padded by [`SpringBands::padding`] points
 /// on each side, so that `i ± d` is always an index into them.
@@ -140,30 +141,37 @@ impl SpringBands {
     }
 }
 
-/// A body's springs packed for the force stage: in bands where they fit, in compressed rows
-/// otherwise. Both give every point its springs in the same order, so the forces are the same to
-/// the bit whichever is used.
+/// A body's springs packed for the force stage: in bands where they fit, in slices otherwise.
+/// Both give every point its springs in the same order, so the forces are the same to the bit
+/// whichever is used.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PackedSprings {
-    /// Compressed rows.
-    Rows(SpringGraph),
+    /// The graph's compressed rows, kept for rebuilding it, and the same rows in slices for the
+    /// force stage.
+    Slices(SpringGraph, SpringSlices),
     /// Bands.
     Bands(SpringBands),
 }
 
 impl PackedSprings {
-    /// Bands if the graph fits them, rows otherwise.
-    pub fn pack(graph: SpringGraph) -> Self {
+    /// Bands if the graph fits them, slices otherwise (made on `workers`).
+    pub fn pack(graph: SpringGraph, workers: &dyn Workers) -> Self {
         match SpringBands::from_graph(&graph) {
             Some(bands) => PackedSprings::Bands(bands),
-            None => PackedSprings::Rows(graph),
+            None => Self::sliced(graph, workers),
         }
+    }
+
+    /// Slices, whether or not the graph would fit bands: for a graph rebuilt every frame.
+    pub fn sliced(graph: SpringGraph, workers: &dyn Workers) -> Self {
+        let slices = SpringSlices::from_graph(&graph, workers);
+        PackedSprings::Slices(graph, slices)
     }
 
     /// Springs (each counted once).
     pub fn spring_count(&self) -> usize {
         match self {
-            PackedSprings::Rows(g) => g.spring_count(),
+            PackedSprings::Slices(g, _) => g.spring_count(),
             PackedSprings::Bands(b) => b.spring_count(),
         }
     }
@@ -171,7 +179,7 @@ impl PackedSprings {
     /// Padding of the body's per-point arrays (zero for rows).
     pub fn padding(&self) -> usize {
         match self {
-            PackedSprings::Rows(_) => 0,
+            PackedSprings::Slices(..) => 0,
             PackedSprings::Bands(b) => b.padding(),
         }
     }
@@ -179,7 +187,7 @@ impl PackedSprings {
     /// The springs of point `i`, ascending by the other end.
     pub fn for_each_link(&self, i: usize, mut f: impl FnMut(SpringLink)) {
         match self {
-            PackedSprings::Rows(g) => g.springs_of(i).iter().copied().for_each(f),
+            PackedSprings::Slices(g, _) => g.springs_of(i).iter().copied().for_each(f),
             PackedSprings::Bands(b) => b.links_of(i).for_each(&mut f),
         }
     }
@@ -187,7 +195,7 @@ impl PackedSprings {
     /// Every spring once as `[lower, higher]`, in row order.
     pub fn pairs(&self) -> Vec<[u32; 2]> {
         match self {
-            PackedSprings::Rows(g) => g.pairs(),
+            PackedSprings::Slices(g, _) => g.pairs(),
             PackedSprings::Bands(b) => (0..b.point_count())
                 .flat_map(|i| {
                     b.links_of(i)
@@ -201,7 +209,7 @@ impl PackedSprings {
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
         match self {
-            PackedSprings::Rows(g) => g.memory_bytes(),
+            PackedSprings::Slices(g, slices) => g.memory_bytes() + slices.memory_bytes(),
             PackedSprings::Bands(b) => b.memory_bytes(),
         }
     }
@@ -212,6 +220,7 @@ mod tests {
     use glam::Vec3;
 
     use super::*;
+    use crate::parallel::OneThread;
     use crate::topology::{RestLength, SpringRule};
 
     fn lattice_graph(side: u32) -> SpringGraph {
@@ -242,7 +251,7 @@ mod tests {
             rest_length: RestLength::Initial,
             weaken_by_degree: false,
         };
-        SpringGraph::from_pairs(&positions, &mut pairs, rule, None)
+        SpringGraph::from_pairs(&positions, &pairs, rule, None)
     }
 
     #[test]
@@ -268,9 +277,12 @@ mod tests {
             weaken_by_degree: false,
         };
         // Every pair a different offset: more than 32 offsets.
-        let mut scattered: Vec<(u32, u32)> = (0..40).map(|i| (0, i + 1)).collect();
-        let graph = SpringGraph::from_pairs(&positions, &mut scattered, rule, None);
-        assert!(matches!(PackedSprings::pack(graph), PackedSprings::Rows(_)));
+        let scattered: Vec<(u32, u32)> = (0..40).map(|i| (0, i + 1)).collect();
+        let graph = SpringGraph::from_pairs(&positions, &scattered, rule, None);
+        assert!(matches!(
+            PackedSprings::pack(graph, &OneThread),
+            PackedSprings::Slices(..)
+        ));
         // One offset, two stiffnesses.
         let weakened = SpringRule {
             weaken_by_degree: true,
@@ -278,7 +290,7 @@ mod tests {
         };
         let mut chain: Vec<(u32, u32)> = (0..63).map(|i| (i, i + 1)).collect();
         chain.push((0, 2));
-        let graph = SpringGraph::from_pairs(&positions, &mut chain, weakened, None);
+        let graph = SpringGraph::from_pairs(&positions, &chain, weakened, None);
         assert!(SpringBands::from_graph(&graph).is_none());
     }
 }

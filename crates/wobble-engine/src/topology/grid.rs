@@ -18,6 +18,9 @@ pub struct PointGrid {
     dims: [i32; 3],
     cell_start: Vec<u32>,
     sorted_points: Vec<u32>,
+    /// `sorted_positions[s]` is the position of `sorted_points[s]`: queries read the candidates
+    /// of a row of cells as one contiguous run.
+    sorted_positions: Vec<Vec3>,
 }
 
 impl PointGrid {
@@ -66,9 +69,13 @@ impl PointGrid {
         let mut cursor: Vec<u32> = self.cell_start[..cells].to_vec();
         self.sorted_points.clear();
         self.sorted_points.resize(positions.len(), 0);
+        self.sorted_positions.clear();
+        self.sorted_positions.resize(positions.len(), Vec3::ZERO);
         for (i, &p) in positions.iter().enumerate() {
             let c = self.cell_index(self.cell_of(p));
-            self.sorted_points[cursor[c] as usize] = i as u32;
+            let slot = cursor[c] as usize;
+            self.sorted_points[slot] = i as u32;
+            self.sorted_positions[slot] = p;
             cursor[c] += 1;
         }
     }
@@ -143,6 +150,12 @@ impl PointGrid {
     /// ascending index order. [`Self::for_each_run`] names ranges of this slice.
     pub fn sorted_points(&self) -> &[u32] {
         &self.sorted_points
+    }
+
+    /// The positions of [`Self::sorted_points`], slot for slot, as they were when the grid was
+    /// built.
+    pub fn sorted_positions(&self) -> &[Vec3] {
+        &self.sorted_positions
     }
 
     /// Calls `visit(range)` with the range of [`Self::sorted_points`] in each row of cells (along

@@ -8,13 +8,17 @@ mod bands;
 mod graph;
 mod grid;
 mod search;
+mod slices;
 
 pub use bands::{PackedSprings, SpringBands};
-pub use graph::{SpringGraph, SpringLink, SpringRule};
+pub use graph::{Picks, SpringGraph, SpringLink, SpringRule};
 pub use grid::PointGrid;
 pub use search::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery};
+pub use slices::SpringSlices;
 
 use glam::Vec3;
+
+use crate::parallel::{Workers, for_each_item};
 
 /// How a body's springs are built.
 #[derive(Clone, Debug, PartialEq)]
@@ -101,7 +105,7 @@ pub fn build_springs(
     rule: SpringRule,
     previous: Option<&SpringGraph>,
 ) -> SpringGraph {
-    let mut pairs: Vec<(u32, u32)> = match topology {
+    let pairs: Vec<(u32, u32)> = match topology {
         Topology::MeshEdges => mesh_edges(triangles).collect(),
         Topology::MeshBending => mesh_edges(triangles).chain(bending_pairs(triangles)).collect(),
         Topology::Explicit(pairs) => pairs.clone(),
@@ -112,55 +116,79 @@ pub fn build_springs(
             picked_pairs(positions, NeighbourQuery::Nearest(*k))
         }
     };
-    SpringGraph::from_pairs(positions, &mut pairs, rule, previous)
+    SpringGraph::from_pairs(positions, &pairs, rule, previous)
 }
 
+/// What a body whose springs are rebuilt every frame keeps from one rebuild to the next: the
+/// grid and buffers (reused, not reallocated) and each point's reach, where its next search looks
+/// first.
+#[derive(Clone, Debug, Default)]
+pub struct RebuildState {
+    grid: PointGrid,
+    /// Per point, the squared distance of its farthest pick at the last rebuild.
+    reach: Vec<f32>,
+    /// Per task of [`POINTS_PER_SEARCH`] points, the rows it picked.
+    tasks: Vec<Picks>,
+    picks: Picks,
+}
+
+/// Points per parallel search task.
+const POINTS_PER_SEARCH: usize = 256;
+
 /// Rebuilds the springs of a body whose topology runs `query` every frame, from its current
-/// positions, reusing `grid`. With `parallel`, large bodies pick their neighbours in chunks on the
-/// compute thread pool; the picks are merged in point order, so the graph is the same either way
-/// (and the same as the ECS's point-by-point rebuild).
+/// positions. The points pick their neighbours a few hundred at a time on `workers`, and the
+/// graph is built from the picks in point order, so it is the same however many workers there
+/// are (and the same as the ECS's point-by-point rebuild).
 pub fn rebuild_springs(
     positions: &[Vec3],
     query: NeighbourQuery,
     rule: SpringRule,
     previous: &SpringGraph,
-    grid: &mut PointGrid,
-    parallel: bool,
+    state: &mut RebuildState,
+    workers: &dyn Workers,
 ) -> SpringGraph {
-    /// Points per parallel task.
-    const CHUNK: usize = 256;
-    grid.rebuild(positions, query.cell_size(positions));
-    let grid = &*grid;
-    let picks_of = |range: std::ops::Range<usize>| {
-        let (mut out, mut scratch, mut pairs) = (Vec::new(), Vec::new(), Vec::new());
-        for i in range {
-            query.picks(grid, positions, i, &mut out, &mut scratch);
-            pairs.extend(out.iter().map(|&j| (i as u32, j)));
+    let n = positions.len();
+    state.grid.rebuild(positions, query.cell_size(positions));
+    state.reach.resize(n, 0.0);
+    let tasks = n.div_ceil(POINTS_PER_SEARCH);
+    state.tasks.resize_with(tasks, Picks::default);
+    let grid = &state.grid;
+    let mut work: Vec<(&mut Picks, &mut [f32])> = state
+        .tasks
+        .iter_mut()
+        .zip(state.reach.chunks_mut(POINTS_PER_SEARCH))
+        .collect();
+    for_each_item(workers, &mut work, |task, (rows, reach)| {
+        let (mut out, mut scratch) = (Vec::new(), Vec::new());
+        rows.clear();
+        for (k, reach) in reach.iter_mut().enumerate() {
+            *reach = query.picks(
+                grid,
+                positions,
+                task * POINTS_PER_SEARCH + k,
+                *reach,
+                &mut out,
+                &mut scratch,
+            );
+            rows.push_row(&out);
         }
-        pairs
-    };
-    let pool = bevy_tasks::ComputeTaskPool::get_or_init(bevy_tasks::TaskPool::default);
-    let mut pairs = if parallel && positions.len() > 2 * CHUNK && pool.thread_num() > 1 {
-        let picks_of = &picks_of;
-        let chunks = pool.scope(|scope| {
-            for start in (0..positions.len()).step_by(CHUNK) {
-                scope.spawn(async move { picks_of(start..(start + CHUNK).min(positions.len())) });
-            }
-        });
-        chunks.concat()
-    } else {
-        picks_of(0..positions.len())
-    };
-    SpringGraph::from_pairs(positions, &mut pairs, rule, Some(previous))
+    });
+    state.picks.clear();
+    for rows in &state.tasks {
+        for i in 0..rows.point_count() {
+            state.picks.push_row(rows.of(i));
+        }
+    }
+    SpringGraph::from_picks(positions, &state.picks, rule, Some(previous), workers)
 }
 
-/// Every (point, picked neighbour) pair of a neighbour query over the whole point set.
+/// Every point's picks of a neighbour query over the whole point set.
 fn picked_pairs(positions: &[Vec3], query: NeighbourQuery) -> Vec<(u32, u32)> {
     let grid = query.build_grid(positions);
     let (mut out, mut scratch) = (Vec::new(), Vec::new());
     let mut pairs = Vec::new();
     for i in 0..positions.len() {
-        query.picks(&grid, positions, i, &mut out, &mut scratch);
+        query.picks(&grid, positions, i, 0.0, &mut out, &mut scratch);
         pairs.extend(out.iter().map(|&j| (i as u32, j)));
     }
     pairs

@@ -40,19 +40,26 @@ impl NeighbourQuery {
         PointGrid::build(positions, self.cell_size(positions))
     }
 
-    /// Writes the neighbours point `i` picks into `out`, ascending by index. `scratch` is reused
-    /// between calls to avoid allocation.
+    /// Writes the neighbours point `i` picks into `out`, ascending by index, and returns the
+    /// squared distance of the farthest one kept (0 when none). `grid` must have been built from
+    /// `positions`.
+    ///
+    /// `reach_hint` is where a K-nearest search looks first: the value this call returned for
+    /// the same point when the points were last searched (they have moved little since), or 0
+    /// when there is none. Any hint gives the same answer; a good one makes it cheap. `scratch`
+    /// is reused between calls to avoid allocation.
     pub fn picks(
         &self,
         grid: &PointGrid,
         positions: &[Vec3],
         i: usize,
+        reach_hint: f32,
         out: &mut Vec<u32>,
-        scratch: &mut Vec<(f32, u32)>,
-    ) {
+        scratch: &mut Vec<u64>,
+    ) -> f32 {
         match *self {
-            NeighbourQuery::Radius(r) => within_radius(grid, positions, i, r, out, scratch),
-            NeighbourQuery::Nearest(k) => k_nearest(grid, positions, i, k, out, scratch),
+            NeighbourQuery::Radius(r) => within_radius(grid, positions[i], i, r, out, scratch),
+            NeighbourQuery::Nearest(k) => k_nearest(grid, positions, i, k, reach_hint, out, scratch),
         }
     }
 
@@ -141,30 +148,69 @@ impl NeighbourQuery {
     }
 }
 
-fn within_radius(
-    grid: &PointGrid,
-    positions: &[Vec3],
-    i: usize,
-    radius: f32,
-    out: &mut Vec<u32>,
-    candidates: &mut Vec<(f32, u32)>,
-) {
-    out.clear();
-    candidates.clear();
-    let p = positions[i];
-    let r2 = radius * radius;
-    grid.for_each_candidate(p, radius, |j| {
-        let d2 = (positions[j as usize] - p).length_squared();
-        if j as usize != i && d2 <= r2 {
-            candidates.push((d2, j));
+/// How much farther than its previous K-th neighbour a point looks first, in squared distance:
+/// 10% farther. Neighbours move little in a frame, and the next shell of a lattice (2 h against
+/// √3 h) stays outside.
+const HINT_SLACK: f32 = 1.21;
+
+/// A squared distance as an integer in the order of [`f32::total_cmp`].
+fn total_order_bits(x: f32) -> u32 {
+    let bits = x.to_bits();
+    // Negative values count down from the sign bit, positive ones up from it.
+    bits ^ ((((bits as i32) >> 31) as u32) >> 1) ^ 0x8000_0000
+}
+
+/// The squared distance a candidate key was made from.
+fn key_distance(key: u64) -> f32 {
+    let bits = (key >> 32) as u32;
+    f32::from_bits(if bits & 0x8000_0000 != 0 {
+        bits ^ 0x8000_0000
+    } else {
+        !bits
+    })
+}
+
+/// A candidate as one integer whose order is [`order_candidates`]: the squared distance above,
+/// the index below.
+fn candidate_key(d2: f32, j: u32) -> u64 {
+    ((total_order_bits(d2) as u64) << 32) | j as u64
+}
+
+/// Appends the key of every point but `i` whose squared distance from `p` is at most `reach2`
+/// (in [`f32::total_cmp`] order: a negative NaN, before everything there, is kept too). The
+/// grid's runs of cells are read as contiguous positions, and candidates are kept without a
+/// branch: most of them are rejected.
+fn collect_within(grid: &PointGrid, p: Vec3, i: usize, reach2: f32, keys: &mut Vec<u64>) {
+    let highest = total_order_bits(reach2);
+    let (points, positions) = (grid.sorted_points(), grid.sorted_positions());
+    grid.for_each_run(p, reach2.max(0.0).sqrt(), |run| {
+        let mut kept = keys.len();
+        keys.resize(kept + run.len(), 0);
+        for s in run {
+            let j = points[s];
+            let bits = total_order_bits((positions[s] - p).length_squared());
+            keys[kept] = ((bits as u64) << 32) | j as u64;
+            kept += (bits <= highest && j as usize != i) as usize;
         }
+        keys.truncate(kept);
     });
-    if candidates.len() > MAX_RADIUS_NEIGHBOURS {
-        candidates.select_nth_unstable_by(MAX_RADIUS_NEIGHBOURS - 1, order_candidates);
-        candidates.truncate(MAX_RADIUS_NEIGHBOURS);
+}
+
+fn within_radius(grid: &PointGrid, p: Vec3, i: usize, radius: f32, out: &mut Vec<u32>, keys: &mut Vec<u64>) -> f32 {
+    out.clear();
+    keys.clear();
+    if radius.is_nan() || radius < 0.0 {
+        return 0.0;
     }
-    out.extend(candidates.iter().map(|&(_, j)| j));
+    collect_within(grid, p, i, radius * radius, keys);
+    keys.retain(|&key| !key_distance(key).is_nan());
+    if keys.len() > MAX_RADIUS_NEIGHBOURS {
+        keys.select_nth_unstable(MAX_RADIUS_NEIGHBOURS - 1);
+        keys.truncate(MAX_RADIUS_NEIGHBOURS);
+    }
+    out.extend(keys.iter().map(|&key| key as u32));
     out.sort_unstable();
+    keys.iter().copied().max().map_or(0.0, key_distance)
 }
 
 fn k_nearest(
@@ -172,65 +218,71 @@ fn k_nearest(
     positions: &[Vec3],
     i: usize,
     k: usize,
+    reach_hint: f32,
     out: &mut Vec<u32>,
-    candidates: &mut Vec<(f32, u32)>,
-) {
+    keys: &mut Vec<u64>,
+) -> f32 {
     out.clear();
-    candidates.clear();
+    keys.clear();
     if k == 0 {
-        return;
+        return 0.0;
     }
     let p = positions[i];
+    // First within a reach that usually holds a few more than K: the hint, or else one cell's
+    // size (cells hold about K/2 points, see `nearest_cell_size`, so a ball of that radius about
+    // 2 K). Every point in that reach is collected, so when K or more are there they are the
+    // first candidates in order, and the K nearest are among them.
+    let first = if reach_hint.is_finite() && reach_hint > 0.0 {
+        reach_hint * HINT_SLACK
+    } else {
+        grid.cell_size() * grid.cell_size()
+    };
+    collect_within(grid, p, i, first, keys);
+    if keys.len() < k {
+        keys.clear();
+        collect_by_rings(grid, positions, i, k, keys);
+    }
+    let take = k.min(keys.len());
+    if take == 0 {
+        return 0.0;
+    }
+    if take < keys.len() {
+        keys.select_nth_unstable(take - 1);
+    }
+    let kth = keys[..take].iter().copied().max().map_or(0.0, key_distance);
+    out.extend(keys[..take].iter().map(|&key| key as u32));
+    out.sort_unstable();
+    kth
+}
+
+/// Collects the candidates of point `i` ring of cells after ring until the K-th nearest so far
+/// is nearer than anything beyond the rings, or the rings cover the grid.
+fn collect_by_rings(grid: &PointGrid, positions: &[Vec3], i: usize, k: usize, keys: &mut Vec<u64>) {
+    let p = positions[i];
     let centre = grid.cell_of(p);
-    // Cells hold about K/2 points (see `nearest_cell_size`), so a ball of one cell's size around
-    // the point holds about 2 K: the K nearest are usually within it.
-    let likely = grid.cell_size() * grid.cell_size();
     let mut ring = 0;
     loop {
         grid.for_each_cell_in_ring(centre, ring, |cell| {
             for &j in grid.points_in_cell(cell) {
                 if j as usize != i {
-                    candidates.push(((positions[j as usize] - p).length_squared(), j));
+                    keys.push(candidate_key((positions[j as usize] - p).length_squared(), j));
                 }
             }
         });
         if grid.ring_covers_grid(centre, ring) {
-            break;
+            return;
         }
-        if candidates.len() >= k {
-            let kth = select_k_smallest(candidates, k, likely);
+        if keys.len() >= k {
+            let (_, &mut kth, _) = keys.select_nth_unstable(k - 1);
             // Any point not yet visited is at least `bound` away (the grid subtracts a margin for
             // rounding); a strict inequality means none of them can tie with the K-th either.
             let bound = grid.distance_beyond_ring(p, centre, ring);
-            if kth < bound * bound {
-                break;
+            if key_distance(kth) < bound * bound {
+                return;
             }
         }
         ring += 1;
     }
-    let take = k.min(candidates.len());
-    if take > 0 && take < candidates.len() {
-        select_k_smallest(candidates, take, likely);
-    }
-    out.extend(candidates[..take].iter().map(|&(_, j)| j));
-    out.sort_unstable();
-}
-
-/// Puts the `k` smallest candidates (by [`order_candidates`]) first and returns the `k`-th
-/// squared distance. Candidates within `likely` (a squared distance that usually holds `k` of
-/// them) are moved to the front and selected among first: when at least `k` are there, they hold
-/// the answer, and the selection runs over a few dozen instead of the few hundred the cells hold.
-fn select_k_smallest(candidates: &mut [(f32, u32)], k: usize, likely: f32) -> f32 {
-    let mut near = 0;
-    for i in 0..candidates.len() {
-        if candidates[i].0 <= likely {
-            candidates.swap(i, near);
-            near += 1;
-        }
-    }
-    let pool = if near >= k { &mut candidates[..near] } else { candidates };
-    pool.select_nth_unstable_by(k - 1, order_candidates);
-    pool[k - 1].0
 }
 
 #[cfg(test)]
@@ -242,8 +294,15 @@ mod tests {
         let grid = query.build_grid(positions);
         let (mut out, mut scratch) = (Vec::new(), Vec::new());
         for i in 0..positions.len() {
-            query.picks(&grid, positions, i, &mut out, &mut scratch);
-            assert_eq!(out, query.picks_brute_force(positions, i), "point {i}, {query:?}");
+            let expected = query.picks_brute_force(positions, i);
+            let reach = query.picks(&grid, positions, i, 0.0, &mut out, &mut scratch);
+            assert_eq!(out, expected, "point {i}, {query:?}");
+            // The answer does not depend on the hint: the point's own reach, one far too small,
+            // one far too large.
+            for hint in [reach, reach * 0.01, reach * 100.0 + 1.0] {
+                query.picks(&grid, positions, i, hint, &mut out, &mut scratch);
+                assert_eq!(out, expected, "point {i}, {query:?}, hint {hint}");
+            }
         }
     }
 
@@ -277,7 +336,7 @@ mod tests {
         check_against_brute_force(&pts, query);
         let grid = query.build_grid(&pts);
         let (mut out, mut scratch) = (Vec::new(), Vec::new());
-        query.picks(&grid, &pts, 0, &mut out, &mut scratch);
+        query.picks(&grid, &pts, 0, 0.0, &mut out, &mut scratch);
         assert_eq!(out.len(), MAX_RADIUS_NEIGHBOURS);
         assert_eq!(NeighbourQuery::count_in_radius_up_to(&pts, 10.0, 1000), Err(1001));
         let within = NeighbourQuery::count_in_radius_up_to(&pts, 0.0501, usize::MAX).unwrap();
@@ -305,7 +364,7 @@ mod tests {
         let pts = lattice(2, 1.0);
         let grid = NeighbourQuery::Nearest(20).build_grid(&pts);
         let (mut out, mut scratch) = (Vec::new(), Vec::new());
-        NeighbourQuery::Nearest(20).picks(&grid, &pts, 0, &mut out, &mut scratch);
+        NeighbourQuery::Nearest(20).picks(&grid, &pts, 0, 0.0, &mut out, &mut scratch);
         assert_eq!(out, (1..8).collect::<Vec<u32>>());
     }
 

@@ -6,7 +6,8 @@ use bevy_ecs::prelude::*;
 
 use crate::ecs::components::{BodyMember, NeighbourPicks, Position, SoftBody, Spring, Springs};
 use crate::ecs::resources::DynamicTopology;
-use crate::topology::SpringGraph;
+use crate::parallel::OneThread;
+use crate::topology::{Picks, SpringGraph};
 
 /// Gathers the positions of every dynamic body into its scratch and rebuilds its grid.
 pub fn gather_dynamic_bodies(
@@ -40,11 +41,13 @@ pub fn pick_neighbours(topology: Res<DynamicTopology>, mut points: Query<(&BodyM
         .for_each_init(Vec::new, |scratch, (member, mut picks)| {
             let frame = &topology.0[member.body_index as usize];
             if let Some(query) = frame.query {
-                query.picks(
+                let picks = &mut *picks;
+                picks.reach = query.picks(
                     &frame.grid,
                     &frame.positions,
                     member.index as usize,
-                    &mut picks.0,
+                    picks.reach,
+                    &mut picks.picked,
                     scratch,
                 );
             }
@@ -58,23 +61,22 @@ pub fn link_picked_springs(
     bodies: Query<&SoftBody>,
     picks: Query<&NeighbourPicks>,
 ) {
-    let mut pairs = Vec::new();
+    let mut rows = Picks::default();
     for body in &bodies {
         let frame = &mut topology.0[body.index as usize];
         if frame.query.is_none() {
             continue;
         }
-        pairs.clear();
-        for (i, &e) in body.points.iter().enumerate() {
-            if let Ok(p) = picks.get(e) {
-                pairs.extend(p.0.iter().map(|&j| (i as u32, j)));
-            }
+        rows.clear();
+        for &e in &body.points {
+            rows.push_row(picks.get(e).map_or(&[][..], |p| &p.picked));
         }
-        let graph = SpringGraph::from_pairs(
+        let graph = SpringGraph::from_picks(
             &frame.positions,
-            &mut pairs,
+            &rows,
             body.settings.spring_rule(),
             Some(&frame.graph),
+            &OneThread,
         );
         frame.graph = graph;
         frame.entities.clone_from(&body.points);

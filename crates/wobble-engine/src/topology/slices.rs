@@ -1,0 +1,181 @@
+//! A body's springs in slices: for springs that fit no bands (a body rebuilt every frame, an
+//! irregular mesh), the rows of every [`SpringSlices::SLICE`] consecutive points side by side,
+//! the k-th spring of each point of a slice next to the k-th of the others (the sliced ELLPACK
+//! layout of sparse matrices).
+//!
+//! A row of points in vector lanes then reads the k-th spring of each with one plain load per
+//! field, and the other ends' positions with one gather per component, instead of walking
+//! sixteen rows one spring at a time.
+
+use super::{SpringGraph, SpringLink};
+use crate::parallel::{Workers, for_each_item};
+
+/// Springs in slices. Slice `s` holds points `s * SLICE ..`, and its `width` (the most springs any
+/// of them has) columns: the k-th spring of its point `lane` is at
+/// `starts[s] + k * SLICE + lane`. A point with fewer springs has NaN rest lengths in the rest of
+/// its column (as have the missing points of a last, partial slice).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SpringSlices {
+    starts: Vec<u32>,
+    other: Vec<u32>,
+    rest: Vec<f32>,
+    stiffness: Vec<f32>,
+    points: usize,
+    springs: usize,
+}
+
+/// Slices filled per parallel task.
+const SLICES_PER_TASK: usize = 32;
+
+impl SpringSlices {
+    /// Points per slice: the widest vector's lanes (narrower vectors take a slice in parts).
+    pub const SLICE: usize = 16;
+
+    /// The graph's rows in slices, filled by `workers`.
+    pub fn from_graph(graph: &SpringGraph, workers: &dyn Workers) -> Self {
+        let points = graph.point_count();
+        let slices = points.div_ceil(Self::SLICE);
+        let mut starts = Vec::with_capacity(slices + 1);
+        starts.push(0u32);
+        for s in 0..slices {
+            let width = Self::points_of(s, points)
+                .map(|i| graph.springs_of(i).len())
+                .max()
+                .unwrap_or(0);
+            starts.push(starts[s] + (width * Self::SLICE) as u32);
+        }
+        let slots = starts[slices] as usize;
+        let (mut other, mut rest, mut stiffness) = (vec![0u32; slots], vec![f32::NAN; slots], vec![0.0f32; slots]);
+        // Split the three arrays at task boundaries, so that each task fills its own slices.
+        let mut tasks = Vec::new();
+        let (mut o, mut r, mut k) = (other.as_mut_slice(), rest.as_mut_slice(), stiffness.as_mut_slice());
+        for first in (0..slices).step_by(SLICES_PER_TASK) {
+            let last = (first + SLICES_PER_TASK).min(slices);
+            let len = (starts[last] - starts[first]) as usize;
+            let (o_task, o_rest) = o.split_at_mut(len);
+            let (r_task, r_rest) = r.split_at_mut(len);
+            let (k_task, k_rest) = k.split_at_mut(len);
+            tasks.push((first..last, o_task, r_task, k_task));
+            (o, r, k) = (o_rest, r_rest, k_rest);
+        }
+        let starts_ref = &starts;
+        for_each_item(workers, &mut tasks, |_, (range, other, rest, stiffness)| {
+            let base = starts_ref[range.start] as usize;
+            for s in range.clone() {
+                let first_point = (s * Self::SLICE) as u32;
+                let start = starts_ref[s] as usize - base;
+                let width = (starts_ref[s + 1] - starts_ref[s]) as usize / Self::SLICE;
+                // Missing springs point at the slice's first point: an index that is always
+                // there, so that gathers need no mask (the NaN rest says there is no spring).
+                other[start..start + width * Self::SLICE].fill(first_point);
+                for i in Self::points_of(s, points) {
+                    let lane = i % Self::SLICE;
+                    for (k, link) in graph.springs_of(i).iter().enumerate() {
+                        let slot = start + k * Self::SLICE + lane;
+                        assert!((link.other as usize) < points, "a spring to a point the body lacks");
+                        (other[slot], rest[slot], stiffness[slot]) = (link.other, link.rest, link.stiffness);
+                    }
+                }
+            }
+        });
+        Self {
+            starts,
+            other,
+            rest,
+            stiffness,
+            points,
+            springs: graph.spring_count(),
+        }
+    }
+
+    fn points_of(slice: usize, points: usize) -> std::ops::Range<usize> {
+        slice * Self::SLICE..((slice + 1) * Self::SLICE).min(points)
+    }
+
+    /// Points of the body.
+    pub fn point_count(&self) -> usize {
+        self.points
+    }
+
+    /// Springs (each counted once).
+    pub fn spring_count(&self) -> usize {
+        self.springs
+    }
+
+    /// Where slice `s`'s columns start, and how many there are.
+    pub fn columns(&self, s: usize) -> (usize, usize) {
+        let start = self.starts[s] as usize;
+        (start, (self.starts[s + 1] as usize - start) / Self::SLICE)
+    }
+
+    /// The other end of every slot (the slice's first point where there is no spring).
+    pub fn other(&self) -> &[u32] {
+        &self.other
+    }
+
+    /// The rest length of every slot (NaN: no spring).
+    pub fn rest(&self) -> &[f32] {
+        &self.rest
+    }
+
+    /// The stiffness of every slot.
+    pub fn stiffness(&self) -> &[f32] {
+        &self.stiffness
+    }
+
+    /// The springs of point `i` in slot order: its row of the graph.
+    pub fn links_of(&self, i: usize) -> impl Iterator<Item = SpringLink> + '_ {
+        let (start, width) = self.columns(i / Self::SLICE);
+        (0..width)
+            .map(move |k| start + k * Self::SLICE + i % Self::SLICE)
+            .filter(|&slot| !self.rest[slot].is_nan())
+            .map(|slot| SpringLink {
+                other: self.other[slot],
+                rest: self.rest[slot],
+                stiffness: self.stiffness[slot],
+            })
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.starts.capacity() * size_of::<u32>()
+            + self.other.capacity() * size_of::<u32>()
+            + (self.rest.capacity() + self.stiffness.capacity()) * size_of::<f32>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::Vec3;
+
+    use super::*;
+    use crate::parallel::OneThread;
+    use crate::topology::{RestLength, SpringRule};
+
+    #[test]
+    fn slices_give_every_point_its_row_in_order() {
+        // 37 points (two full slices and a partial one), rows of uneven length.
+        let positions: Vec<Vec3> = (0..37).map(|i| Vec3::new(i as f32, (i * i % 7) as f32, 0.0)).collect();
+        let pairs: Vec<(u32, u32)> = (0..37u32)
+            .flat_map(|i| (1..=(i % 5)).map(move |d| (i, (i + d * 3) % 37)))
+            .collect();
+        let rule = SpringRule {
+            stiffness: 2.0,
+            rest_length: RestLength::Initial,
+            weaken_by_degree: true,
+        };
+        let graph = SpringGraph::from_pairs(&positions, &pairs, rule, None);
+        let slices = SpringSlices::from_graph(&graph, &OneThread);
+        assert_eq!(slices.spring_count(), graph.spring_count());
+        for i in 0..37 {
+            let from_slices: Vec<SpringLink> = slices.links_of(i).collect();
+            assert_eq!(from_slices, graph.springs_of(i), "point {i}");
+        }
+        assert!(slices.other().iter().all(|&j| j < 37));
+        let widest = (0..37).map(|i| graph.springs_of(i).len()).max().unwrap();
+        assert_eq!(
+            slices.columns(0).1.max(slices.columns(1).1).max(slices.columns(2).1),
+            widest
+        );
+    }
+}
