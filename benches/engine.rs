@@ -8,7 +8,7 @@ use std::hint::black_box;
 use wobble_engine::architectures::Arch;
 use wobble_engine::ecs::SimulationOptions;
 use wobble_engine::scene::{SceneOrigin, load_scene};
-use wobble_engine::topology::{NeighbourQuery, RestLength, SpringRule, Topology, build_springs};
+use wobble_engine::topology::{NeighbourQuery, RestLength, SearchScratch, SpringRule, Topology, build_springs};
 
 fn lattice(n: usize, h: f32) -> Vec<Vec3> {
     let mut v = Vec::with_capacity(n * n * n);
@@ -28,7 +28,7 @@ fn neighbour_search(c: &mut Criterion) {
     for k in [8, 24, 48] {
         let query = NeighbourQuery::Nearest(k);
         group.bench_with_input(BenchmarkId::new("k_nearest", k), &query, |b, q| {
-            let (mut out, mut scratch) = (Vec::new(), Vec::new());
+            let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
             // Each point's reach from the search before, as a body rebuilt every frame keeps it.
             let mut reach = vec![0.0; points.len()];
             b.iter(|| {

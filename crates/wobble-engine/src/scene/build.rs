@@ -8,7 +8,9 @@ use super::format::{BodyDesc, ColliderDesc, MotionDesc, RestLengthDesc, SceneFil
 use super::shapes::{self, ShapePoints};
 use crate::collision::{ColliderMotion, SceneCollider};
 use crate::model::{BodyModel, BodySettings, SceneModel};
-use crate::topology::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery, RestLength, Topology, build_springs};
+use crate::topology::{
+    MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery, RestLength, SearchScratch, Topology, build_springs,
+};
 
 /// Most neighbours a K-nearest topology may ask for.
 pub const MAX_K: i64 = 64;
@@ -547,7 +549,7 @@ fn typical_spacing(positions: &[Vec3]) -> f32 {
     }
     let query = NeighbourQuery::Nearest(1);
     let grid = query.build_grid(positions);
-    let (mut out, mut scratch) = (Vec::new(), Vec::new());
+    let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
     let mut d: Vec<f32> = (0..positions.len())
         .map(|i| {
             query.picks(&grid, positions, i, 0.0, &mut out, &mut scratch);

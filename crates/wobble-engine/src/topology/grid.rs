@@ -18,12 +18,16 @@ pub struct PointGrid {
     dims: [i32; 3],
     cell_start: Vec<u32>,
     sorted_points: Vec<u32>,
-    /// `sorted_positions[s]` is the position of `sorted_points[s]`: queries read the candidates
-    /// of a row of cells as one contiguous run.
-    sorted_positions: Vec<Vec3>,
+    /// x, y and z of `sorted_points[s]` at `s`, then [`PointGrid::ROW_SLACK`] zeros: queries read
+    /// the candidates of a row of cells as one contiguous run of each, in whole rows of lanes.
+    sorted_positions: [Vec<f32>; 3],
 }
 
 impl PointGrid {
+    /// Zeros after the last of [`Self::sorted_positions`]: a row of vector lanes that starts at
+    /// any point may be read whole.
+    pub const ROW_SLACK: usize = 16;
+
     /// Bins `positions` into cells of at least `min_cell_size` metres (larger if the point cloud
     /// is so spread out that the grid would need more than a few cells per point).
     pub fn build(positions: &[Vec3], min_cell_size: f32) -> Self {
@@ -69,13 +73,17 @@ impl PointGrid {
         let mut cursor: Vec<u32> = self.cell_start[..cells].to_vec();
         self.sorted_points.clear();
         self.sorted_points.resize(positions.len(), 0);
-        self.sorted_positions.clear();
-        self.sorted_positions.resize(positions.len(), Vec3::ZERO);
+        for axis in &mut self.sorted_positions {
+            axis.clear();
+            axis.resize(positions.len() + Self::ROW_SLACK, 0.0);
+        }
         for (i, &p) in positions.iter().enumerate() {
             let c = self.cell_index(self.cell_of(p));
             let slot = cursor[c] as usize;
             self.sorted_points[slot] = i as u32;
-            self.sorted_positions[slot] = p;
+            for a in 0..3 {
+                self.sorted_positions[a][slot] = p[a];
+            }
             cursor[c] += 1;
         }
     }
@@ -129,7 +137,7 @@ impl PointGrid {
 
     /// The first and last cell (clamped) on each axis that a sphere of `radius` around `centre`
     /// can touch.
-    fn cells_within(&self, centre: Vec3, radius: f32) -> ([i32; 3], [i32; 3]) {
+    pub(crate) fn cells_within(&self, centre: Vec3, radius: f32) -> ([i32; 3], [i32; 3]) {
         // Cell coordinates are monotonic in position, so a margin that covers the rounding of
         // `centre ± reach` (a few ulps of the coordinates) means no point within `radius` is missed.
         let reach = radius * (1.0 + 1e-5) + self.rounding_margin(centre);
@@ -141,7 +149,7 @@ impl PointGrid {
 
     /// The slots of [`Self::sorted_points`] in the cells `first_x..=last_x` of row `(y, z)`:
     /// consecutive cells hold consecutive slots.
-    fn row_slots(&self, first_x: i32, last_x: i32, y: i32, z: i32) -> std::ops::Range<usize> {
+    pub(crate) fn row_slots(&self, first_x: i32, last_x: i32, y: i32, z: i32) -> std::ops::Range<usize> {
         self.cell_start[self.cell_index([first_x, y, z])] as usize
             ..self.cell_start[self.cell_index([last_x, y, z]) + 1] as usize
     }
@@ -152,10 +160,11 @@ impl PointGrid {
         &self.sorted_points
     }
 
-    /// The positions of [`Self::sorted_points`], slot for slot, as they were when the grid was
-    /// built.
-    pub fn sorted_positions(&self) -> &[Vec3] {
-        &self.sorted_positions
+    /// x, y and z of [`Self::sorted_points`], slot for slot, as they were when the grid was
+    /// built, each followed by [`Self::ROW_SLACK`] zeros.
+    pub fn sorted_positions(&self) -> [&[f32]; 3] {
+        let [x, y, z] = &self.sorted_positions;
+        [x, y, z]
     }
 
     /// Calls `visit(range)` with the range of [`Self::sorted_points`] in each row of cells (along

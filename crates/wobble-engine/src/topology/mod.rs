@@ -13,7 +13,7 @@ mod slices;
 pub use bands::{PackedSprings, SpringBands};
 pub use graph::{Picks, SpringGraph, SpringLink, SpringRule};
 pub use grid::PointGrid;
-pub use search::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery};
+pub use search::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery, SearchScratch};
 pub use slices::SpringSlices;
 
 use glam::Vec3;
@@ -159,7 +159,7 @@ pub fn rebuild_springs(
         .zip(state.reach.chunks_mut(POINTS_PER_SEARCH))
         .collect();
     for_each_item(workers, &mut work, |task, (rows, reach)| {
-        let (mut out, mut scratch) = (Vec::new(), Vec::new());
+        let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
         rows.clear();
         for (k, reach) in reach.iter_mut().enumerate() {
             *reach = query.picks(
@@ -185,7 +185,7 @@ pub fn rebuild_springs(
 /// Every point's picks of a neighbour query over the whole point set.
 fn picked_pairs(positions: &[Vec3], query: NeighbourQuery) -> Vec<(u32, u32)> {
     let grid = query.build_grid(positions);
-    let (mut out, mut scratch) = (Vec::new(), Vec::new());
+    let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
     let mut pairs = Vec::new();
     for i in 0..positions.len() {
         query.picks(&grid, positions, i, 0.0, &mut out, &mut scratch);

@@ -7,6 +7,7 @@
 use glam::Vec3;
 
 use super::grid::PointGrid;
+use crate::forces::lanes::{LaneKernel, Real, run_in_widest_lanes};
 
 /// Most neighbours a radius query keeps per point: the nearest ones. A body that collapses into
 /// a clump would otherwise join every pair of its points, O(points²) springs.
@@ -42,7 +43,8 @@ impl NeighbourQuery {
 
     /// Writes the neighbours point `i` picks into `out`, ascending by index, and returns the
     /// squared distance of the farthest one kept (0 when none). `grid` must have been built from
-    /// `positions`.
+    /// `positions`, and they must be finite (a simulation stops at a state that is not, before
+    /// it rebuilds anything).
     ///
     /// `reach_hint` is where a K-nearest search looks first: the value this call returned for
     /// the same point when the points were last searched (they have moved little since), or 0
@@ -55,7 +57,7 @@ impl NeighbourQuery {
         i: usize,
         reach_hint: f32,
         out: &mut Vec<u32>,
-        scratch: &mut Vec<u64>,
+        scratch: &mut SearchScratch,
     ) -> f32 {
         match *self {
             NeighbourQuery::Radius(r) => within_radius(grid, positions[i], i, r, out, scratch),
@@ -111,15 +113,16 @@ fn spread_measure(positions: &[Vec3]) -> Option<(usize, f32)> {
     Some((spread.len(), spread.iter().product()))
 }
 
-/// Cell size for K-nearest queries: about K/2 points per cell on average, so that the first ring
-/// of cells nearly always holds the answer. Flat axes (a cloth, a line) do not count towards the
+/// Cell size for K-nearest queries: about K/8 points per cell on average, so that the cells a
+/// search reads (those within about 1.1 times the K-th distance, see `HINT_SLACK`) hold not many
+/// more points than that ball. Flat axes (a cloth, a line) do not count towards the
 /// density: a sheet's points are spread over an area, not a volume.
 fn nearest_cell_size(positions: &[Vec3], k: usize) -> f32 {
     let Some((dims, measure)) = spread_measure(positions) else {
         return 1.0;
     };
     let largest = positions.iter().fold(0.0f32, |m, p| m.max(p.abs().max_element()));
-    let per_point = measure / positions.len() as f32 * (k.max(1) as f32 * 0.5);
+    let per_point = measure / positions.len() as f32 * (k.max(1) as f32 / 8.0);
     per_point.powf(1.0 / dims as f32).max(largest * 1e-6).max(1e-6)
 }
 
@@ -176,37 +179,128 @@ fn candidate_key(d2: f32, j: u32) -> u64 {
     ((total_order_bits(d2) as u64) << 32) | j as u64
 }
 
-/// Appends the key of every point but `i` whose squared distance from `p` is at most `reach2`
-/// (in [`f32::total_cmp`] order: a negative NaN, before everything there, is kept too). The
-/// grid's runs of cells are read as contiguous positions, and candidates are kept without a
-/// branch: most of them are rejected.
-fn collect_within(grid: &PointGrid, p: Vec3, i: usize, reach2: f32, keys: &mut Vec<u64>) {
-    let highest = total_order_bits(reach2);
-    let (points, positions) = (grid.sorted_points(), grid.sorted_positions());
-    grid.for_each_run(p, reach2.max(0.0).sqrt(), |run| {
-        let mut kept = keys.len();
-        keys.resize(kept + run.len(), 0);
-        for s in run {
-            let j = points[s];
-            let bits = total_order_bits((positions[s] - p).length_squared());
-            keys[kept] = ((bits as u64) << 32) | j as u64;
-            kept += (bits <= highest && j as usize != i) as usize;
-        }
-        keys.truncate(kept);
-    });
+/// Buffers a neighbour query reuses from one call to the next, so that a search allocates
+/// nothing once the buffers have grown to the largest query.
+#[derive(Clone, Debug, Default)]
+pub struct SearchScratch {
+    /// Candidate keys: a query uses the front, the rest is room left from earlier queries
+    /// (neither cleared nor refilled between them).
+    keys: Vec<u64>,
 }
 
-fn within_radius(grid: &PointGrid, p: Vec3, i: usize, radius: f32, out: &mut Vec<u32>, keys: &mut Vec<u64>) -> f32 {
+/// Writes the key of every point but `i` whose squared distance from `p` is at most `reach2`
+/// into `scratch.keys[kept..]`, and returns where they end.
+fn collect_within(grid: &PointGrid, p: Vec3, i: usize, reach2: f32, scratch: &mut SearchScratch, kept: usize) -> usize {
+    let (lo, hi) = grid.cells_within(p, reach2.max(0.0).sqrt());
+    run_in_widest_lanes(RowScan {
+        grid,
+        p,
+        i: i as u32,
+        reach2,
+        lo,
+        hi,
+        scratch,
+        kept,
+    })
+}
+
+/// [`collect_within`] over the rows of cells `lo..=hi`, compiled for the widest vectors.
+struct RowScan<'a> {
+    grid: &'a PointGrid,
+    p: Vec3,
+    i: u32,
+    reach2: f32,
+    lo: [i32; 3],
+    hi: [i32; 3],
+    scratch: &'a mut SearchScratch,
+    kept: usize,
+}
+
+impl LaneKernel for RowScan<'_> {
+    type Output = usize;
+    #[inline(always)]
+    fn run<W: Real>(self) -> usize {
+        scan_rows::<W>(self)
+    }
+}
+
+/// Each row of cells is one contiguous run of positions in cell order, read a row of lanes at a
+/// time: the squared distances of a row, then the lanes within reach, one bit each, and a key
+/// for each of those (most candidates are rejected without a branch of their own).
+#[inline(always)]
+fn scan_rows<W: Real>(scan: RowScan) -> usize {
+    let RowScan {
+        grid,
+        p,
+        i,
+        reach2,
+        lo,
+        hi,
+        scratch,
+        mut kept,
+    } = scan;
+    let ([xs, ys, zs], points) = (grid.sorted_positions(), grid.sorted_points());
+    let lanes = W::LANES;
+    // Rows of lanes may run past a run's end by up to `lanes - 1`, into the grid's slack.
+    assert!(
+        lanes <= PointGrid::ROW_SLACK && [xs, ys, zs].iter().all(|a| a.len() >= points.len() + lanes),
+        "the grid keeps a row of lanes of slack after its positions"
+    );
+    let (px, py, pz, within) = (W::splat(p.x), W::splat(p.y), W::splat(p.z), W::splat(reach2));
+    let mut distances = [0.0f32; PointGrid::ROW_SLACK];
+    for z in lo[2]..=hi[2] {
+        for y in lo[1]..=hi[1] {
+            let run = grid.row_slots(lo[0], hi[0], y, z);
+            if scratch.keys.len() < kept + run.len() {
+                scratch.keys.resize((kept + run.len()).max(2 * scratch.keys.len()), 0);
+            }
+            for start in run.clone().step_by(lanes) {
+                // SAFETY: `start < points.len()`, and every array holds `points.len() + lanes`.
+                let (dx, dy, dz) = unsafe {
+                    (
+                        W::load_unchecked(xs, start) - px,
+                        W::load_unchecked(ys, start) - py,
+                        W::load_unchecked(zs, start) - pz,
+                    )
+                };
+                // The same operations as `(q - p).length_squared()`, so the same bits.
+                let d2 = dx * dx + dy * dy + dz * dz;
+                let past_end = lanes - (run.end - start).min(lanes);
+                let mut near = W::bits(d2.le(within)) & (u32::MAX >> (32 - lanes + past_end));
+                if near == 0 {
+                    continue;
+                }
+                d2.store(&mut distances, 0);
+                while near != 0 {
+                    let lane = near.trailing_zeros() as usize;
+                    near &= near - 1;
+                    let j = points[start + lane];
+                    scratch.keys[kept] = candidate_key(distances[lane], j);
+                    kept += (j != i) as usize;
+                }
+            }
+        }
+    }
+    kept
+}
+
+fn within_radius(
+    grid: &PointGrid,
+    p: Vec3,
+    i: usize,
+    radius: f32,
+    out: &mut Vec<u32>,
+    scratch: &mut SearchScratch,
+) -> f32 {
     out.clear();
-    keys.clear();
     if radius.is_nan() || radius < 0.0 {
         return 0.0;
     }
-    collect_within(grid, p, i, radius * radius, keys);
-    keys.retain(|&key| !key_distance(key).is_nan());
+    let kept = collect_within(grid, p, i, radius * radius, scratch, 0);
+    let mut keys = &mut scratch.keys[..kept];
     if keys.len() > MAX_RADIUS_NEIGHBOURS {
         keys.select_nth_unstable(MAX_RADIUS_NEIGHBOURS - 1);
-        keys.truncate(MAX_RADIUS_NEIGHBOURS);
+        keys = &mut keys[..MAX_RADIUS_NEIGHBOURS];
     }
     out.extend(keys.iter().map(|&key| key as u32));
     out.sort_unstable();
@@ -220,28 +314,27 @@ fn k_nearest(
     k: usize,
     reach_hint: f32,
     out: &mut Vec<u32>,
-    keys: &mut Vec<u64>,
+    scratch: &mut SearchScratch,
 ) -> f32 {
     out.clear();
-    keys.clear();
     if k == 0 {
         return 0.0;
     }
     let p = positions[i];
-    // First within a reach that usually holds a few more than K: the hint, or else one cell's
-    // size (cells hold about K/2 points, see `nearest_cell_size`, so a ball of that radius about
-    // 2 K). Every point in that reach is collected, so when K or more are there they are the
-    // first candidates in order, and the K nearest are among them.
+    // First within a reach that usually holds a few more than K: the hint, or else one and a
+    // half cells (cells hold about K/8 points, see `nearest_cell_size`, so a ball of that
+    // radius about 1.8 K). Every point in that reach is collected, so when K or more are there
+    // they are the first candidates in order, and the K nearest are among them.
     let first = if reach_hint.is_finite() && reach_hint > 0.0 {
         reach_hint * HINT_SLACK
     } else {
-        grid.cell_size() * grid.cell_size()
+        (1.5 * grid.cell_size()).powi(2)
     };
-    collect_within(grid, p, i, first, keys);
-    if keys.len() < k {
-        keys.clear();
-        collect_by_rings(grid, positions, i, k, keys);
+    let mut kept = collect_within(grid, p, i, first, scratch, 0);
+    if kept < k {
+        kept = collect_by_rings(grid, positions, i, k, &mut scratch.keys);
     }
+    let keys = &mut scratch.keys[..kept];
     let take = k.min(keys.len());
     if take == 0 {
         return 0.0;
@@ -256,8 +349,9 @@ fn k_nearest(
 }
 
 /// Collects the candidates of point `i` ring of cells after ring until the K-th nearest so far
-/// is nearer than anything beyond the rings, or the rings cover the grid.
-fn collect_by_rings(grid: &PointGrid, positions: &[Vec3], i: usize, k: usize, keys: &mut Vec<u64>) {
+/// is nearer than anything beyond the rings, or the rings cover the grid; returns how many.
+fn collect_by_rings(grid: &PointGrid, positions: &[Vec3], i: usize, k: usize, keys: &mut Vec<u64>) -> usize {
+    keys.clear();
     let p = positions[i];
     let centre = grid.cell_of(p);
     let mut ring = 0;
@@ -270,7 +364,7 @@ fn collect_by_rings(grid: &PointGrid, positions: &[Vec3], i: usize, k: usize, ke
             }
         });
         if grid.ring_covers_grid(centre, ring) {
-            return;
+            return keys.len();
         }
         if keys.len() >= k {
             let (_, &mut kth, _) = keys.select_nth_unstable(k - 1);
@@ -278,7 +372,7 @@ fn collect_by_rings(grid: &PointGrid, positions: &[Vec3], i: usize, k: usize, ke
             // rounding); a strict inequality means none of them can tie with the K-th either.
             let bound = grid.distance_beyond_ring(p, centre, ring);
             if key_distance(kth) < bound * bound {
-                return;
+                return keys.len();
             }
         }
         ring += 1;
@@ -292,7 +386,7 @@ mod tests {
 
     fn check_against_brute_force(positions: &[Vec3], query: NeighbourQuery) {
         let grid = query.build_grid(positions);
-        let (mut out, mut scratch) = (Vec::new(), Vec::new());
+        let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
         for i in 0..positions.len() {
             let expected = query.picks_brute_force(positions, i);
             let reach = query.picks(&grid, positions, i, 0.0, &mut out, &mut scratch);
@@ -335,7 +429,7 @@ mod tests {
         let query = NeighbourQuery::Radius(10.0);
         check_against_brute_force(&pts, query);
         let grid = query.build_grid(&pts);
-        let (mut out, mut scratch) = (Vec::new(), Vec::new());
+        let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
         query.picks(&grid, &pts, 0, 0.0, &mut out, &mut scratch);
         assert_eq!(out.len(), MAX_RADIUS_NEIGHBOURS);
         assert_eq!(NeighbourQuery::count_in_radius_up_to(&pts, 10.0, 1000), Err(1001));
@@ -363,7 +457,7 @@ mod tests {
     fn k_larger_than_the_set_returns_everyone_else() {
         let pts = lattice(2, 1.0);
         let grid = NeighbourQuery::Nearest(20).build_grid(&pts);
-        let (mut out, mut scratch) = (Vec::new(), Vec::new());
+        let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
         NeighbourQuery::Nearest(20).picks(&grid, &pts, 0, 0.0, &mut out, &mut scratch);
         assert_eq!(out, (1..8).collect::<Vec<u32>>());
     }

@@ -7,7 +7,7 @@ use bevy_ecs::prelude::*;
 use crate::ecs::components::{BodyMember, NeighbourPicks, Position, SoftBody, Spring, Springs};
 use crate::ecs::resources::DynamicTopology;
 use crate::parallel::OneThread;
-use crate::topology::{Picks, SpringGraph};
+use crate::topology::{Picks, SearchScratch, SpringGraph};
 
 /// Gathers the positions of every dynamic body into its scratch and rebuilds its grid.
 pub fn gather_dynamic_bodies(
@@ -38,7 +38,7 @@ pub fn pick_neighbours(topology: Res<DynamicTopology>, mut points: Query<(&BodyM
     points
         .par_iter_mut()
         .batching_strategy(BatchingStrategy::new().min_batch_size(NEIGHBOUR_QUERIES_PER_TASK))
-        .for_each_init(Vec::new, |scratch, (member, mut picks)| {
+        .for_each_init(SearchScratch::default, |scratch, (member, mut picks)| {
             let frame = &topology.0[member.body_index as usize];
             if let Some(query) = frame.query {
                 let picks = &mut *picks;
