@@ -221,7 +221,7 @@ impl Stages for ObjectOriented {
         for body in &mut self.bodies {
             let Some(query) = body.query else { continue };
             let positions: Vec<Vec3> = body.points.iter().map(|p| p.borrow().position).collect();
-            body.graph = rebuild_springs(
+            let graph = rebuild_springs(
                 &positions,
                 query,
                 body.body.settings.spring_rule(),
@@ -229,6 +229,8 @@ impl Stages for ObjectOriented {
                 &mut body.state,
                 &OneThread,
             );
+            let old = std::mem::replace(&mut body.graph, graph);
+            body.state.recycle(old);
             link(&body.points, &body.graph);
         }
     }

@@ -126,7 +126,7 @@ impl Stages for MasterScript {
                     .iter()
                     .map(|p| p.position),
             );
-            body.graph = rebuild_springs(
+            let graph = rebuild_springs(
                 &self.positions_scratch,
                 query,
                 body.settings.spring_rule(),
@@ -134,6 +134,8 @@ impl Stages for MasterScript {
                 &mut body.state,
                 &OneThread,
             );
+            let old = std::mem::replace(&mut body.graph, graph);
+            body.state.recycle(old);
             for i in 0..body.len {
                 self.springs[body.first + i] = rows_of(&body.graph, i, body.first);
             }

@@ -21,7 +21,7 @@ use crate::forces::{BandedForces, Pull, SlicedForces, banded_velocities, pulled_
 use crate::integration::integrate_positions;
 use crate::model::{BodySettings, SceneModel};
 use crate::parallel::OneThread;
-use crate::topology::{NeighbourQuery, PackedSprings, RebuildState, SpringBands, rebuild_springs};
+use crate::topology::{NeighbourQuery, PackedSprings, RebuildState, SpringBands, rebuild_sliced_springs};
 
 /// Which body this is and where its points start in the scene's order.
 #[derive(Component, Clone, Debug)]
@@ -242,7 +242,7 @@ fn rebuild_packed_springs(
 ) {
     for (body, positions, mut rows, mut scratch) in &mut bodies {
         let Some(query) = scratch.query else { continue };
-        let PackedSprings::Slices(previous, _) = &rows.0 else {
+        let PackedSprings::Slices(previous) = &rows.0 else {
             continue;
         };
         let scratch = &mut *scratch;
@@ -250,7 +250,7 @@ fn rebuild_packed_springs(
         scratch
             .positions
             .extend((0..positions.0.len()).map(|i| positions.0.get(i)));
-        let graph = rebuild_springs(
+        let slices = rebuild_sliced_springs(
             &scratch.positions,
             query,
             body.settings.spring_rule(),
@@ -258,7 +258,9 @@ fn rebuild_packed_springs(
             &mut scratch.state,
             &*crew,
         );
-        rows.0 = PackedSprings::sliced(graph, &*crew);
+        if let PackedSprings::Slices(old) = std::mem::replace(&mut rows.0, PackedSprings::Slices(slices)) {
+            scratch.state.recycle_slices(old);
+        }
     }
 }
 
@@ -300,7 +302,7 @@ fn update_packed_velocities(
                     0
                 });
             }
-            PackedSprings::Slices(_, slices) => {
+            PackedSprings::Slices(slices) => {
                 let forces = SlicedForces {
                     slices,
                     positions: p.padded(),
@@ -801,6 +803,11 @@ impl Stages for PackedEcs {
                 .map_or(0, |m| (m.mass.capacity() + m.inverse.capacity()) * 4);
             use_.state_bytes += w.get::<Radii>(e).map_or(0, |r| r.0.capacity() * 4);
             use_.topology_bytes += w.get::<SpringRows>(e).map_or(0, |r| r.0.memory_bytes());
+            // What a body rebuilt every frame keeps for its next rebuild: grid, picks, the spare
+            // slices.
+            use_.topology_bytes += w.get::<RebuildScratch>(e).map_or(0, |s| {
+                s.state.memory_bytes() + s.positions.capacity() * size_of::<Vec3>()
+            });
         }
         use_
     }

@@ -146,9 +146,8 @@ impl SpringBands {
 /// whichever is used.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PackedSprings {
-    /// The graph's compressed rows, kept for rebuilding it, and the same rows in slices for the
-    /// force stage.
-    Slices(SpringGraph, SpringSlices),
+    /// Slices.
+    Slices(SpringSlices),
     /// Bands.
     Bands(SpringBands),
 }
@@ -164,14 +163,13 @@ impl PackedSprings {
 
     /// Slices, whether or not the graph would fit bands: for a graph rebuilt every frame.
     pub fn sliced(graph: SpringGraph, workers: &dyn Workers) -> Self {
-        let slices = SpringSlices::from_graph(&graph, workers);
-        PackedSprings::Slices(graph, slices)
+        PackedSprings::Slices(SpringSlices::from_graph(&graph, workers))
     }
 
     /// Springs (each counted once).
     pub fn spring_count(&self) -> usize {
         match self {
-            PackedSprings::Slices(g, _) => g.spring_count(),
+            PackedSprings::Slices(slices) => slices.spring_count(),
             PackedSprings::Bands(b) => b.spring_count(),
         }
     }
@@ -187,29 +185,32 @@ impl PackedSprings {
     /// The springs of point `i`, ascending by the other end.
     pub fn for_each_link(&self, i: usize, mut f: impl FnMut(SpringLink)) {
         match self {
-            PackedSprings::Slices(g, _) => g.springs_of(i).iter().copied().for_each(f),
+            PackedSprings::Slices(slices) => slices.links_of(i).for_each(f),
             PackedSprings::Bands(b) => b.links_of(i).for_each(&mut f),
         }
     }
 
     /// Every spring once as `[lower, higher]`, in row order.
     pub fn pairs(&self) -> Vec<[u32; 2]> {
-        match self {
-            PackedSprings::Slices(g, _) => g.pairs(),
-            PackedSprings::Bands(b) => (0..b.point_count())
-                .flat_map(|i| {
-                    b.links_of(i)
-                        .filter(move |l| l.other as usize > i)
-                        .map(move |l| [i as u32, l.other])
-                })
-                .collect(),
+        let points = match self {
+            PackedSprings::Slices(slices) => slices.point_count(),
+            PackedSprings::Bands(b) => b.point_count(),
+        };
+        let mut pairs = Vec::new();
+        for i in 0..points {
+            self.for_each_link(i, |l| {
+                if l.other as usize > i {
+                    pairs.push([i as u32, l.other]);
+                }
+            });
         }
+        pairs
     }
 
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
         match self {
-            PackedSprings::Slices(g, slices) => g.memory_bytes() + slices.memory_bytes(),
+            PackedSprings::Slices(slices) => slices.memory_bytes(),
             PackedSprings::Bands(b) => b.memory_bytes(),
         }
     }

@@ -111,31 +111,176 @@ impl Picks {
         self.starts.len().saturating_sub(1)
     }
 
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        (self.starts.capacity() + self.picked.capacity()) * size_of::<u32>()
+    }
+
     /// What point `i` picked, ascending.
     pub fn of(&self, i: usize) -> &[u32] {
         &self.picked[self.starts[i] as usize..self.starts[i + 1] as usize]
     }
 
-    /// For every point, the points that picked it, ascending: the same compressed rows,
-    /// transposed (a counting sort that visits the pickers in order).
-    fn pickers(&self) -> Self {
+    /// Writes into `out`, for every point `j`, the points that picked `j` without `j` picking
+    /// them, ascending: what `j`'s row holds besides its own picks. Nearest neighbours are
+    /// mostly mutual, so these are few, and finding them (a look into the row of each pick) costs
+    /// less than transposing every pick. The look-ups run on `workers` a few hundred points at a
+    /// time; the rows are then filled by a counting sort that visits the pickers in order.
+    ///
+    /// With `reach`, every point's picks are known to be the first points in order of (squared
+    /// distance, index) up to the squared distance `reach[j]` (what a neighbour search returns):
+    /// then `i` is among `j`'s picks if nearer than that, and not if farther, and only a tie needs
+    /// the look-up.
+    fn one_sided_into(&self, positions: &[Vec3], reach: Option<&[f32]>, out: &mut OneSided, workers: &dyn Workers) {
         let n = self.point_count();
-        let mut starts = vec![0u32; n + 1];
-        for &j in &self.picked {
-            starts[j as usize + 1] += 1;
+        let tasks = n.div_ceil(POINTS_PER_TASK);
+        out.found.resize_with(tasks, Vec::new);
+        for_each_item(workers, &mut out.found[..tasks], |t, found| {
+            found.clear();
+            for i in t * POINTS_PER_TASK..((t + 1) * POINTS_PER_TASK).min(n) {
+                for &j in self.of(i) {
+                    let j = j as usize;
+                    let mutual = match reach {
+                        // The search's own arithmetic, so the same bits as it compared.
+                        Some(reach) => match (positions[i] - positions[j]).length_squared().total_cmp(&reach[j]) {
+                            std::cmp::Ordering::Less => true,
+                            std::cmp::Ordering::Greater => false,
+                            std::cmp::Ordering::Equal => self.of(j).binary_search(&(i as u32)).is_ok(),
+                        },
+                        None => self.of(j).binary_search(&(i as u32)).is_ok(),
+                    };
+                    if !mutual {
+                        found.push((j as u32, i as u32));
+                    }
+                }
+            }
+        });
+        let rows = &mut out.rows;
+        rows.starts.clear();
+        rows.starts.resize(n + 1, 0);
+        for &(j, _) in out.found[..tasks].iter().flatten() {
+            rows.starts[j as usize + 1] += 1;
         }
         for j in 0..n {
-            starts[j + 1] += starts[j];
+            rows.starts[j + 1] += rows.starts[j];
         }
-        let mut cursor = starts.clone();
-        let mut picked = vec![0u32; self.picked.len()];
-        for i in 0..n {
-            for &j in self.of(i) {
-                picked[cursor[j as usize] as usize] = i as u32;
-                cursor[j as usize] += 1;
-            }
+        rows.picked.clear();
+        rows.picked.resize(rows.starts[n] as usize, 0);
+        let mut cursor = rows.starts.clone();
+        for &(j, i) in out.found[..tasks].iter().flatten() {
+            rows.picked[cursor[j as usize] as usize] = i;
+            cursor[j as usize] += 1;
         }
-        Self { starts, picked }
+    }
+}
+
+/// Scratch of [`SpringGraph::rebuild_from_picks`]: the picks that only one end of a pair made.
+#[derive(Clone, Debug, Default)]
+pub struct OneSided {
+    /// Per task, `(picked, picker)` for each pick its points made that was not returned.
+    found: Vec<Vec<(u32, u32)>>,
+    /// For every point, the points that picked it one-sidedly, ascending.
+    rows: Picks,
+}
+
+impl OneSided {
+    /// Finds the picks of `picks` that only one end made, and returns the rows of the graph they
+    /// make: a spring wherever either end picked the other.
+    ///
+    /// `reach`, where the picks are those of a neighbour search, is what it returned for each
+    /// point: the squared distance of its farthest pick (it makes finding the one-sided picks
+    /// cheaper; the result is the same without it).
+    pub fn rows<'a>(
+        &'a mut self,
+        positions: &'a [Vec3],
+        picks: &'a Picks,
+        reach: Option<&[f32]>,
+        rule: SpringRule,
+        workers: &dyn Workers,
+    ) -> NewRows<'a> {
+        assert_eq!(
+            picks.point_count(),
+            positions.len(),
+            "picks for a different number of points"
+        );
+        assert!(
+            reach.is_none_or(|r| r.len() == positions.len()),
+            "a reach for every point"
+        );
+        picks.one_sided_into(positions, reach, self, workers);
+        NewRows {
+            positions,
+            picks,
+            one_sided: &self.rows,
+            rule,
+        }
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.found
+            .iter()
+            .map(|f| f.capacity() * size_of::<(u32, u32)>())
+            .sum::<usize>()
+            + self.rows.memory_bytes()
+    }
+}
+
+/// The rows of a graph being built from picks: each point's picks and the points that picked it
+/// one-sidedly, merged, with rest lengths and stiffness by the rule. Both spring layouts are
+/// filled from it, so they hold the same springs.
+#[derive(Clone, Copy, Debug)]
+pub struct NewRows<'a> {
+    positions: &'a [Vec3],
+    picks: &'a Picks,
+    one_sided: &'a Picks,
+    rule: SpringRule,
+}
+
+impl NewRows<'_> {
+    /// Points.
+    pub fn point_count(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Springs of point `i`.
+    pub fn degree(&self, i: usize) -> u32 {
+        // The two lists are disjoint: a one-sided picker is not among the point's picks.
+        (self.picks.of(i).len() + self.one_sided.of(i).len()) as u32
+    }
+
+    /// Calls `visit` with each spring of point `i`, ascending by the other end. `before` is the
+    /// point's row in the graph before (ascending), walked alongside for the rest lengths of the
+    /// springs that survive: with [`RestLength::Initial`], a surviving spring keeps its rest
+    /// length (it is the same spring, made earlier); a new one gets the points' distance.
+    #[inline]
+    pub fn for_each_link(&self, i: usize, mut before: &[SpringLink], mut visit: impl FnMut(SpringLink)) {
+        let rule = self.rule;
+        for_each_in_union(self.picks.of(i), self.one_sided.of(i), |j| {
+            let (a, b) = (i.min(j as usize), i.max(j as usize));
+            let rest = match rule.rest_length {
+                RestLength::Constant(r) => r,
+                RestLength::Initial => {
+                    while before.first().is_some_and(|l| l.other < j) {
+                        before = &before[1..];
+                    }
+                    match before.first() {
+                        Some(l) if l.other == j => l.rest,
+                        _ => self.positions[a].distance(self.positions[b]),
+                    }
+                }
+            };
+            let stiffness = if rule.weaken_by_degree {
+                rule.stiffness * 2.0 / (self.degree(a) + self.degree(b)) as f32
+            } else {
+                rule.stiffness
+            };
+            visit(SpringLink {
+                other: j,
+                rest,
+                stiffness,
+            });
+        });
     }
 }
 
@@ -187,80 +332,65 @@ impl SpringGraph {
         previous: Option<&SpringGraph>,
         workers: &dyn Workers,
     ) -> Self {
-        let n = positions.len();
-        assert_eq!(picks.point_count(), n, "picks for a different number of points");
-        let pickers = picks.pickers();
+        let mut graph = Self::default();
+        graph.rebuild_from_picks(positions, picks, rule, previous, workers, &mut OneSided::default());
+        graph
+    }
 
-        let mut degree = vec![0u32; n];
-        let mut tasks: Vec<(usize, &mut [u32])> = degree
-            .chunks_mut(POINTS_PER_TASK)
-            .enumerate()
-            .map(|(t, d)| (t * POINTS_PER_TASK, d))
-            .collect();
-        for_each_item(workers, &mut tasks, |_, (first, degrees)| {
-            for (k, d) in degrees.iter_mut().enumerate() {
-                let i = *first + k;
-                for_each_in_union(picks.of(i), pickers.of(i), |_| *d += 1);
-            }
-        });
-        let mut offsets = vec![0u32; n + 1];
+    /// [`Self::from_picks`] into this graph's allocations, whatever it held (a body rebuilt every
+    /// frame recycles the graph before last, so that the frame allocates nothing). `scratch` is
+    /// kept between calls for the same reason.
+    pub fn rebuild_from_picks(
+        &mut self,
+        positions: &[Vec3],
+        picks: &Picks,
+        rule: SpringRule,
+        previous: Option<&SpringGraph>,
+        workers: &dyn Workers,
+        scratch: &mut OneSided,
+    ) {
+        let rows = scratch.rows(positions, picks, None, rule, workers);
+        self.rebuild_from_rows(&rows, previous, workers);
+    }
+
+    /// Fills this graph's allocations with `rows` (on `workers`, a few hundred points per
+    /// task); `previous` is the graph before, for the rest lengths of surviving springs.
+    pub fn rebuild_from_rows(&mut self, rows: &NewRows, previous: Option<&SpringGraph>, workers: &dyn Workers) {
+        let n = rows.point_count();
+        let offsets = &mut self.offsets;
+        offsets.clear();
+        offsets.resize(n + 1, 0);
         for i in 0..n {
-            offsets[i + 1] = offsets[i] + degree[i];
+            offsets[i + 1] = offsets[i] + rows.degree(i);
         }
-        let mut links = vec![
-            SpringLink {
-                other: 0,
-                rest: 0.0,
-                stiffness: 0.0
-            };
-            offsets[n] as usize
-        ];
+        let offsets = &self.offsets;
+        let unset = SpringLink {
+            other: 0,
+            rest: 0.0,
+            stiffness: 0.0,
+        };
+        self.links.clear();
+        self.links.resize(offsets[n] as usize, unset);
         let mut tasks: Vec<(usize, &mut [SpringLink])> = Vec::new();
-        let mut rest_of_links = links.as_mut_slice();
+        let mut rest_of_links = self.links.as_mut_slice();
         for first in (0..n).step_by(POINTS_PER_TASK) {
             let last = (first + POINTS_PER_TASK).min(n);
             let (task, rest) = rest_of_links.split_at_mut((offsets[last] - offsets[first]) as usize);
             tasks.push((first, task));
             rest_of_links = rest;
         }
-        let degree = &degree;
         for_each_item(workers, &mut tasks, |_, (first, task_links)| {
             let mut slot = 0;
             for i in *first..(*first + POINTS_PER_TASK).min(n) {
-                // The previous row of `i`, walked alongside the new one (both ascending).
-                let mut before = match previous {
-                    Some(g) if i < g.point_count() => g.springs_of(i),
-                    _ => &[],
-                };
-                for_each_in_union(picks.of(i), pickers.of(i), |j| {
-                    let (a, b) = (i.min(j as usize), i.max(j as usize));
-                    let rest = match rule.rest_length {
-                        RestLength::Constant(r) => r,
-                        RestLength::Initial => {
-                            while before.first().is_some_and(|l| l.other < j) {
-                                before = &before[1..];
-                            }
-                            match before.first() {
-                                Some(l) if l.other == j => l.rest,
-                                _ => positions[a].distance(positions[b]),
-                            }
-                        }
-                    };
-                    let stiffness = if rule.weaken_by_degree {
-                        rule.stiffness * 2.0 / (degree[a] + degree[b]) as f32
-                    } else {
-                        rule.stiffness
-                    };
-                    task_links[slot] = SpringLink {
-                        other: j,
-                        rest,
-                        stiffness,
-                    };
+                let before = previous
+                    .filter(|g| i < g.point_count())
+                    .map_or(&[][..], |g| g.springs_of(i));
+                rows.for_each_link(i, before, |link| {
+                    task_links[slot] = link;
                     slot += 1;
                 });
             }
         });
-        Self { offsets, links }
     }
 
     /// Number of points.

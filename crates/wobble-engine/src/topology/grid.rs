@@ -88,6 +88,16 @@ impl PointGrid {
         }
     }
 
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        (self.cell_start.capacity() + self.sorted_points.capacity()) * size_of::<u32>()
+            + self
+                .sorted_positions
+                .iter()
+                .map(|a| a.capacity() * size_of::<f32>())
+                .sum::<usize>()
+    }
+
     /// Edge length of a cell in metres.
     pub fn cell_size(&self) -> f32 {
         self.cell_size

@@ -11,7 +11,7 @@ mod search;
 mod slices;
 
 pub use bands::{PackedSprings, SpringBands};
-pub use graph::{Picks, SpringGraph, SpringLink, SpringRule};
+pub use graph::{NewRows, OneSided, Picks, SpringGraph, SpringLink, SpringRule};
 pub use grid::PointGrid;
 pub use search::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery, SearchScratch};
 pub use slices::SpringSlices;
@@ -130,6 +130,74 @@ pub struct RebuildState {
     /// Per task of [`POINTS_PER_SEARCH`] points, the rows it picked.
     tasks: Vec<Picks>,
     picks: Picks,
+    /// The picks that only one end of a pair made.
+    one_sided: OneSided,
+    /// A graph no longer used (the one before the previous), whose allocations the next rebuild
+    /// fills; likewise slices.
+    spare: SpringGraph,
+    spare_slices: SpringSlices,
+}
+
+impl RebuildState {
+    /// Hands back a graph the body no longer uses, for the next rebuild to fill.
+    pub fn recycle(&mut self, graph: SpringGraph) {
+        self.spare = graph;
+    }
+
+    /// Hands back slices the body no longer uses, for the next rebuild to fill.
+    pub fn recycle_slices(&mut self, slices: SpringSlices) {
+        self.spare_slices = slices;
+    }
+
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.grid.memory_bytes()
+            + self.reach.capacity() * size_of::<f32>()
+            + self.tasks.iter().map(Picks::memory_bytes).sum::<usize>()
+            + self.picks.memory_bytes()
+            + self.one_sided.memory_bytes()
+            + self.spare.memory_bytes()
+            + self.spare_slices.memory_bytes()
+    }
+
+    /// The rows of the rebuilt graph: the points pick their neighbours a few hundred at a time
+    /// on `workers`, each starting from its reach of the last rebuild.
+    fn rows<'a>(
+        &'a mut self,
+        positions: &'a [Vec3],
+        query: NeighbourQuery,
+        rule: SpringRule,
+        workers: &dyn Workers,
+    ) -> NewRows<'a> {
+        let n = positions.len();
+        self.grid.rebuild(positions, query.cell_size(positions));
+        self.reach.resize(n, 0.0);
+        let tasks = n.div_ceil(POINTS_PER_SEARCH);
+        self.tasks.resize_with(tasks, Picks::default);
+        let grid = &self.grid;
+        let mut work: Vec<(&mut Picks, &mut [f32])> = self
+            .tasks
+            .iter_mut()
+            .zip(self.reach.chunks_mut(POINTS_PER_SEARCH))
+            .collect();
+        for_each_item(workers, &mut work, |task, (rows, reach)| {
+            let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
+            rows.clear();
+            for (k, reach) in reach.iter_mut().enumerate() {
+                let i = task * POINTS_PER_SEARCH + k;
+                *reach = query.picks(grid, positions, i, *reach, &mut out, &mut scratch);
+                rows.push_row(&out);
+            }
+        });
+        self.picks.clear();
+        for rows in &self.tasks {
+            for i in 0..rows.point_count() {
+                self.picks.push_row(rows.of(i));
+            }
+        }
+        self.one_sided
+            .rows(positions, &self.picks, Some(&self.reach), rule, workers)
+    }
 }
 
 /// Points per parallel search task.
@@ -138,7 +206,8 @@ const POINTS_PER_SEARCH: usize = 256;
 /// Rebuilds the springs of a body whose topology runs `query` every frame, from its current
 /// positions. The points pick their neighbours a few hundred at a time on `workers`, and the
 /// graph is built from the picks in point order, so it is the same however many workers there
-/// are (and the same as the ECS's point-by-point rebuild).
+/// are (and the same as the ECS's point-by-point rebuild). The graph is built in the allocations
+/// of the one last given to [`RebuildState::recycle`].
 pub fn rebuild_springs(
     positions: &[Vec3],
     query: NeighbourQuery,
@@ -147,39 +216,26 @@ pub fn rebuild_springs(
     state: &mut RebuildState,
     workers: &dyn Workers,
 ) -> SpringGraph {
-    let n = positions.len();
-    state.grid.rebuild(positions, query.cell_size(positions));
-    state.reach.resize(n, 0.0);
-    let tasks = n.div_ceil(POINTS_PER_SEARCH);
-    state.tasks.resize_with(tasks, Picks::default);
-    let grid = &state.grid;
-    let mut work: Vec<(&mut Picks, &mut [f32])> = state
-        .tasks
-        .iter_mut()
-        .zip(state.reach.chunks_mut(POINTS_PER_SEARCH))
-        .collect();
-    for_each_item(workers, &mut work, |task, (rows, reach)| {
-        let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
-        rows.clear();
-        for (k, reach) in reach.iter_mut().enumerate() {
-            *reach = query.picks(
-                grid,
-                positions,
-                task * POINTS_PER_SEARCH + k,
-                *reach,
-                &mut out,
-                &mut scratch,
-            );
-            rows.push_row(&out);
-        }
-    });
-    state.picks.clear();
-    for rows in &state.tasks {
-        for i in 0..rows.point_count() {
-            state.picks.push_row(rows.of(i));
-        }
-    }
-    SpringGraph::from_picks(positions, &state.picks, rule, Some(previous), workers)
+    let mut graph = std::mem::take(&mut state.spare);
+    let rows = state.rows(positions, query, rule, workers);
+    graph.rebuild_from_rows(&rows, Some(previous), workers);
+    graph
+}
+
+/// [`rebuild_springs`] straight into slices (the same springs, laid out for the force stage),
+/// built in the allocations of those last given to [`RebuildState::recycle_slices`].
+pub fn rebuild_sliced_springs(
+    positions: &[Vec3],
+    query: NeighbourQuery,
+    rule: SpringRule,
+    previous: &SpringSlices,
+    state: &mut RebuildState,
+    workers: &dyn Workers,
+) -> SpringSlices {
+    let mut slices = std::mem::take(&mut state.spare_slices);
+    let rows = state.rows(positions, query, rule, workers);
+    slices.rebuild_from_rows(&rows, Some(previous), workers);
+    slices
 }
 
 /// Every point's picks of a neighbour query over the whole point set.
@@ -220,6 +276,86 @@ fn bending_pairs(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::parallel::OneThread;
+    use proptest::prelude::*;
+
+    /// Every point's springs in slot order (slices hold NaN where there is none, which `==` would
+    /// never find equal).
+    fn rows_of(slices: &SpringSlices) -> Vec<Vec<SpringLink>> {
+        (0..slices.point_count())
+            .map(|i| slices.links_of(i).collect())
+            .collect()
+    }
+
+    /// Two real threads, so that the parallel paths run.
+    struct TwoThreads;
+
+    impl Workers for TwoThreads {
+        fn members(&self) -> usize {
+            2
+        }
+
+        fn run(&self, job: &(dyn Fn(usize) + Sync)) {
+            std::thread::scope(|scope| {
+                scope.spawn(|| job(1));
+                job(0);
+            });
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        /// A rebuild every frame (reaches kept from the frame before, one-sided picks found from
+        /// them, rest lengths carried over, laid out as a graph and as slices) gives the graph
+        /// that building from every pair gives, frame after frame.
+        #[test]
+        fn rebuilds_match_building_from_pairs(
+            raw in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0), 40..400),
+            lattice in any::<bool>(),
+            k in 1usize..30,
+            radius in prop::option::of(0.05f32..0.5),
+            moves in prop::collection::vec((-0.05f32..0.05, -0.05f32..0.05, -0.05f32..0.05), 3),
+        ) {
+            // Half the cases on a lattice, whose equal distances make ties everywhere.
+            let mut positions: Vec<Vec3> = raw
+                .iter()
+                .enumerate()
+                .map(|(i, &(x, y, z))| if lattice {
+                    Vec3::new((i % 7) as f32, (i / 7 % 7) as f32, (i / 49) as f32) * 0.1
+                } else {
+                    Vec3::new(x, y, z)
+                })
+                .collect();
+            let (topology, query) = match radius {
+                Some(r) => (Topology::FixedRadius { radius: r }, NeighbourQuery::Radius(r)),
+                None => (Topology::FixedNearest { k }, NeighbourQuery::Nearest(k)),
+            };
+            let rule = SpringRule { stiffness: 3.0, rest_length: RestLength::Initial, weaken_by_degree: radius.is_some() };
+            let mut graph = build_springs(&positions, &[], &topology, rule, None);
+            let mut slices = SpringSlices::from_graph(&graph, &OneThread);
+            let (mut state, mut sliced_state) = (RebuildState::default(), RebuildState::default());
+            for (frame, &(dx, dy, dz)) in moves.iter().enumerate() {
+                for (i, p) in positions.iter_mut().enumerate() {
+                    // Every point moves differently, so neighbours change.
+                    *p += Vec3::new(dx, dy, dz) * ((i * 7 + frame) % 5) as f32;
+                }
+                let mut pairs = Vec::new();
+                let grid = query.build_grid(&positions);
+                let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
+                for i in 0..positions.len() {
+                    query.picks(&grid, &positions, i, 0.0, &mut out, &mut scratch);
+                    pairs.extend(out.iter().map(|&j| (i as u32, j)));
+                }
+                let expected = SpringGraph::from_pairs(&positions, &pairs, rule, Some(&graph));
+                let rebuilt = rebuild_springs(&positions, query, rule, &graph, &mut state, &TwoThreads);
+                prop_assert_eq!(&rebuilt, &expected, "frame {}", frame);
+                let new_slices = rebuild_sliced_springs(&positions, query, rule, &slices, &mut sliced_state, &TwoThreads);
+                prop_assert_eq!(rows_of(&new_slices), rows_of(&SpringSlices::from_graph(&expected, &OneThread)), "frame {}", frame);
+                state.recycle(std::mem::replace(&mut graph, rebuilt));
+                sliced_state.recycle_slices(std::mem::replace(&mut slices, new_slices));
+            }
+        }
+    }
 
     #[test]
     fn two_triangles_get_one_bending_spring_across_their_shared_edge() {

@@ -152,9 +152,9 @@ impl NeighbourQuery {
 }
 
 /// How much farther than its previous K-th neighbour a point looks first, in squared distance:
-/// 10% farther. Neighbours move little in a frame, and the next shell of a lattice (2 h against
+/// 5% farther. Neighbours move little in a frame, and the next shell of a lattice (2 h against
 /// √3 h) stays outside.
-const HINT_SLACK: f32 = 1.21;
+const HINT_SLACK: f32 = 1.1025;
 
 /// A squared distance as an integer in the order of [`f32::total_cmp`].
 fn total_order_bits(x: f32) -> u32 {
@@ -339,6 +339,9 @@ fn k_nearest(
     if take == 0 {
         return 0.0;
     }
+    if keys.len() <= MAX_RANKED {
+        return key_distance(run_in_widest_lanes(RankedPicks { keys, take, out }));
+    }
     if take < keys.len() {
         keys.select_nth_unstable(take - 1);
     }
@@ -346,6 +349,112 @@ fn k_nearest(
     out.extend(keys[..take].iter().map(|&key| key as u32));
     out.sort_unstable();
     kth
+}
+
+/// Most candidates [`rank_picks`] takes: it compares every pair (quadratic, but without a
+/// branch, in vector lanes), which beats a selection and a sort over a few dozen candidates;
+/// more take those.
+const MAX_RANKED: usize = 64;
+
+/// [`rank_picks`], compiled for the widest vectors.
+struct RankedPicks<'a> {
+    keys: &'a [u64],
+    take: usize,
+    out: &'a mut Vec<u32>,
+}
+
+impl LaneKernel for RankedPicks<'_> {
+    type Output = u64;
+    #[inline(always)]
+    fn run<W: Real>(self) -> u64 {
+        rank_picks(self.keys, self.take, self.out)
+    }
+}
+
+/// Writes the indices of the `take` smallest of `keys` (distinct, at most [`MAX_RANKED`]) into
+/// `out`, ascending, and returns the largest of those keys. Each key's rank is the number of
+/// keys below it, which is where it goes: one sort by key, then one of the kept indices.
+#[inline(always)]
+fn rank_picks(keys: &[u64], take: usize, out: &mut Vec<u32>) -> u64 {
+    let n = keys.len();
+    assert!(0 < take && take <= n && n <= MAX_RANKED, "ranks {take} of {n} keys");
+    // Above every key (a finite distance's bits are below `u32::MAX`), so the padding never
+    // counts, and the compiler gets loops of one fixed length.
+    let half = MAX_RANKED / 2;
+    if n <= half && n - take <= MAX_DROPPED {
+        return drop_farthest(keys, take, out);
+    }
+    let mut padded = [u64::MAX; MAX_RANKED];
+    padded[..n].copy_from_slice(keys);
+    let mut sorted = padded;
+    if n <= MAX_RANKED / 2 {
+        let half: [u64; MAX_RANKED / 2] = padded[..MAX_RANKED / 2].try_into().unwrap();
+        sorted[..MAX_RANKED / 2].copy_from_slice(&sort_distinct(half));
+    } else {
+        sorted = sort_distinct(padded);
+    }
+    let mut picked = [u32::MAX; MAX_RANKED / 2];
+    out.clear();
+    if take <= picked.len() {
+        for (p, &key) in picked.iter_mut().zip(&sorted[..take]) {
+            *p = key as u32;
+        }
+        out.extend_from_slice(&sort_distinct::<u32, { MAX_RANKED / 2 }>(picked)[..take]);
+    } else {
+        out.extend(sorted[..take].iter().map(|&key| key as u32));
+        out.sort_unstable();
+    }
+    sorted[take - 1]
+}
+
+/// Most candidates [`drop_farthest`] removes one by one.
+const MAX_DROPPED: usize = 8;
+
+/// [`rank_picks`] when only a few candidates are too many (the search's first reach holds a few
+/// more than K): the largest key is found and removed until `take` are left, then the indices
+/// are sorted by rank.
+#[inline(always)]
+fn drop_farthest(keys: &[u64], take: usize, out: &mut Vec<u32>) -> u64 {
+    const N: usize = MAX_RANKED / 2;
+    // Padding below every key (a distance's bits have the top bit set once made
+    // `total_order_bits` of a non-negative number), so it is never the largest.
+    let mut left = [0u64; N];
+    left[..keys.len()].copy_from_slice(keys);
+    for _ in take..keys.len() {
+        let largest = left.iter().copied().fold(0, u64::max);
+        for key in &mut left {
+            // Keys are distinct: this removes one.
+            *key = if *key == largest { 0 } else { *key };
+        }
+    }
+    let kth = left.iter().copied().fold(0, u64::max);
+    // The indices of the keys left, padded above every index, sorted by rank.
+    let mut picked = [u32::MAX; N];
+    let mut kept = 0;
+    for &key in &left {
+        picked[kept % N] = if key != 0 { key as u32 } else { u32::MAX };
+        kept += (key != 0) as usize;
+    }
+    out.clear();
+    out.extend_from_slice(&sort_distinct(picked)[..take]);
+    kth
+}
+
+/// `values` in ascending order, all of them distinct: each goes where its rank (how many are
+/// below it) says, every pair compared in vector lanes.
+#[inline(always)]
+fn sort_distinct<T: Copy + Ord + Default, const N: usize>(values: [T; N]) -> [T; N] {
+    let mut below = [0u32; N];
+    for &v in &values {
+        for (b, &w) in below.iter_mut().zip(&values) {
+            *b += (v < w) as u32;
+        }
+    }
+    let mut sorted = [T::default(); N];
+    for (&v, &b) in values.iter().zip(&below) {
+        sorted[b as usize % N] = v;
+    }
+    sorted
 }
 
 /// Collects the candidates of point `i` ring of cells after ring until the K-th nearest so far

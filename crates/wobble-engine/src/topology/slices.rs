@@ -7,7 +7,7 @@
 //! field, and the other ends' positions with one gather per component, instead of walking
 //! sixteen rows one spring at a time.
 
-use super::{SpringGraph, SpringLink};
+use super::{NewRows, SpringGraph, SpringLink};
 use crate::parallel::{Workers, for_each_item};
 
 /// Springs in slices. Slice `s` holds points `s * SLICE ..`, and its `width` (the most springs any
@@ -33,19 +33,51 @@ impl SpringSlices {
 
     /// The graph's rows in slices, filled by `workers`.
     pub fn from_graph(graph: &SpringGraph, workers: &dyn Workers) -> Self {
-        let points = graph.point_count();
+        let mut slices = Self::default();
+        slices.rebuild_from_graph(graph, workers);
+        slices
+    }
+
+    /// [`Self::from_graph`] into these slices' allocations, whatever they held.
+    pub fn rebuild_from_graph(&mut self, graph: &SpringGraph, workers: &dyn Workers) {
+        self.fill(graph, workers);
+    }
+
+    /// [`Self::from_graph`] from the rows of a rebuild, into these slices' allocations;
+    /// `previous` are the slices before, for the rest lengths of surviving springs.
+    pub fn rebuild_from_rows(&mut self, rows: &NewRows, previous: Option<&SpringSlices>, workers: &dyn Workers) {
+        self.fill(&(rows, previous), workers);
+    }
+
+    /// Lays out the rows of `source` and fills them, slice by slice on `workers`.
+    fn fill(&mut self, source: &impl RowSource, workers: &dyn Workers) {
+        let points = source.point_count();
         let slices = points.div_ceil(Self::SLICE);
-        let mut starts = Vec::with_capacity(slices + 1);
+        let Self {
+            starts,
+            other,
+            rest,
+            stiffness,
+            ..
+        } = self;
+        starts.clear();
         starts.push(0u32);
+        let mut springs = 0;
         for s in 0..slices {
             let width = Self::points_of(s, points)
-                .map(|i| graph.springs_of(i).len())
+                .map(|i| source.degree(i))
+                .inspect(|&d| springs += d)
                 .max()
                 .unwrap_or(0);
             starts.push(starts[s] + (width * Self::SLICE) as u32);
         }
         let slots = starts[slices] as usize;
-        let (mut other, mut rest, mut stiffness) = (vec![0u32; slots], vec![f32::NAN; slots], vec![0.0f32; slots]);
+        other.clear();
+        other.resize(slots, 0);
+        rest.clear();
+        rest.resize(slots, f32::NAN);
+        stiffness.clear();
+        stiffness.resize(slots, 0.0);
         // Split the three arrays at task boundaries, so that each task fills its own slices.
         let mut tasks = Vec::new();
         let (mut o, mut r, mut k) = (other.as_mut_slice(), rest.as_mut_slice(), stiffness.as_mut_slice());
@@ -58,34 +90,28 @@ impl SpringSlices {
             tasks.push((first..last, o_task, r_task, k_task));
             (o, r, k) = (o_rest, r_rest, k_rest);
         }
-        let starts_ref = &starts;
+        let starts = &*starts;
         for_each_item(workers, &mut tasks, |_, (range, other, rest, stiffness)| {
-            let base = starts_ref[range.start] as usize;
+            let base = starts[range.start] as usize;
+            let mut scratch = Vec::new();
             for s in range.clone() {
-                let first_point = (s * Self::SLICE) as u32;
-                let start = starts_ref[s] as usize - base;
-                let width = (starts_ref[s + 1] - starts_ref[s]) as usize / Self::SLICE;
+                let start = starts[s] as usize - base;
+                let width = (starts[s + 1] - starts[s]) as usize / Self::SLICE;
                 // Missing springs point at the slice's first point: an index that is always
                 // there, so that gathers need no mask (the NaN rest says there is no spring).
-                other[start..start + width * Self::SLICE].fill(first_point);
+                other[start..start + width * Self::SLICE].fill((s * Self::SLICE) as u32);
                 for i in Self::points_of(s, points) {
-                    let lane = i % Self::SLICE;
-                    for (k, link) in graph.springs_of(i).iter().enumerate() {
-                        let slot = start + k * Self::SLICE + lane;
+                    let mut slot = start + i % Self::SLICE;
+                    source.for_each_link(i, &mut scratch, |link| {
                         assert!((link.other as usize) < points, "a spring to a point the body lacks");
                         (other[slot], rest[slot], stiffness[slot]) = (link.other, link.rest, link.stiffness);
-                    }
+                        slot += Self::SLICE;
+                    });
                 }
             }
         });
-        Self {
-            starts,
-            other,
-            rest,
-            stiffness,
-            points,
-            springs: graph.spring_count(),
-        }
+        self.points = points;
+        self.springs = springs / 2;
     }
 
     fn points_of(slice: usize, points: usize) -> std::ops::Range<usize> {
@@ -141,6 +167,45 @@ impl SpringSlices {
         self.starts.capacity() * size_of::<u32>()
             + self.other.capacity() * size_of::<u32>()
             + (self.rest.capacity() + self.stiffness.capacity()) * size_of::<f32>()
+    }
+}
+
+/// Rows to lay out in slices: a graph's, or those of a rebuild.
+trait RowSource: Sync {
+    fn point_count(&self) -> usize;
+    fn degree(&self, i: usize) -> usize;
+    /// Point `i`'s springs, ascending by the other end (`scratch` for the source's own use).
+    fn for_each_link(&self, i: usize, scratch: &mut Vec<SpringLink>, visit: impl FnMut(SpringLink));
+}
+
+impl RowSource for SpringGraph {
+    fn point_count(&self) -> usize {
+        SpringGraph::point_count(self)
+    }
+    fn degree(&self, i: usize) -> usize {
+        self.springs_of(i).len()
+    }
+    fn for_each_link(&self, i: usize, _: &mut Vec<SpringLink>, visit: impl FnMut(SpringLink)) {
+        self.springs_of(i).iter().copied().for_each(visit)
+    }
+}
+
+/// A rebuild's rows, with the slices before for the rest lengths of surviving springs.
+impl RowSource for (&NewRows<'_>, Option<&SpringSlices>) {
+    fn point_count(&self) -> usize {
+        self.0.point_count()
+    }
+    fn degree(&self, i: usize) -> usize {
+        self.0.degree(i) as usize
+    }
+    fn for_each_link(&self, i: usize, before: &mut Vec<SpringLink>, visit: impl FnMut(SpringLink)) {
+        // The row before, gathered from its slice once (the walk alongside the new row reads it
+        // link by link).
+        before.clear();
+        if let Some(previous) = self.1.filter(|p| i < p.point_count()) {
+            before.extend(previous.links_of(i));
+        }
+        self.0.for_each_link(i, before, visit);
     }
 }
 
