@@ -183,11 +183,15 @@ impl RebuildState {
         for_each_item(workers, &mut work, |task, (rows, reach)| {
             let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
             rows.clear();
-            for (k, reach) in reach.iter_mut().enumerate() {
-                let i = task * POINTS_PER_SEARCH + k;
-                *reach = query.picks(grid, positions, i, *reach, &mut out, &mut scratch);
-                rows.push_row(&out);
-            }
+            query.picks_into(
+                grid,
+                positions,
+                task * POINTS_PER_SEARCH,
+                reach,
+                rows,
+                &mut out,
+                &mut scratch,
+            );
         });
         self.picks.clear();
         for rows in &self.tasks {

@@ -6,6 +6,7 @@
 
 use glam::Vec3;
 
+use super::Picks;
 use super::grid::PointGrid;
 use crate::forces::lanes::{LaneKernel, Real, run_in_widest_lanes};
 
@@ -59,10 +60,44 @@ impl NeighbourQuery {
         out: &mut Vec<u32>,
         scratch: &mut SearchScratch,
     ) -> f32 {
-        match *self {
-            NeighbourQuery::Radius(r) => within_radius(grid, positions[i], i, r, out, scratch),
-            NeighbourQuery::Nearest(k) => k_nearest(grid, positions, i, k, reach_hint, out, scratch),
-        }
+        let mut reach = [reach_hint];
+        run_in_widest_lanes(Picking {
+            query: *self,
+            grid,
+            positions,
+            first: i,
+            reach: &mut reach,
+            out,
+            scratch,
+            rows: None,
+        });
+        reach[0]
+    }
+
+    /// [`Self::picks`] for the points `first..first + reach.len()`: `reach` holds their hints
+    /// and receives what each search returns, and `rows` gets each point's picks as a row. One
+    /// call for many points runs all their searches in the widest vectors at once.
+    #[allow(clippy::too_many_arguments)]
+    pub fn picks_into(
+        &self,
+        grid: &PointGrid,
+        positions: &[Vec3],
+        first: usize,
+        reach: &mut [f32],
+        rows: &mut Picks,
+        out: &mut Vec<u32>,
+        scratch: &mut SearchScratch,
+    ) {
+        run_in_widest_lanes(Picking {
+            query: *self,
+            grid,
+            positions,
+            first,
+            reach,
+            out,
+            scratch,
+            rows: Some(rows),
+        });
     }
 
     /// The same answer computed by looking at every pair: the reference the tests hold the grid to.
@@ -188,11 +223,58 @@ pub struct SearchScratch {
     keys: Vec<u64>,
 }
 
+/// Searches for points `first..` one after another, in lanes `W`.
+struct Picking<'a> {
+    query: NeighbourQuery,
+    grid: &'a PointGrid,
+    positions: &'a [Vec3],
+    first: usize,
+    reach: &'a mut [f32],
+    out: &'a mut Vec<u32>,
+    scratch: &'a mut SearchScratch,
+    rows: Option<&'a mut Picks>,
+}
+
+impl LaneKernel for Picking<'_> {
+    type Output = ();
+    #[inline(always)]
+    fn run<W: Real>(self) {
+        let Picking {
+            query,
+            grid,
+            positions,
+            first,
+            reach,
+            out,
+            scratch,
+            mut rows,
+        } = self;
+        for (k, reach) in reach.iter_mut().enumerate() {
+            let i = first + k;
+            *reach = match query {
+                NeighbourQuery::Radius(r) => within_radius::<W>(grid, positions[i], i, r, out, scratch),
+                NeighbourQuery::Nearest(k) => k_nearest::<W>(grid, positions, i, k, *reach, out, scratch),
+            };
+            if let Some(rows) = rows.as_deref_mut() {
+                rows.push_row(out);
+            }
+        }
+    }
+}
+
 /// Writes the key of every point but `i` whose squared distance from `p` is at most `reach2`
 /// into `scratch.keys[kept..]`, and returns where they end.
-fn collect_within(grid: &PointGrid, p: Vec3, i: usize, reach2: f32, scratch: &mut SearchScratch, kept: usize) -> usize {
+#[inline(always)]
+fn collect_within<W: Real>(
+    grid: &PointGrid,
+    p: Vec3,
+    i: usize,
+    reach2: f32,
+    scratch: &mut SearchScratch,
+    kept: usize,
+) -> usize {
     let (lo, hi) = grid.cells_within(p, reach2.max(0.0).sqrt());
-    run_in_widest_lanes(RowScan {
+    scan_rows::<W>(RowScan {
         grid,
         p,
         i: i as u32,
@@ -204,7 +286,7 @@ fn collect_within(grid: &PointGrid, p: Vec3, i: usize, reach2: f32, scratch: &mu
     })
 }
 
-/// [`collect_within`] over the rows of cells `lo..=hi`, compiled for the widest vectors.
+/// [`collect_within`] over the rows of cells `lo..=hi`.
 struct RowScan<'a> {
     grid: &'a PointGrid,
     p: Vec3,
@@ -214,14 +296,6 @@ struct RowScan<'a> {
     hi: [i32; 3],
     scratch: &'a mut SearchScratch,
     kept: usize,
-}
-
-impl LaneKernel for RowScan<'_> {
-    type Output = usize;
-    #[inline(always)]
-    fn run<W: Real>(self) -> usize {
-        scan_rows::<W>(self)
-    }
 }
 
 /// Each row of cells is one contiguous run of positions in cell order, read a row of lanes at a
@@ -284,7 +358,8 @@ fn scan_rows<W: Real>(scan: RowScan) -> usize {
     kept
 }
 
-fn within_radius(
+#[inline(always)]
+fn within_radius<W: Real>(
     grid: &PointGrid,
     p: Vec3,
     i: usize,
@@ -296,7 +371,7 @@ fn within_radius(
     if radius.is_nan() || radius < 0.0 {
         return 0.0;
     }
-    let kept = collect_within(grid, p, i, radius * radius, scratch, 0);
+    let kept = collect_within::<W>(grid, p, i, radius * radius, scratch, 0);
     let mut keys = &mut scratch.keys[..kept];
     if keys.len() > MAX_RADIUS_NEIGHBOURS {
         keys.select_nth_unstable(MAX_RADIUS_NEIGHBOURS - 1);
@@ -307,7 +382,8 @@ fn within_radius(
     keys.iter().copied().max().map_or(0.0, key_distance)
 }
 
-fn k_nearest(
+#[inline(always)]
+fn k_nearest<W: Real>(
     grid: &PointGrid,
     positions: &[Vec3],
     i: usize,
@@ -330,7 +406,7 @@ fn k_nearest(
     } else {
         (1.5 * grid.cell_size()).powi(2)
     };
-    let mut kept = collect_within(grid, p, i, first, scratch, 0);
+    let mut kept = collect_within::<W>(grid, p, i, first, scratch, 0);
     if kept < k {
         kept = collect_by_rings(grid, positions, i, k, &mut scratch.keys);
     }
@@ -340,7 +416,7 @@ fn k_nearest(
         return 0.0;
     }
     if keys.len() <= MAX_RANKED {
-        return key_distance(run_in_widest_lanes(RankedPicks { keys, take, out }));
+        return key_distance(rank_picks(keys, take, out));
     }
     if take < keys.len() {
         keys.select_nth_unstable(take - 1);
@@ -355,21 +431,6 @@ fn k_nearest(
 /// branch, in vector lanes), which beats a selection and a sort over a few dozen candidates;
 /// more take those.
 const MAX_RANKED: usize = 64;
-
-/// [`rank_picks`], compiled for the widest vectors.
-struct RankedPicks<'a> {
-    keys: &'a [u64],
-    take: usize,
-    out: &'a mut Vec<u32>,
-}
-
-impl LaneKernel for RankedPicks<'_> {
-    type Output = u64;
-    #[inline(always)]
-    fn run<W: Real>(self) -> u64 {
-        rank_picks(self.keys, self.take, self.out)
-    }
-}
 
 /// Writes the indices of the `take` smallest of `keys` (distinct, at most [`MAX_RANKED`]) into
 /// `out`, ascending, and returns the largest of those keys. Each key's rank is the number of
