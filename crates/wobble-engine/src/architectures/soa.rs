@@ -1,5 +1,5 @@
 //! The data-oriented layout on the same ECS: an entity per body whose components are packed
-//! arrays (structure of arrays; springs in bands where they fit, in compressed rows otherwise),
+//! arrays (structure of arrays; springs in bands where they fit, in slices otherwise),
 //! with systems that run over every point of a body in parallel chunks, in vector lanes.
 
 use bevy_ecs::prelude::*;
@@ -158,7 +158,7 @@ pub struct Masses {
 /// Collision half extents, by point index.
 #[derive(Component, Clone, Debug, Default)]
 pub struct Radii(pub Vec<f32>);
-/// The body's springs, in bands where they fit and compressed rows otherwise.
+/// The body's springs, in bands where they fit and slices otherwise.
 #[derive(Component, Clone, Debug)]
 pub struct SpringRows(pub PackedSprings);
 /// Scratch for rebuilding every-frame topologies.

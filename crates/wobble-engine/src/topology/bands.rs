@@ -34,7 +34,7 @@ impl SpringBands {
 
     /// The graph in bands, if it fits: at most [`Self::MAX_OFFSETS`] distinct offsets, one
     /// stiffness per offset, and the bands at least half filled on average (a sparser body is
-    /// faster in compressed rows).
+    /// faster in slices).
     pub fn from_graph(graph: &SpringGraph) -> Option<Self> {
         let points = graph.point_count();
         let mut forward: Vec<(u32, f32)> = Vec::new();
