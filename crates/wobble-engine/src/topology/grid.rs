@@ -219,59 +219,16 @@ impl PointGrid {
         }
     }
 
-    /// Calls `visit(cell)` for every cell at Chebyshev ring distance exactly `ring` from `centre`
-    /// (ring 0 is the centre cell itself), clamped to the grid. Returns whether any cell of the ring lies
-    /// inside the grid.
-    pub fn for_each_cell_in_ring(&self, centre: [i32; 3], ring: i32, mut visit: impl FnMut([i32; 3])) -> bool {
-        let lo: [i32; 3] = std::array::from_fn(|a| centre[a] - ring);
-        let hi: [i32; 3] = std::array::from_fn(|a| centre[a] + ring);
-        let mut any = false;
-        for z in lo[2].max(0)..=hi[2].min(self.dims[2] - 1) {
-            for y in lo[1].max(0)..=hi[1].min(self.dims[1] - 1) {
-                for x in lo[0].max(0)..=hi[0].min(self.dims[0] - 1) {
-                    let d = (x - centre[0])
-                        .abs()
-                        .max((y - centre[1]).abs())
-                        .max((z - centre[2]).abs());
-                    if d == ring {
-                        any = true;
-                        visit([x, y, z]);
-                    }
-                }
-            }
-        }
-        any
-    }
-
     /// An absolute distance that covers the rounding of coordinate arithmetic near `p`.
     fn rounding_margin(&self, p: Vec3) -> f32 {
         let scale = p.abs().max_element() + self.origin.abs().max_element() + self.cell_size;
         8.0 * f32::EPSILON * scale
     }
 
-    /// True when the block of cells within `ring` of `centre` covers the whole grid.
-    pub fn ring_covers_grid(&self, centre: [i32; 3], ring: i32) -> bool {
-        (0..3).all(|a| centre[a] - ring <= 0 && centre[a] + ring >= self.dims[a] - 1)
-    }
-
-    /// Lower bound on the distance from `p` (inside cell `centre`) to any point outside the block
-    /// of cells within `ring` of `centre`, less a margin for rounding. Sides where the block
-    /// reaches the grid's edge hold no further points and do not limit the bound.
-    pub fn distance_beyond_ring(&self, p: Vec3, centre: [i32; 3], ring: i32) -> f32 {
-        let mut bound = f32::INFINITY;
-        for a in 0..3 {
-            let lo_cell = centre[a] - ring;
-            let hi_cell = centre[a] + ring;
-            if lo_cell > 0 {
-                let face = self.origin[a] + lo_cell as f32 * self.cell_size;
-                bound = bound.min(p[a] - face);
-            }
-            if hi_cell < self.dims[a] - 1 {
-                let face = self.origin[a] + (hi_cell + 1) as f32 * self.cell_size;
-                bound = bound.min(face - p[a]);
-            }
-        }
-        (bound * (1.0 - 1e-5) - self.rounding_margin(p)).max(0.0)
+    /// True when a sphere of `radius` around `centre` can touch every cell of the grid.
+    pub fn reach_covers_grid(&self, centre: Vec3, radius: f32) -> bool {
+        let (lo, hi) = self.cells_within(centre, radius);
+        (0..3).all(|a| lo[a] == 0 && hi[a] == self.dims[a] - 1)
     }
 }
 

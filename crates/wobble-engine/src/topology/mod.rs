@@ -128,7 +128,7 @@ pub struct RebuildState {
     /// Per point, the squared distance of its farthest pick at the last rebuild.
     reach: Vec<f32>,
     /// Per task of [`POINTS_PER_SEARCH`] points, the rows it picked.
-    tasks: Vec<Picks>,
+    tasks: Vec<(Picks, SearchScratch)>,
     picks: Picks,
     /// The picks that only one end of a pair made.
     one_sided: OneSided,
@@ -153,7 +153,11 @@ impl RebuildState {
     pub fn memory_bytes(&self) -> usize {
         self.grid.memory_bytes()
             + self.reach.capacity() * size_of::<f32>()
-            + self.tasks.iter().map(Picks::memory_bytes).sum::<usize>()
+            + self
+                .tasks
+                .iter()
+                .map(|(rows, scratch)| rows.memory_bytes() + scratch.memory_bytes())
+                .sum::<usize>()
             + self.picks.memory_bytes()
             + self.one_sided.memory_bytes()
             + self.spare.memory_bytes()
@@ -173,28 +177,19 @@ impl RebuildState {
         self.grid.rebuild(positions, query.cell_size(positions));
         self.reach.resize(n, 0.0);
         let tasks = n.div_ceil(POINTS_PER_SEARCH);
-        self.tasks.resize_with(tasks, Picks::default);
+        self.tasks.resize_with(tasks, Default::default);
         let grid = &self.grid;
-        let mut work: Vec<(&mut Picks, &mut [f32])> = self
+        let mut work: Vec<(&mut (Picks, SearchScratch), &mut [f32])> = self
             .tasks
             .iter_mut()
             .zip(self.reach.chunks_mut(POINTS_PER_SEARCH))
             .collect();
-        for_each_item(workers, &mut work, |task, (rows, reach)| {
-            let (mut out, mut scratch) = (Vec::new(), SearchScratch::default());
+        for_each_item(workers, &mut work, |task, ((rows, scratch), reach)| {
             rows.clear();
-            query.picks_into(
-                grid,
-                positions,
-                task * POINTS_PER_SEARCH,
-                reach,
-                rows,
-                &mut out,
-                &mut scratch,
-            );
+            query.picks_into(grid, positions, task * POINTS_PER_SEARCH, reach, rows, scratch);
         });
         self.picks.clear();
-        for rows in &self.tasks {
+        for (rows, _) in &self.tasks {
             for i in 0..rows.point_count() {
                 self.picks.push_row(rows.of(i));
             }

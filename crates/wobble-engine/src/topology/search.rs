@@ -77,7 +77,6 @@ impl NeighbourQuery {
     /// [`Self::picks`] for the points `first..first + reach.len()`: `reach` holds their hints
     /// and receives what each search returns, and `rows` gets each point's picks as a row. One
     /// call for many points runs all their searches in the widest vectors at once.
-    #[allow(clippy::too_many_arguments)]
     pub fn picks_into(
         &self,
         grid: &PointGrid,
@@ -85,19 +84,20 @@ impl NeighbourQuery {
         first: usize,
         reach: &mut [f32],
         rows: &mut Picks,
-        out: &mut Vec<u32>,
         scratch: &mut SearchScratch,
     ) {
+        let mut out = std::mem::take(&mut scratch.out);
         run_in_widest_lanes(Picking {
             query: *self,
             grid,
             positions,
             first,
             reach,
-            out,
+            out: &mut out,
             scratch,
             rows: Some(rows),
         });
+        scratch.out = out;
     }
 
     /// The same answer computed by looking at every pair: the reference the tests hold the grid to.
@@ -221,6 +221,15 @@ pub struct SearchScratch {
     /// Candidate keys: a query uses the front, the rest is room left from earlier queries
     /// (neither cleared nor refilled between them).
     keys: Vec<u64>,
+    /// One point's picks, on their way into rows.
+    out: Vec<u32>,
+}
+
+impl SearchScratch {
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        self.keys.capacity() * size_of::<u64>() + self.out.capacity() * size_of::<u32>()
+    }
 }
 
 /// Searches for points `first..` one after another, in lanes `W`.
@@ -406,9 +415,17 @@ fn k_nearest<W: Real>(
     } else {
         (1.5 * grid.cell_size()).powi(2)
     };
-    let mut kept = collect_within::<W>(grid, p, i, first, scratch, 0);
-    if kept < k {
-        kept = collect_by_rings(grid, positions, i, k, &mut scratch.keys);
+    let mut reach2 = first;
+    let mut kept = collect_within::<W>(grid, p, i, reach2, scratch, 0);
+    // Fewer than K there: 1.5 times farther each time, until K are found; once the reach
+    // touches every cell, every point (and the reach stops growing).
+    while kept < k && reach2.is_finite() {
+        reach2 = if grid.reach_covers_grid(p, reach2.max(0.0).sqrt()) {
+            f32::INFINITY
+        } else {
+            (reach2 * 2.25).max(grid.cell_size() * grid.cell_size())
+        };
+        kept = collect_within::<W>(grid, p, i, reach2, scratch, 0);
     }
     let keys = &mut scratch.keys[..kept];
     let take = k.min(keys.len());
@@ -516,37 +533,6 @@ fn sort_distinct<T: Copy + Ord + Default, const N: usize>(values: [T; N]) -> [T;
         sorted[b as usize % N] = v;
     }
     sorted
-}
-
-/// Collects the candidates of point `i` ring of cells after ring until the K-th nearest so far
-/// is nearer than anything beyond the rings, or the rings cover the grid; returns how many.
-fn collect_by_rings(grid: &PointGrid, positions: &[Vec3], i: usize, k: usize, keys: &mut Vec<u64>) -> usize {
-    keys.clear();
-    let p = positions[i];
-    let centre = grid.cell_of(p);
-    let mut ring = 0;
-    loop {
-        grid.for_each_cell_in_ring(centre, ring, |cell| {
-            for &j in grid.points_in_cell(cell) {
-                if j as usize != i {
-                    keys.push(candidate_key((positions[j as usize] - p).length_squared(), j));
-                }
-            }
-        });
-        if grid.ring_covers_grid(centre, ring) {
-            return keys.len();
-        }
-        if keys.len() >= k {
-            let (_, &mut kth, _) = keys.select_nth_unstable(k - 1);
-            // Any point not yet visited is at least `bound` away (the grid subtracts a margin for
-            // rounding); a strict inequality means none of them can tie with the K-th either.
-            let bound = grid.distance_beyond_ring(p, centre, ring);
-            if key_distance(kth) < bound * bound {
-                return keys.len();
-            }
-        }
-        ring += 1;
-    }
 }
 
 #[cfg(test)]

@@ -14,7 +14,7 @@ use crate::parallel::{Workers, for_each_item};
 /// of them has) columns: the k-th spring of its point `lane` is at
 /// `starts[s] + k * SLICE + lane`. A point with fewer springs has NaN rest lengths in the rest of
 /// its column (as have the missing points of a last, partial slice).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default)]
 pub struct SpringSlices {
     starts: Vec<u32>,
     other: Vec<u32>,
@@ -167,6 +167,16 @@ impl SpringSlices {
         self.starts.capacity() * size_of::<u32>()
             + self.other.capacity() * size_of::<u32>()
             + (self.rest.capacity() + self.stiffness.capacity()) * size_of::<f32>()
+    }
+}
+
+/// Equal when every point has the same springs in the same order (the padding, NaN, is not
+/// compared).
+impl PartialEq for SpringSlices {
+    fn eq(&self, other: &Self) -> bool {
+        self.points == other.points
+            && self.springs == other.springs
+            && (0..self.points).all(|i| self.links_of(i).eq(other.links_of(i)))
     }
 }
 
