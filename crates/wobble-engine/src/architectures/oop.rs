@@ -221,16 +221,14 @@ impl Stages for ObjectOriented {
         for body in &mut self.bodies {
             let Some(query) = body.query else { continue };
             let positions: Vec<Vec3> = body.points.iter().map(|p| p.borrow().position).collect();
-            let graph = rebuild_springs(
+            rebuild_springs(
                 &positions,
                 query,
                 body.body.settings.spring_rule(),
-                &body.graph,
+                &mut body.graph,
                 &mut body.state,
                 &OneThread,
             );
-            let old = std::mem::replace(&mut body.graph, graph);
-            body.state.recycle(old);
             link(&body.points, &body.graph);
         }
     }

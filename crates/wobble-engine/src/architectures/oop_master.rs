@@ -126,16 +126,14 @@ impl Stages for MasterScript {
                     .iter()
                     .map(|p| p.position),
             );
-            let graph = rebuild_springs(
+            rebuild_springs(
                 &self.positions_scratch,
                 query,
                 body.settings.spring_rule(),
-                &body.graph,
+                &mut body.graph,
                 &mut body.state,
                 &OneThread,
             );
-            let old = std::mem::replace(&mut body.graph, graph);
-            body.state.recycle(old);
             for i in 0..body.len {
                 self.springs[body.first + i] = rows_of(&body.graph, i, body.first);
             }

@@ -242,7 +242,7 @@ fn rebuild_packed_springs(
 ) {
     for (body, positions, mut rows, mut scratch) in &mut bodies {
         let Some(query) = scratch.query else { continue };
-        let PackedSprings::Slices(previous) = &rows.0 else {
+        let PackedSprings::Slices(slices) = &mut rows.0 else {
             continue;
         };
         let scratch = &mut *scratch;
@@ -250,17 +250,14 @@ fn rebuild_packed_springs(
         scratch
             .positions
             .extend((0..positions.0.len()).map(|i| positions.0.get(i)));
-        let slices = rebuild_sliced_springs(
+        rebuild_sliced_springs(
             &scratch.positions,
             query,
             body.settings.spring_rule(),
-            previous,
+            slices,
             &mut scratch.state,
             &*crew,
         );
-        if let PackedSprings::Slices(old) = std::mem::replace(&mut rows.0, PackedSprings::Slices(slices)) {
-            scratch.state.recycle_slices(old);
-        }
     }
 }
 

@@ -139,16 +139,6 @@ pub struct RebuildState {
 }
 
 impl RebuildState {
-    /// Hands back a graph the body no longer uses, for the next rebuild to fill.
-    pub fn recycle(&mut self, graph: SpringGraph) {
-        self.spare = graph;
-    }
-
-    /// Hands back slices the body no longer uses, for the next rebuild to fill.
-    pub fn recycle_slices(&mut self, slices: SpringSlices) {
-        self.spare_slices = slices;
-    }
-
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
         self.grid.memory_bytes()
@@ -203,38 +193,38 @@ impl RebuildState {
 const POINTS_PER_SEARCH: usize = 256;
 
 /// Rebuilds the springs of a body whose topology runs `query` every frame, from its current
-/// positions. The points pick their neighbours a few hundred at a time on `workers`, and the
-/// graph is built from the picks in point order, so it is the same however many workers there
-/// are (and the same as the ECS's point-by-point rebuild). The graph is built in the allocations
-/// of the one last given to [`RebuildState::recycle`].
+/// positions: `graph` holds the springs before and receives the new ones. The points pick their
+/// neighbours a few hundred at a time on `workers`, and the graph is built from the picks in
+/// point order, so it is the same however many workers there are (and the same as the ECS's
+/// point-by-point rebuild). The new graph fills the allocations of the one before last, which
+/// `state` keeps.
 pub fn rebuild_springs(
     positions: &[Vec3],
     query: NeighbourQuery,
     rule: SpringRule,
-    previous: &SpringGraph,
+    graph: &mut SpringGraph,
     state: &mut RebuildState,
     workers: &dyn Workers,
-) -> SpringGraph {
-    let mut graph = std::mem::take(&mut state.spare);
+) {
+    let mut spare = std::mem::take(&mut state.spare);
     let rows = state.rows(positions, query, rule, workers);
-    graph.rebuild_from_rows(&rows, Some(previous), workers);
-    graph
+    spare.rebuild_from_rows(&rows, Some(graph), workers);
+    state.spare = std::mem::replace(graph, spare);
 }
 
-/// [`rebuild_springs`] straight into slices (the same springs, laid out for the force stage),
-/// built in the allocations of those last given to [`RebuildState::recycle_slices`].
+/// [`rebuild_springs`] straight into slices (the same springs, laid out for the force stage).
 pub fn rebuild_sliced_springs(
     positions: &[Vec3],
     query: NeighbourQuery,
     rule: SpringRule,
-    previous: &SpringSlices,
+    slices: &mut SpringSlices,
     state: &mut RebuildState,
     workers: &dyn Workers,
-) -> SpringSlices {
-    let mut slices = std::mem::take(&mut state.spare_slices);
+) {
+    let mut spare = std::mem::take(&mut state.spare_slices);
     let rows = state.rows(positions, query, rule, workers);
-    slices.rebuild_from_rows(&rows, Some(previous), workers);
-    slices
+    spare.rebuild_from_rows(&rows, Some(slices), workers);
+    state.spare_slices = std::mem::replace(slices, spare);
 }
 
 /// Every point's picks of a neighbour query over the whole point set.
@@ -346,12 +336,10 @@ mod tests {
                     pairs.extend(out.iter().map(|&j| (i as u32, j)));
                 }
                 let expected = SpringGraph::from_pairs(&positions, &pairs, rule, Some(&graph));
-                let rebuilt = rebuild_springs(&positions, query, rule, &graph, &mut state, &TwoThreads);
-                prop_assert_eq!(&rebuilt, &expected, "frame {}", frame);
-                let new_slices = rebuild_sliced_springs(&positions, query, rule, &slices, &mut sliced_state, &TwoThreads);
-                prop_assert_eq!(rows_of(&new_slices), rows_of(&SpringSlices::from_graph(&expected, &OneThread)), "frame {}", frame);
-                state.recycle(std::mem::replace(&mut graph, rebuilt));
-                sliced_state.recycle_slices(std::mem::replace(&mut slices, new_slices));
+                rebuild_springs(&positions, query, rule, &mut graph, &mut state, &TwoThreads);
+                prop_assert_eq!(&graph, &expected, "frame {}", frame);
+                rebuild_sliced_springs(&positions, query, rule, &mut slices, &mut sliced_state, &TwoThreads);
+                prop_assert_eq!(rows_of(&slices), rows_of(&SpringSlices::from_graph(&expected, &OneThread)), "frame {}", frame);
             }
         }
     }
