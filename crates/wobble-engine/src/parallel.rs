@@ -54,25 +54,27 @@ pub fn for_each_item<T: Send>(workers: &dyn Workers, items: &mut [T], work: impl
     });
 }
 
+/// Two real threads, for tests of the parallel paths: member 0 on the caller, member 1 spawned.
+#[cfg(test)]
+pub(crate) struct TwoThreads;
+
+#[cfg(test)]
+impl Workers for TwoThreads {
+    fn members(&self) -> usize {
+        2
+    }
+
+    fn run(&self, job: &(dyn Fn(usize) + Sync)) {
+        std::thread::scope(|scope| {
+            scope.spawn(|| job(1));
+            job(0);
+        });
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Two real threads, for the test: member 0 on the caller, member 1 spawned.
-    struct TwoThreads;
-
-    impl Workers for TwoThreads {
-        fn members(&self) -> usize {
-            2
-        }
-
-        fn run(&self, job: &(dyn Fn(usize) + Sync)) {
-            std::thread::scope(|scope| {
-                scope.spawn(|| job(1));
-                job(0);
-            });
-        }
-    }
 
     #[test]
     fn every_item_is_worked_once_whatever_the_threads() {

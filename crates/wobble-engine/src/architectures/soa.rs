@@ -17,7 +17,9 @@ use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator,
 use crate::ecs::SimulationOptions;
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationConfig, SoftContactSnapshot};
 use crate::ecs::systems::{MIN_POINTS_PER_TASK, PARALLEL_THRESHOLD};
-use crate::forces::{BandedForces, Pull, SlicedForces, banded_velocities, pulled_velocity, sliced_velocities};
+use crate::forces::{
+    BandedForces, PackedPoints, Pull, SlicedForces, banded_velocities, pulled_velocity, sliced_velocities,
+};
 use crate::integration::integrate_positions;
 use crate::model::{BodySettings, SceneModel};
 use crate::parallel::OneThread;
@@ -277,20 +279,20 @@ fn update_packed_velocities(
 ) {
     let c = *config;
     for (body, p, mut v, m, rows, mut next) in &mut bodies {
-        let (p, damping) = (&p.0, body.settings.damping);
+        let p = &p.0;
+        let points = PackedPoints {
+            positions: p.padded(),
+            velocities: v.0.padded(),
+            masses: &m.mass,
+            inverse_masses: &m.inverse,
+            damping: body.settings.damping,
+            gravity: c.gravity,
+            drag: c.drag,
+            dt: c.dt,
+        };
         match &rows.0 {
             PackedSprings::Bands(bands) => {
-                let forces = BandedForces {
-                    bands,
-                    positions: p.padded(),
-                    velocities: v.0.padded(),
-                    masses: &m.mass,
-                    inverse_masses: &m.inverse,
-                    damping,
-                    gravity: c.gravity,
-                    drag: c.drag,
-                    dt: c.dt,
-                };
+                let forces = BandedForces { bands, points };
                 // Whole rows of lanes: the ghosts after the last point are computed and ignored.
                 let end = bands.padding() + p.len().next_multiple_of(SpringBands::ALIGN);
                 let start = bands.padding();
@@ -300,17 +302,7 @@ fn update_packed_velocities(
                 });
             }
             PackedSprings::Slices(slices) => {
-                let forces = SlicedForces {
-                    slices,
-                    positions: p.padded(),
-                    velocities: v.0.padded(),
-                    masses: &m.mass,
-                    inverse_masses: &m.inverse,
-                    damping,
-                    gravity: c.gravity,
-                    drag: c.drag,
-                    dt: c.dt,
-                };
+                let forces = SlicedForces { slices, points };
                 for_each_chunk(&crew, next.0.real_mut(), 0, |first, out| {
                     sliced_velocities(&forces, first, out);
                     0

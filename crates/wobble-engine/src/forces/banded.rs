@@ -5,35 +5,19 @@
 //! [`external_force_of`], [`integrate_velocity_of`]) with the springs of each point in the same
 //! order (ascending other end), so its results are the bits of the one-point path.
 
-use glam::Vec3;
-
 use super::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
-use super::{external_force_of, spring_force_of};
+use super::{PackedPoints, external_force_of, spring_force_of};
 use crate::integration::integrate_velocity_of;
 use crate::topology::SpringBands;
 
-/// What the banded force stage reads: padded per-point arrays (point `i` at
-/// `bands.padding() + i`, ghost points zero) and the body's settings.
+/// What the banded force stage reads: the springs, and the points in padded arrays (point `i` at
+/// `bands.padding() + i`, ghost points zero).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct BandedForces<'a> {
     /// The springs.
     pub bands: &'a SpringBands,
-    /// x, y, z of every point.
-    pub positions: [&'a [f32]; 3],
-    /// x, y, z of every velocity.
-    pub velocities: [&'a [f32]; 3],
-    /// Masses (kg).
-    pub masses: &'a [f32],
-    /// Inverse masses (zero: pinned or ghost).
-    pub inverse_masses: &'a [f32],
-    /// The body's spring damping, N·s/m.
-    pub damping: f32,
-    /// Gravity, m/s².
-    pub gravity: Vec3,
-    /// Linear drag rate, 1/s.
-    pub drag: f32,
-    /// Step, s.
-    pub dt: f32,
+    /// The points and the body's settings.
+    pub points: PackedPoints<'a>,
 }
 
 /// Writes the velocity after this step's forces of the padded indices `start..start + len` into
@@ -73,8 +57,10 @@ fn banded_in_lanes<W: Real>(forces: &BandedForces, start: usize, out: [&mut [f32
         "the banded stage starts at a whole row after the padding"
     );
     let end = start + len + padding;
-    let arrays = forces.positions.iter().chain(&forces.velocities);
-    let arrays = arrays.copied().chain([forces.masses, forces.inverse_masses]);
+    let arrays = forces.points.positions.iter().chain(&forces.points.velocities);
+    let arrays = arrays
+        .copied()
+        .chain([forces.points.masses, forces.points.inverse_masses]);
     let bands = (0..forces.bands.offsets().len()).map(|o| forces.bands.rest(o));
     assert!(
         arrays.chain(bands).all(|a| a.len() >= end),
@@ -162,8 +148,8 @@ impl<'a> SpringRing<'a> {
     #[inline(always)]
     unsafe fn compute<W: Real>(&mut self, f: &BandedForces, i: usize) {
         // SAFETY (loads): the rows at `i` and at `i + d` (`d <= padding`) are in every array.
-        let (position, velocity) = unsafe { (load3::<W>(f.positions, i), load3::<W>(f.velocities, i)) };
-        let damping = W::splat(f.damping);
+        let (position, velocity) = unsafe { (load3::<W>(f.points.positions, i), load3::<W>(f.points.velocities, i)) };
+        let damping = W::splat(f.points.damping);
         let slot = i % self.slots;
         for (o, &d) in f.bands.offsets().iter().enumerate() {
             let rest = unsafe { W::load_unchecked(f.bands.rest(o), i) };
@@ -171,7 +157,7 @@ impl<'a> SpringRing<'a> {
                 continue;
             }
             let j = i + d as usize;
-            let (other, other_velocity) = unsafe { (load3(f.positions, j), load3(f.velocities, j)) };
+            let (other, other_velocity) = unsafe { (load3(f.points.positions, j), load3(f.points.velocities, j)) };
             let force = spring_force_of(
                 position,
                 velocity,
@@ -235,9 +221,9 @@ impl<'a> SpringRing<'a> {
     #[inline(always)]
     unsafe fn velocity<W: Real>(&self, f: &BandedForces, m: usize) -> V3<W> {
         // SAFETY (loads): the rows at `m` and at `m - d` (`d <= padding <= m`) are in every array.
-        let velocity = unsafe { load3::<W>(f.velocities, m) };
-        let mass = unsafe { W::load_unchecked(f.masses, m) };
-        let mut total = external_force_of(mass, velocity, V3::splat(f.gravity), W::splat(f.drag));
+        let velocity = unsafe { load3::<W>(f.points.velocities, m) };
+        let mass = unsafe { W::load_unchecked(f.points.masses, m) };
+        let mut total = external_force_of(mass, velocity, V3::splat(f.points.gravity), W::splat(f.points.drag));
         let offsets = f.bands.offsets();
         for o in (0..offsets.len()).rev() {
             let lower = m - offsets[o] as usize;
@@ -252,8 +238,8 @@ impl<'a> SpringRing<'a> {
                 total = V3::select(present, total + unsafe { self.force::<W>(o, m) }, total);
             }
         }
-        let inverse_mass = unsafe { W::load_unchecked(f.inverse_masses, m) };
-        integrate_velocity_of(velocity, total, inverse_mass, W::splat(f.dt))
+        let inverse_mass = unsafe { W::load_unchecked(f.points.inverse_masses, m) };
+        integrate_velocity_of(velocity, total, inverse_mass, W::splat(f.points.dt))
     }
 }
 
@@ -401,14 +387,16 @@ mod tests {
         );
         let forces = BandedForces {
             bands: &bands,
-            positions: [&p[0], &p[1], &p[2]],
-            velocities: [&v[0], &v[1], &v[2]],
-            masses: &m,
-            inverse_masses: &inv,
-            damping: DAMPING,
-            gravity: GRAVITY,
-            drag: DRAG,
-            dt: DT,
+            points: PackedPoints {
+                positions: [&p[0], &p[1], &p[2]],
+                velocities: [&v[0], &v[1], &v[2]],
+                masses: &m,
+                inverse_masses: &inv,
+                damping: DAMPING,
+                gravity: GRAVITY,
+                drag: DRAG,
+                dt: DT,
+            },
         };
         let n = b.positions.len();
         // The second chunk ends at the last point: a partial row of lanes at its end.

@@ -14,6 +14,28 @@ pub(crate) use banded::{BandedForces, banded_velocities};
 use lanes::{Real, V3};
 pub(crate) use sliced::{SlicedForces, sliced_velocities};
 
+/// What a force stage over packed arrays reads besides the springs: the points' arrays and the
+/// body's settings.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct PackedPoints<'a> {
+    /// x, y, z of every point.
+    pub positions: [&'a [f32]; 3],
+    /// x, y, z of every velocity.
+    pub velocities: [&'a [f32]; 3],
+    /// Masses (kg).
+    pub masses: &'a [f32],
+    /// Inverse masses (zero: pinned, or a ghost point of the padding).
+    pub inverse_masses: &'a [f32],
+    /// The body's spring damping, N·s/m.
+    pub damping: f32,
+    /// Gravity, m/s².
+    pub gravity: Vec3,
+    /// Linear drag rate, 1/s.
+    pub drag: f32,
+    /// Step, s.
+    pub dt: f32,
+}
+
 /// Below this distance two points count as coincident: the spring has no direction and exerts no
 /// force (instead of dividing by zero and producing NaN).
 pub const MIN_SPRING_LENGTH: f32 = 1e-9;

@@ -5,36 +5,19 @@
 //! It runs the same formula functions as every other architecture, each point's springs in row
 //! order (ascending other end), so its results are the bits of the one-point path.
 
-use glam::Vec3;
-
 use super::banded::load3;
 use super::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
-use super::{external_force_of, spring_force_of};
+use super::{PackedPoints, external_force_of, spring_force_of};
 use crate::integration::integrate_velocity_of;
 use crate::topology::SpringSlices;
 
-/// What the sliced force stage reads: per-point arrays (point `i` at `i`) and the body's
-/// settings.
+/// What the sliced force stage reads: the springs, and the points (point `i` at `i`).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct SlicedForces<'a> {
     /// The springs.
     pub slices: &'a SpringSlices,
-    /// x, y, z of every point.
-    pub positions: [&'a [f32]; 3],
-    /// x, y, z of every velocity.
-    pub velocities: [&'a [f32]; 3],
-    /// Masses (kg).
-    pub masses: &'a [f32],
-    /// Inverse masses (zero: pinned).
-    pub inverse_masses: &'a [f32],
-    /// The body's spring damping, N·s/m.
-    pub damping: f32,
-    /// Gravity, m/s².
-    pub gravity: Vec3,
-    /// Linear drag rate, 1/s.
-    pub drag: f32,
-    /// Step, s.
-    pub dt: f32,
+    /// The points and the body's settings.
+    pub points: PackedPoints<'a>,
 }
 
 /// Writes the velocity after this step's forces of points `first..first + len` into `out`
@@ -68,8 +51,10 @@ fn sliced_in_lanes<W: Real>(forces: &SlicedForces, first: usize, out: [&mut [f32
         first.is_multiple_of(SpringSlices::SLICE) && first + len <= points && SpringSlices::SLICE.is_multiple_of(lanes),
         "the sliced stage starts at a slice and stays within the body"
     );
-    let arrays = forces.positions.iter().chain(&forces.velocities);
-    let mut arrays = arrays.copied().chain([forces.masses, forces.inverse_masses]);
+    let arrays = forces.points.positions.iter().chain(&forces.points.velocities);
+    let mut arrays = arrays
+        .copied()
+        .chain([forces.points.masses, forces.points.inverse_masses]);
     assert!(
         arrays.all(|a| a.len() >= points),
         "the sliced stage's arrays hold every point"
@@ -101,13 +86,13 @@ unsafe fn velocity<W: Real>(f: &SlicedForces, i: usize) -> V3<W> {
     // SAFETY (loads): the caller's bounds.
     let (position, velocity, mass) = unsafe {
         (
-            load3::<W>(f.positions, i),
-            load3::<W>(f.velocities, i),
-            W::load_unchecked(f.masses, i),
+            load3::<W>(f.points.positions, i),
+            load3::<W>(f.points.velocities, i),
+            W::load_unchecked(f.points.masses, i),
         )
     };
-    let mut total = external_force_of(mass, velocity, V3::splat(f.gravity), W::splat(f.drag));
-    let damping = W::splat(f.damping);
+    let mut total = external_force_of(mass, velocity, V3::splat(f.points.gravity), W::splat(f.points.drag));
+    let damping = W::splat(f.points.damping);
     let (start, width) = slices.columns(i / SpringSlices::SLICE);
     let lane = i % SpringSlices::SLICE;
     for k in 0..width {
@@ -121,14 +106,14 @@ unsafe fn velocity<W: Real>(f: &SlicedForces, i: usize) -> V3<W> {
                 continue;
             }
             let other = V3::new(
-                W::gather_unchecked(f.positions[0], slices.other(), slot),
-                W::gather_unchecked(f.positions[1], slices.other(), slot),
-                W::gather_unchecked(f.positions[2], slices.other(), slot),
+                W::gather_unchecked(f.points.positions[0], slices.other(), slot),
+                W::gather_unchecked(f.points.positions[1], slices.other(), slot),
+                W::gather_unchecked(f.points.positions[2], slices.other(), slot),
             );
             let other_velocity = V3::new(
-                W::gather_unchecked(f.velocities[0], slices.other(), slot),
-                W::gather_unchecked(f.velocities[1], slices.other(), slot),
-                W::gather_unchecked(f.velocities[2], slices.other(), slot),
+                W::gather_unchecked(f.points.velocities[0], slices.other(), slot),
+                W::gather_unchecked(f.points.velocities[1], slices.other(), slot),
+                W::gather_unchecked(f.points.velocities[2], slices.other(), slot),
             );
             let stiffness = W::load_unchecked(slices.stiffness(), slot);
             let force = spring_force_of(position, velocity, other, other_velocity, rest, stiffness, damping);
@@ -136,6 +121,6 @@ unsafe fn velocity<W: Real>(f: &SlicedForces, i: usize) -> V3<W> {
         }
     }
     // SAFETY: the caller's bounds.
-    let inverse_mass = unsafe { W::load_unchecked(f.inverse_masses, i) };
-    integrate_velocity_of(velocity, total, inverse_mass, W::splat(f.dt))
+    let inverse_mass = unsafe { W::load_unchecked(f.points.inverse_masses, i) };
+    integrate_velocity_of(velocity, total, inverse_mass, W::splat(f.points.dt))
 }

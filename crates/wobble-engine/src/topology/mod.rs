@@ -265,7 +265,7 @@ fn bending_pairs(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::parallel::OneThread;
+    use crate::parallel::{OneThread, TwoThreads};
     use proptest::prelude::*;
 
     /// Every point's springs in slot order (slices hold NaN where there is none, which `==` would
@@ -274,22 +274,6 @@ mod tests {
         (0..slices.point_count())
             .map(|i| slices.links_of(i).collect())
             .collect()
-    }
-
-    /// Two real threads, so that the parallel paths run.
-    struct TwoThreads;
-
-    impl Workers for TwoThreads {
-        fn members(&self) -> usize {
-            2
-        }
-
-        fn run(&self, job: &(dyn Fn(usize) + Sync)) {
-            std::thread::scope(|scope| {
-                scope.spawn(|| job(1));
-                job(0);
-            });
-        }
     }
 
     proptest! {
