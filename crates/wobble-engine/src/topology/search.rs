@@ -149,8 +149,8 @@ fn spread_measure(positions: &[Vec3]) -> Option<(usize, f32)> {
 }
 
 /// Cell size for K-nearest queries: about K/8 points per cell on average, so that the cells a
-/// search reads (those within about 1.1 times the K-th distance, see `HINT_SLACK`) hold not many
-/// more points than that ball. Flat axes (a cloth, a line) do not count towards the
+/// search reads (those within about 1.05 times the K-th distance, see `HINT_SLACK`) hold not
+/// many more points than that ball. Flat axes (a cloth, a line) do not count towards the
 /// density: a sheet's points are spread over an area, not a volume.
 fn nearest_cell_size(positions: &[Vec3], k: usize) -> f32 {
     let Some((dims, measure)) = spread_measure(positions) else {
@@ -456,18 +456,17 @@ const MAX_RANKED: usize = 64;
 fn rank_picks(keys: &[u64], take: usize, out: &mut Vec<u32>) -> u64 {
     let n = keys.len();
     assert!(0 < take && take <= n && n <= MAX_RANKED, "ranks {take} of {n} keys");
-    // Above every key (a finite distance's bits are below `u32::MAX`), so the padding never
-    // counts, and the compiler gets loops of one fixed length.
-    let half = MAX_RANKED / 2;
-    if n <= half && n - take <= MAX_DROPPED {
+    if n <= MAX_RANKED / 2 && n - take <= MAX_DROPPED {
         return drop_farthest(keys, take, out);
     }
+    // Above every key (a finite distance's bits are below `u32::MAX`), so the padding never
+    // counts, and the compiler gets loops of one fixed length.
     let mut padded = [u64::MAX; MAX_RANKED];
     padded[..n].copy_from_slice(keys);
     let mut sorted = padded;
     if n <= MAX_RANKED / 2 {
-        let half: [u64; MAX_RANKED / 2] = padded[..MAX_RANKED / 2].try_into().unwrap();
-        sorted[..MAX_RANKED / 2].copy_from_slice(&sort_distinct(half));
+        let front: [u64; MAX_RANKED / 2] = std::array::from_fn(|k| padded[k]);
+        sorted[..MAX_RANKED / 2].copy_from_slice(&sort_distinct(front));
     } else {
         sorted = sort_distinct(padded);
     }
