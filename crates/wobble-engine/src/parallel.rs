@@ -30,6 +30,32 @@ impl Workers for OneThread {
     }
 }
 
+/// Bevy's compute task pool as [`Workers`], for the stages of the entity-per-point architecture,
+/// whose systems already run there. One member when the pool has not been built.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ComputePool;
+
+impl Workers for ComputePool {
+    fn members(&self) -> usize {
+        bevy_tasks::ComputeTaskPool::try_get().map_or(1, |pool| pool.thread_num().max(1))
+    }
+
+    fn run(&self, job: &(dyn Fn(usize) + Sync)) {
+        let members = self.members();
+        let Some(pool) = bevy_tasks::ComputeTaskPool::try_get().filter(|_| members > 1) else {
+            job(0);
+            return;
+        };
+        pool.scope(|scope| {
+            for member in 1..members {
+                scope.spawn(async move { job(member) });
+            }
+            // The calling thread takes its own part while the pool takes the others.
+            job(0);
+        });
+    }
+}
+
 /// Calls `work(index, item)` once for every item, the members of `workers` taking the next item
 /// as they finish one (so uneven items balance out). Each item is handed to exactly one call,
 /// so `work` may write to it freely; which thread does which item does not change what is
@@ -78,7 +104,8 @@ mod tests {
 
     #[test]
     fn every_item_is_worked_once_whatever_the_threads() {
-        for workers in [&OneThread as &dyn Workers, &TwoThreads] {
+        crate::ecs::init_thread_pool(Some(2));
+        for workers in [&OneThread as &dyn Workers, &TwoThreads, &ComputePool] {
             let mut items = vec![0u32; 1000];
             for_each_item(workers, &mut items, |index, item| *item += index as u32 + 1);
             assert!(items.iter().enumerate().all(|(i, &v)| v == i as u32 + 1));

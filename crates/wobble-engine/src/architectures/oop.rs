@@ -280,7 +280,7 @@ impl Stages for ObjectOriented {
                 })
             }));
             if !self.soft.is_empty() {
-                self.soft.count_all_contacts(false);
+                self.soft.count_all_contacts(&crate::parallel::OneThread);
                 for object in &self.objects {
                     let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
                     contacts += behaviour.update_soft_contact(&self.soft) as u32;

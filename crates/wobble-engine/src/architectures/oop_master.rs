@@ -198,7 +198,7 @@ impl Stages for MasterScript {
                     }),
             );
             if !self.soft.is_empty() {
-                self.soft.count_all_contacts(false);
+                self.soft.count_all_contacts(&crate::parallel::OneThread);
                 for i in 0..self.points.len() {
                     let Some(k) = self.soft.index_of_global(i as u32) else {
                         continue;

@@ -334,6 +334,7 @@ pub(crate) struct SoftScratch {
 /// contacts are those of [`SoftContacts::rebuild`] over every point.
 fn snapshot_packed_contacts(
     config: Res<SimulationConfig>,
+    crew: Res<Crew>,
     mut snapshot: ResMut<SoftContactSnapshot>,
     mut scratch: ResMut<SoftScratch>,
     bodies: Query<(&PackedBody, &Positions, &Velocities, &Radii, &Masses)>,
@@ -415,7 +416,7 @@ fn snapshot_packed_contacts(
         })
     });
     snapshot.0.rebuild_from_near(bounds, points);
-    snapshot.0.count_all_contacts(true);
+    snapshot.0.count_all_contacts(&*crew);
 }
 
 /// Applies the soft-soft responses: computed for the snapshot's points in parallel, then added

@@ -8,7 +8,8 @@
 use glam::Vec3;
 
 use super::response::{PointContact, combine_friction, point_contact, soft_contact_response};
-use crate::forces::lanes::{Real, V3};
+use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
+use crate::parallel::{Workers, for_each_item};
 use crate::topology::PointGrid;
 
 /// What the soft-soft stage needs to know about one mass point.
@@ -36,47 +37,30 @@ pub struct SoftContacts {
     ids: Vec<u32>,
     points: Vec<ContactPoint>,
     positions: Vec<Vec3>,
+    /// The points in cells; its x, y and z columns in cell order are what the pair search reads.
     grid: PointGrid,
-    /// The points in the grid's cell order, so that a query reads them contiguously.
-    in_cell_order: Vec<CellOrdered>,
+    /// Radius of each point in the grid's cell order, then [`PointGrid::ROW_SLACK`] zeros.
+    radii_in_cell_order: Vec<f32>,
+    /// Body of each point in the grid's cell order as an `f32` (exact: see
+    /// `bodies_fit_lanes`), then [`PointGrid::ROW_SLACK`] zeros.
+    bodies_in_cell_order: Vec<f32>,
+    /// Whether every body index is below 2^24, so that its `f32` is exact and the pair search
+    /// can tell bodies apart in lanes (otherwise it asks the points one by one).
+    bodies_fit_lanes: bool,
     max_radius: f32,
     contact_counts: Vec<u32>,
     /// Every point's contacts (the other point's index, the contact), point after point.
     contacts: Vec<(u32, PointContact)>,
     /// Where each point's contacts start in `contacts` (one more entry than points).
     contact_start: Vec<u32>,
-    /// Scratch: the touching pairs, and where each point's next contact goes.
-    pairs: Vec<(u32, u32)>,
+    /// Scratch: the touching pairs found from each part of the cell order, and where each
+    /// point's next contact goes.
+    found: Vec<Vec<(u32, u32)>>,
     cursor: Vec<u32>,
 }
 
-/// A snapshot point as the grid's queries read it: what the overlap test needs, and its index.
-#[derive(Clone, Copy, Debug, Default)]
-struct CellOrdered {
-    position: Vec3,
-    radius: f32,
-    body: u32,
-    index: u32,
-}
-
-/// Whether a point (centre, radius, body) may overlap a snapshot point: a body other than its
-/// own, and no axis on which the centres are farther apart than the radii reach. Cheaper than
-/// [`point_contact`], and true for every pair that overlaps.
-#[inline(always)]
-fn may_touch(position: Vec3, radius: f32, body: u32, q: &CellOrdered) -> bool {
-    let gap = (q.position - position).abs() - Vec3::splat(radius + q.radius);
-    // One branch, nearly always taken (no short circuit: the body test alone is a coin toss
-    // where two bodies mix).
-    !((q.body == body) | (gap.max_element() > 0.0))
-}
-
-/// Whether two snapshot points of different bodies overlap: [`point_contact`]'s own test, which
-/// gives the same answer both ways round.
-#[inline(always)]
-fn touches(p: &CellOrdered, q: &CellOrdered) -> bool {
-    may_touch(p.position, p.radius, p.body, q)
-        && point_contact(p.position, p.radius, q.position, q.radius, true).is_some()
-}
+/// Body indices below this are exact as `f32`.
+const LANE_EXACT_BODIES: u32 = 1 << 24;
 
 /// The change soft-soft contact makes to one point.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -167,16 +151,23 @@ impl SoftContacts {
         // dense grid keeps the cells at the contact reach there.
         self.grid
             .rebuild_with_density(&self.positions, (2.0 * self.max_radius).max(1e-6), 32);
-        self.in_cell_order.clear();
-        self.in_cell_order.extend(self.grid.sorted_points().iter().map(|&j| {
-            let q = &self.points[j as usize];
-            CellOrdered {
-                position: q.position,
-                radius: q.radius,
-                body: q.body,
-                index: j,
-            }
-        }));
+        let in_cell_order = self.grid.sorted_points();
+        let slack = std::iter::repeat_n(0.0, PointGrid::ROW_SLACK);
+        self.radii_in_cell_order.clear();
+        self.radii_in_cell_order.extend(
+            in_cell_order
+                .iter()
+                .map(|&j| self.points[j as usize].radius)
+                .chain(slack.clone()),
+        );
+        self.bodies_in_cell_order.clear();
+        self.bodies_in_cell_order.extend(
+            in_cell_order
+                .iter()
+                .map(|&j| self.points[j as usize].body as f32)
+                .chain(slack),
+        );
+        self.bodies_fit_lanes = self.points.iter().all(|p| p.body < LANE_EXACT_BODIES);
         self.contact_counts.clear();
         self.contact_counts.resize(self.points.len(), 0);
         self.contacts.clear();
@@ -185,37 +176,40 @@ impl SoftContacts {
     }
 
     /// Finds every point's contacts, which [`Self::response`] needs: each touching pair once
-    /// (from the point that comes first in the grid's cell order), on the compute thread pool in
-    /// chunks when `parallel` and the snapshot is large, else on this thread; then each point's
-    /// contacts, as that point sees them. Same result either way. Each point's contacts are kept
-    /// in ascending order of the other point, so that their sum does not depend on the grid.
-    pub fn count_all_contacts(&mut self, parallel: bool) {
-        const CHUNK: usize = 1024;
-        let mut pairs = std::mem::take(&mut self.pairs);
-        pairs.clear();
-        use bevy_tasks::{ComputeTaskPool, ParallelSlice};
-        let slots = self.in_cell_order.len();
-        if parallel && slots > CHUNK && ComputeTaskPool::get().thread_num() > 1 {
+    /// (from the point that comes first in the grid's cell order), the cell order cut into parts
+    /// that `workers` share; then each point's contacts, as that point sees them. The result does
+    /// not depend on the workers. Each point's contacts are kept in ascending order of the other
+    /// point, so that their sum does not depend on the grid.
+    pub fn count_all_contacts(&mut self, workers: &dyn Workers) {
+        // Parts small enough to balance between the members, large enough to cost little each.
+        #[cfg(not(test))]
+        const SLOTS_PER_PART: usize = 2048;
+        // Small parts in tests, so that their snapshots are split too.
+        #[cfg(test)]
+        const SLOTS_PER_PART: usize = 32;
+        let slots = self.points.len();
+        let parts = slots.div_ceil(SLOTS_PER_PART).max(1);
+        let mut found = std::mem::take(&mut self.found);
+        found.resize_with(parts, Vec::new);
+        found.truncate(parts);
+        {
             let shared = &*self;
-            let found = self
-                .in_cell_order
-                .par_chunk_map(ComputeTaskPool::get(), CHUNK, |chunk, slice| {
-                    let mut found = Vec::new();
-                    shared.find_pairs(chunk * CHUNK..chunk * CHUNK + slice.len(), &mut found);
-                    found
+            for_each_item(workers, &mut found, |part, pairs| {
+                pairs.clear();
+                let first = part * SLOTS_PER_PART;
+                run_in_widest_lanes(PairSearch {
+                    contacts: shared,
+                    slots: first..(first + SLOTS_PER_PART).min(slots),
+                    found: pairs,
                 });
-            for chunk in found {
-                pairs.extend_from_slice(&chunk);
-            }
-        } else {
-            self.find_pairs(0..slots, &mut pairs);
+            });
         }
         // Each pair into both points' lists (a counting sort by point), each list then in
         // ascending order of the other point, with the contact as that point sees it.
         let mut counts = std::mem::take(&mut self.contact_counts);
         counts.clear();
         counts.resize(self.points.len(), 0);
-        for &(a, b) in &pairs {
+        for &(a, b) in found.iter().flatten() {
             counts[a as usize] += 1;
             counts[b as usize] += 1;
         }
@@ -236,7 +230,7 @@ impl SoftContacts {
         let mut cursor = std::mem::take(&mut self.cursor);
         cursor.clear();
         cursor.extend_from_slice(&self.contact_start[..self.points.len()]);
-        for &(a, b) in &pairs {
+        for &(a, b) in found.iter().flatten() {
             for (i, j) in [(a, b), (b, a)] {
                 contacts[cursor[i as usize] as usize].0 = j;
                 cursor[i as usize] += 1;
@@ -255,25 +249,9 @@ impl SoftContacts {
             }
         }
         self.cursor = cursor;
-        self.pairs = pairs;
+        self.found = found;
         self.contact_counts = counts;
         self.contacts = contacts;
-    }
-
-    /// Appends every touching pair `(i, j)` (snapshot indices) found from the points in `slots`
-    /// of the grid's cell order.
-    fn find_pairs(&self, slots: std::ops::Range<usize>, found: &mut Vec<(u32, u32)>) {
-        for slot in slots {
-            let p = self.in_cell_order[slot];
-            let reach = p.radius + self.max_radius;
-            self.grid.for_each_run_after(slot, p.position, reach, |run| {
-                for q in &self.in_cell_order[run] {
-                    if touches(&p, q) {
-                        found.push((p.index, q.index));
-                    }
-                }
-            });
-        }
     }
 
     /// Snapshot index of the point with this id, if it is in the snapshot.
@@ -296,12 +274,11 @@ impl SoftContacts {
         let p = self.points[i];
         let reach = p.radius + self.max_radius;
         self.grid.for_each_run(p.position, reach, |run| {
-            for q in &self.in_cell_order[run] {
-                // The overlap test first, before the contact's axis and normal.
-                if !may_touch(p.position, p.radius, p.body, q) {
+            for &j in &self.grid.sorted_points()[run] {
+                let (j, q) = (j as usize, &self.points[j as usize]);
+                if q.body == p.body {
                     continue;
                 }
-                let j = q.index as usize;
                 if let Some(contact) = point_contact(p.position, p.radius, q.position, q.radius, i < j) {
                     visit(j, contact);
                 }
@@ -368,6 +345,103 @@ impl SoftContacts {
         }
         pairs.sort_unstable();
         pairs
+    }
+}
+
+/// The touching pairs found from a range of slots of the grid's cell order: for each point
+/// there, the points after it in the rows of cells within its reach, a row of lanes at a time.
+struct PairSearch<'a> {
+    contacts: &'a SoftContacts,
+    slots: std::ops::Range<usize>,
+    found: &'a mut Vec<(u32, u32)>,
+}
+
+impl LaneKernel for PairSearch<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<W: Real>(self) {
+        find_pairs::<W>(self);
+    }
+}
+
+/// Appends every touching pair `(i, j)` (snapshot indices) found from the points in the search's
+/// slots. A pair touches when the bodies differ and [`point_contact`]'s overlap test holds,
+/// computed here in lanes with the same operations (so with the same answer, which is also the
+/// same both ways round).
+#[inline(always)]
+fn find_pairs<W: Real>(search: PairSearch) {
+    let PairSearch { contacts, slots, found } = search;
+    let grid = &contacts.grid;
+    let ([xs, ys, zs], points) = (grid.sorted_positions(), grid.sorted_points());
+    let (radii, bodies) = (&contacts.radii_in_cell_order, &contacts.bodies_in_cell_order);
+    let lanes = W::LANES;
+    // Rows of lanes may run past a run's end by up to `lanes - 1`, into the slack.
+    assert!(
+        lanes <= PointGrid::ROW_SLACK
+            && [xs, ys, zs, radii, bodies]
+                .iter()
+                .all(|a| a.len() >= points.len() + lanes),
+        "the cell-ordered columns keep a row of lanes of slack"
+    );
+    let zero = W::splat(0.0);
+    for slot in slots {
+        let (p, radius, body) = (Vec3::new(xs[slot], ys[slot], zs[slot]), radii[slot], bodies[slot]);
+        let (px, py, pz, pr, pb) = (
+            W::splat(p.x),
+            W::splat(p.y),
+            W::splat(p.z),
+            W::splat(radius),
+            W::splat(body),
+        );
+        let own_index = points[slot];
+        let own = grid.cell_of(p);
+        let (lo, hi) = grid.cells_within(p, radius + contacts.max_radius);
+        // Rows before the point's own (in z, then y) hold only earlier slots; in its own row,
+        // only the slots after its own.
+        for z in own[2]..=hi[2] {
+            let first_y = if z == own[2] { own[1] } else { lo[1] };
+            for y in first_y..=hi[1] {
+                let mut run = grid.row_slots(lo[0], hi[0], y, z);
+                if (z, y) == (own[2], own[1]) {
+                    run.start = run.start.max(slot + 1);
+                }
+                for start in run.clone().step_by(lanes) {
+                    // SAFETY: `start < points.len()`, and every column holds `points.len() + lanes`.
+                    let (qx, qy, qz, qr, qb) = unsafe {
+                        (
+                            W::load_unchecked(xs, start),
+                            W::load_unchecked(ys, start),
+                            W::load_unchecked(zs, start),
+                            W::load_unchecked(radii, start),
+                            W::load_unchecked(bodies, start),
+                        )
+                    };
+                    // `point_contact(p, radius, q, q_radius)`'s test: 0 < reach - |q - p| on
+                    // every axis.
+                    let reach = pr + qr;
+                    let overlaps = W::and(
+                        W::and(zero.lt(reach - (qx - px).abs()), zero.lt(reach - (qy - py).abs())),
+                        zero.lt(reach - (qz - pz).abs()),
+                    );
+                    let past_end = lanes - (run.end - start).min(lanes);
+                    let mut touching = W::bits(overlaps) & (u32::MAX >> (32 - lanes + past_end));
+                    if contacts.bodies_fit_lanes {
+                        touching &= !W::bits(W::and(qb.le(pb), qb.ge(pb)));
+                    }
+                    while touching != 0 {
+                        let lane = touching.trailing_zeros() as usize;
+                        touching &= touching - 1;
+                        let other = points[start + lane];
+                        if contacts.bodies_fit_lanes
+                            || contacts.points[other as usize].body != contacts.points[own_index as usize].body
+                        {
+                            found.push((own_index, other));
+                        }
+                    }
+                }
+            }
+        }
     }
 }
 
@@ -545,8 +619,8 @@ mod tests {
             contacts.rebuild(points.iter().copied());
             prop_assert_eq!(contacts.pairs(), SoftContacts::pairs_brute_force(&points));
             // The contacts the responses use (each pair found once, from one side) are every
-            // point's own, in ascending order of the other point.
-            contacts.count_all_contacts(false);
+            // point's own, in ascending order of the other point, on one thread or two.
+            contacts.count_all_contacts(if shift < 1.5 { &crate::parallel::OneThread } else { &crate::parallel::TwoThreads });
             for i in 0..contacts.len() {
                 let mut own = Vec::new();
                 contacts.for_each_contact(i, |j, contact| own.push((j as u32, contact)));
@@ -605,7 +679,7 @@ mod tests {
             })
             .collect();
         contacts.rebuild(pts.iter().copied().enumerate().map(|(i, p)| (i as u32, p)));
-        contacts.count_all_contacts(false);
+        contacts.count_all_contacts(&crate::parallel::OneThread);
         let mut total = Vec3::ZERO;
         let mut touched = 0;
         for (id, p) in pts.iter().enumerate() {

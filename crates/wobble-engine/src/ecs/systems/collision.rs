@@ -56,7 +56,7 @@ pub fn snapshot_soft_contacts(
         .collect();
     ordered.sort_unstable_by_key(|(global, _)| *global);
     snapshot.0.rebuild(ordered);
-    snapshot.0.count_all_contacts(true);
+    snapshot.0.count_all_contacts(&crate::parallel::ComputePool);
 }
 
 /// Applies each point's soft-soft response, in parallel, from the snapshot.
