@@ -5,7 +5,7 @@
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
 use super::crew::{Crew, DisjointColumns};
 use super::pipeline::{Stages, StepConfig};
@@ -22,7 +22,7 @@ use crate::forces::{
 };
 use crate::integration::integrate_positions;
 use crate::model::{BodySettings, SceneModel};
-use crate::parallel::OneThread;
+use crate::parallel::{OneThread, for_each_item};
 use crate::topology::{NeighbourQuery, PackedSprings, RebuildState, SpringBands, rebuild_sliced_springs};
 
 /// Which body this is and where its points start in the scene's order.
@@ -313,6 +313,42 @@ fn update_packed_velocities(
     }
 }
 
+/// Points per part in [`for_each_part`]: a multiple of the widest vector, small enough that
+/// members balance uneven work, large enough that taking a part costs little.
+const POINTS_PER_PART: usize = 1024;
+
+/// Runs `update(first, part)` over `K` arrays of equal length cut into parts of
+/// [`POINTS_PER_PART`], the crew's members taking the next part as they finish one, and returns
+/// the sum of what it returned: for stages whose work per point is uneven (contacts are where
+/// bodies meet), where one chunk per member would leave the others waiting. Each point's update
+/// must depend on its own part only, so which member takes a part changes nothing.
+fn for_each_part<T: Send, const K: usize>(
+    crew: &Crew,
+    columns: [&mut [T]; K],
+    update: impl Fn(usize, [&mut [T]; K]) -> u32 + Sync,
+) -> u32 {
+    let len = columns[0].len();
+    if len < PARALLEL_THRESHOLD || crew.members() < 2 {
+        return update(0, columns);
+    }
+    let columns = DisjointColumns::new(columns);
+    let (next, sum) = (AtomicUsize::new(0), AtomicU32::new(0));
+    crew.run(&|_| {
+        let mut own = 0;
+        loop {
+            let first = next.fetch_add(1, Ordering::Relaxed) * POINTS_PER_PART;
+            if first >= len {
+                break;
+            }
+            // SAFETY: the counter hands each part out once; parts do not overlap.
+            let part = unsafe { columns.chunk(first..first + POINTS_PER_PART) };
+            own += update(first, part);
+        }
+        sum.fetch_add(own, Ordering::Relaxed);
+    });
+    sum.into_inner()
+}
+
 /// Per-step scratch of the soft-soft stage.
 #[derive(Resource, Debug, Default)]
 pub(crate) struct SoftScratch {
@@ -322,8 +358,8 @@ pub(crate) struct SoftScratch {
     others: Vec<(Vec3, Vec3)>,
     /// Where points of two bodies are close.
     cells: SharedCells,
-    /// The cell of each near point, body after body.
-    in_cell: Vec<u32>,
+    /// Per body in scene order, the cell of each of its near points.
+    in_cell: Vec<Vec<u32>>,
     /// Each snapshot point's response.
     responses: Vec<SoftContactResponse>,
 }
@@ -388,14 +424,32 @@ fn snapshot_packed_contacts(
     }
     if count > 0 {
         cells.reset(lo, hi, reach, count);
-        in_cell.clear();
-        for ((body, p, ..), near) in ordered.iter().zip(near.iter()) {
-            in_cell.extend(near.iter().map(|&i| cells.add(body.index, p.0.get(i as usize))));
+
+        // The cells of each body's near points, the bodies shared among the crew; then marked.
+        in_cell.resize_with(ordered.len(), Vec::new);
+        {
+            let cells = &*cells;
+            let mut bodies: Vec<_> = ordered
+                .iter()
+                .zip(near.iter())
+                .zip(in_cell.iter_mut())
+                .map(|(((_, p, ..), near), out)| (p.0.real(), near, out))
+                .collect();
+            for_each_item(&*crew, &mut bodies, |_, (positions, near, out)| {
+                out.clear();
+                cells.cells_of(*positions, near, out);
+            });
+        }
+
+        for ((body, ..), in_cell) in ordered.iter().zip(in_cell.iter()) {
+            for &k in in_cell {
+                cells.mark(body.index, k);
+            }
         }
         cells.finish();
-        let mut cell = in_cell.iter();
-        for ((body, ..), near) in ordered.iter().zip(near.iter_mut()) {
+        for (((body, ..), near), in_cell) in ordered.iter().zip(near.iter_mut()).zip(in_cell.iter()) {
             // One cell per near point, in the same order.
+            let mut cell = in_cell.iter();
             near.retain(|_| cell.next().is_some_and(|&k| cells.is_near_in(body.index, k)));
         }
     }
@@ -436,23 +490,12 @@ fn resolve_packed_contacts(
     let responses = &mut scratch.responses;
     responses.clear();
     responses.resize(contacts.len(), SoftContactResponse::default());
-    let len = responses.len();
-    if len < PARALLEL_THRESHOLD || crew.members() < 2 {
-        for (k, response) in responses.iter_mut().enumerate() {
-            *response = contacts.response(k);
+    for_each_part(&crew, [&mut responses[..]], |first, [part]| {
+        for (k, response) in part.iter_mut().enumerate() {
+            *response = contacts.response(first + k);
         }
-    } else {
-        let chunk = len.div_ceil(crew.members());
-        let columns = DisjointColumns::new([&mut responses[..]]);
-        crew.run(&|member| {
-            let first = member * chunk;
-            // SAFETY: each member takes the one range its index names; ranges do not overlap.
-            let [out] = unsafe { columns.chunk(first..first + chunk) };
-            for (k, response) in out.iter_mut().enumerate() {
-                *response = contacts.response(first + k);
-            }
-        });
-    }
+        0
+    });
     let ids = contacts.ids();
     let mut touched = 0;
     for (body, mut positions, mut velocities) in &mut bodies {
@@ -502,7 +545,7 @@ fn resolve_packed_scene_contacts(
         let inverse = &masses.inverse[masses.padding..];
         let [px, py, pz] = positions.0.real_mut();
         let [vx, vy, vz] = velocities.0.real_mut();
-        let touched = for_each_chunk(&crew, [px, py, pz, vx, vy, vz], 0, |first, [px, py, pz, vx, vy, vz]| {
+        let touched = for_each_part(&crew, [px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
             let range = first..first + px.len();
             collide_points_with_scene(
                 [px, py, pz],

@@ -53,9 +53,9 @@ pub struct SoftContacts {
     contacts: Vec<(u32, PointContact)>,
     /// Where each point's contacts start in `contacts` (one more entry than points).
     contact_start: Vec<u32>,
-    /// Scratch: the touching pairs found from each part of the cell order, and where each
-    /// point's next contact goes.
-    found: Vec<Vec<(u32, u32)>>,
+    /// Scratch: the touching pairs found from each part of the cell order (with the contact as
+    /// the first point sees it), and where each point's next contact goes.
+    found: Vec<Vec<(u32, u32, PointContact)>>,
     cursor: Vec<u32>,
 }
 
@@ -209,7 +209,7 @@ impl SoftContacts {
         let mut counts = std::mem::take(&mut self.contact_counts);
         counts.clear();
         counts.resize(self.points.len(), 0);
-        for &(a, b) in found.iter().flatten() {
+        for &(a, b, _) in found.iter().flatten() {
             counts[a as usize] += 1;
             counts[b as usize] += 1;
         }
@@ -230,22 +230,21 @@ impl SoftContacts {
         let mut cursor = std::mem::take(&mut self.cursor);
         cursor.clear();
         cursor.extend_from_slice(&self.contact_start[..self.points.len()]);
-        for &(a, b) in found.iter().flatten() {
-            for (i, j) in [(a, b), (b, a)] {
-                contacts[cursor[i as usize] as usize].0 = j;
+        for &(a, b, contact) in found.iter().flatten() {
+            // The other point sees the opposite normal (`point_contact` both ways round; the
+            // subtraction from zero keeps the zero components +0, as it gives them).
+            let seen_by_b = PointContact {
+                normal: Vec3::ZERO - contact.normal,
+                depth: contact.depth,
+            };
+            for (i, j, contact) in [(a, b, contact), (b, a, seen_by_b)] {
+                contacts[cursor[i as usize] as usize] = (j, contact);
                 cursor[i as usize] += 1;
             }
         }
-        for (i, p) in self.points.iter().enumerate() {
-            let range = self.contact_start[i] as usize..self.contact_start[i + 1] as usize;
-            let list = &mut contacts[range];
-            list.sort_unstable_by_key(|&(j, _)| j);
-            for (j, contact) in list {
-                let q = &self.points[*j as usize];
-                // Some: the overlap test gives the same answer both ways round.
-                if let Some(found) = point_contact(p.position, p.radius, q.position, q.radius, i < *j as usize) {
-                    *contact = found;
-                }
+        for range in self.contact_start.windows(2) {
+            if range[1] - range[0] > 1 {
+                contacts[range[0] as usize..range[1] as usize].sort_unstable_by_key(|&(j, _)| j);
             }
         }
         self.cursor = cursor;
@@ -353,7 +352,7 @@ impl SoftContacts {
 struct PairSearch<'a> {
     contacts: &'a SoftContacts,
     slots: std::ops::Range<usize>,
-    found: &'a mut Vec<(u32, u32)>,
+    found: &'a mut Vec<(u32, u32, PointContact)>,
 }
 
 impl LaneKernel for PairSearch<'_> {
@@ -365,8 +364,8 @@ impl LaneKernel for PairSearch<'_> {
     }
 }
 
-/// Appends every touching pair `(i, j)` (snapshot indices) found from the points in the search's
-/// slots. A pair touches when the bodies differ and [`point_contact`]'s overlap test holds,
+/// Appends every touching pair `(i, j, contact)` (snapshot indices, the contact as `i` sees it)
+/// found from the points in the search's slots. A pair touches when the bodies differ and [`point_contact`]'s overlap test holds,
 /// computed here in lanes with the same operations (so with the same answer, which is also the
 /// same both ways round).
 #[inline(always)]
@@ -433,10 +432,13 @@ fn find_pairs<W: Real>(search: PairSearch) {
                         let lane = touching.trailing_zeros() as usize;
                         touching &= touching - 1;
                         let other = points[start + lane];
-                        if contacts.bodies_fit_lanes
-                            || contacts.points[other as usize].body != contacts.points[own_index as usize].body
-                        {
-                            found.push((own_index, other));
+                        let q = &contacts.points[other as usize];
+                        if !contacts.bodies_fit_lanes && q.body == contacts.points[own_index as usize].body {
+                            continue;
+                        }
+                        // Some: the lanes ran the same test.
+                        if let Some(contact) = point_contact(p, radius, q.position, q.radius, own_index < other) {
+                            found.push((own_index, other, contact));
                         }
                     }
                 }
@@ -505,10 +507,42 @@ impl SharedCells {
     /// Marks a point of `body` at `position`; returns its cell.
     #[inline]
     pub fn add(&mut self, body: u32, position: Vec3) -> u32 {
-        let k = self.index(self.cell_of(position));
+        let cell = self.index(self.cell_of(position)) as u32;
+        self.mark(body, cell);
+        cell
+    }
+
+    /// Appends to `out` the cell of each point `indices[k]` of `positions` (x, y and z columns):
+    /// the cells [`Self::add`] would return, computed a row of lanes at a time.
+    pub fn cells_of(&self, positions: [&[f32]; 3], indices: &[u32], out: &mut Vec<u32>) {
+        let len = positions.iter().map(|c| c.len()).min().unwrap_or(0);
+        assert!(
+            indices.iter().all(|&i| (i as usize) < len),
+            "every index names a point of the columns"
+        );
+        // Cell indices are computed in `f32`, exact below 2^24.
+        if self.lowest.len() < 1 << 24 {
+            run_in_widest_lanes(CellsOf {
+                cells: self,
+                positions,
+                indices,
+                out,
+            });
+        } else {
+            let [x, y, z] = positions;
+            out.extend(indices.iter().map(|&i| {
+                let i = i as usize;
+                self.index(self.cell_of(Vec3::new(x[i], y[i], z[i]))) as u32
+            }));
+        }
+    }
+
+    /// Marks a point of `body` in `cell` (as [`Self::add`] or [`Self::cells_of`] gave it).
+    #[inline]
+    pub fn mark(&mut self, body: u32, cell: u32) {
+        let k = cell as usize;
         self.lowest[k] = self.lowest[k].min(body);
         self.highest[k] = self.highest[k].max(body);
-        k as u32
     }
 
     /// After every point is added: spreads each cell's lowest and highest body to the cells
@@ -531,6 +565,82 @@ impl SharedCells {
         let k = cell as usize;
         self.lowest[k] < body || self.highest[k] > body
     }
+}
+
+/// The cells of some points of a body, a row of lanes at a time: see [`SharedCells::cells_of`].
+struct CellsOf<'a> {
+    cells: &'a SharedCells,
+    positions: [&'a [f32]; 3],
+    indices: &'a [u32],
+    out: &'a mut Vec<u32>,
+}
+
+impl LaneKernel for CellsOf<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<W: Real>(self) {
+        let CellsOf {
+            cells,
+            positions: [x, y, z],
+            indices,
+            out,
+        } = self;
+        let lanes = W::LANES;
+        let mut found = [0.0f32; 16];
+        let mut k = 0;
+        // SAFETY (both loops): `k + lanes <= indices.len()` (one lane for `f32`), and
+        // `cells_of` checked every index against the columns.
+        while k + lanes <= indices.len() {
+            let p = unsafe {
+                V3::new(
+                    W::gather_unchecked(x, indices, k),
+                    W::gather_unchecked(y, indices, k),
+                    W::gather_unchecked(z, indices, k),
+                )
+            };
+            cells.cell_in_lanes(p).store(&mut found, 0);
+            out.extend(found[..lanes].iter().map(|&c| c as u32));
+            k += lanes;
+        }
+        for k in k..indices.len() {
+            let p = unsafe {
+                V3::new(
+                    f32::gather_unchecked(x, indices, k),
+                    f32::gather_unchecked(y, indices, k),
+                    f32::gather_unchecked(z, indices, k),
+                )
+            };
+            out.push(cells.cell_in_lanes(p) as u32);
+        }
+    }
+}
+
+impl SharedCells {
+    /// `index(cell_of(p))` in lanes, as an `f32` (exact below 2^24 cells).
+    #[inline(always)]
+    fn cell_in_lanes<R: Real>(&self, p: V3<R>) -> R {
+        let [nx, ny, nz] = self.dims;
+        let cx = cell_coordinate(p.x, self.origin.x, self.cell, nx);
+        let cy = cell_coordinate(p.y, self.origin.y, self.cell, ny);
+        let cz = cell_coordinate(p.z, self.origin.z, self.cell, nz);
+        cx + R::splat(nx as f32) * (cy + R::splat(ny as f32) * cz)
+    }
+}
+
+/// `((value - origin) / cell).max(0) as usize).min(cells - 1)` in lanes, as an `f32`: the same
+/// division, NaN and values below the grid to the first cell, past it to the last, and the floor
+/// taken exactly by rounding through 2^23 (exact for the at most 1,025 cells an axis has).
+#[inline(always)]
+fn cell_coordinate<R: Real>(value: R, origin: f32, cell: f32, cells: usize) -> R {
+    let last = (cells - 1) as f32;
+    let c = (value - R::splat(origin)) / R::splat(cell);
+    let c = R::select(c.ge(R::splat(0.0)), c, R::splat(0.0));
+    let c = R::select(c.lt(R::splat(last + 1.0)), c, R::splat(last + 1.0));
+    let big = R::splat(8_388_608.0);
+    let rounded = (c + big) - big;
+    let floor = R::select(c.lt(rounded), rounded - R::splat(1.0), rounded);
+    R::select(floor.lt(R::splat(last)), floor, R::splat(last))
 }
 
 /// Replaces each value of `values` (cells laid out with `stride` between neighbours along one
@@ -658,6 +768,33 @@ mod tests {
                 let touches = positions.iter().any(|&(other, q)| other != body && ((q - p).abs().max_element() < reach));
                 prop_assert!(!touches || cells.is_near_in(body, cell));
             }
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// The cells found in lanes are the cells `add` marks, for points inside the grid, outside
+        /// it on any side, on cell boundaries and NaN.
+        #[test]
+        fn cells_in_lanes_are_the_cells_points_are_added_to(
+            raw in prop::collection::vec((-0.5f32..1.5, -0.5f32..1.5, -0.5f32..1.5, 0u32..8), 0..200),
+            reach in 0.01f32..0.3,
+        ) {
+            let mut points: Vec<Vec3> = raw.iter().map(|&(x, y, z, kind)| match kind {
+                // Exactly on a cell boundary, where the floor matters.
+                0 => Vec3::new((x * 10.0).round() * reach * 1.01, y, z),
+                1 => Vec3::new(x, f32::NAN, z),
+                _ => Vec3::new(x, y, z),
+            }).collect();
+            points.push(Vec3::new(f32::INFINITY, f32::NEG_INFINITY, 1e30));
+            let mut cells = SharedCells::default();
+            cells.reset(Vec3::ZERO, Vec3::ONE, reach, points.len());
+            let columns: [Vec<f32>; 3] = std::array::from_fn(|a| points.iter().map(|p| p[a]).collect());
+            let indices: Vec<u32> = (0..points.len() as u32).rev().collect();
+            let mut in_lanes = Vec::new();
+            cells.cells_of([&columns[0], &columns[1], &columns[2]], &indices, &mut in_lanes);
+            let added: Vec<u32> = indices.iter().map(|&i| cells.add(0, points[i as usize])).collect();
+            prop_assert_eq!(in_lanes, added);
         }
     }
 
