@@ -10,8 +10,8 @@ use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 use super::crew::{Crew, DisjointColumns};
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{
-    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, SharedCells, SoftContactResponse, body_bounds,
-    collide_points_with_scene, points_near,
+    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, NearBody, SharedCells, SoftContactResponse,
+    body_bounds, collide_points_with_scene, points_near,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
@@ -446,30 +446,46 @@ fn snapshot_packed_contacts(
                 cells.mark(body.index, k);
             }
         }
-        cells.finish();
-        for (((body, ..), near), in_cell) in ordered.iter().zip(near.iter_mut()).zip(in_cell.iter()) {
-            // One cell per near point, in the same order.
-            let mut cell = in_cell.iter();
-            near.retain(|_| cell.next().is_some_and(|&k| cells.is_near_in(body.index, k)));
+        cells.finish(&*crew);
+        for (((body, ..), near), in_cell) in ordered.iter().zip(near.iter_mut()).zip(in_cell.iter_mut()) {
+            // One cell per near point, in the same order: both keep the near ones.
+            let mut kept = 0;
+            for k in 0..near.len() {
+                if cells.is_near_in(body.index, in_cell[k]) {
+                    (near[kept], in_cell[kept]) = (near[k], in_cell[k]);
+                    kept += 1;
+                }
+            }
+            near.truncate(kept);
+            in_cell.truncate(kept);
         }
     }
-    let points = ordered.iter().zip(near.iter()).flat_map(|((body, p, v, r, m), near)| {
-        near.iter().map(move |&i| {
-            let i = i as usize;
-            (
-                body.first_global + i as u32,
-                ContactPoint {
-                    position: p.0.get(i),
-                    velocity: v.0.get(i),
-                    radius: r.0[i],
-                    inverse_mass: m.inverse[m.padding + i],
-                    friction: body.settings.friction,
-                    body: body.index,
-                },
-            )
-        })
-    });
-    snapshot.0.rebuild_from_near(bounds, points);
+    if count == 0 {
+        snapshot.0.rebuild_from_near(bounds, std::iter::empty());
+    } else {
+        // The snapshot's grid is the fine filter's: its points keep the cells found above.
+        let bodies =
+            ordered
+                .iter()
+                .zip(near.iter().zip(in_cell.iter()))
+                .map(|((body, p, v, r, m), (near, in_cell))| NearBody {
+                    first_id: body.first_global,
+                    points: near,
+                    cells: in_cell,
+                    point: move |i: u32| {
+                        let i = i as usize;
+                        ContactPoint {
+                            position: p.0.get(i),
+                            velocity: v.0.get(i),
+                            radius: r.0[i],
+                            inverse_mass: m.inverse[m.padding + i],
+                            friction: body.settings.friction,
+                            body: body.index,
+                        }
+                    },
+                });
+        snapshot.0.rebuild_from_near_in_cells(bounds, cells, bodies);
+    }
     snapshot.0.count_all_contacts(&*crew);
 }
 

@@ -18,4 +18,4 @@ pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,
     soft_contact_response,
 };
-pub use soft::{ContactPoint, SharedCells, SoftContactResponse, SoftContacts, near_another_body, point_box};
+pub use soft::{ContactPoint, NearBody, SharedCells, SoftContactResponse, SoftContacts, near_another_body, point_box};

@@ -12,6 +12,19 @@ use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
 use crate::parallel::{Workers, for_each_item};
 use crate::topology::PointGrid;
 
+/// The points of one body near another, for [`SoftContacts::rebuild_from_near_in_cells`].
+#[derive(Clone, Copy, Debug)]
+pub struct NearBody<'a, F> {
+    /// Id of the body's point 0; point `i` has id `first_id + i`.
+    pub first_id: u32,
+    /// The body's points near another body, ascending.
+    pub points: &'a [u32],
+    /// Each of those points' cell in the caller's [`SharedCells`].
+    pub cells: &'a [u32],
+    /// The snapshot of point `i`.
+    pub point: F,
+}
+
 /// What the soft-soft stage needs to know about one mass point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactPoint {
@@ -37,6 +50,8 @@ pub struct SoftContacts {
     ids: Vec<u32>,
     points: Vec<ContactPoint>,
     positions: Vec<Vec3>,
+    /// The cell each point was given, when the caller binned them ([`Self::rebuild_from_near_in_cells`]).
+    point_cells: Vec<u32>,
     /// The points in cells; its x, y and z columns in cell order are what the pair search reads.
     grid: PointGrid,
     /// Radius of each point in the grid's cell order, then [`PointGrid::ROW_SLACK`] zeros.
@@ -58,6 +73,11 @@ pub struct SoftContacts {
     found: Vec<Vec<(u32, u32, PointContact)>>,
     cursor: Vec<u32>,
 }
+
+/// Cells of the snapshot's grid are this much wider than the contact reach (twice the largest
+/// radius), so that the points a cell's points can touch lie in the cells next to it, with room
+/// for the rounding of the cell arithmetic (which would otherwise add a row of cells each way).
+const CELL_OVER_REACH: f32 = 1.01;
 
 /// Body indices below this are exact as `f32`.
 const LANE_EXACT_BODIES: u32 = 1 << 24;
@@ -120,6 +140,41 @@ impl SoftContacts {
         self.finish();
     }
 
+    /// [`Self::rebuild_from_near`] for points binned in the cells of `cells` already, body by
+    /// body in ascending id order: each point comes with the cell [`SharedCells::add`] or
+    /// [`SharedCells::cells_of`] gave it, and the snapshot's grid takes those cells instead of
+    /// binning the points again. Same contacts and responses.
+    pub fn rebuild_from_near_in_cells<'a, F: Fn(u32) -> ContactPoint + 'a>(
+        &mut self,
+        bounds: Vec<Option<(Vec3, Vec3)>>,
+        cells: &SharedCells,
+        near: impl IntoIterator<Item = NearBody<'a, F>>,
+    ) {
+        self.body_bounds = bounds;
+        self.ids.clear();
+        self.points.clear();
+        self.point_cells.clear();
+        for body in near {
+            assert_eq!(body.points.len(), body.cells.len(), "one cell per point");
+            debug_assert!(
+                body.points.windows(2).all(|w| w[0] < w[1])
+                    && self
+                        .ids
+                        .last()
+                        .is_none_or(|&last| body.points.first().is_none_or(|&i| last < body.first_id + i)),
+                "ids must ascend"
+            );
+            self.ids.extend(body.points.iter().map(|&i| body.first_id + i));
+            self.points.extend(body.points.iter().map(|&i| (body.point)(i)));
+            self.point_cells.extend_from_slice(body.cells);
+        }
+        self.take_positions();
+        let dims = cells.dims.map(|d| d as i32);
+        self.grid
+            .rebuild_in_cells(cells.origin, cells.cell, dims, &self.positions, &self.point_cells);
+        self.finish_columns();
+    }
+
     /// The snapshot's points, from `(id, point)` pairs in ascending id order.
     fn take_points(&mut self, points: impl IntoIterator<Item = (u32, ContactPoint)>) {
         self.ids.clear();
@@ -143,14 +198,24 @@ impl SoftContacts {
 
     /// The grid and the contact counts over the snapshot's points.
     fn finish(&mut self) {
-        self.positions.clear();
-        self.positions.extend(self.points.iter().map(|p| p.position));
-        self.max_radius = self.points.iter().map(|p| p.radius).fold(0.0, f32::max);
+        self.take_positions();
         // Two boxes can only touch if their centres are within 2 · max radius on every axis.
         // Contact points lie in thin layers where bodies meet, spread over a large volume: a
         // dense grid keeps the cells at the contact reach there.
         self.grid
-            .rebuild_with_density(&self.positions, (2.0 * self.max_radius).max(1e-6), 32);
+            .rebuild_with_density(&self.positions, (CELL_OVER_REACH * 2.0 * self.max_radius).max(1e-6), 32);
+        self.finish_columns();
+    }
+
+    /// The points' positions and largest radius.
+    fn take_positions(&mut self) {
+        self.positions.clear();
+        self.positions.extend(self.points.iter().map(|p| p.position));
+        self.max_radius = self.points.iter().map(|p| p.radius).fold(0.0, f32::max);
+    }
+
+    /// The columns in the grid's cell order beside its positions, and the contact counts.
+    fn finish_columns(&mut self) {
         let in_cell_order = self.grid.sorted_points();
         let slack = std::iter::repeat_n(0.0, PointGrid::ROW_SLACK);
         self.radii_in_cell_order.clear();
@@ -384,27 +449,42 @@ fn find_pairs<W: Real>(search: PairSearch) {
         "the cell-ordered columns keep a row of lanes of slack"
     );
     let zero = W::splat(0.0);
-    for slot in slots {
-        let (p, radius, body) = (Vec3::new(xs[slot], ys[slot], zs[slot]), radii[slot], bodies[slot]);
-        let (px, py, pz, pr, pb) = (
-            W::splat(p.x),
-            W::splat(p.y),
-            W::splat(p.z),
-            W::splat(radius),
-            W::splat(body),
-        );
-        let own_index = points[slot];
-        let own = grid.cell_of(p);
-        let (lo, hi) = grid.cells_within(p, radius + contacts.max_radius);
-        // Rows before the point's own (in z, then y) hold only earlier slots; in its own row,
-        // only the slots after its own.
+    // The rows of cells a cell's points search, found once per cell: the own row first.
+    let mut rows = Vec::with_capacity(9);
+    let mut slot = slots.start;
+    while slot < slots.end {
+        let own = grid.cell_of(Vec3::new(xs[slot], ys[slot], zs[slot]));
+        // (At least one slot: were a point's bin not its cell, the search would still end.)
+        let cell_end = grid.cell_slots(own).end.clamp(slot + 1, slots.end);
+        // Every point of the cell is within half a cell of its centre (a little more for the
+        // rounding) and reaches at most twice the largest radius from there.
+        let half = 0.5 * grid.cell_size() * (1.0 + 1e-4) + 2.0 * contacts.max_radius;
+        let (lo, hi) = grid.cells_within(grid.cell_centre(own), half);
+        // Rows before the cell's own (in z, then y) hold only earlier slots; in its own row,
+        // each point searches only the slots after its own.
+        rows.clear();
         for z in own[2]..=hi[2] {
             let first_y = if z == own[2] { own[1] } else { lo[1] };
             for y in first_y..=hi[1] {
-                let mut run = grid.row_slots(lo[0], hi[0], y, z);
-                if (z, y) == (own[2], own[1]) {
-                    run.start = run.start.max(slot + 1);
-                }
+                rows.push(grid.row_slots(lo[0], hi[0], y, z));
+            }
+        }
+        for slot in slot..cell_end {
+            let (p, radius, body) = (Vec3::new(xs[slot], ys[slot], zs[slot]), radii[slot], bodies[slot]);
+            let (px, py, pz, pr, pb) = (
+                W::splat(p.x),
+                W::splat(p.y),
+                W::splat(p.z),
+                W::splat(radius),
+                W::splat(body),
+            );
+            let own_index = points[slot];
+            for (k, run) in rows.iter().enumerate() {
+                let run = if k == 0 {
+                    run.start.max(slot + 1)..run.end
+                } else {
+                    run.clone()
+                };
                 for start in run.clone().step_by(lanes) {
                     // SAFETY: `start < points.len()`, and every column holds `points.len() + lanes`.
                     let (qx, qy, qz, qr, qb) = unsafe {
@@ -444,6 +524,7 @@ fn find_pairs<W: Real>(search: PairSearch) {
                 }
             }
         }
+        slot = cell_end;
     }
 }
 
@@ -468,8 +549,9 @@ pub struct SharedCells {
     lowest: Vec<u32>,
     /// The same for the highest body index (0 for none).
     highest: Vec<u32>,
-    /// Scratch for the passes.
-    scratch: Vec<u32>,
+    /// What each pass writes: the next `lowest` and `highest`.
+    next_lowest: Vec<u32>,
+    next_highest: Vec<u32>,
 }
 
 impl SharedCells {
@@ -547,13 +629,34 @@ impl SharedCells {
 
     /// After every point is added: spreads each cell's lowest and highest body to the cells
     /// around it.
-    pub fn finish(&mut self) {
+    /// The cells are cut into parts that `workers` share (the result does not depend on them).
+    pub fn finish(&mut self, workers: &dyn Workers) {
+        #[cfg(not(test))]
+        const CELLS_PER_PART: usize = 16384;
+        // Small parts in tests, so that their grids are split too.
+        #[cfg(test)]
+        const CELLS_PER_PART: usize = 40;
         let [nx, ny, nz] = self.dims;
-        // Along x, then y, then z: the stride between neighbours along each axis.
+        let len = self.lowest.len();
+        self.next_lowest.resize(len, 0);
+        self.next_highest.resize(len, 0);
+        // Along x, then y, then z: the stride between neighbours along each axis. Each pass
+        // writes the next values beside the current ones, which then trade places.
         for (stride, along) in [(1, nx), (nx, ny), (nx * ny, nz)] {
             if along > 1 {
-                spread_along(&mut self.lowest, &mut self.scratch, stride, along, u32::min);
-                spread_along(&mut self.highest, &mut self.scratch, stride, along, u32::max);
+                let (lowest, highest) = (&self.lowest, &self.highest);
+                let mut parts: Vec<_> = self
+                    .next_lowest
+                    .chunks_mut(CELLS_PER_PART)
+                    .zip(self.next_highest.chunks_mut(CELLS_PER_PART))
+                    .collect();
+                for_each_item(workers, &mut parts, |part, (next_lowest, next_highest)| {
+                    let first = part * CELLS_PER_PART;
+                    spread_part(lowest, next_lowest, first, stride, along, u32::min);
+                    spread_part(highest, next_highest, first, stride, along, u32::max);
+                });
+                std::mem::swap(&mut self.lowest, &mut self.next_lowest);
+                std::mem::swap(&mut self.highest, &mut self.next_highest);
             }
         }
     }
@@ -643,38 +746,45 @@ fn cell_coordinate<R: Real>(value: R, origin: f32, cell: f32, cells: usize) -> R
     R::select(floor.lt(R::splat(last)), floor, R::splat(last))
 }
 
-/// Replaces each value of `values` (cells laid out with `stride` between neighbours along one
-/// axis, `along` cells on that axis) by `pick` of itself and its neighbours before and after on
-/// that axis.
+/// Writes into `out`, the cells `first..first + out.len()`, `pick` of each cell of `values`
+/// (cells laid out with `stride` between neighbours along one axis, `along` cells on that axis)
+/// and its neighbours before and after on that axis.
 #[inline(always)]
-fn spread_along(
-    values: &mut [u32],
-    scratch: &mut Vec<u32>,
+fn spread_part(
+    values: &[u32],
+    out: &mut [u32],
+    first: usize,
     stride: usize,
     along: usize,
     pick: impl Fn(u32, u32) -> u32,
 ) {
-    scratch.clear();
-    scratch.extend_from_slice(values);
-    let len = values.len();
+    let (len, end) = (values.len(), first + out.len());
+    out.copy_from_slice(&values[first..end]);
     // Whole slices shifted by one stride: the loops the compiler turns into vector min and max.
     // A cell at the start (end) of its axis has no neighbour before (after): the shifted slice
     // would reach the last (first) cell of the row before (after), so those are put back.
-    for (v, before) in values[stride..].iter_mut().zip(&scratch[..len - stride]) {
-        *v = pick(*v, *before);
+    let from = first.max(stride);
+    if from < end {
+        for (v, before) in out[from - first..].iter_mut().zip(&values[from - stride..end - stride]) {
+            *v = pick(*v, *before);
+        }
     }
-    for (v, after) in values[..len - stride].iter_mut().zip(&scratch[stride..]) {
-        *v = pick(*v, *after);
+    let to = end.min(len - stride);
+    if first < to {
+        for (v, after) in out[..to - first].iter_mut().zip(&values[first + stride..to + stride]) {
+            *v = pick(*v, *after);
+        }
     }
     let row = stride * along;
-    for start in (0..len).step_by(row) {
+    let within = |layer: usize| layer.max(first)..(layer + stride).min(end);
+    for start in (first / row * row..end).step_by(row) {
         // The first layer of this row took the last layer of the row before; the last layer
-        // took the first of the row after: recompute both from the scratch copy.
-        for k in start..start + stride {
-            let next = k + stride;
-            values[k] = pick(scratch[k], scratch[next]);
-            let last = k + (along - 1) * stride;
-            values[last] = pick(scratch[last], scratch[last - stride]);
+        // took the first of the row after: recompute both.
+        for k in within(start) {
+            out[k - first] = pick(values[k], values[k + stride]);
+        }
+        for k in within(start + (along - 1) * stride) {
+            out[k - first] = pick(values[k], values[k - stride]);
         }
     }
 }
@@ -757,7 +867,7 @@ mod tests {
             let mut cells = SharedCells::default();
             cells.reset(lo, hi, reach, positions.len());
             let added: Vec<u32> = positions.iter().map(|&(body, p)| cells.add(body, p)).collect();
-            cells.finish();
+            cells.finish(if reach < 0.1 { &crate::parallel::OneThread } else { &crate::parallel::TwoThreads });
             for (&(body, p), &cell) in positions.iter().zip(&added) {
                 let c = cells.cell_of(p);
                 let around = positions.iter().any(|&(other, q)| {
@@ -795,6 +905,79 @@ mod tests {
             cells.cells_of([&columns[0], &columns[1], &columns[2]], &indices, &mut in_lanes);
             let added: Vec<u32> = indices.iter().map(|&i| cells.add(0, points[i as usize])).collect();
             prop_assert_eq!(in_lanes, added);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// A snapshot of the points `SharedCells` keeps, binned in its cells (the packed
+        /// architecture's path), has the contacts of a snapshot of every point: the same pairs,
+        /// and each point's list, as seen by that point.
+        #[test]
+        fn snapshot_in_shared_cells_has_every_contact(
+            raw in prop::collection::vec((0.0f32..0.6, 0.0f32..0.4, 0.0f32..0.5, any::<bool>()), 3..250),
+            radius in 0.01f32..0.08,
+        ) {
+            let reach = 2.0 * radius;
+            // Some points exactly on the cells' boundaries, where binning twice could disagree.
+            let on_boundary = |v: f32| (v / (reach * 1.01)).round() * reach * 1.01;
+            // Three bodies, ids body after body.
+            let mut all: Vec<(u32, ContactPoint)> = Vec::new();
+            let mut firsts = Vec::new();
+            for body in 0..3u32 {
+                firsts.push(all.len() as u32);
+                for &(x, y, z, snap) in raw.iter().skip(body as usize).step_by(3) {
+                    let position = if snap { Vec3::new(on_boundary(x), y, on_boundary(z)) } else { Vec3::new(x, y, z) };
+                    let point = ContactPoint { position, velocity: Vec3::ZERO, radius, inverse_mass: 1.0, friction: 0.5, body };
+                    all.push((all.len() as u32, point));
+                }
+            }
+            firsts.push(all.len() as u32);
+            let mut every = SoftContacts::default();
+            every.rebuild(all.iter().copied());
+            every.count_all_contacts(&crate::parallel::OneThread);
+            let (lo, hi) = all.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (_, p)| (lo.min(p.position), hi.max(p.position)));
+            let mut cells = SharedCells::default();
+            cells.reset(lo, hi, reach, all.len());
+            let mut kept: Vec<(Vec<u32>, Vec<u32>)> = Vec::new();
+            for body in 0..3 {
+                let own = &all[firsts[body] as usize..firsts[body + 1] as usize];
+                let columns: [Vec<f32>; 3] = std::array::from_fn(|a| own.iter().map(|(_, p)| p.position[a]).collect());
+                let indices: Vec<u32> = (0..own.len() as u32).collect();
+                let mut in_cell = Vec::new();
+                cells.cells_of([&columns[0], &columns[1], &columns[2]], &indices, &mut in_cell);
+                for &k in &in_cell {
+                    cells.mark(body as u32, k);
+                }
+                kept.push((indices, in_cell));
+            }
+            cells.finish(&crate::parallel::TwoThreads);
+            for (body, (indices, in_cell)) in kept.iter_mut().enumerate() {
+                let near: Vec<bool> = in_cell.iter().map(|&k| cells.is_near_in(body as u32, k)).collect();
+                let mut flags = near.iter();
+                indices.retain(|_| *flags.next().unwrap());
+                let mut flags = near.iter();
+                in_cell.retain(|_| *flags.next().unwrap());
+            }
+            let mut in_cells = SoftContacts::default();
+            let all = &all;
+            in_cells.rebuild_from_near_in_cells(Vec::new(), &cells, kept.iter().zip(&firsts).map(|((indices, in_cell), &first)| NearBody {
+                first_id: first,
+                points: indices,
+                cells: in_cell,
+                point: move |i: u32| all[(first + i) as usize].1,
+            }));
+            in_cells.count_all_contacts(&crate::parallel::TwoThreads);
+            prop_assert_eq!(in_cells.pairs(), every.pairs());
+            let list_of = |contacts: &SoftContacts, k: usize| -> Vec<(u32, PointContact)> {
+                let range = contacts.contact_start[k] as usize..contacts.contact_start[k + 1] as usize;
+                contacts.contacts[range].iter().map(|&(j, c)| (contacts.ids[j as usize], c)).collect()
+            };
+            for (k, &id) in in_cells.ids().iter().enumerate() {
+                // A point the bounds filter left out touches nothing.
+                let expected = every.index_of_global(id).map_or(Vec::new(), |e| list_of(&every, e));
+                prop_assert_eq!(list_of(&in_cells, k), expected);
+            }
         }
     }
 

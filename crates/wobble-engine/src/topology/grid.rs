@@ -21,6 +21,8 @@ pub struct PointGrid {
     /// x, y and z of `sorted_points[s]` at `s`, then [`PointGrid::ROW_SLACK`] zeros: queries read
     /// the candidates of a row of cells as one contiguous run of each, in whole rows of lanes.
     sorted_positions: [Vec<f32>; 3],
+    /// Scratch of the counting sort: where each cell's next point goes.
+    cursor: Vec<u32>,
 }
 
 impl PointGrid {
@@ -60,17 +62,53 @@ impl PointGrid {
         self.origin = lo;
         self.cell_size = cell;
         self.dims = dims;
-        let cells = cell_count(dims);
+        self.sort_into_cells(positions, |grid, _, p| grid.cell_index(grid.cell_of(p)));
+    }
+
+    /// Bins `positions` into a grid laid out by `origin`, `cell_size` and `dims`, point `i` into
+    /// the cell of index `cells[i]` (x fastest, then y, then z), which must be the cell
+    /// [`Self::cell_of`] gives it: for a caller that has already binned the points with the
+    /// same arithmetic, so that they are not binned twice.
+    pub(crate) fn rebuild_in_cells(
+        &mut self,
+        origin: Vec3,
+        cell_size: f32,
+        dims: [i32; 3],
+        positions: &[Vec3],
+        cells: &[u32],
+    ) {
+        assert_eq!(positions.len(), cells.len(), "one cell per point");
+        let count = cell_count(dims);
+        assert!(
+            cells.iter().all(|&c| (c as usize) < count),
+            "every cell lies in the grid"
+        );
+        self.origin = origin;
+        self.cell_size = cell_size;
+        self.dims = dims;
+        self.sort_into_cells(positions, |_, i, _| cells[i] as usize);
+    }
+
+    /// The counting sort of the points into the cells `cell_of(grid, i, position)` names.
+    #[inline(always)]
+    fn sort_into_cells(&mut self, positions: &[Vec3], cell_of: impl Fn(&Self, usize, Vec3) -> usize) {
+        let cells = cell_count(self.dims);
         self.cell_start.clear();
         self.cell_start.resize(cells + 1, 0);
-        for &p in positions {
-            let c = self.cell_index(self.cell_of(p));
+        for (i, &p) in positions.iter().enumerate() {
+            let c = cell_of(self, i, p);
             self.cell_start[c + 1] += 1;
         }
-        for c in 0..cells {
-            self.cell_start[c + 1] += self.cell_start[c];
+        // The running sum in a register (adding in place would chain every cell's store to the
+        // next cell's load).
+        let mut total = 0;
+        for start in &mut self.cell_start {
+            total += *start;
+            *start = total;
         }
-        let mut cursor: Vec<u32> = self.cell_start[..cells].to_vec();
+        let mut cursor = std::mem::take(&mut self.cursor);
+        cursor.clear();
+        cursor.extend_from_slice(&self.cell_start[..cells]);
         self.sorted_points.clear();
         self.sorted_points.resize(positions.len(), 0);
         for axis in &mut self.sorted_positions {
@@ -78,7 +116,7 @@ impl PointGrid {
             axis.resize(positions.len() + Self::ROW_SLACK, 0.0);
         }
         for (i, &p) in positions.iter().enumerate() {
-            let c = self.cell_index(self.cell_of(p));
+            let c = cell_of(self, i, p);
             let slot = cursor[c] as usize;
             self.sorted_points[slot] = i as u32;
             for a in 0..3 {
@@ -86,11 +124,12 @@ impl PointGrid {
             }
             cursor[c] += 1;
         }
+        self.cursor = cursor;
     }
 
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
-        (self.cell_start.capacity() + self.sorted_points.capacity()) * size_of::<u32>()
+        (self.cell_start.capacity() + self.sorted_points.capacity() + self.cursor.capacity()) * size_of::<u32>()
             + self
                 .sorted_positions
                 .iter()
@@ -126,8 +165,7 @@ impl PointGrid {
 
     /// Points in one cell, ascending by index.
     pub fn points_in_cell(&self, c: [i32; 3]) -> &[u32] {
-        let i = self.cell_index(c);
-        &self.sorted_points[self.cell_start[i] as usize..self.cell_start[i + 1] as usize]
+        &self.sorted_points[self.cell_slots(c)]
     }
 
     /// Calls `visit` for every point in the cells that a sphere of `radius` around `centre` can
@@ -155,6 +193,17 @@ impl PointGrid {
             self.cell_of(centre - Vec3::splat(reach)),
             self.cell_of(centre + Vec3::splat(reach)),
         )
+    }
+
+    /// The slots of [`Self::sorted_points`] in one cell.
+    pub(crate) fn cell_slots(&self, c: [i32; 3]) -> std::ops::Range<usize> {
+        let i = self.cell_index(c);
+        self.cell_start[i] as usize..self.cell_start[i + 1] as usize
+    }
+
+    /// The centre of a cell.
+    pub(crate) fn cell_centre(&self, c: [i32; 3]) -> Vec3 {
+        self.origin + (Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) + 0.5) * self.cell_size
     }
 
     /// The slots of [`Self::sorted_points`] in the cells `first_x..=last_x` of row `(y, z)`:
