@@ -400,6 +400,8 @@ fn snapshot_packed_contacts(
         ..
     } = &mut *scratch;
     near.resize_with(ordered.len(), Vec::new);
+    // The contact reach of the near points: twice their largest radius.
+    let mut reach = 0.0f32;
     for ((body, p, _, r, _), near) in ordered.iter().zip(near.iter_mut()) {
         near.clear();
         let Some((lo, hi)) = bounds[body.index as usize] else {
@@ -411,15 +413,14 @@ fn snapshot_packed_contacts(
             other.filter(|&(olo, ohi)| b != body.index as usize && lo.cmple(ohi).all() && hi.cmpge(olo).all())
         }));
         if !others.is_empty() {
-            points_near(p.0.real(), &r.0, others, near);
+            reach = reach.max(2.0 * points_near(p.0.real(), &r.0, others, near));
         }
     }
     // The fine filter: of those, the points with a point of another body in the cells around.
-    let (mut lo, mut hi, mut reach, mut count) = (Vec3::INFINITY, Vec3::NEG_INFINITY, 0.0f32, 0);
-    for ((body, _, _, r, _), near) in ordered.iter().zip(near.iter()) {
+    let (mut lo, mut hi, mut count) = (Vec3::INFINITY, Vec3::NEG_INFINITY, 0);
+    for ((body, ..), near) in ordered.iter().zip(near.iter()) {
         if let (false, Some((blo, bhi))) = (near.is_empty(), bounds[body.index as usize]) {
             (lo, hi, count) = (lo.min(blo), hi.max(bhi), count + near.len());
-            reach = near.iter().fold(reach, |reach, &i| reach.max(2.0 * r.0[i as usize]));
         }
     }
     if count > 0 {
@@ -447,18 +448,24 @@ fn snapshot_packed_contacts(
             }
         }
         cells.finish(&*crew);
-        for (((body, ..), near), in_cell) in ordered.iter().zip(near.iter_mut()).zip(in_cell.iter_mut()) {
+        let cells = &*cells;
+        let mut bodies: Vec<_> = ordered
+            .iter()
+            .zip(near.iter_mut().zip(in_cell.iter_mut()))
+            .map(|((body, ..), lists)| (body.index, lists))
+            .collect();
+        for_each_item(&*crew, &mut bodies, |_, (body, (near, in_cell))| {
             // One cell per near point, in the same order: both keep the near ones.
             let mut kept = 0;
             for k in 0..near.len() {
-                if cells.is_near_in(body.index, in_cell[k]) {
+                if cells.is_near_in(*body, in_cell[k]) {
                     (near[kept], in_cell[kept]) = (near[k], in_cell[k]);
                     kept += 1;
                 }
             }
             near.truncate(kept);
             in_cell.truncate(kept);
-        }
+        });
     }
     if count == 0 {
         snapshot.0.rebuild_from_near(bounds, std::iter::empty());

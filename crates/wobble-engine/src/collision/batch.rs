@@ -377,7 +377,8 @@ fn lane_max<W: Real>(a: V3<W>, b: V3<W>) -> V3<W> {
 /// Appends to `out` the index of every point of a packed body whose box overlaps (closed) one
 /// of `others` (the bounds of the other bodies near it): the points
 /// [`near_another_body`](super::soft::near_another_body) selects, found a row at a time.
-pub fn points_near(positions: [&[f32]; 3], radii: &[f32], others: &[(Vec3, Vec3)], out: &mut Vec<u32>) {
+/// Returns the largest radius among them (0 for none; NaN radii are passed over).
+pub fn points_near(positions: [&[f32]; 3], radii: &[f32], others: &[(Vec3, Vec3)], out: &mut Vec<u32>) -> f32 {
     run_in_widest_lanes(PointsNear {
         positions,
         radii,
@@ -394,38 +395,45 @@ struct PointsNear<'a> {
 }
 
 impl LaneKernel for PointsNear<'_> {
-    type Output = ();
+    type Output = f32;
     #[inline(always)]
-    fn run<W: Real>(self) {
+    fn run<W: Real>(self) -> f32 {
         let [px, py, pz] = self.positions;
         let (len, lanes) = (px.len(), W::LANES);
+        let mut largest = W::splat(0.0);
         let mut k = 0;
         while k + lanes <= len {
             let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
-            let mut near = near_bits(p, W::load(self.radii, k), self.others);
+            let radius = W::load(self.radii, k);
+            let near = lanes_near(p, radius, self.others);
+            largest = W::select(W::and(near, largest.lt(radius)), radius, largest);
+            let mut near = W::bits(near);
             while near != 0 {
                 self.out.push((k + near.trailing_zeros() as usize) as u32);
                 near &= near - 1;
             }
             k += lanes;
         }
+        let mut largest = largest.max_lane();
         for k in k..len {
-            let p = V3::new(px[k], py[k], pz[k]);
-            if near_bits(p, self.radii[k], self.others) != 0 {
+            let (p, radius) = (V3::new(px[k], py[k], pz[k]), self.radii[k]);
+            if lanes_near(p, radius, self.others) {
                 self.out.push(k as u32);
+                largest = if largest < radius { radius } else { largest };
             }
         }
+        largest
     }
 }
 
-/// The lanes whose point box overlaps one of `others`, as bits (the comparisons of
+/// The lanes whose point box overlaps one of `others` (the comparisons of
 /// [`near_another_body`](super::soft::near_another_body), lane by lane).
 #[inline(always)]
-fn near_bits<W: Real>(p: V3<W>, r: W, others: &[(Vec3, Vec3)]) -> u32 {
+fn lanes_near<W: Real>(p: V3<W>, r: W, others: &[(Vec3, Vec3)]) -> W::Mask {
     let (lo, hi) = (p - V3::new(r, r, r), p + V3::new(r, r, r));
-    let mut near = 0;
+    let mut near = W::splat(0.0).lt(W::splat(0.0));
     for &(blo, bhi) in others {
-        near |= W::bits(super::soft::boxes_overlap(lo, hi, blo, bhi));
+        near = W::or(near, super::soft::boxes_overlap(lo, hi, blo, bhi));
     }
     near
 }
@@ -480,6 +488,36 @@ mod tests {
             .map(|i| [px[i], py[i], pz[i], vx[i], vy[i], vz[i]].map(f32::to_bits))
             .collect();
         (state, touched)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// The near points are those `near_another_body` selects, and the radius returned is
+        /// the largest of theirs.
+        #[test]
+        fn points_near_are_the_points_near_another_body(
+            raw in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, 0.0f32..0.2), 0..80),
+            others in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, 0.0f32..0.5), 0..4),
+        ) {
+            let columns: [Vec<f32>; 3] = std::array::from_fn(|a| raw.iter().map(|p| [p.0, p.1, p.2][a]).collect());
+            let radii: Vec<f32> = raw.iter().map(|p| p.3).collect();
+            let others: Vec<(Vec3, Vec3)> = others
+                .iter()
+                .map(|&(x, y, z, half)| (Vec3::new(x, y, z) - half, Vec3::new(x, y, z) + half))
+                .collect();
+            // Body 0's points against bodies 1.. with those bounds.
+            let bounds: Vec<Option<(Vec3, Vec3)>> = std::iter::once(None).chain(others.iter().copied().map(Some)).collect();
+            let mut near = Vec::new();
+            let largest = points_near([&columns[0], &columns[1], &columns[2]], &radii, &others, &mut near);
+            let expected: Vec<u32> = (0..raw.len() as u32)
+                .filter(|&i| {
+                    let p = Vec3::new(columns[0][i as usize], columns[1][i as usize], columns[2][i as usize]);
+                    super::super::soft::near_another_body(&bounds, 0, p, radii[i as usize])
+                })
+                .collect();
+            prop_assert_eq!(&near, &expected);
+            prop_assert_eq!(largest, expected.iter().map(|&i| radii[i as usize]).fold(0.0, f32::max));
+        }
     }
 
     proptest! {
