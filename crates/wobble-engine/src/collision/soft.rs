@@ -307,11 +307,25 @@ impl SoftContacts {
                 cursor[i as usize] += 1;
             }
         }
-        for range in self.contact_start.windows(2) {
-            if range[1] - range[0] > 1 {
-                contacts[range[0] as usize..range[1] as usize].sort_unstable_by_key(|&(j, _)| j);
-            }
+        // Each list in ascending order of the other point, the points in parts the workers share.
+        let starts = &self.contact_start;
+        let mut parts = Vec::with_capacity(parts);
+        let (mut rest, mut first) = (&mut contacts[..], 0);
+        while first < slots {
+            let end = (first + SLOTS_PER_PART).min(slots);
+            let (part, tail) = rest.split_at_mut((starts[end] - starts[first]) as usize);
+            parts.push((first..end, part));
+            (rest, first) = (tail, end);
         }
+        for_each_item(workers, &mut parts, |_, (points, part)| {
+            let base = starts[points.start];
+            for i in points.clone() {
+                let (start, end) = ((starts[i] - base) as usize, (starts[i + 1] - base) as usize);
+                if end - start > 1 {
+                    part[start..end].sort_unstable_by_key(|&(j, _)| j);
+                }
+            }
+        });
         self.cursor = cursor;
         self.found = found;
         self.contact_counts = counts;
