@@ -50,7 +50,8 @@ pub struct SoftContacts {
     ids: Vec<u32>,
     points: Vec<ContactPoint>,
     positions: Vec<Vec3>,
-    /// The cell each point was given, when the caller binned them ([`Self::rebuild_from_near_in_cells`]).
+    /// The cell each point was given, when the caller binned them
+    /// ([`Self::rebuild_from_near_in_cells`]).
     point_cells: Vec<u32>,
     /// The points in cells; its x, y and z columns in cell order are what the pair search reads.
     grid: PointGrid,
@@ -444,9 +445,9 @@ impl LaneKernel for PairSearch<'_> {
 }
 
 /// Appends every touching pair `(i, j, contact)` (snapshot indices, the contact as `i` sees it)
-/// found from the points in the search's slots. A pair touches when the bodies differ and [`point_contact`]'s overlap test holds,
-/// computed here in lanes with the same operations (so with the same answer, which is also the
-/// same both ways round).
+/// found from the points in the search's slots. A pair touches when the bodies differ and
+/// [`point_contact`]'s overlap test holds, computed here in lanes with the same operations (so
+/// with the same answer, which is also the same both ways round).
 #[inline(always)]
 fn find_pairs<W: Real>(search: PairSearch) {
     let PairSearch { contacts, slots, found } = search;
@@ -463,6 +464,9 @@ fn find_pairs<W: Real>(search: PairSearch) {
         "the cell-ordered columns keep a row of lanes of slack"
     );
     let zero = W::splat(0.0);
+    // Every point of a cell is within half a cell of its centre (a little more for the rounding)
+    // and reaches at most twice the largest radius from there.
+    let half = 0.5 * grid.cell_size() * (1.0 + 1e-4) + 2.0 * contacts.max_radius;
     // The rows of cells a cell's points search, found once per cell: the own row first.
     let mut rows = Vec::with_capacity(9);
     let mut slot = slots.start;
@@ -470,9 +474,6 @@ fn find_pairs<W: Real>(search: PairSearch) {
         let own = grid.cell_of(Vec3::new(xs[slot], ys[slot], zs[slot]));
         // (At least one slot: were a point's bin not its cell, the search would still end.)
         let cell_end = grid.cell_slots(own).end.clamp(slot + 1, slots.end);
-        // Every point of the cell is within half a cell of its centre (a little more for the
-        // rounding) and reaches at most twice the largest radius from there.
-        let half = 0.5 * grid.cell_size() * (1.0 + 1e-4) + 2.0 * contacts.max_radius;
         let (lo, hi) = grid.cells_within(grid.cell_centre(own), half);
         // Rows before the cell's own (in z, then y) hold only earlier slots; in its own row,
         // each point searches only the slots after its own.

@@ -241,33 +241,6 @@ impl PointGrid {
         }
     }
 
-    /// [`Self::for_each_run`] for the point in `slot` of [`Self::sorted_points`] (at `centre`),
-    /// but only the part of each run after that slot: every pair of points within reach of each
-    /// other is then visited once, from the one that comes first in cell order.
-    pub fn for_each_run_after(
-        &self,
-        slot: usize,
-        centre: Vec3,
-        radius: f32,
-        mut visit: impl FnMut(std::ops::Range<usize>),
-    ) {
-        let own = self.cell_of(centre);
-        let (lo, hi) = self.cells_within(centre, radius);
-        // Rows before the point's own (in z, then y) hold only earlier slots.
-        for z in own[2]..=hi[2] {
-            let first_y = if z == own[2] { own[1] } else { lo[1] };
-            for y in first_y..=hi[1] {
-                let mut run = self.row_slots(lo[0], hi[0], y, z);
-                if (z, y) == (own[2], own[1]) {
-                    run.start = run.start.max(slot + 1);
-                }
-                if !run.is_empty() {
-                    visit(run);
-                }
-            }
-        }
-    }
-
     /// An absolute distance that covers the rounding of coordinate arithmetic near `p`.
     fn rounding_margin(&self, p: Vec3) -> f32 {
         let scale = p.abs().max_element() + self.origin.abs().max_element() + self.cell_size;
