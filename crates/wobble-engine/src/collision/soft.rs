@@ -604,9 +604,14 @@ impl SharedCells {
     /// Marks a point of `body` at `position`; returns its cell.
     #[inline]
     pub fn add(&mut self, body: u32, position: Vec3) -> u32 {
-        let cell = self.index(self.cell_of(position)) as u32;
+        let cell = self.cell_index_of(position);
         self.mark(body, cell);
         cell
+    }
+
+    /// The index of the cell that holds `position`.
+    fn cell_index_of(&self, position: Vec3) -> u32 {
+        self.index(self.cell_of(position)) as u32
     }
 
     /// Appends to `out` the cell of each point `indices[k]` of `positions` (x, y and z columns):
@@ -629,7 +634,7 @@ impl SharedCells {
             let [x, y, z] = positions;
             out.extend(indices.iter().map(|&i| {
                 let i = i as usize;
-                self.index(self.cell_of(Vec3::new(x[i], y[i], z[i]))) as u32
+                self.cell_index_of(Vec3::new(x[i], y[i], z[i]))
             }));
         }
     }
