@@ -52,13 +52,88 @@ pub fn collide_points_with_scene(
     })
 }
 
+/// The boxes near a part of a body's points: the broad phase asked once for the bounds of all
+/// its rows, with each candidate's reach ([`BoxGrid::reach_of`]) in columns, so that each row,
+/// and each point a box has moved, picks its own boxes from them instead of asking the grid.
+#[derive(Debug, Default)]
+struct NearPart {
+    /// The part's bounds: the rows' swept bounds lie within.
+    lo: Vec3,
+    hi: Vec3,
+    /// The grid's candidates for those bounds, ascending.
+    boxes: Vec<u32>,
+    /// Their reach: the lowest x, y and z, then the highest, with a row of lanes of slack that
+    /// no bounds overlap.
+    reach: [Vec<f32>; 6],
+}
+
+impl NearPart {
+    /// Asks `grid` for the boxes near `lo..=hi`, keeping a slack of `lanes` in the columns.
+    fn fill(&mut self, grid: &BoxGrid, lo: Vec3, hi: Vec3, lanes: usize) {
+        (self.lo, self.hi) = (lo, hi);
+        grid.candidates(lo, hi, &mut self.boxes);
+        self.reach.iter_mut().for_each(Vec::clear);
+        for &b in &self.boxes {
+            let (low, high) = grid.reach_of(b);
+            for axis in 0..3 {
+                self.reach[axis].push(low[axis]);
+                self.reach[3 + axis].push(high[axis]);
+            }
+        }
+        for _ in 0..lanes {
+            for axis in 0..3 {
+                self.reach[axis].push(f32::INFINITY);
+                self.reach[3 + axis].push(f32::NEG_INFINITY);
+            }
+        }
+    }
+
+    /// Whether `lo..=hi` lies within the part's bounds (false for an empty part).
+    fn holds(&self, lo: Vec3, hi: Vec3) -> bool {
+        lo.cmpge(self.lo).all() && hi.cmple(self.hi).all()
+    }
+
+    /// Writes into `out`, ascending, the part's boxes whose reach overlaps `lo..=hi`: for
+    /// bounds the part [`holds`](Self::holds), every box that `BoxGrid::candidates` would find
+    /// that may touch a point there, a row of lanes of boxes at a time.
+    #[inline(always)]
+    fn boxes_near<W: Real>(&self, lo: Vec3, hi: Vec3, out: &mut Vec<u32>) {
+        out.clear();
+        let [lx, ly, lz, hx, hy, hz] = &self.reach;
+        let (row_lo, row_hi) = (
+            V3::new(W::splat(lo.x), W::splat(lo.y), W::splat(lo.z)),
+            V3::new(W::splat(hi.x), W::splat(hi.y), W::splat(hi.z)),
+        );
+        for start in (0..self.boxes.len()).step_by(W::LANES) {
+            // The slack's lanes overlap nothing.
+            let (reach_lo, reach_hi) = (
+                V3::new(W::load(lx, start), W::load(ly, start), W::load(lz, start)),
+                V3::new(W::load(hx, start), W::load(hy, start), W::load(hz, start)),
+            );
+            let overlaps = W::and(
+                W::and(
+                    W::and(reach_lo.x.le(row_hi.x), reach_hi.x.ge(row_lo.x)),
+                    W::and(reach_lo.y.le(row_hi.y), reach_hi.y.ge(row_lo.y)),
+                ),
+                W::and(reach_lo.z.le(row_hi.z), reach_hi.z.ge(row_lo.z)),
+            );
+            let mut near = W::bits(overlaps);
+            while near != 0 {
+                out.push(self.boxes[start + near.trailing_zeros() as usize]);
+                near &= near - 1;
+            }
+        }
+    }
+}
+
 /// [`collide_point_with_scene`] over the `listed` boxes only (ascending indices into `boxes`):
 /// the boxes the broad phase `grid` found near the point's path this step. A static box that
 /// touches a point without pushing it out only slows it (each velocity component shrinks towards
 /// zero), so its path stays within the bounds the list was made for; after a moving box touches
-/// it, or a box pushes it out, the point may leave them, so it asks the grid again for the boxes
-/// near its new path and goes on through those after the box that moved it (every later box if
-/// the new path has no finite bounds). `relisted` is scratch for those lists.
+/// it, or a box pushes it out, the point may leave them, so it takes the boxes near its new path
+/// (from the `part`'s when that holds the path, else from the grid) and goes on through those
+/// after the box that moved it (every later box if the new path has no finite bounds).
+/// `relisted` is scratch for those lists.
 #[allow(clippy::too_many_arguments)]
 fn collide_point_with_listed(
     position: &mut Vec3,
@@ -67,6 +142,7 @@ fn collide_point_with_listed(
     friction: f32,
     boxes: &[BoxCollider],
     grid: &BoxGrid,
+    part: &NearPart,
     listed: &[u32],
     relisted: &mut Vec<u32>,
     dt: f32,
@@ -96,6 +172,7 @@ fn collide_point_with_listed(
         };
         after = b + 1;
         match swept_bounds::<f32>((*position).into(), (*velocity).into(), radius, dt) {
+            Some((lo, hi)) if part.holds(lo, hi) => part.boxes_near::<f32>(lo, hi, relisted),
             Some((lo, hi)) => grid.candidates(lo, hi, relisted),
             None => {
                 return touched + collide_point_with_scene(position, velocity, radius, friction, &boxes[after..], dt);
@@ -135,6 +212,10 @@ thread_local! {
     static CANDIDATES: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
     /// Each thread's list of the boxes near a point's path after a box moved it.
     static RELISTED: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
+    /// Each thread's boxes near the part of a body it is colliding.
+    static PART: std::cell::Cell<NearPart> = std::cell::Cell::new(NearPart::default());
+    /// Each thread's swept bounds of the rows of that part.
+    static ROW_BOUNDS: std::cell::Cell<Vec<Option<(Vec3, Vec3)>>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
 #[inline(always)]
@@ -152,7 +233,23 @@ fn collide_in_lanes<W: Real>(
         inverse_masses,
     } = points;
     let (len, lanes) = (px.len(), W::LANES);
-    let (mut listed, mut relisted) = (CANDIDATES.take(), RELISTED.take());
+    let (mut listed, mut relisted, mut part, mut rows) =
+        (CANDIDATES.take(), RELISTED.take(), PART.take(), ROW_BOUNDS.take());
+    // Each full row's swept bounds, and the grid asked once for the boxes near all of them.
+    rows.clear();
+    if let Some(grid) = grid {
+        let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        for k in (0..len.saturating_sub(lanes - 1)).step_by(lanes) {
+            let position = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+            let velocity = V3::new(W::load(vx, k), W::load(vy, k), W::load(vz, k));
+            let bounds = swept_bounds(position, velocity, W::load(radii, k), dt);
+            if let Some((row_lo, row_hi)) = bounds {
+                (lo, hi) = (lo.min(row_lo), hi.max(row_hi));
+            }
+            rows.push(bounds);
+        }
+        part.fill(grid, lo, hi, lanes);
+    }
     let (mut touched, mut k) = (0, 0);
     while k < len {
         let group = lanes.min(len - k);
@@ -167,10 +264,10 @@ fn collide_in_lanes<W: Real>(
         // The boxes near this row, or `None` for every box (no grid, a short row, or points
         // that are not finite).
         let mut near = None;
-        if let (Some(grid), Some((position, velocity, radius))) = (grid, row)
-            && let Some((lo, hi)) = swept_bounds(position, velocity, radius, dt)
+        if let (Some(grid), true) = (grid, row.is_some())
+            && let Some((lo, hi)) = rows[k / lanes]
         {
-            grid.candidates(lo, hi, &mut listed);
+            part.boxes_near::<W>(lo, hi, &mut listed);
             near = Some((grid, &listed[..]));
         }
         // Lanes some box may touch: all of a short row at the end.
@@ -208,9 +305,18 @@ fn collide_in_lanes<W: Real>(
             let mut p = Vec3::new(px[i], py[i], pz[i]);
             let mut v = Vec3::new(vx[i], vy[i], vz[i]);
             touched += match near {
-                Some((grid, near)) => {
-                    collide_point_with_listed(&mut p, &mut v, radii[i], friction, boxes, grid, near, &mut relisted, dt)
-                }
+                Some((grid, near)) => collide_point_with_listed(
+                    &mut p,
+                    &mut v,
+                    radii[i],
+                    friction,
+                    boxes,
+                    grid,
+                    &part,
+                    near,
+                    &mut relisted,
+                    dt,
+                ),
                 None => collide_point_with_scene(&mut p, &mut v, radii[i], friction, boxes, dt),
             };
             (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
@@ -220,6 +326,8 @@ fn collide_in_lanes<W: Real>(
     }
     CANDIDATES.set(listed);
     RELISTED.set(relisted);
+    PART.set(part);
+    ROW_BOUNDS.set(rows);
     touched
 }
 

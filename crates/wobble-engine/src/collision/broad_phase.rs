@@ -37,6 +37,9 @@ pub struct BoxGrid {
     cell_boxes: Vec<u32>,
     /// Candidates of every row: moving and large boxes, ascending.
     everywhere: Vec<u32>,
+    /// Per box, the bounds a row's swept bounds must overlap for the box to be able to touch
+    /// one of its points: the widened bounds of a gridded box, everything for the others.
+    reach: Vec<(Vec3, Vec3)>,
 }
 
 impl BoxGrid {
@@ -56,6 +59,7 @@ impl BoxGrid {
         self.built_for.clear();
         self.built_for.extend(static_boxes(boxes));
         self.everywhere.clear();
+        self.reach.clear();
         self.cell_start.clear();
         self.cell_boxes.clear();
 
@@ -81,8 +85,10 @@ impl BoxGrid {
                 let (blo, bhi) = widened_bounds(b);
                 lo = lo.min(blo);
                 hi = hi.max(bhi);
+                self.reach.push((blo, bhi));
             } else {
                 self.everywhere.push(i as u32);
+                self.reach.push((Vec3::NEG_INFINITY, Vec3::INFINITY));
             }
         }
         let gridded = boxes.len() - self.everywhere.len();
@@ -143,6 +149,18 @@ impl BoxGrid {
                 out.dedup();
             }
         }
+    }
+
+    /// The bounds that a row's swept bounds (as [`Self::candidates`] takes them) must overlap
+    /// for box `index` to be able to touch one of its points: the box's own, widened for the
+    /// rounding, or every point for a box that is a candidate everywhere. Of the candidates of
+    /// some bounds, those whose reach overlaps narrower bounds within them are candidates of the
+    /// narrower bounds. Everything for a box the grid was not built with.
+    pub fn reach_of(&self, index: u32) -> (Vec3, Vec3) {
+        self.reach
+            .get(index as usize)
+            .copied()
+            .unwrap_or((Vec3::NEG_INFINITY, Vec3::INFINITY))
     }
 
     /// Boxes the grid holds in cells (the others are candidates everywhere).
@@ -256,6 +274,26 @@ mod tests {
                 for (i, b) in boxes.iter().enumerate() {
                     if b.velocity != Vec3::ZERO {
                         prop_assert!(out.binary_search(&(i as u32)).is_ok());
+                        prop_assert_eq!(grid.reach_of(i as u32), (Vec3::NEG_INFINITY, Vec3::INFINITY));
+                    }
+                }
+                // Narrower bounds within: the candidates whose reach overlaps them hold every
+                // box that overlaps them, and every moving box.
+                let (sub_lo, sub_hi) = (lo + Vec3::splat(0.25 * size), lo + Vec3::new(0.5, 0.75, 0.6) * size);
+                let narrowed: Vec<u32> = out
+                    .iter()
+                    .copied()
+                    .filter(|&b| {
+                        let (rlo, rhi) = grid.reach_of(b);
+                        rlo.cmple(sub_hi).all() && rhi.cmpge(sub_lo).all()
+                    })
+                    .collect();
+                for i in overlapping(&boxes, sub_lo, sub_hi) {
+                    prop_assert!(narrowed.contains(&i), "box {} overlaps {:?}..{:?}", i, sub_lo, sub_hi);
+                }
+                for (i, b) in boxes.iter().enumerate() {
+                    if b.velocity != Vec3::ZERO {
+                        prop_assert!(narrowed.contains(&(i as u32)));
                     }
                 }
             }
