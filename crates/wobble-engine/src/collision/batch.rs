@@ -147,30 +147,33 @@ fn collide_point_with_listed(
     relisted: &mut Vec<u32>,
     dt: f32,
 ) -> u32 {
-    let mut touched = 0;
-    // Boxes below `after` are done; the first pass goes through `listed`, later ones `relisted`.
-    let (mut after, mut first_pass) = (0, true);
-    loop {
-        let list: &[u32] = if first_pass { listed } else { relisted };
-        let mut moved_by = None;
-        for &b in list {
-            let b = b as usize;
-            if b < after {
-                continue;
-            }
-            let before = *position;
-            if collide_point_with_box(position, velocity, radius, friction, &boxes[b], dt) {
-                touched += 1;
-                if *position != before || boxes[b].velocity != Vec3::ZERO {
-                    moved_by = Some(b);
-                    break;
-                }
-            }
+    let (touched, moved_by) = collide_point_with_list(position, velocity, radius, friction, boxes, listed, 0, dt);
+    match moved_by {
+        None => touched,
+        Some(b) => {
+            touched + collide_point_after_move(position, velocity, radius, friction, boxes, grid, part, b, relisted, dt)
         }
-        let Some(b) = moved_by else {
-            return touched;
-        };
-        after = b + 1;
+    }
+}
+
+/// The rest of [`collide_point_with_listed`] for a point that box `moved_by` has just moved:
+/// through the boxes after it that are near its new path, asking again after every move.
+#[allow(clippy::too_many_arguments)]
+fn collide_point_after_move(
+    position: &mut Vec3,
+    velocity: &mut Vec3,
+    radius: f32,
+    friction: f32,
+    boxes: &[BoxCollider],
+    grid: &BoxGrid,
+    part: &NearPart,
+    mut moved_by: usize,
+    relisted: &mut Vec<u32>,
+    dt: f32,
+) -> u32 {
+    let mut touched = 0;
+    loop {
+        let after = moved_by + 1;
         match swept_bounds::<f32>((*position).into(), (*velocity).into(), radius, dt) {
             Some((lo, hi)) if part.holds(lo, hi) => part.boxes_near::<f32>(lo, hi, relisted),
             Some((lo, hi)) => grid.candidates(lo, hi, relisted),
@@ -178,8 +181,43 @@ fn collide_point_with_listed(
                 return touched + collide_point_with_scene(position, velocity, radius, friction, &boxes[after..], dt);
             }
         }
-        first_pass = false;
+        let (more, moved) = collide_point_with_list(position, velocity, radius, friction, boxes, relisted, after, dt);
+        touched += more;
+        match moved {
+            None => return touched,
+            Some(b) => moved_by = b,
+        }
     }
+}
+
+/// One point through the boxes of `list` (ascending) from index `after` on, until one moves it
+/// (pushes it out, or is a moving box that touches it): the contacts, and that box.
+#[allow(clippy::too_many_arguments)]
+fn collide_point_with_list(
+    position: &mut Vec3,
+    velocity: &mut Vec3,
+    radius: f32,
+    friction: f32,
+    boxes: &[BoxCollider],
+    list: &[u32],
+    after: usize,
+    dt: f32,
+) -> (u32, Option<usize>) {
+    let mut touched = 0;
+    for &b in list {
+        let b = b as usize;
+        if b < after {
+            continue;
+        }
+        let before = *position;
+        if collide_point_with_box(position, velocity, radius, friction, &boxes[b], dt) {
+            touched += 1;
+            if *position != before || boxes[b].velocity != Vec3::ZERO {
+                return (touched, Some(b));
+            }
+        }
+    }
+    (touched, None)
 }
 
 /// One body's points (or a chunk of them).
@@ -268,16 +306,76 @@ fn collide_in_lanes<W: Real>(
             && let Some((lo, hi)) = rows[k / lanes]
         {
             part.boxes_near::<W>(lo, hi, &mut listed);
-            near = Some((grid, &listed[..]));
+            near = Some((grid, &listed[..], (lo, hi)));
         }
         // Lanes some box may touch: all of a short row at the end.
-        let mut candidates = match (row, near) {
-            (Some((position, velocity, radius)), Some((_, near))) => {
-                boxes_may_touch(position, velocity, radius, near.iter().map(|&b| &boxes[b as usize]), dt)
+        let may_touch = match (row, near) {
+            (Some((position, velocity, radius)), Some((_, near, _))) => Some(boxes_may_touch(
+                position,
+                velocity,
+                radius,
+                near.iter().map(|&b| &boxes[b as usize]),
+                dt,
+            )),
+            (Some((position, velocity, radius)), None) => {
+                Some(boxes_may_touch(position, velocity, radius, boxes.iter(), dt))
             }
-            (Some((position, velocity, radius)), None) => boxes_may_touch(position, velocity, radius, boxes.iter(), dt),
-            (None, _) => (1u32 << group) - 1,
+            (None, _) => None,
         };
+        let mut candidates = may_touch.map_or((1u32 << group) - 1, W::bits);
+        // Many lanes near their listed boxes: the whole row through them in lanes.
+        if let (Some((grid, near, bounds)), Some((position, velocity, radius)), Some(may_touch)) =
+            (near, row, may_touch)
+            && candidates.count_ones() >= ROW_IN_LANES_FROM
+        {
+            let inverse_mass = W::load(inverse_masses, k);
+            let pinned = W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0)));
+            let (mut position, mut velocity) = (position, velocity);
+            let mut moved_by = [0usize; 32];
+            let (row_touched, mut escaped) = collide_row_with_listed(
+                &mut position,
+                &mut velocity,
+                radius,
+                W::and_not(may_touch, pinned),
+                friction,
+                boxes,
+                near,
+                bounds,
+                dt,
+                &mut moved_by,
+            );
+            position.x.store(px, k);
+            position.y.store(py, k);
+            position.z.store(pz, k);
+            velocity.x.store(vx, k);
+            velocity.y.store(vy, k);
+            velocity.z.store(vz, k);
+            touched += row_touched;
+            // Lanes a box moved out of the row's bounds go on alone.
+            while escaped != 0 {
+                let lane = escaped.trailing_zeros() as usize;
+                escaped &= escaped - 1;
+                let i = k + lane;
+                let mut p = Vec3::new(px[i], py[i], pz[i]);
+                let mut v = Vec3::new(vx[i], vy[i], vz[i]);
+                touched += collide_point_after_move(
+                    &mut p,
+                    &mut v,
+                    radii[i],
+                    friction,
+                    boxes,
+                    grid,
+                    &part,
+                    moved_by[lane],
+                    &mut relisted,
+                    dt,
+                );
+                (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
+                (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
+            }
+            k += group;
+            continue;
+        }
         // Every box for the whole row in lanes, when the row tests every box.
         if let (None, Some((position, velocity, radius))) = (near, row)
             && candidates != 0
@@ -305,7 +403,7 @@ fn collide_in_lanes<W: Real>(
             let mut p = Vec3::new(px[i], py[i], pz[i]);
             let mut v = Vec3::new(vx[i], vy[i], vz[i]);
             touched += match near {
-                Some((grid, near)) => collide_point_with_listed(
+                Some((grid, near, _)) => collide_point_with_listed(
                     &mut p,
                     &mut v,
                     radii[i],
@@ -402,8 +500,8 @@ fn axis_bounds<W: Real>(start: W, end: W, radius: W) -> (f32, f32, u32) {
     ((lo - radius).min_lane(), (hi + radius).max_lane(), W::bits(defined))
 }
 
-/// The lanes of a row that one of `boxes` may touch, as bits. (The iterator only picks boxes: the
-/// lane arithmetic is in this function's own body, which inherits the vector target features.)
+/// The lanes of a row that one of `boxes` may touch. (The iterator only picks boxes: the lane
+/// arithmetic is in this function's own body, which inherits the vector target features.)
 #[inline(always)]
 fn boxes_may_touch<'a, W: Real>(
     position: V3<W>,
@@ -411,13 +509,114 @@ fn boxes_may_touch<'a, W: Real>(
     radius: W,
     boxes: impl Iterator<Item = &'a BoxCollider>,
     dt: f32,
-) -> u32 {
-    let (dt, every_lane) = (W::splat(dt), u32::MAX >> (32 - W::LANES));
-    let mut may_touch = 0;
+) -> W::Mask {
+    let (dt, every_lane) = (W::splat(dt), W::splat(0.0).le(W::splat(0.0)));
+    let mut may_touch = W::splat(0.0).lt(W::splat(0.0));
     for collider in boxes {
-        may_touch |= !W::bits(misses_box(position, velocity, radius, collider, dt)) & every_lane;
+        may_touch = W::or(
+            may_touch,
+            W::and_not(every_lane, misses_box(position, velocity, radius, collider, dt)),
+        );
     }
     may_touch
+}
+
+/// Rows with at least this many lanes that a listed box may touch go through their boxes in
+/// lanes; the others point by point.
+const ROW_IN_LANES_FROM: u32 = 4;
+
+/// The lanes `active` of a row through its `listed` boxes (ascending) in lanes, each lane
+/// keeping its own result of each box in turn, as [`collide_point_with_listed`] takes one point:
+/// that is the same result as long as a lane's path stays within the row's swept `bounds`, which
+/// the list was made for. A lane that a box leaves outside them stops there, with that box in
+/// `moved_by[lane]`, to go on alone. Returns the contacts and those lanes, as bits.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn collide_row_with_listed<W: Real>(
+    position: &mut V3<W>,
+    velocity: &mut V3<W>,
+    radius: W,
+    mut active: W::Mask,
+    friction: f32,
+    boxes: &[BoxCollider],
+    listed: &[u32],
+    (lo, hi): (Vec3, Vec3),
+    dt: f32,
+    moved_by: &mut [usize; 32],
+) -> (u32, u32) {
+    let (row_lo, row_hi) = (
+        V3::new(W::splat(lo.x), W::splat(lo.y), W::splat(lo.z)),
+        V3::new(W::splat(hi.x), W::splat(hi.y), W::splat(hi.z)),
+    );
+    let (lanes_dt, mut touched, mut escaped) = (W::splat(dt), 0, 0);
+    for &b in listed {
+        let collider = &boxes[b as usize];
+        let (mut p, mut v) = (*position, *velocity);
+        let touches = collide_point_with_box_of(&mut p, &mut v, radius, friction, collider, lanes_dt);
+        *position = V3::select(active, p, *position);
+        *velocity = V3::select(active, v, *velocity);
+        touched += W::bits(W::and(touches, active)).count_ones();
+        let left = W::and_not(
+            active,
+            paths_within(*position, *velocity, radius, lanes_dt, row_lo, row_hi),
+        );
+        let mut left_bits = W::bits(left);
+        if left_bits != 0 {
+            escaped |= left_bits;
+            active = W::and_not(active, left);
+            while left_bits != 0 {
+                moved_by[left_bits.trailing_zeros() as usize] = b as usize;
+                left_bits &= left_bits - 1;
+            }
+        }
+    }
+    (touched, escaped)
+}
+
+/// The lanes whose point box swept along this step's path, widened as [`swept_bounds`] widens
+/// one point's, lies within `lo..=hi` (never a lane that is not finite).
+#[inline(always)]
+fn paths_within<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: W, lo: V3<W>, hi: V3<W>) -> W::Mask {
+    let end = position + velocity.scale(dt);
+    let (low_x, high_x) = (
+        lane_low(position.x, end.x) - radius,
+        lane_high(position.x, end.x) + radius,
+    );
+    let (low_y, high_y) = (
+        lane_low(position.y, end.y) - radius,
+        lane_high(position.y, end.y) + radius,
+    );
+    let (low_z, high_z) = (
+        lane_low(position.z, end.z) - radius,
+        lane_high(position.z, end.z) + radius,
+    );
+    let largest = lane_high(
+        lane_high(
+            lane_high(low_x.abs(), high_x.abs()),
+            lane_high(low_y.abs(), high_y.abs()),
+        ),
+        lane_high(low_z.abs(), high_z.abs()),
+    );
+    let margin = W::splat(1e-4) * (W::splat(1.0) + largest);
+    W::and(
+        W::and(
+            W::and((low_x - margin).ge(lo.x), (high_x + margin).le(hi.x)),
+            W::and((low_y - margin).ge(lo.y), (high_y + margin).le(hi.y)),
+        ),
+        W::and((low_z - margin).ge(lo.z), (high_z + margin).le(hi.z)),
+    )
+}
+
+/// The lower of `a` and `b` in each lane, as [`axis_bounds`] takes it.
+#[inline(always)]
+fn lane_low<W: Real>(a: W, b: W) -> W {
+    W::select(a.le(b), a, b)
+}
+
+/// The higher of `a` and `b` in each lane.
+#[inline(always)]
+fn lane_high<W: Real>(a: W, b: W) -> W {
+    W::select(a.ge(b), a, b)
 }
 
 /// The bounds of a packed body's point boxes (the union of every point's centre less and plus
