@@ -10,8 +10,8 @@ use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 use super::crew::{Crew, DisjointColumns};
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{
-    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, NearBody, SharedCells, SoftContactResponse,
-    body_bounds, collide_points_with_scene, points_near,
+    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, NearBody, SharedCells, body_bounds,
+    collide_points_with_scene, points_near,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
@@ -360,8 +360,6 @@ pub(crate) struct SoftScratch {
     cells: SharedCells,
     /// Per body in scene order, the cell of each of its near points.
     in_cell: Vec<Vec<u32>>,
-    /// Each snapshot point's response.
-    responses: Vec<SoftContactResponse>,
 }
 
 /// Takes the soft-soft snapshot: every body's bounds in lanes; in each body the points whose box
@@ -496,50 +494,69 @@ fn snapshot_packed_contacts(
     snapshot.0.count_all_contacts(&*crew);
 }
 
-/// Applies the soft-soft responses: computed for the snapshot's points in parallel, then added
-/// to their bodies' points.
+/// Applies the soft-soft responses: each computed from the snapshot (which holds the state
+/// before any of them) and added to its body's point, in parts the crew shares.
 fn resolve_packed_contacts(
     config: Res<SimulationConfig>,
     crew: Res<Crew>,
     snapshot: Res<SoftContactSnapshot>,
     counters: Res<ContactCounters>,
-    mut scratch: ResMut<SoftScratch>,
     mut bodies: Query<(&PackedBody, &mut Positions, &mut Velocities)>,
 ) {
     if !config.soft_contacts || snapshot.0.is_empty() {
         return;
     }
     let contacts = &snapshot.0;
-    let responses = &mut scratch.responses;
-    responses.clear();
-    responses.resize(contacts.len(), SoftContactResponse::default());
-    for_each_part(&crew, [&mut responses[..]], |first, [part]| {
-        for (k, response) in part.iter_mut().enumerate() {
-            *response = contacts.response(first + k);
-        }
-        0
-    });
     let ids = contacts.ids();
-    let mut touched = 0;
-    for (body, mut positions, mut velocities) in &mut bodies {
-        if !body.settings.collides_with_bodies {
-            continue;
-        }
+    let mut bodies: Vec<_> = bodies
+        .iter_mut()
+        .filter(|(body, ..)| body.settings.collides_with_bodies)
+        .collect();
+    // Each body's snapshot points in parts, each with the stretch of the body's columns that
+    // holds its points (the ids ascend, so the stretches of one body's parts do not overlap).
+    let mut parts = Vec::new();
+    for (body, positions, velocities) in &mut bodies {
         let (first, end) = (body.first_global, body.first_global + positions.0.len() as u32);
         let range = ids.partition_point(|&id| id < first)..ids.partition_point(|&id| id < end);
-        for k in range {
-            let response = &responses[k];
-            if response.contacts == 0 {
-                continue;
+        let [px, py, pz] = positions.0.real_mut();
+        let [vx, vy, vz] = velocities.0.real_mut();
+        let (mut rest, mut taken) = ([px, py, pz, vx, vy, vz], 0);
+        for start in range.clone().step_by(POINTS_PER_PART) {
+            let snapshot_points = start..(start + POINTS_PER_PART).min(range.end);
+            let lowest = (ids[start] - first) as usize;
+            let past_highest = (ids[snapshot_points.end - 1] - first) as usize + 1;
+            let mut own: [&mut [f32]; 6] = Default::default();
+            for (own, column) in own.iter_mut().zip(rest.iter_mut()) {
+                let (_, tail) = std::mem::take(column).split_at_mut(lowest - taken);
+                (*own, *column) = tail.split_at_mut(past_highest - lowest);
             }
-            let i = (ids[k] - first) as usize;
-            let (v, p) = (velocities.0.get(i), positions.0.get(i));
-            velocities.0.set(i, v + response.velocity_change);
-            positions.0.set(i, p + response.position_change);
-            touched += 1;
+            taken = past_highest;
+            parts.push((snapshot_points, first + lowest as u32, own));
         }
     }
-    counters.soft.fetch_add(touched, std::sync::atomic::Ordering::Relaxed);
+    let touched = AtomicU32::new(0);
+    for_each_item(
+        &*crew,
+        &mut parts,
+        |_, (snapshot_points, first, [px, py, pz, vx, vy, vz])| {
+            let mut own = 0;
+            for k in snapshot_points.clone() {
+                let response = contacts.response(k);
+                if response.contacts == 0 {
+                    continue;
+                }
+                let i = (ids[k] - *first) as usize;
+                let (dv, dp) = (response.velocity_change, response.position_change);
+                (vx[i], vy[i], vz[i]) = (vx[i] + dv.x, vy[i] + dv.y, vz[i] + dv.z);
+                (px[i], py[i], pz[i]) = (px[i] + dp.x, py[i] + dp.y, pz[i] + dp.z);
+                own += 1;
+            }
+            touched.fetch_add(own, Ordering::Relaxed);
+        },
+    );
+    counters
+        .soft
+        .fetch_add(touched.into_inner(), std::sync::atomic::Ordering::Relaxed);
 }
 
 /// The broad phase over the scene's boxes (kept between steps: rebuilt only when a static box

@@ -526,13 +526,17 @@ fn find_pairs<W: Real>(search: PairSearch) {
                     while touching != 0 {
                         let lane = touching.trailing_zeros() as usize;
                         touching &= touching - 1;
-                        let other = points[start + lane];
-                        let q = &contacts.points[other as usize];
-                        if !contacts.bodies_fit_lanes && q.body == contacts.points[own_index as usize].body {
+                        let (other, slot) = (points[start + lane], start + lane);
+                        if !contacts.bodies_fit_lanes
+                            && contacts.points[other as usize].body == contacts.points[own_index as usize].body
+                        {
                             continue;
                         }
+                        // From the columns just loaded (copies of the point's own position and
+                        // radius), not the point itself, which lies elsewhere in memory.
+                        let q = Vec3::new(xs[slot], ys[slot], zs[slot]);
                         // Some: the lanes ran the same test.
-                        if let Some(contact) = point_contact(p, radius, q.position, q.radius, own_index < other) {
+                        if let Some(contact) = point_contact(p, radius, q, radii[slot], own_index < other) {
                             found.push((own_index, other, contact));
                         }
                     }
