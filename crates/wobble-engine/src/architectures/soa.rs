@@ -554,9 +554,7 @@ fn resolve_packed_contacts(
             touched.fetch_add(own, Ordering::Relaxed);
         },
     );
-    counters
-        .soft
-        .fetch_add(touched.into_inner(), std::sync::atomic::Ordering::Relaxed);
+    counters.soft.fetch_add(touched.into_inner(), Ordering::Relaxed);
 }
 
 /// The broad phase over the scene's boxes (kept between steps: rebuilt only when a static box
