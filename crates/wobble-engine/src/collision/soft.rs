@@ -558,19 +558,100 @@ fn find_pairs<W: Real>(search: PairSearch) {
 /// every point. Each cell keeps the lowest and the highest body index among its points; the
 /// neighbourhood's are found by a minimum and a maximum over three cells along each axis in
 /// turn (three passes over the cells, which vectorise, instead of 27 scattered reads per cell).
+/// The body indices are kept in 16 bits while every body marked fits (a quarter of the memory
+/// the passes go through with 32), in 32 from the first that does not.
 #[derive(Clone, Debug, Default)]
 pub struct SharedCells {
     origin: Vec3,
     cell: f32,
     dims: [usize; 3],
-    /// Per cell, the lowest body index among its points (`u32::MAX` for none), then, after
-    /// `finish`, among the points of the cells around it.
-    lowest: Vec<u32>,
-    /// The same for the highest body index (0 for none).
-    highest: Vec<u32>,
+    /// The cells' bodies in 16 bits, while `wide` is not in use.
+    narrow: CellBodies<u16>,
+    /// The cells' bodies in 32 bits, once a body past 16 bits has been marked.
+    wide: CellBodies<u32>,
+    is_wide: bool,
+}
+
+/// A body index as [`SharedCells`] keeps it per cell.
+trait CellBody: Copy + Ord + Send + Sync + Into<u32> {
+    /// No body: the lowest index of an empty cell.
+    const NONE: Self;
+    /// No body: the highest index of an empty cell.
+    const ZERO: Self;
+}
+
+impl CellBody for u16 {
+    const NONE: Self = u16::MAX;
+    const ZERO: Self = 0;
+}
+
+impl CellBody for u32 {
+    const NONE: Self = u32::MAX;
+    const ZERO: Self = 0;
+}
+
+/// Per cell, the lowest and highest body among its points, then, after `finish`, among the
+/// points of the cells around it.
+#[derive(Clone, Debug, Default)]
+struct CellBodies<T> {
+    /// The lowest body index (`NONE` for none).
+    lowest: Vec<T>,
+    /// The highest (`ZERO` for none).
+    highest: Vec<T>,
     /// What each pass writes: the next `lowest` and `highest`.
-    next_lowest: Vec<u32>,
-    next_highest: Vec<u32>,
+    next_lowest: Vec<T>,
+    next_highest: Vec<T>,
+}
+
+impl<T: CellBody> CellBodies<T> {
+    fn reset(&mut self, cells: usize) {
+        self.lowest.clear();
+        self.lowest.resize(cells, T::NONE);
+        self.highest.clear();
+        self.highest.resize(cells, T::ZERO);
+    }
+
+    #[inline(always)]
+    fn mark(&mut self, body: T, k: usize) {
+        self.lowest[k] = self.lowest[k].min(body);
+        self.highest[k] = self.highest[k].max(body);
+    }
+
+    fn finish(&mut self, dims: [usize; 3], workers: &dyn Workers) {
+        #[cfg(not(test))]
+        const CELLS_PER_PART: usize = 16384;
+        // Small parts in tests, so that their grids are split too.
+        #[cfg(test)]
+        const CELLS_PER_PART: usize = 40;
+        let [nx, ny, nz] = dims;
+        let len = self.lowest.len();
+        self.next_lowest.resize(len, T::ZERO);
+        self.next_highest.resize(len, T::ZERO);
+        // Along x, then y, then z: the stride between neighbours along each axis. Each pass
+        // writes the next values beside the current ones, which then trade places.
+        for (stride, along) in [(1, nx), (nx, ny), (nx * ny, nz)] {
+            if along > 1 {
+                let (lowest, highest) = (&self.lowest, &self.highest);
+                let mut parts: Vec<_> = self
+                    .next_lowest
+                    .chunks_mut(CELLS_PER_PART)
+                    .zip(self.next_highest.chunks_mut(CELLS_PER_PART))
+                    .collect();
+                for_each_item(workers, &mut parts, |part, (next_lowest, next_highest)| {
+                    let first = part * CELLS_PER_PART;
+                    spread_part(lowest, next_lowest, first, stride, along, T::min);
+                    spread_part(highest, next_highest, first, stride, along, T::max);
+                });
+                std::mem::swap(&mut self.lowest, &mut self.next_lowest);
+                std::mem::swap(&mut self.highest, &mut self.next_highest);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn is_near_in(&self, body: u32, k: usize) -> bool {
+        self.lowest[k].into() < body || self.highest[k].into() > body
+    }
 }
 
 impl SharedCells {
@@ -588,11 +669,12 @@ impl SharedCells {
             cell *= 1.25;
         }
         (self.origin, self.cell, self.dims) = (lo, cell, dims(cell));
-        let cells = self.dims.iter().product();
-        self.lowest.clear();
-        self.lowest.resize(cells, u32::MAX);
-        self.highest.clear();
-        self.highest.resize(cells, 0);
+        self.narrow.reset(self.cell_count());
+        self.is_wide = false;
+    }
+
+    fn cell_count(&self) -> usize {
+        self.dims.iter().product()
     }
 
     fn cell_of(&self, p: Vec3) -> [usize; 3] {
@@ -627,7 +709,7 @@ impl SharedCells {
             "every index names a point of the columns"
         );
         // Cell indices are computed in `f32`, exact below 2^24.
-        if self.lowest.len() < 1 << 24 {
+        if self.cell_count() < 1 << 24 {
             run_in_widest_lanes(CellsOf {
                 cells: self,
                 positions,
@@ -647,41 +729,41 @@ impl SharedCells {
     #[inline]
     pub fn mark(&mut self, body: u32, cell: u32) {
         let k = cell as usize;
-        self.lowest[k] = self.lowest[k].min(body);
-        self.highest[k] = self.highest[k].max(body);
+        match u16::try_from(body) {
+            Ok(narrow) if !self.is_wide && narrow != u16::NONE => self.narrow.mark(narrow, k),
+            _ => {
+                if !self.is_wide {
+                    self.widen();
+                }
+                self.wide.mark(body, k);
+            }
+        }
+    }
+
+    /// Moves the cells' bodies marked so far into 32 bits.
+    fn widen(&mut self) {
+        let (narrow, wide) = (&self.narrow, &mut self.wide);
+        wide.lowest.clear();
+        // An empty cell's lowest is the largest index of each width.
+        wide.lowest.extend(
+            narrow
+                .lowest
+                .iter()
+                .map(|&b| if b == u16::NONE { u32::NONE } else { b.into() }),
+        );
+        wide.highest.clear();
+        wide.highest.extend(narrow.highest.iter().map(|&b| u32::from(b)));
+        self.is_wide = true;
     }
 
     /// After every point is added: spreads each cell's lowest and highest body to the cells
     /// around it.
     /// The cells are cut into parts that `workers` share (the result does not depend on them).
     pub fn finish(&mut self, workers: &dyn Workers) {
-        #[cfg(not(test))]
-        const CELLS_PER_PART: usize = 16384;
-        // Small parts in tests, so that their grids are split too.
-        #[cfg(test)]
-        const CELLS_PER_PART: usize = 40;
-        let [nx, ny, nz] = self.dims;
-        let len = self.lowest.len();
-        self.next_lowest.resize(len, 0);
-        self.next_highest.resize(len, 0);
-        // Along x, then y, then z: the stride between neighbours along each axis. Each pass
-        // writes the next values beside the current ones, which then trade places.
-        for (stride, along) in [(1, nx), (nx, ny), (nx * ny, nz)] {
-            if along > 1 {
-                let (lowest, highest) = (&self.lowest, &self.highest);
-                let mut parts: Vec<_> = self
-                    .next_lowest
-                    .chunks_mut(CELLS_PER_PART)
-                    .zip(self.next_highest.chunks_mut(CELLS_PER_PART))
-                    .collect();
-                for_each_item(workers, &mut parts, |part, (next_lowest, next_highest)| {
-                    let first = part * CELLS_PER_PART;
-                    spread_part(lowest, next_lowest, first, stride, along, u32::min);
-                    spread_part(highest, next_highest, first, stride, along, u32::max);
-                });
-                std::mem::swap(&mut self.lowest, &mut self.next_lowest);
-                std::mem::swap(&mut self.highest, &mut self.next_highest);
-            }
+        if self.is_wide {
+            self.wide.finish(self.dims, workers);
+        } else {
+            self.narrow.finish(self.dims, workers);
         }
     }
 
@@ -689,8 +771,11 @@ impl SharedCells {
     /// another body.
     #[inline]
     pub fn is_near_in(&self, body: u32, cell: u32) -> bool {
-        let k = cell as usize;
-        self.lowest[k] < body || self.highest[k] > body
+        if self.is_wide {
+            self.wide.is_near_in(body, cell as usize)
+        } else {
+            self.narrow.is_near_in(body, cell as usize)
+        }
     }
 }
 
@@ -774,13 +859,13 @@ fn cell_coordinate<R: Real>(value: R, origin: f32, cell: f32, cells: usize) -> R
 /// (cells laid out with `stride` between neighbours along one axis, `along` cells on that axis)
 /// and its neighbours before and after on that axis.
 #[inline(always)]
-fn spread_part(
-    values: &[u32],
-    out: &mut [u32],
+fn spread_part<T: Copy>(
+    values: &[T],
+    out: &mut [T],
     first: usize,
     stride: usize,
     along: usize,
-    pick: impl Fn(u32, u32) -> u32,
+    pick: impl Fn(T, T) -> T,
 ) {
     let (len, end) = (values.len(), first + out.len());
     out.copy_from_slice(&values[first..end]);
@@ -880,13 +965,15 @@ mod tests {
         #![proptest_config(ProptestConfig::with_cases(64))]
         /// A point is near exactly when one of the 27 cells around its own holds a point of
         /// another body (brute force over every pair of points), and every point with a contact
-        /// is near.
+        /// is near. Body indices from 65,534 on cross the 16 bits the cells start with, some
+        /// after cells have been marked.
         #[test]
         fn shared_cells_mark_exactly_the_points_with_another_body_around(
             raw in prop::collection::vec((0.0f32..0.5, 0.0f32..0.3, 0.0f32..0.4, 0u32..4), 1..300),
             reach in 0.02f32..0.2,
+            first_body in prop::sample::select(vec![0u32, 65_534]),
         ) {
-            let positions: Vec<(u32, Vec3)> = raw.iter().map(|&(x, y, z, body)| (body, Vec3::new(x, y, z))).collect();
+            let positions: Vec<(u32, Vec3)> = raw.iter().map(|&(x, y, z, body)| (first_body + body, Vec3::new(x, y, z))).collect();
             let (lo, hi) = positions.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (_, p)| (lo.min(*p), hi.max(*p)));
             let mut cells = SharedCells::default();
             cells.reset(lo, hi, reach, positions.len());
