@@ -145,31 +145,65 @@ impl SoftContacts {
     /// body in ascending id order: each point comes with the cell [`SharedCells::add`] or
     /// [`SharedCells::cells_of`] gave it, and the snapshot's grid takes those cells instead of
     /// binning the points again. Same contacts and responses.
-    pub fn rebuild_from_near_in_cells<'a, F: Fn(u32) -> ContactPoint + 'a>(
+    pub fn rebuild_from_near_in_cells<'a, F: Fn(u32) -> ContactPoint + Send + 'a>(
         &mut self,
         bounds: Vec<Option<(Vec3, Vec3)>>,
         cells: &SharedCells,
         near: impl IntoIterator<Item = NearBody<'a, F>>,
+        workers: &dyn Workers,
     ) {
         self.body_bounds = bounds;
-        self.ids.clear();
-        self.points.clear();
-        self.point_cells.clear();
-        for body in near {
+        let near: Vec<NearBody<'a, F>> = near.into_iter().collect();
+        let total = near.iter().map(|body| body.points.len()).sum();
+        for body in &near {
             assert_eq!(body.points.len(), body.cells.len(), "one cell per point");
-            debug_assert!(
-                body.points.windows(2).all(|w| w[0] < w[1])
-                    && self
-                        .ids
-                        .last()
-                        .is_none_or(|&last| body.points.first().is_none_or(|&i| last < body.first_id + i)),
-                "ids must ascend"
-            );
-            self.ids.extend(body.points.iter().map(|&i| body.first_id + i));
-            self.points.extend(body.points.iter().map(|&i| (body.point)(i)));
-            self.point_cells.extend_from_slice(body.cells);
+            debug_assert!(body.points.windows(2).all(|w| w[0] < w[1]), "ids must ascend");
         }
-        self.take_positions();
+        debug_assert!(
+            near.windows(2)
+                .all(|w| match (w[0].points.last(), w[1].points.first()) {
+                    (Some(&a), Some(&b)) => w[0].first_id + a < w[1].first_id + b,
+                    _ => true,
+                }),
+            "ids must ascend"
+        );
+        let unset = ContactPoint {
+            position: Vec3::ZERO,
+            velocity: Vec3::ZERO,
+            radius: 0.0,
+            inverse_mass: 0.0,
+            friction: 0.0,
+            body: 0,
+        };
+        self.ids.clear();
+        self.ids.resize(total, 0);
+        self.points.clear();
+        self.points.resize(total, unset);
+        self.positions.clear();
+        self.positions.resize(total, Vec3::ZERO);
+        self.point_cells.clear();
+        self.point_cells
+            .extend(near.iter().flat_map(|body| body.cells.iter().copied()));
+        // Each body's points into its own stretch of the columns, the bodies shared among the
+        // workers; each stretch's largest radius beside it.
+        let mut stretches = Vec::with_capacity(near.len());
+        let (mut ids, mut points, mut positions) = (&mut self.ids[..], &mut self.points[..], &mut self.positions[..]);
+        for body in near {
+            let n = body.points.len();
+            let (own_ids, rest_ids) = std::mem::take(&mut ids).split_at_mut(n);
+            let (own_points, rest_points) = std::mem::take(&mut points).split_at_mut(n);
+            let (own_positions, rest_positions) = std::mem::take(&mut positions).split_at_mut(n);
+            (ids, points, positions) = (rest_ids, rest_points, rest_positions);
+            stretches.push((body, own_ids, own_points, own_positions, 0.0f32));
+        }
+        for_each_item(workers, &mut stretches, |_, (body, ids, points, positions, largest)| {
+            for (k, &i) in body.points.iter().enumerate() {
+                let point = (body.point)(i);
+                (ids[k], points[k], positions[k]) = (body.first_id + i, point, point.position);
+                *largest = largest.max(point.radius);
+            }
+        });
+        self.max_radius = stretches.iter().fold(0.0, |largest, stretch| largest.max(stretch.4));
         let dims = cells.dims.map(|d| d as i32);
         self.grid
             .rebuild_in_cells(cells.origin, cells.cell, dims, &self.positions, &self.point_cells);
@@ -1077,7 +1111,7 @@ mod tests {
                 points: indices,
                 cells: in_cell,
                 point: move |i: u32| all[(first + i) as usize].1,
-            }));
+            }), &crate::parallel::TwoThreads);
             in_cells.count_all_contacts(&crate::parallel::TwoThreads);
             prop_assert_eq!(in_cells.pairs(), every.pairs());
             let list_of = |contacts: &SoftContacts, k: usize| -> Vec<(u32, PointContact)> {

@@ -21,8 +21,6 @@ pub struct PointGrid {
     /// x, y and z of `sorted_points[s]` at `s`, then [`PointGrid::ROW_SLACK`] zeros: queries read
     /// the candidates of a row of cells as one contiguous run of each, in whole rows of lanes.
     sorted_positions: [Vec<f32>; 3],
-    /// Scratch of the counting sort: where each cell's next point goes.
-    cursor: Vec<u32>,
 }
 
 impl PointGrid {
@@ -93,11 +91,14 @@ impl PointGrid {
     #[inline(always)]
     fn sort_into_cells(&mut self, positions: &[Vec3], cell_of: impl Fn(&Self, usize, Vec3) -> usize) {
         let cells = cell_count(self.dims);
+        // Each cell counted two entries up and the counts summed: entry c + 1 is then where cell
+        // c starts, and serves as its cursor, so that after the scatter it is where c ends, which
+        // is where c + 1 starts (no copy of the starts to count with).
         self.cell_start.clear();
-        self.cell_start.resize(cells + 1, 0);
+        self.cell_start.resize(cells + 2, 0);
         for (i, &p) in positions.iter().enumerate() {
             let c = cell_of(self, i, p);
-            self.cell_start[c + 1] += 1;
+            self.cell_start[c + 2] += 1;
         }
         // The running sum in a register (adding in place would chain every cell's store to the
         // next cell's load).
@@ -106,9 +107,6 @@ impl PointGrid {
             total += *start;
             *start = total;
         }
-        let mut cursor = std::mem::take(&mut self.cursor);
-        cursor.clear();
-        cursor.extend_from_slice(&self.cell_start[..cells]);
         self.sorted_points.clear();
         self.sorted_points.resize(positions.len(), 0);
         for axis in &mut self.sorted_positions {
@@ -117,19 +115,19 @@ impl PointGrid {
         }
         for (i, &p) in positions.iter().enumerate() {
             let c = cell_of(self, i, p);
-            let slot = cursor[c] as usize;
+            let slot = self.cell_start[c + 1] as usize;
             self.sorted_points[slot] = i as u32;
             for a in 0..3 {
                 self.sorted_positions[a][slot] = p[a];
             }
-            cursor[c] += 1;
+            self.cell_start[c + 1] += 1;
         }
-        self.cursor = cursor;
+        self.cell_start.truncate(cells + 1);
     }
 
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
-        (self.cell_start.capacity() + self.sorted_points.capacity() + self.cursor.capacity()) * size_of::<u32>()
+        (self.cell_start.capacity() + self.sorted_points.capacity()) * size_of::<u32>()
             + self
                 .sorted_positions
                 .iter()
