@@ -68,11 +68,16 @@ struct NearPart {
 }
 
 impl NearPart {
-    /// Asks `grid` for the boxes near `lo..=hi`, keeping a slack of `lanes` in the columns.
+    /// Asks `grid` for the boxes near `lo..=hi` and keeps those whose reach overlaps them, with
+    /// a slack of `lanes` in the columns.
     fn fill(&mut self, grid: &BoxGrid, lo: Vec3, hi: Vec3, lanes: usize) {
         (self.lo, self.hi) = (lo, hi);
         grid.candidates(lo, hi, &mut self.boxes);
         self.reach.iter_mut().for_each(Vec::clear);
+        self.boxes.retain(|&b| {
+            let (low, high) = grid.reach_of(b);
+            low.cmple(hi).all() && high.cmpge(lo).all()
+        });
         for &b in &self.boxes {
             let (low, high) = grid.reach_of(b);
             for axis in 0..3 {
@@ -252,8 +257,6 @@ thread_local! {
     static RELISTED: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
     /// Each thread's boxes near the part of a body it is colliding.
     static PART: std::cell::Cell<NearPart> = std::cell::Cell::new(NearPart::default());
-    /// Each thread's swept bounds of the rows of that part.
-    static ROW_BOUNDS: std::cell::Cell<Vec<Option<(Vec3, Vec3)>>> = const { std::cell::Cell::new(Vec::new()) };
 }
 
 #[inline(always)]
@@ -271,162 +274,276 @@ fn collide_in_lanes<W: Real>(
         inverse_masses,
     } = points;
     let (len, lanes) = (px.len(), W::LANES);
-    let (mut listed, mut relisted, mut part, mut rows) =
-        (CANDIDATES.take(), RELISTED.take(), PART.take(), ROW_BOUNDS.take());
-    // Each full row's swept bounds, and the grid asked once for the boxes near all of them.
-    rows.clear();
-    if let Some(grid) = grid {
-        let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-        for k in (0..len.saturating_sub(lanes - 1)).step_by(lanes) {
-            let position = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
-            let velocity = V3::new(W::load(vx, k), W::load(vy, k), W::load(vz, k));
-            let bounds = swept_bounds(position, velocity, W::load(radii, k), dt);
-            if let Some((row_lo, row_hi)) = bounds {
-                (lo, hi) = (lo.min(row_lo), hi.max(row_hi));
-            }
-            rows.push(bounds);
+    let (mut listed, mut relisted, mut part) = (CANDIDATES.take(), RELISTED.take(), PART.take());
+    // The grid asked once for the boxes near the part's swept bounds (of the rows whose bounds
+    // are finite; the others test every box). Without such bounds, every row tests every box.
+    let (bounds, all_finite) = part_swept_bounds::<W>([px, py, pz], [vx, vy, vz], radii, dt);
+    let grid = match (grid, bounds) {
+        (Some(grid), Some((lo, hi))) => {
+            part.fill(grid, lo, hi, lanes);
+            Some(grid)
         }
-        part.fill(grid, lo, hi, lanes);
+        _ => None,
+    };
+    // No box reaches any point of the part: nothing to do.
+    if grid.is_some() && all_finite && part.boxes.is_empty() {
+        PART.set(part);
+        (CANDIDATES.set(listed), RELISTED.set(relisted));
+        return 0;
     }
     let (mut touched, mut k) = (0, 0);
-    while k < len {
-        let group = lanes.min(len - k);
+    while k + lanes <= len {
         // (No closures here: they would not inherit the vector target features.)
-        let row = if group == lanes {
-            let position = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
-            let velocity = V3::new(W::load(vx, k), W::load(vy, k), W::load(vz, k));
-            Some((position, velocity, W::load(radii, k)))
-        } else {
-            None
-        };
-        // The boxes near this row, or `None` for every box (no grid, a short row, or points
-        // that are not finite).
+        let position = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+        let velocity = V3::new(W::load(vx, k), W::load(vy, k), W::load(vz, k));
+        let radius = W::load(radii, k);
+        // The boxes near this row, or `None` for every box (no grid, or points that are not
+        // finite).
         let mut near = None;
-        if let (Some(grid), true) = (grid, row.is_some())
-            && let Some((lo, hi)) = rows[k / lanes]
+        if let Some(grid) = grid
+            && let Some((lo, hi)) = swept_bounds(position, velocity, radius, dt)
         {
             part.boxes_near::<W>(lo, hi, &mut listed);
-            near = Some((grid, &listed[..], (lo, hi)));
-        }
-        // Lanes some box may touch: all of a short row at the end.
-        let may_touch = match (row, near) {
-            (Some((position, velocity, radius)), Some((_, near, _))) => Some(boxes_may_touch(
-                position,
-                velocity,
-                radius,
-                near.iter().map(|&b| &boxes[b as usize]),
-                dt,
-            )),
-            (Some((position, velocity, radius)), None) => {
-                Some(boxes_may_touch(position, velocity, radius, boxes.iter(), dt))
-            }
-            (None, _) => None,
-        };
-        let mut candidates = may_touch.map_or((1u32 << group) - 1, W::bits);
-        // Many lanes near their listed boxes: the whole row through them in lanes.
-        if let (Some((grid, near, bounds)), Some((position, velocity, radius)), Some(may_touch)) =
-            (near, row, may_touch)
-            && candidates.count_ones() >= ROW_IN_LANES_FROM
-        {
-            let inverse_mass = W::load(inverse_masses, k);
-            let pinned = W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0)));
-            let (mut position, mut velocity) = (position, velocity);
-            let mut moved_by = [0usize; 32];
-            let (row_touched, mut escaped) = collide_row_with_listed(
-                &mut position,
-                &mut velocity,
-                radius,
-                W::and_not(may_touch, pinned),
-                friction,
-                boxes,
-                near,
-                bounds,
-                dt,
-                &mut moved_by,
-            );
-            position.x.store(px, k);
-            position.y.store(py, k);
-            position.z.store(pz, k);
-            velocity.x.store(vx, k);
-            velocity.y.store(vy, k);
-            velocity.z.store(vz, k);
-            touched += row_touched;
-            // Lanes a box moved out of the row's bounds go on alone.
-            while escaped != 0 {
-                let lane = escaped.trailing_zeros() as usize;
-                escaped &= escaped - 1;
-                let i = k + lane;
-                let mut p = Vec3::new(px[i], py[i], pz[i]);
-                let mut v = Vec3::new(vx[i], vy[i], vz[i]);
-                touched += collide_point_after_move(
-                    &mut p,
-                    &mut v,
-                    radii[i],
-                    friction,
-                    boxes,
-                    grid,
-                    &part,
-                    moved_by[lane],
-                    &mut relisted,
-                    dt,
-                );
-                (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
-                (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
-            }
-            k += group;
-            continue;
-        }
-        // Every box for the whole row in lanes, when the row tests every box.
-        if let (None, Some((position, velocity, radius))) = (near, row)
-            && candidates != 0
-        {
-            let inverse_mass = W::load(inverse_masses, k);
-            let pinned = W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0)));
-            let (position, velocity, row_touched) =
-                collide_row_with_scene(position, velocity, radius, pinned, friction, boxes, dt);
-            position.x.store(px, k);
-            position.y.store(py, k);
-            position.z.store(pz, k);
-            velocity.x.store(vx, k);
-            velocity.y.store(vy, k);
-            velocity.z.store(vz, k);
-            touched += row_touched;
-            k += group;
-            continue;
-        }
-        while candidates != 0 {
-            let i = k + candidates.trailing_zeros() as usize;
-            candidates &= candidates - 1;
-            if inverse_masses[i] == 0.0 {
+            if listed.is_empty() {
+                k += lanes;
                 continue;
             }
-            let mut p = Vec3::new(px[i], py[i], pz[i]);
-            let mut v = Vec3::new(vx[i], vy[i], vz[i]);
-            touched += match near {
-                Some((grid, near, _)) => collide_point_with_listed(
+            near = Some((grid, &listed[..], (lo, hi)));
+        }
+        let may_touch = match near {
+            Some((_, near, _)) => {
+                boxes_may_touch(position, velocity, radius, near.iter().map(|&b| &boxes[b as usize]), dt)
+            }
+            None => boxes_may_touch(position, velocity, radius, boxes.iter(), dt),
+        };
+        let mut candidates = W::bits(may_touch);
+        let inverse_mass = W::load(inverse_masses, k);
+        let pinned = W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0)));
+        match near {
+            // Every box for the whole row in lanes, when the row tests every box.
+            None if candidates != 0 => {
+                let (position, velocity, row_touched) =
+                    collide_row_with_scene(position, velocity, radius, pinned, friction, boxes, dt);
+                store_row(position, velocity, [px, py, pz], [vx, vy, vz], k);
+                touched += row_touched;
+            }
+            // Many lanes near their listed boxes: the whole row through them in lanes.
+            Some((grid, near, bounds)) if candidates.count_ones() >= ROW_IN_LANES_FROM => {
+                let (mut position, mut velocity) = (position, velocity);
+                let mut moved_by = [0usize; 32];
+                let (row_touched, mut escaped) = collide_row_with_listed(
+                    &mut position,
+                    &mut velocity,
+                    radius,
+                    W::and_not(may_touch, pinned),
+                    friction,
+                    boxes,
+                    near,
+                    bounds,
+                    dt,
+                    &mut moved_by,
+                );
+                store_row(position, velocity, [px, py, pz], [vx, vy, vz], k);
+                touched += row_touched;
+                // Lanes a box moved out of the row's bounds go on alone.
+                while escaped != 0 {
+                    let lane = escaped.trailing_zeros() as usize;
+                    escaped &= escaped - 1;
+                    let i = k + lane;
+                    let mut p = Vec3::new(px[i], py[i], pz[i]);
+                    let mut v = Vec3::new(vx[i], vy[i], vz[i]);
+                    touched += collide_point_after_move(
+                        &mut p,
+                        &mut v,
+                        radii[i],
+                        friction,
+                        boxes,
+                        grid,
+                        &part,
+                        moved_by[lane],
+                        &mut relisted,
+                        dt,
+                    );
+                    (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
+                    (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
+                }
+            }
+            // A few lanes: point by point through the listed boxes.
+            Some((grid, near, _)) => {
+                while candidates != 0 {
+                    let i = k + candidates.trailing_zeros() as usize;
+                    candidates &= candidates - 1;
+                    if inverse_masses[i] == 0.0 {
+                        continue;
+                    }
+                    let mut p = Vec3::new(px[i], py[i], pz[i]);
+                    let mut v = Vec3::new(vx[i], vy[i], vz[i]);
+                    touched += collide_point_with_listed(
+                        &mut p,
+                        &mut v,
+                        radii[i],
+                        friction,
+                        boxes,
+                        grid,
+                        &part,
+                        near,
+                        &mut relisted,
+                        dt,
+                    );
+                    (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
+                    (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
+                }
+            }
+            None => {}
+        }
+        k += lanes;
+    }
+    // The last points, short of a row, one at a time: through the boxes near each one's path.
+    for i in k..len {
+        if inverse_masses[i] == 0.0 {
+            continue;
+        }
+        let (mut p, mut v, radius) = (Vec3::new(px[i], py[i], pz[i]), Vec3::new(vx[i], vy[i], vz[i]), radii[i]);
+        touched += match (grid, swept_bounds::<f32>(p.into(), v.into(), radius, dt)) {
+            (Some(grid), Some((lo, hi))) => {
+                if part.holds(lo, hi) {
+                    part.boxes_near::<f32>(lo, hi, &mut listed);
+                } else {
+                    grid.candidates(lo, hi, &mut listed);
+                }
+                collide_point_with_listed(
                     &mut p,
                     &mut v,
-                    radii[i],
+                    radius,
                     friction,
                     boxes,
                     grid,
                     &part,
-                    near,
+                    &listed,
                     &mut relisted,
                     dt,
-                ),
-                None => collide_point_with_scene(&mut p, &mut v, radii[i], friction, boxes, dt),
-            };
-            (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
-            (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
-        }
-        k += group;
+                )
+            }
+            _ => collide_point_with_scene(&mut p, &mut v, radius, friction, boxes, dt),
+        };
+        (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
+        (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
     }
     CANDIDATES.set(listed);
     RELISTED.set(relisted);
     PART.set(part);
-    ROW_BOUNDS.set(rows);
     touched
+}
+
+/// Writes a row of lanes back to the columns at `k`.
+#[inline(always)]
+fn store_row<W: Real>(
+    position: V3<W>,
+    velocity: V3<W>,
+    [px, py, pz]: [&mut [f32]; 3],
+    [vx, vy, vz]: [&mut [f32]; 3],
+    k: usize,
+) {
+    position.x.store(px, k);
+    position.y.store(py, k);
+    position.z.store(pz, k);
+    velocity.x.store(vx, k);
+    velocity.y.store(vy, k);
+    velocity.z.store(vz, k);
+}
+
+/// The box of each lane's point swept along this step's path, unwidened: where it is and where
+/// its velocity takes it, less and plus its radius.
+#[inline(always)]
+fn path_box<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: W) -> (V3<W>, V3<W>) {
+    let end = position + velocity.scale(dt);
+    (
+        V3::new(
+            lane_low(position.x, end.x) - radius,
+            lane_low(position.y, end.y) - radius,
+            lane_low(position.z, end.z) - radius,
+        ),
+        V3::new(
+            lane_high(position.x, end.x) + radius,
+            lane_high(position.y, end.y) + radius,
+            lane_high(position.z, end.z) + radius,
+        ),
+    )
+}
+
+/// The lanes whose swept box is finite (no NaN, no infinity) with a radius that is not negative.
+#[inline(always)]
+fn finite_path_box<W: Real>(low: V3<W>, high: V3<W>, radius: W) -> W::Mask {
+    let infinity = W::splat(f32::INFINITY);
+    W::and(
+        W::and(
+            W::and(low.x.abs().lt(infinity), low.y.abs().lt(infinity)),
+            W::and(low.z.abs().lt(infinity), high.x.abs().lt(infinity)),
+        ),
+        W::and(
+            W::and(high.y.abs().lt(infinity), high.z.abs().lt(infinity)),
+            radius.ge(W::splat(0.0)),
+        ),
+    )
+}
+
+/// The bounds of a part's point boxes swept along this step's paths, over its rows of lanes
+/// whose boxes are all finite and its last points (short of a row) whose box is, widened as
+/// [`swept_bounds`] widens a row's (so that they hold the bounds `swept_bounds` gives each of
+/// those rows, and each of those points); `None` if there is no such row or point or the
+/// widened bounds are not finite. Also whether every point's box was finite.
+#[inline(always)]
+fn part_swept_bounds<W: Real>(
+    [px, py, pz]: [&[f32]; 3],
+    [vx, vy, vz]: [&[f32]; 3],
+    radii: &[f32],
+    dt: f32,
+) -> (Option<(Vec3, Vec3)>, bool) {
+    let (len, lanes, every_lane) = (px.len(), W::LANES, u32::MAX >> (32 - W::LANES));
+    let (infinity, lanes_dt) = (W::splat(f32::INFINITY), W::splat(dt));
+    let (mut low, mut high) = (
+        V3::new(infinity, infinity, infinity),
+        -V3::new(infinity, infinity, infinity),
+    );
+    let (mut all_finite, mut k) = (true, 0);
+    while k + lanes <= len {
+        let position = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+        let velocity = V3::new(W::load(vx, k), W::load(vy, k), W::load(vz, k));
+        let radius = W::load(radii, k);
+        let (row_low, row_high) = path_box(position, velocity, radius, lanes_dt);
+        if W::bits(finite_path_box(row_low, row_high, radius)) == every_lane {
+            low = V3::new(
+                lane_low(low.x, row_low.x),
+                lane_low(low.y, row_low.y),
+                lane_low(low.z, row_low.z),
+            );
+            high = V3::new(
+                lane_high(high.x, row_high.x),
+                lane_high(high.y, row_high.y),
+                lane_high(high.z, row_high.z),
+            );
+        } else {
+            all_finite = false;
+        }
+        k += lanes;
+    }
+    let mut lo = Vec3::new(low.x.min_lane(), low.y.min_lane(), low.z.min_lane());
+    let mut hi = Vec3::new(high.x.max_lane(), high.y.max_lane(), high.z.max_lane());
+    for i in k..len {
+        let (position, velocity) = (V3::new(px[i], py[i], pz[i]), V3::new(vx[i], vy[i], vz[i]));
+        let (point_low, point_high) = path_box::<f32>(position, velocity, radii[i], dt);
+        if finite_path_box(point_low, point_high, radii[i]) {
+            (lo, hi) = (lo.min(point_low.into()), hi.max(point_high.into()));
+        } else {
+            all_finite = false;
+        }
+    }
+    if !lo.cmple(hi).all() {
+        return (None, all_finite);
+    }
+    let margin = 1e-4 * (1.0 + lo.abs().max(hi.abs()).max_element());
+    let (lo, hi) = (lo - Vec3::splat(margin), hi + Vec3::splat(margin));
+    ((lo.is_finite() && hi.is_finite()).then_some((lo, hi)), all_finite)
 }
 
 /// A row of points (one per lane) through every box in scene order, as

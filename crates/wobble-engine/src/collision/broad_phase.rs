@@ -38,7 +38,7 @@ pub struct BoxGrid {
     /// Candidates of every row: moving and large boxes, ascending.
     everywhere: Vec<u32>,
     /// Per box, the bounds a row's swept bounds must overlap for the box to be able to touch
-    /// one of its points: the widened bounds of a gridded box, everything for the others.
+    /// one of its points: the widened bounds of a static box, everything for a moving one.
     reach: Vec<(Vec3, Vec3)>,
 }
 
@@ -88,7 +88,15 @@ impl BoxGrid {
                 self.reach.push((blo, bhi));
             } else {
                 self.everywhere.push(i as u32);
-                self.reach.push((Vec3::NEG_INFINITY, Vec3::INFINITY));
+                // A static box too large for the cells still reaches only its own bounds; a
+                // moving one, anywhere its motion takes it.
+                let (blo, bhi) = widened_bounds(b);
+                let bounded = fixed(b) && b.half_extents.cmpge(Vec3::ZERO).all() && blo.is_finite() && bhi.is_finite();
+                self.reach.push(if bounded {
+                    (blo, bhi)
+                } else {
+                    (Vec3::NEG_INFINITY, Vec3::INFINITY)
+                });
             }
         }
         let gridded = boxes.len() - self.everywhere.len();
@@ -152,10 +160,10 @@ impl BoxGrid {
     }
 
     /// The bounds that a row's swept bounds (as [`Self::candidates`] takes them) must overlap
-    /// for box `index` to be able to touch one of its points: the box's own, widened for the
-    /// rounding, or every point for a box that is a candidate everywhere. Of the candidates of
-    /// some bounds, those whose reach overlaps narrower bounds within them are candidates of the
-    /// narrower bounds. Everything for a box the grid was not built with.
+    /// for box `index` to be able to touch one of its points: a static box's own, widened for
+    /// the rounding, or every point for a moving box (or one not finite, or inside out). Of the
+    /// candidates of some bounds, those whose reach overlaps narrower bounds within them are
+    /// candidates of the narrower bounds. Everything for a box the grid was not built with.
     pub fn reach_of(&self, index: u32) -> (Vec3, Vec3) {
         self.reach
             .get(index as usize)
