@@ -287,8 +287,9 @@ fn collide_in_lanes<W: Real>(
     };
     // No box reaches any point of the part: nothing to do.
     if grid.is_some() && all_finite && part.boxes.is_empty() {
+        CANDIDATES.set(listed);
+        RELISTED.set(relisted);
         PART.set(part);
-        (CANDIDATES.set(listed), RELISTED.set(relisted));
         return 0;
     }
     let (mut touched, mut k) = (0, 0);
