@@ -205,8 +205,14 @@ impl SoftContacts {
         });
         self.max_radius = stretches.iter().fold(0.0, |largest, stretch| largest.max(stretch.4));
         let dims = cells.dims.map(|d| d as i32);
-        self.grid
-            .rebuild_in_cells(cells.origin, cells.cell, dims, &self.positions, &self.point_cells);
+        self.grid.rebuild_in_cells(
+            cells.origin,
+            cells.cell,
+            dims,
+            &self.positions,
+            &self.point_cells,
+            workers,
+        );
         self.finish_columns();
     }
 

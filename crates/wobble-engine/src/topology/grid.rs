@@ -5,6 +5,8 @@
 
 use glam::Vec3;
 
+use crate::parallel::{Workers, for_each_item};
+
 /// Largest number of cells per point before the grid coarsens its cells, so that a few points
 /// spread far apart cannot make it allocate a huge, empty grid.
 const MAX_CELLS_PER_POINT: usize = 4;
@@ -74,6 +76,7 @@ impl PointGrid {
         dims: [i32; 3],
         positions: &[Vec3],
         cells: &[u32],
+        workers: &dyn Workers,
     ) {
         assert_eq!(positions.len(), cells.len(), "one cell per point");
         let count = cell_count(dims);
@@ -84,7 +87,81 @@ impl PointGrid {
         self.origin = origin;
         self.cell_size = cell_size;
         self.dims = dims;
-        self.sort_into_cells(positions, |_, i, _| cells[i] as usize);
+        // A counting sort in ranges of cells, one per worker: each range counts its own points
+        // (and those before it, where its slots begin) and sums its counts, then places its
+        // points, last first, each at one before its cell's running end, so that the ends
+        // become the cells' starts and the points keep ascending order within a cell.
+        let ranges = workers.members().clamp(1, count.max(1));
+        let per_range = count.div_ceil(ranges).max(1);
+        self.cell_start.clear();
+        self.cell_start.resize(count + 1, 0);
+        let mut counted: Vec<(usize, &mut [u32], usize, usize)> = self.cell_start[..count]
+            .chunks_mut(per_range)
+            .enumerate()
+            .map(|(r, starts)| (r * per_range, starts, 0, 0))
+            .collect();
+        for_each_item(workers, &mut counted, |_, (first, starts, before, own)| {
+            let end = *first + starts.len();
+            for &c in cells {
+                let c = c as usize;
+                if c < *first {
+                    *before += 1;
+                } else if c < end {
+                    starts[c - *first] += 1;
+                    *own += 1;
+                }
+            }
+            let mut total = *before as u32;
+            for start in starts.iter_mut() {
+                total += *start;
+                *start = total;
+            }
+        });
+        let slots: Vec<(usize, usize, usize)> = counted
+            .iter()
+            .map(|&(first, ref starts, before, own)| (first, first + starts.len(), before + own))
+            .collect();
+        drop(counted);
+        let total = positions.len();
+        self.cell_start[count] = total as u32;
+        self.sorted_points.clear();
+        self.sorted_points.resize(total, 0);
+        for axis in &mut self.sorted_positions {
+            axis.clear();
+            axis.resize(total + Self::ROW_SLACK, 0.0);
+        }
+        // Each range's slots, from where the range before ends.
+        let mut placed = Vec::with_capacity(slots.len());
+        let (mut points, mut starts) = (&mut self.sorted_points[..], &mut self.cell_start[..count]);
+        let [mut xs, mut ys, mut zs] = self.sorted_positions.each_mut().map(|axis| &mut axis[..total]);
+        let mut taken = 0;
+        for &(first, end, slot_end) in &slots {
+            let n = slot_end - taken;
+            let (own_points, rest) = std::mem::take(&mut points).split_at_mut(n);
+            let (own_starts, rest_starts) = std::mem::take(&mut starts).split_at_mut(end - first);
+            let (own_x, rest_x) = std::mem::take(&mut xs).split_at_mut(n);
+            let (own_y, rest_y) = std::mem::take(&mut ys).split_at_mut(n);
+            let (own_z, rest_z) = std::mem::take(&mut zs).split_at_mut(n);
+            (points, starts, xs, ys, zs) = (rest, rest_starts, rest_x, rest_y, rest_z);
+            placed.push((first, taken, own_starts, own_points, [own_x, own_y, own_z]));
+            taken = slot_end;
+        }
+        for_each_item(
+            workers,
+            &mut placed,
+            |_, (first, first_slot, starts, points, [xs, ys, zs])| {
+                let end = *first + starts.len();
+                for (i, &c) in cells.iter().enumerate().rev() {
+                    let c = c as usize;
+                    if (*first..end).contains(&c) {
+                        starts[c - *first] -= 1;
+                        let slot = starts[c - *first] as usize - *first_slot;
+                        let p = positions[i];
+                        (points[slot], xs[slot], ys[slot], zs[slot]) = (i as u32, p.x, p.y, p.z);
+                    }
+                }
+            },
+        );
     }
 
     /// The counting sort of the points into the cells `cell_of(grid, i, position)` names.
@@ -277,6 +354,35 @@ fn cell_count(dims: [i32; 3]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        /// Binning points into cells found beforehand, in ranges of cells on two threads (or
+        /// one), lays the grid out exactly as binning them itself does.
+        #[test]
+        fn points_binned_in_given_cells_are_laid_out_as_binned_here(
+            raw in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, 0u8..4), 0..300),
+            cell in 0.05f32..0.8,
+            two_threads in any::<bool>(),
+        ) {
+            // Some points repeated, so that cells hold several.
+            let points: Vec<Vec3> = raw.iter().enumerate().map(|(i, &(x, y, z, copy))| {
+                if copy == 0 && i > 0 { let (x, y, z, _) = raw[i / 2]; Vec3::new(x, y, z) } else { Vec3::new(x, y, z) }
+            }).collect();
+            let here = PointGrid::build(&points, cell);
+            let cells: Vec<u32> = points.iter().map(|&p| here.cell_index(here.cell_of(p)) as u32).collect();
+            let mut given = PointGrid::default();
+            let workers: &dyn Workers = if two_threads { &crate::parallel::TwoThreads } else { &crate::parallel::OneThread };
+            given.rebuild_in_cells(here.origin, here.cell_size, here.dims, &points, &cells, workers);
+            prop_assert_eq!(&given.cell_start, &here.cell_start);
+            prop_assert_eq!(&given.sorted_points, &here.sorted_points);
+            for axis in 0..3 {
+                let bits = |g: &PointGrid| g.sorted_positions[axis].iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                prop_assert_eq!(bits(&given), bits(&here));
+            }
+        }
+    }
 
     #[test]
     fn every_point_is_binned_once() {
