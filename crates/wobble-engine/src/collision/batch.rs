@@ -804,12 +804,17 @@ fn lane_max<W: Real>(a: V3<W>, b: V3<W>) -> V3<W> {
 /// [`near_another_body`](super::soft::near_another_body) selects, found a row at a time.
 /// Returns the largest radius among them (0 for none; NaN radii are passed over).
 pub fn points_near(positions: [&[f32]; 3], radii: &[f32], others: &[(Vec3, Vec3)], out: &mut Vec<u32>) -> f32 {
-    run_in_widest_lanes(PointsNear {
+    // Appended to a list of its own, handed back at the end: callers on several threads keep
+    // their lists side by side, and a length written at every point would bounce between them.
+    let mut own = std::mem::take(out);
+    let largest = run_in_widest_lanes(PointsNear {
         positions,
         radii,
         others,
-        out,
-    })
+        out: &mut own,
+    });
+    *out = own;
+    largest
 }
 
 struct PointsNear<'a> {

@@ -197,11 +197,14 @@ impl SoftContacts {
             stretches.push((body, own_ids, own_points, own_positions, 0.0f32));
         }
         for_each_item(workers, &mut stretches, |_, (body, ids, points, positions, largest)| {
+            // Summed in a local: the stretches lie side by side, written from different threads.
+            let mut own_largest = 0.0f32;
             for (k, &i) in body.points.iter().enumerate() {
                 let point = (body.point)(i);
                 (ids[k], points[k], positions[k]) = (body.first_id + i, point, point.position);
-                *largest = largest.max(point.radius);
+                own_largest = own_largest.max(point.radius);
             }
+            *largest = own_largest;
         });
         self.max_radius = stretches.iter().fold(0.0, |largest, stretch| largest.max(stretch.4));
         let dims = cells.dims.map(|d| d as i32);
@@ -490,7 +493,15 @@ impl LaneKernel for PairSearch<'_> {
 /// with the same answer, which is also the same both ways round).
 #[inline(always)]
 fn find_pairs<W: Real>(search: PairSearch) {
-    let PairSearch { contacts, slots, found } = search;
+    let PairSearch {
+        contacts,
+        slots,
+        found: out,
+    } = search;
+    // Appended to a list of its own, handed back at the end: the parts' lists lie side by
+    // side, and a length written at every pair would bounce between the threads.
+    let mut own = std::mem::take(out);
+    let found = &mut own;
     let grid = &contacts.grid;
     let ([xs, ys, zs], points) = (grid.sorted_positions(), grid.sorted_points());
     let (radii, bodies) = (&contacts.radii_in_cell_order, &contacts.bodies_in_cell_order);
@@ -585,6 +596,7 @@ fn find_pairs<W: Real>(search: PairSearch) {
         }
         slot = cell_end;
     }
+    *out = own;
 }
 
 /// A coarse grid that marks where points of two different bodies are close: the fine filter of
@@ -748,21 +760,24 @@ impl SharedCells {
             indices.iter().all(|&i| (i as usize) < len),
             "every index names a point of the columns"
         );
+        // Appended to a list of its own, handed back at the end (see `points_near`).
+        let mut own = std::mem::take(out);
         // Cell indices are computed in `f32`, exact below 2^24.
         if self.cell_count() < 1 << 24 {
             run_in_widest_lanes(CellsOf {
                 cells: self,
                 positions,
                 indices,
-                out,
+                out: &mut own,
             });
         } else {
             let [x, y, z] = positions;
-            out.extend(indices.iter().map(|&i| {
+            own.extend(indices.iter().map(|&i| {
                 let i = i as usize;
                 self.cell_index_of(Vec3::new(x[i], y[i], z[i]))
             }));
         }
+        *out = own;
     }
 
     /// Marks a point of `body` in `cell` (as [`Self::add`] or [`Self::cells_of`] gave it).

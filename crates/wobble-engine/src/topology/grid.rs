@@ -100,18 +100,21 @@ impl PointGrid {
             .enumerate()
             .map(|(r, starts)| (r * per_range, starts, 0, 0))
             .collect();
-        for_each_item(workers, &mut counted, |_, (first, starts, before, own)| {
+        for_each_item(workers, &mut counted, |_, (first, starts, before_range, in_range)| {
             let end = *first + starts.len();
+            // Counted in locals: the ranges lie side by side, written from different threads.
+            let (mut before, mut own) = (0, 0);
             for &c in cells {
                 let c = c as usize;
                 if c < *first {
-                    *before += 1;
+                    before += 1;
                 } else if c < end {
                     starts[c - *first] += 1;
-                    *own += 1;
+                    own += 1;
                 }
             }
-            let mut total = *before as u32;
+            (*before_range, *in_range) = (before, own);
+            let mut total = before as u32;
             for start in starts.iter_mut() {
                 total += *start;
                 *start = total;
