@@ -53,6 +53,10 @@ pub struct SoftContacts {
     /// The cell each point was given, when the caller binned them
     /// ([`Self::rebuild_from_near_in_cells`]).
     point_cells: Vec<u32>,
+    /// Radius of each point, and its body as an `f32`, in snapshot order, when the caller
+    /// binned them: carried into cell order by the grid.
+    radii_by_point: Vec<f32>,
+    bodies_by_point: Vec<f32>,
     /// The points in cells; its x, y and z columns in cell order are what the pair search reads.
     grid: PointGrid,
     /// Radius of each point in the grid's cell order, then [`PointGrid::ROW_SLACK`] zeros.
@@ -167,6 +171,7 @@ impl SoftContacts {
                 }),
             "ids must ascend"
         );
+        // Every entry is written below: the lists are only resized.
         let unset = ContactPoint {
             position: Vec3::ZERO,
             velocity: Vec3::ZERO,
@@ -175,38 +180,57 @@ impl SoftContacts {
             friction: 0.0,
             body: 0,
         };
-        self.ids.clear();
-        self.ids.resize(total, 0);
-        self.points.clear();
-        self.points.resize(total, unset);
-        self.positions.clear();
-        self.positions.resize(total, Vec3::ZERO);
-        self.point_cells.clear();
-        self.point_cells
-            .extend(near.iter().flat_map(|body| body.cells.iter().copied()));
-        // Each body's points into its own stretch of the columns, the bodies shared among the
-        // workers; each stretch's largest radius beside it.
+        resize_keeping(&mut self.ids, total, 0);
+        resize_keeping(&mut self.points, total, unset);
+        resize_keeping(&mut self.positions, total, Vec3::ZERO);
+        resize_keeping(&mut self.point_cells, total, 0);
+        resize_keeping(&mut self.radii_by_point, total, 0.0);
+        resize_keeping(&mut self.bodies_by_point, total, 0.0);
+        // Each body's points into its own stretch of the lists, the bodies shared among the
+        // workers; each stretch's largest radius, and whether its bodies fit the lanes, beside it.
         let mut stretches = Vec::with_capacity(near.len());
-        let (mut ids, mut points, mut positions) = (&mut self.ids[..], &mut self.points[..], &mut self.positions[..]);
+        let mut rest = (
+            &mut self.ids[..],
+            &mut self.points[..],
+            &mut self.positions[..],
+            &mut self.point_cells[..],
+            &mut self.radii_by_point[..],
+            &mut self.bodies_by_point[..],
+        );
         for body in near {
             let n = body.points.len();
-            let (own_ids, rest_ids) = std::mem::take(&mut ids).split_at_mut(n);
-            let (own_points, rest_points) = std::mem::take(&mut points).split_at_mut(n);
-            let (own_positions, rest_positions) = std::mem::take(&mut positions).split_at_mut(n);
-            (ids, points, positions) = (rest_ids, rest_points, rest_positions);
-            stretches.push((body, own_ids, own_points, own_positions, 0.0f32));
+            let (ids, rest_ids) = std::mem::take(&mut rest.0).split_at_mut(n);
+            let (points, rest_points) = std::mem::take(&mut rest.1).split_at_mut(n);
+            let (positions, rest_positions) = std::mem::take(&mut rest.2).split_at_mut(n);
+            let (cells, rest_cells) = std::mem::take(&mut rest.3).split_at_mut(n);
+            let (radii, rest_radii) = std::mem::take(&mut rest.4).split_at_mut(n);
+            let (bodies, rest_bodies) = std::mem::take(&mut rest.5).split_at_mut(n);
+            rest = (
+                rest_ids,
+                rest_points,
+                rest_positions,
+                rest_cells,
+                rest_radii,
+                rest_bodies,
+            );
+            stretches.push((body, (ids, points, positions, cells, radii, bodies), (0.0f32, true)));
         }
-        for_each_item(workers, &mut stretches, |_, (body, ids, points, positions, largest)| {
-            // Summed in a local: the stretches lie side by side, written from different threads.
-            let mut own_largest = 0.0f32;
+        for_each_item(workers, &mut stretches, |_, (body, out, found)| {
+            let (ids, points, positions, cells, radii, bodies) = out;
+            // Found in locals: the stretches lie side by side, written from different threads.
+            let (mut largest, mut fit) = (0.0f32, true);
             for (k, &i) in body.points.iter().enumerate() {
                 let point = (body.point)(i);
                 (ids[k], points[k], positions[k]) = (body.first_id + i, point, point.position);
-                own_largest = own_largest.max(point.radius);
+                (radii[k], bodies[k]) = (point.radius, point.body as f32);
+                largest = largest.max(point.radius);
+                fit &= point.body < LANE_EXACT_BODIES;
             }
-            *largest = own_largest;
+            cells.copy_from_slice(body.cells);
+            *found = (largest, fit);
         });
-        self.max_radius = stretches.iter().fold(0.0, |largest, stretch| largest.max(stretch.4));
+        self.max_radius = stretches.iter().fold(0.0, |largest, (.., found)| largest.max(found.0));
+        self.bodies_fit_lanes = stretches.iter().all(|(.., found)| found.1);
         let dims = cells.dims.map(|d| d as i32);
         self.grid.rebuild_in_cells(
             cells.origin,
@@ -214,9 +238,13 @@ impl SoftContacts {
             dims,
             &self.positions,
             &self.point_cells,
+            [
+                (&self.radii_by_point[..], &mut self.radii_in_cell_order),
+                (&self.bodies_by_point[..], &mut self.bodies_in_cell_order),
+            ],
             workers,
         );
-        self.finish_columns();
+        self.clear_contacts();
     }
 
     /// The snapshot's points, from `(id, point)` pairs in ascending id order.
@@ -260,6 +288,7 @@ impl SoftContacts {
 
     /// The columns in the grid's cell order beside its positions, and the contact counts.
     fn finish_columns(&mut self) {
+        self.bodies_fit_lanes = self.points.iter().all(|p| p.body < LANE_EXACT_BODIES);
         let in_cell_order = self.grid.sorted_points();
         let slack = std::iter::repeat_n(0.0, PointGrid::ROW_SLACK);
         self.radii_in_cell_order.clear();
@@ -276,7 +305,11 @@ impl SoftContacts {
                 .map(|&j| self.points[j as usize].body as f32)
                 .chain(slack),
         );
-        self.bodies_fit_lanes = self.points.iter().all(|p| p.body < LANE_EXACT_BODIES);
+        self.clear_contacts();
+    }
+
+    /// No contacts yet: the counts and lists of a snapshot just taken.
+    fn clear_contacts(&mut self) {
         self.contact_counts.clear();
         self.contact_counts.resize(self.points.len(), 0);
         self.contacts.clear();
@@ -950,6 +983,16 @@ fn spread_part<T: Copy>(
         for k in within(start + (along - 1) * stride) {
             out[k - first] = pick(values[k], values[k - stride]);
         }
+    }
+}
+
+/// Gives `list` the length `len`, writing `fill` only into the entries it did not have: for
+/// lists whose every entry the caller writes next.
+fn resize_keeping<T: Clone>(list: &mut Vec<T>, len: usize, fill: T) {
+    if list.len() > len {
+        list.truncate(len);
+    } else {
+        list.resize(len, fill);
     }
 }
 

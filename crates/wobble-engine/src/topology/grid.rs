@@ -7,6 +7,16 @@ use glam::Vec3;
 
 use crate::parallel::{Workers, for_each_item};
 
+/// Gives `list` the length `len`, writing only the entries it did not have (zeros): for lists
+/// whose every entry the caller writes next.
+fn resize_keeping<T: Copy + Default>(list: &mut Vec<T>, len: usize) {
+    if list.len() > len {
+        list.truncate(len);
+    } else {
+        list.resize(len, T::default());
+    }
+}
+
 /// Largest number of cells per point before the grid coarsens its cells, so that a few points
 /// spread far apart cannot make it allocate a huge, empty grid.
 const MAX_CELLS_PER_POINT: usize = 4;
@@ -68,17 +78,25 @@ impl PointGrid {
     /// Bins `positions` into a grid laid out by `origin`, `cell_size` and `dims`, point `i` into
     /// the cell of index `cells[i]` (x fastest, then y, then z), which must be the cell
     /// [`Self::cell_of`] gives it: for a caller that has already binned the points with the
-    /// same arithmetic, so that they are not binned twice.
-    pub(crate) fn rebuild_in_cells(
+    /// same arithmetic, so that they are not binned twice. Each `carried` column (one value per
+    /// point) is written into its list in the grid's cell order, as the positions are, with
+    /// [`Self::ROW_SLACK`] zeros after it. The work is shared among `workers`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn rebuild_in_cells<const K: usize>(
         &mut self,
         origin: Vec3,
         cell_size: f32,
         dims: [i32; 3],
         positions: &[Vec3],
         cells: &[u32],
+        carried: [(&[f32], &mut Vec<f32>); K],
         workers: &dyn Workers,
     ) {
         assert_eq!(positions.len(), cells.len(), "one cell per point");
+        assert!(
+            carried.iter().all(|(column, _)| column.len() == positions.len()),
+            "one carried value per point"
+        );
         let count = cell_count(dims);
         assert!(
             cells.iter().all(|&c| (c as usize) < count),
@@ -93,8 +111,8 @@ impl PointGrid {
         // become the cells' starts and the points keep ascending order within a cell.
         let ranges = workers.members().clamp(1, count.max(1));
         let per_range = count.div_ceil(ranges).max(1);
-        self.cell_start.clear();
-        self.cell_start.resize(count + 1, 0);
+        // (Each range clears its own starts: no serial pass over every cell.)
+        resize_keeping(&mut self.cell_start, count + 1);
         let mut counted: Vec<(usize, &mut [u32], usize, usize)> = self.cell_start[..count]
             .chunks_mut(per_range)
             .enumerate()
@@ -102,6 +120,7 @@ impl PointGrid {
             .collect();
         for_each_item(workers, &mut counted, |_, (first, starts, before_range, in_range)| {
             let end = *first + starts.len();
+            starts.fill(0);
             // Counted in locals: the ranges lie side by side, written from different threads.
             let (mut before, mut own) = (0, 0);
             for &c in cells {
@@ -127,32 +146,49 @@ impl PointGrid {
         drop(counted);
         let total = positions.len();
         self.cell_start[count] = total as u32;
-        self.sorted_points.clear();
-        self.sorted_points.resize(total, 0);
-        for axis in &mut self.sorted_positions {
-            axis.clear();
-            axis.resize(total + Self::ROW_SLACK, 0.0);
+        // Every slot is written below: the lists are only resized, then given their slack.
+        resize_keeping(&mut self.sorted_points, total);
+        let (values, mut lists): (Vec<&[f32]>, Vec<&mut Vec<f32>>) = carried.into_iter().unzip();
+        for list in self
+            .sorted_positions
+            .iter_mut()
+            .chain(lists.iter_mut().map(|list| &mut **list))
+        {
+            resize_keeping(list, total + Self::ROW_SLACK);
+            list[total..].fill(0.0);
         }
-        // Each range's slots, from where the range before ends.
+        // Each range's slots, from where the range before ends: the points, then the x, y and
+        // z columns and the carried ones.
         let mut placed = Vec::with_capacity(slots.len());
         let (mut points, mut starts) = (&mut self.sorted_points[..], &mut self.cell_start[..count]);
-        let [mut xs, mut ys, mut zs] = self.sorted_positions.each_mut().map(|axis| &mut axis[..total]);
+        let mut columns: Vec<&mut [f32]> = self
+            .sorted_positions
+            .iter_mut()
+            .chain(lists.iter_mut().map(|list| &mut **list))
+            .map(|list| &mut list[..total])
+            .collect();
         let mut taken = 0;
         for &(first, end, slot_end) in &slots {
             let n = slot_end - taken;
             let (own_points, rest) = std::mem::take(&mut points).split_at_mut(n);
             let (own_starts, rest_starts) = std::mem::take(&mut starts).split_at_mut(end - first);
-            let (own_x, rest_x) = std::mem::take(&mut xs).split_at_mut(n);
-            let (own_y, rest_y) = std::mem::take(&mut ys).split_at_mut(n);
-            let (own_z, rest_z) = std::mem::take(&mut zs).split_at_mut(n);
-            (points, starts, xs, ys, zs) = (rest, rest_starts, rest_x, rest_y, rest_z);
-            placed.push((first, taken, own_starts, own_points, [own_x, own_y, own_z]));
+            let own_columns: Vec<&mut [f32]> = columns
+                .iter_mut()
+                .map(|column| {
+                    let (own, rest) = std::mem::take(column).split_at_mut(n);
+                    *column = rest;
+                    own
+                })
+                .collect();
+            (points, starts) = (rest, rest_starts);
+            placed.push((first, taken, own_starts, own_points, own_columns));
             taken = slot_end;
         }
+        let values = &values;
         for_each_item(
             workers,
             &mut placed,
-            |_, (first, first_slot, starts, points, [xs, ys, zs])| {
+            |_, (first, first_slot, starts, points, columns)| {
                 let end = *first + starts.len();
                 for (i, &c) in cells.iter().enumerate().rev() {
                     let c = c as usize;
@@ -160,7 +196,11 @@ impl PointGrid {
                         starts[c - *first] -= 1;
                         let slot = starts[c - *first] as usize - *first_slot;
                         let p = positions[i];
-                        (points[slot], xs[slot], ys[slot], zs[slot]) = (i as u32, p.x, p.y, p.z);
+                        points[slot] = i as u32;
+                        (columns[0][slot], columns[1][slot], columns[2][slot]) = (p.x, p.y, p.z);
+                        for (column, values) in columns[3..].iter_mut().zip(values) {
+                            column[slot] = values[i];
+                        }
                     }
                 }
             },
@@ -362,7 +402,8 @@ mod tests {
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(64))]
         /// Binning points into cells found beforehand, in ranges of cells on two threads (or
-        /// one), lays the grid out exactly as binning them itself does.
+        /// one), lays the grid out exactly as binning them itself does, and carries a column
+        /// into the same order.
         #[test]
         fn points_binned_in_given_cells_are_laid_out_as_binned_here(
             raw in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, 0u8..4), 0..300),
@@ -377,9 +418,14 @@ mod tests {
             let cells: Vec<u32> = points.iter().map(|&p| here.cell_index(here.cell_of(p)) as u32).collect();
             let mut given = PointGrid::default();
             let workers: &dyn Workers = if two_threads { &crate::parallel::TwoThreads } else { &crate::parallel::OneThread };
-            given.rebuild_in_cells(here.origin, here.cell_size, here.dims, &points, &cells, workers);
+            // Stale contents first, which the rebuild must not keep.
+            let (numbers, mut carried) = ((0..points.len()).map(|i| i as f32).collect::<Vec<f32>>(), vec![7.0; 5]);
+            given.sorted_points = vec![9; 3];
+            given.rebuild_in_cells(here.origin, here.cell_size, here.dims, &points, &cells, [(&numbers[..], &mut carried)], workers);
             prop_assert_eq!(&given.cell_start, &here.cell_start);
             prop_assert_eq!(&given.sorted_points, &here.sorted_points);
+            let expected: Vec<f32> = here.sorted_points.iter().map(|&i| i as f32).chain([0.0; PointGrid::ROW_SLACK]).collect();
+            prop_assert_eq!(carried, expected);
             for axis in 0..3 {
                 let bits = |g: &PointGrid| g.sorted_positions[axis].iter().map(|v| v.to_bits()).collect::<Vec<_>>();
                 prop_assert_eq!(bits(&given), bits(&here));
