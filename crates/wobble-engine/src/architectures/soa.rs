@@ -354,8 +354,8 @@ fn for_each_part<T: Send, const K: usize>(
 pub(crate) struct SoftScratch {
     /// Per body in scene order, the indices of its points near another body.
     near: Vec<Vec<u32>>,
-    /// The bounds of the other bodies near one body.
-    others: Vec<(Vec3, Vec3)>,
+    /// Per body in scene order, the bounds of the other bodies near it.
+    others: Vec<Vec<(Vec3, Vec3)>>,
     /// Where points of two bodies are close.
     cells: SharedCells,
     /// Per body in scene order, the cell of each of its near points.
@@ -381,16 +381,19 @@ fn snapshot_packed_contacts(
         .filter(|(b, ..)| b.settings.collides_with_bodies)
         .collect();
     ordered.sort_by_key(|(b, ..)| b.index);
-    // The bounds and the near points serially: shared among the crew they took longer (0.23
-    // against 0.17 ms per step over the collapsed half).
+    // Each body's bounds, the bodies shared among the crew.
+    let mut found: Vec<_> = ordered.iter().map(|(body, p, _, r, _)| (*body, p, r, None)).collect();
+    for_each_item(&*crew, &mut found, |_, (_, p, r, out)| {
+        *out = body_bounds(p.0.real(), &r.0)
+    });
     let mut bounds = snapshot.0.take_body_bounds();
     bounds.clear();
-    for (body, p, _, r, _) in &ordered {
+    for (body, .., found) in &found {
         let b = body.index as usize;
         if bounds.len() <= b {
             bounds.resize(b + 1, None);
         }
-        bounds[b] = body_bounds(p.0.real(), &r.0);
+        bounds[b] = *found;
     }
     let SoftScratch {
         near,
@@ -400,22 +403,30 @@ fn snapshot_packed_contacts(
         ..
     } = &mut *scratch;
     near.resize_with(ordered.len(), Vec::new);
-    // The contact reach of the near points: twice their largest radius.
-    let mut reach = 0.0f32;
-    for ((body, p, _, r, _), near) in ordered.iter().zip(near.iter_mut()) {
+    others.resize_with(ordered.len(), Vec::new);
+    // In each body, the points near another body's bounds, with their largest radius.
+    let mut bodies: Vec<_> = ordered
+        .iter()
+        .zip(near.iter_mut().zip(others.iter_mut()))
+        .map(|((body, p, _, r, _), lists)| (body.index as usize, p, r, lists, 0.0f32))
+        .collect();
+    let every_bounds = &bounds;
+    for_each_item(&*crew, &mut bodies, |_, (index, p, r, (near, others), largest)| {
         near.clear();
-        let Some((lo, hi)) = bounds[body.index as usize] else {
-            continue;
+        let Some((lo, hi)) = every_bounds[*index] else {
+            return;
         };
         // Only the bodies whose bounds reach this one's can be near any of its points.
         others.clear();
-        others.extend(bounds.iter().enumerate().filter_map(|(b, other)| {
-            other.filter(|&(olo, ohi)| b != body.index as usize && lo.cmple(ohi).all() && hi.cmpge(olo).all())
+        others.extend(every_bounds.iter().enumerate().filter_map(|(b, other)| {
+            other.filter(|&(olo, ohi)| b != *index && lo.cmple(ohi).all() && hi.cmpge(olo).all())
         }));
         if !others.is_empty() {
-            reach = reach.max(2.0 * points_near(p.0.real(), &r.0, others, near));
+            *largest = points_near(p.0.real(), &r.0, others, near);
         }
-    }
+    });
+    // The contact reach of the near points: twice their largest radius.
+    let reach = bodies.iter().fold(0.0f32, |reach, body| reach.max(2.0 * body.4));
     // The fine filter: of those, the points with a point of another body in the cells around.
     let (mut lo, mut hi, mut count) = (Vec3::INFINITY, Vec3::NEG_INFINITY, 0);
     for ((body, ..), near) in ordered.iter().zip(near.iter()) {
