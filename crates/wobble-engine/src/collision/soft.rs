@@ -547,7 +547,7 @@ fn find_pairs<W: Real>(search: PairSearch) {
                 .all(|a| a.len() >= points.len() + lanes),
         "the cell-ordered columns keep a row of lanes of slack"
     );
-    let zero = W::splat(0.0);
+    let (zero, bodies_fit_lanes) = (W::splat(0.0), contacts.bodies_fit_lanes);
     // Every point of a cell is within half a cell of its centre (a little more for the rounding)
     // and reaches at most twice the largest radius from there.
     let half = 0.5 * grid.cell_size() * (1.0 + 1e-4) + 2.0 * contacts.max_radius;
@@ -584,7 +584,9 @@ fn find_pairs<W: Real>(search: PairSearch) {
                 } else {
                     run.clone()
                 };
-                for start in run.clone().step_by(lanes) {
+                // (A plain loop: `step_by` divides to count its steps.)
+                let mut start = run.start;
+                while start < run.end {
                     // SAFETY: `start < points.len()`, and every column holds `points.len() + lanes`.
                     let (qx, qy, qz, qr, qb) = unsafe {
                         (
@@ -604,14 +606,14 @@ fn find_pairs<W: Real>(search: PairSearch) {
                     );
                     let past_end = lanes - (run.end - start).min(lanes);
                     let mut touching = W::bits(overlaps) & (u32::MAX >> (32 - lanes + past_end));
-                    if contacts.bodies_fit_lanes {
+                    if bodies_fit_lanes {
                         touching &= !W::bits(W::and(qb.le(pb), qb.ge(pb)));
                     }
                     while touching != 0 {
                         let lane = touching.trailing_zeros() as usize;
                         touching &= touching - 1;
                         let (other, slot) = (points[start + lane], start + lane);
-                        if !contacts.bodies_fit_lanes
+                        if !bodies_fit_lanes
                             && contacts.points[other as usize].body == contacts.points[own_index as usize].body
                         {
                             continue;
@@ -624,6 +626,7 @@ fn find_pairs<W: Real>(search: PairSearch) {
                             found.push((own_index, other, contact));
                         }
                     }
+                    start += lanes;
                 }
             }
         }
