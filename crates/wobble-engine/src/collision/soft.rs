@@ -347,87 +347,59 @@ impl SoftContacts {
             });
         }
         // Each pair into both points' lists (a counting sort by point), each list then in
-        // ascending order of the other point, with the contact as that point sees it: in ranges
-        // of points, one per worker, each counting its points' contacts (and those of the
-        // points before it, where its lists begin), then placing and sorting them.
-        let points = self.points.len();
-        let per_range = points.div_ceil(workers.members().max(1)).max(1);
-        let (mut counts, mut cursor) = (
-            std::mem::take(&mut self.contact_counts),
-            std::mem::take(&mut self.cursor),
-        );
-        resize_keeping(&mut counts, points, 0);
-        resize_keeping(&mut cursor, points, 0);
-        resize_keeping(&mut self.contact_start, points + 1, 0);
-        self.contact_start[0] = 0;
-        let mut ranges: Vec<_> = counts
-            .chunks_mut(per_range)
-            .zip(self.contact_start[1..].chunks_mut(per_range))
-            .enumerate()
-            .map(|(r, (counts, ends))| (r * per_range, counts, ends))
-            .collect();
-        let pairs = &found;
-        for_each_item(workers, &mut ranges, |_, (first, counts, ends)| {
-            let range = *first..*first + counts.len();
-            counts.fill(0);
-            let mut before = 0;
-            for &(a, b, _) in pairs.iter().flatten() {
-                for i in [a as usize, b as usize] {
-                    if i < range.start {
-                        before += 1;
-                    } else if i < range.end {
-                        counts[i - range.start] += 1;
-                    }
-                }
-            }
-            let mut total = before;
-            for (end, &count) in ends.iter_mut().zip(counts.iter()) {
-                total += count;
-                *end = total;
-            }
-        });
-        drop(ranges);
-        let total = self.contact_start[points] as usize;
+        // ascending order of the other point, with the contact as that point sees it.
+        let mut counts = std::mem::take(&mut self.contact_counts);
+        counts.clear();
+        counts.resize(self.points.len(), 0);
+        for &(a, b, _) in found.iter().flatten() {
+            counts[a as usize] += 1;
+            counts[b as usize] += 1;
+        }
+        self.contact_start.clear();
+        self.contact_start.push(0);
+        let mut total = 0;
+        self.contact_start.extend(counts.iter().map(|&n| {
+            total += n;
+            total
+        }));
         let mut contacts = std::mem::take(&mut self.contacts);
         let unset = PointContact {
             normal: Vec3::ZERO,
             depth: 0.0,
         };
-        resize_keeping(&mut contacts, total, (0, unset));
+        contacts.clear();
+        contacts.resize(total as usize, (0, unset));
+        let mut cursor = std::mem::take(&mut self.cursor);
+        cursor.clear();
+        cursor.extend_from_slice(&self.contact_start[..self.points.len()]);
+        for &(a, b, contact) in found.iter().flatten() {
+            // The other point sees the opposite normal (`point_contact` both ways round; the
+            // subtraction from zero keeps the zero components +0, as it gives them).
+            let seen_by_b = PointContact {
+                normal: Vec3::ZERO - contact.normal,
+                depth: contact.depth,
+            };
+            for (i, j, contact) in [(a, b, contact), (b, a, seen_by_b)] {
+                contacts[cursor[i as usize] as usize] = (j, contact);
+                cursor[i as usize] += 1;
+            }
+        }
+        // Each list in ascending order of the other point, the points in parts the workers share.
         let starts = &self.contact_start;
-        let mut ranges = Vec::new();
+        let mut parts = Vec::with_capacity(parts);
         let (mut rest, mut first) = (&mut contacts[..], 0);
-        for cursor in cursor.chunks_mut(per_range) {
-            let end = first + cursor.len();
-            let (lists, tail) = rest.split_at_mut((starts[end] - starts[first]) as usize);
-            ranges.push((first..end, lists, cursor));
+        while first < slots {
+            let end = (first + SLOTS_PER_PART).min(slots);
+            let (part, tail) = rest.split_at_mut((starts[end] - starts[first]) as usize);
+            parts.push((first..end, part));
             (rest, first) = (tail, end);
         }
-        for_each_item(workers, &mut ranges, |_, (range, lists, cursor)| {
-            let base = starts[range.start];
-            for (k, cursor) in cursor.iter_mut().enumerate() {
-                *cursor = starts[range.start + k] - base;
-            }
-            for &(a, b, contact) in pairs.iter().flatten() {
-                // The other point sees the opposite normal (`point_contact` both ways round;
-                // the subtraction from zero keeps the zero components +0, as it gives them).
-                let seen_by_b = PointContact {
-                    normal: Vec3::ZERO - contact.normal,
-                    depth: contact.depth,
-                };
-                for (i, j, contact) in [(a, b, contact), (b, a, seen_by_b)] {
-                    let i = i as usize;
-                    if range.contains(&i) {
-                        let slot = &mut cursor[i - range.start];
-                        lists[*slot as usize] = (j, contact);
-                        *slot += 1;
-                    }
-                }
-            }
-            for i in range.clone() {
+        for_each_item(workers, &mut parts, |_, (points, part)| {
+            let base = starts[points.start];
+            for i in points.clone() {
                 let (start, end) = ((starts[i] - base) as usize, (starts[i + 1] - base) as usize);
                 if end - start > 1 {
-                    lists[start..end].sort_unstable_by_key(|&(j, _)| j);
+                    part[start..end].sort_unstable_by_key(|&(j, _)| j);
                 }
             }
         });
