@@ -69,11 +69,6 @@ pub struct SoftContacts {
     bodies_fit_lanes: bool,
     max_radius: f32,
     contact_counts: Vec<u32>,
-    /// Each point's share of a contact's correction, `1 / contact count` (the count at least
-    /// 1): the share of a pair is the smaller of its points', `1 / max(count_i, count_j)` to the
-    /// bit (the conversion and the rounded reciprocal both keep order), without a division per
-    /// contact.
-    shares: Vec<f32>,
     /// Every point's contacts (the other point's index, the contact), point after point.
     contacts: Vec<(u32, PointContact)>,
     /// Where each point's contacts start in `contacts` (one more entry than points).
@@ -317,8 +312,6 @@ impl SoftContacts {
     fn clear_contacts(&mut self) {
         self.contact_counts.clear();
         self.contact_counts.resize(self.points.len(), 0);
-        self.shares.clear();
-        self.shares.resize(self.points.len(), 1.0);
         self.contacts.clear();
         self.contact_start.clear();
         self.contact_start.resize(self.points.len() + 1, 0);
@@ -412,8 +405,6 @@ impl SoftContacts {
         });
         self.cursor = cursor;
         self.found = found;
-        self.shares.clear();
-        self.shares.extend(counts.iter().map(|&n| 1.0 / n.max(1) as f32));
         self.contact_counts = counts;
         self.contacts = contacts;
     }
@@ -459,23 +450,13 @@ impl SoftContacts {
     }
 
     fn sum_responses(&self, i: usize, contacts: &[(u32, PointContact)]) -> SoftContactResponse {
-        let (p, own_share) = (self.points[i], self.shares[i]);
+        let p = self.points[i];
         let mut out = SoftContactResponse::default();
-        // The combined friction of the last other surface, kept while the next is the same (to
-        // the bit): most contacts are between the same two bodies.
-        let mut last: Option<(u32, f32)> = None;
         for &(j, contact) in contacts {
             let j = j as usize;
             let q = &self.points[j];
-            let share = own_share.min(self.shares[j]);
-            let friction = match last {
-                Some((surface, combined)) if surface == q.friction.to_bits() => combined,
-                _ => {
-                    let combined = combine_friction(p.friction, q.friction);
-                    last = Some((q.friction.to_bits(), combined));
-                    combined
-                }
-            };
+            let share = 1.0 / self.contact_counts[i].max(self.contact_counts[j]).max(1) as f32;
+            let friction = combine_friction(p.friction, q.friction);
             let (dv, dp) = soft_contact_response(
                 contact,
                 p.velocity,
