@@ -437,19 +437,20 @@ fn snapshot_packed_contacts(
     if count > 0 {
         cells.reset(lo, hi, reach, count);
 
-        // The cells of each body's near points, the bodies shared among the crew; then marked.
+        // The cells of each body's near points, in parts the crew shares (the bodies' near
+        // points are uneven); then marked.
         in_cell.resize_with(ordered.len(), Vec::new);
         {
             let cells = &*cells;
-            let mut bodies: Vec<_> = ordered
-                .iter()
-                .zip(near.iter())
-                .zip(in_cell.iter_mut())
-                .map(|(((_, p, ..), near), out)| (p.0.real(), near, out))
-                .collect();
-            for_each_item(&*crew, &mut bodies, |_, (positions, near, out)| {
-                out.clear();
-                cells.cells_of(*positions, near, out);
+            let mut parts = Vec::new();
+            for (((_, p, ..), near), out) in ordered.iter().zip(near.iter()).zip(in_cell.iter_mut()) {
+                out.resize(near.len(), 0);
+                for (indices, out) in near.chunks(POINTS_PER_PART).zip(out.chunks_mut(POINTS_PER_PART)) {
+                    parts.push((p.0.real(), indices, out));
+                }
+            }
+            for_each_item(&*crew, &mut parts, |_, (positions, indices, out)| {
+                cells.cells_into(*positions, indices, out);
             });
         }
 

@@ -171,7 +171,8 @@ impl SoftContacts {
                 }),
             "ids must ascend"
         );
-        // Every entry is written below: the lists are only resized.
+        // Every entry is written below: the lists are only resized (`resize` writes only the
+        // entries a list did not have).
         let unset = ContactPoint {
             position: Vec3::ZERO,
             velocity: Vec3::ZERO,
@@ -180,12 +181,12 @@ impl SoftContacts {
             friction: 0.0,
             body: 0,
         };
-        resize_keeping(&mut self.ids, total, 0);
-        resize_keeping(&mut self.points, total, unset);
-        resize_keeping(&mut self.positions, total, Vec3::ZERO);
-        resize_keeping(&mut self.point_cells, total, 0);
-        resize_keeping(&mut self.radii_by_point, total, 0.0);
-        resize_keeping(&mut self.bodies_by_point, total, 0.0);
+        self.ids.resize(total, 0);
+        self.points.resize(total, unset);
+        self.positions.resize(total, Vec3::ZERO);
+        self.point_cells.resize(total, 0);
+        self.radii_by_point.resize(total, 0.0);
+        self.bodies_by_point.resize(total, 0.0);
         // Each body's points into its own stretch of the lists, the bodies shared among the
         // workers; each stretch's largest radius, and whether its bodies fit the lanes, beside it.
         let mut stretches = Vec::with_capacity(near.len());
@@ -791,29 +792,33 @@ impl SharedCells {
     /// Appends to `out` the cell of each point `indices[k]` of `positions` (x, y and z columns):
     /// the cells [`Self::add`] would return, computed a row of lanes at a time.
     pub fn cells_of(&self, positions: [&[f32]; 3], indices: &[u32], out: &mut Vec<u32>) {
+        let start = out.len();
+        out.resize(start + indices.len(), 0);
+        self.cells_into(positions, indices, &mut out[start..]);
+    }
+
+    /// [`Self::cells_of`] into `out`, which holds one entry per index.
+    pub fn cells_into(&self, positions: [&[f32]; 3], indices: &[u32], out: &mut [u32]) {
         let len = positions.iter().map(|c| c.len()).min().unwrap_or(0);
         assert!(
-            indices.iter().all(|&i| (i as usize) < len),
-            "every index names a point of the columns"
+            indices.iter().all(|&i| (i as usize) < len) && out.len() == indices.len(),
+            "every index names a point of the columns, and has its entry"
         );
-        // Appended to a list of its own, handed back at the end (see `points_near`).
-        let mut own = std::mem::take(out);
         // Cell indices are computed in `f32`, exact below 2^24.
         if self.cell_count() < 1 << 24 {
             run_in_widest_lanes(CellsOf {
                 cells: self,
                 positions,
                 indices,
-                out: &mut own,
+                out,
             });
         } else {
             let [x, y, z] = positions;
-            own.extend(indices.iter().map(|&i| {
+            for (out, &i) in out.iter_mut().zip(indices) {
                 let i = i as usize;
-                self.cell_index_of(Vec3::new(x[i], y[i], z[i]))
-            }));
+                *out = self.cell_index_of(Vec3::new(x[i], y[i], z[i]));
+            }
         }
-        *out = own;
     }
 
     /// Marks a point of `body` in `cell` (as [`Self::add`] or [`Self::cells_of`] gave it).
@@ -875,7 +880,7 @@ struct CellsOf<'a> {
     cells: &'a SharedCells,
     positions: [&'a [f32]; 3],
     indices: &'a [u32],
-    out: &'a mut Vec<u32>,
+    out: &'a mut [u32],
 }
 
 impl LaneKernel for CellsOf<'_> {
@@ -903,10 +908,12 @@ impl LaneKernel for CellsOf<'_> {
                 )
             };
             cells.cell_in_lanes(p).store(&mut found, 0);
-            out.extend(found[..lanes].iter().map(|&c| c as u32));
+            for (out, &c) in out[k..k + lanes].iter_mut().zip(&found) {
+                *out = c as u32;
+            }
             k += lanes;
         }
-        for k in k..indices.len() {
+        for (k, out) in out.iter_mut().enumerate().skip(k) {
             let p = unsafe {
                 V3::new(
                     f32::gather_unchecked(x, indices, k),
@@ -914,7 +921,7 @@ impl LaneKernel for CellsOf<'_> {
                     f32::gather_unchecked(z, indices, k),
                 )
             };
-            out.push(cells.cell_in_lanes(p) as u32);
+            *out = cells.cell_in_lanes(p) as u32;
         }
     }
 }
@@ -986,16 +993,6 @@ fn spread_part<T: Copy>(
         for k in within(start + (along - 1) * stride) {
             out[k - first] = pick(values[k], values[k - stride]);
         }
-    }
-}
-
-/// Gives `list` the length `len`, writing `fill` only into the entries it did not have: for
-/// lists whose every entry the caller writes next.
-fn resize_keeping<T: Clone>(list: &mut Vec<T>, len: usize, fill: T) {
-    if list.len() > len {
-        list.truncate(len);
-    } else {
-        list.resize(len, fill);
     }
 }
 

@@ -7,16 +7,6 @@ use glam::Vec3;
 
 use crate::parallel::{Workers, for_each_item};
 
-/// Gives `list` the length `len`, writing only the entries it did not have (zeros): for lists
-/// whose every entry the caller writes next.
-fn resize_keeping<T: Copy + Default>(list: &mut Vec<T>, len: usize) {
-    if list.len() > len {
-        list.truncate(len);
-    } else {
-        list.resize(len, T::default());
-    }
-}
-
 /// Largest number of cells per point before the grid coarsens its cells, so that a few points
 /// spread far apart cannot make it allocate a huge, empty grid.
 const MAX_CELLS_PER_POINT: usize = 4;
@@ -112,7 +102,7 @@ impl PointGrid {
         let ranges = workers.members().clamp(1, count.max(1));
         let per_range = count.div_ceil(ranges).max(1);
         // (Each range clears its own starts: no serial pass over every cell.)
-        resize_keeping(&mut self.cell_start, count + 1);
+        self.cell_start.resize(count + 1, 0);
         let mut counted: Vec<(usize, &mut [u32], usize, usize)> = self.cell_start[..count]
             .chunks_mut(per_range)
             .enumerate()
@@ -146,15 +136,16 @@ impl PointGrid {
         drop(counted);
         let total = positions.len();
         self.cell_start[count] = total as u32;
-        // Every slot is written below: the lists are only resized, then given their slack.
-        resize_keeping(&mut self.sorted_points, total);
+        // Every slot is written below: the lists are only resized (`resize` writes only the
+        // entries a list did not have), then given their slack.
+        self.sorted_points.resize(total, 0);
         let (values, mut lists): (Vec<&[f32]>, Vec<&mut Vec<f32>>) = carried.into_iter().unzip();
         for list in self
             .sorted_positions
             .iter_mut()
             .chain(lists.iter_mut().map(|list| &mut **list))
         {
-            resize_keeping(list, total + Self::ROW_SLACK);
+            list.resize(total + Self::ROW_SLACK, 0.0);
             list[total..].fill(0.0);
         }
         // Each range's slots, from where the range before ends: the points, then the x, y and
