@@ -351,22 +351,20 @@ fn collide_in_lanes<W: Real>(
                     let lane = escaped.trailing_zeros() as usize;
                     escaped &= escaped - 1;
                     let i = k + lane;
-                    let mut p = Vec3::new(px[i], py[i], pz[i]);
-                    let mut v = Vec3::new(vx[i], vy[i], vz[i]);
-                    touched += collide_point_after_move(
-                        &mut p,
-                        &mut v,
-                        radii[i],
-                        friction,
-                        boxes,
-                        grid,
-                        &part,
-                        moved_by[lane],
-                        &mut relisted,
-                        dt,
-                    );
-                    (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
-                    (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
+                    touched += with_point([px, py, pz], [vx, vy, vz], i, |p, v| {
+                        collide_point_after_move(
+                            p,
+                            v,
+                            radii[i],
+                            friction,
+                            boxes,
+                            grid,
+                            &part,
+                            moved_by[lane],
+                            &mut relisted,
+                            dt,
+                        )
+                    });
                 }
             }
             // A few lanes: point by point through the listed boxes.
@@ -377,22 +375,9 @@ fn collide_in_lanes<W: Real>(
                     if inverse_masses[i] == 0.0 {
                         continue;
                     }
-                    let mut p = Vec3::new(px[i], py[i], pz[i]);
-                    let mut v = Vec3::new(vx[i], vy[i], vz[i]);
-                    touched += collide_point_with_listed(
-                        &mut p,
-                        &mut v,
-                        radii[i],
-                        friction,
-                        boxes,
-                        grid,
-                        &part,
-                        near,
-                        &mut relisted,
-                        dt,
-                    );
-                    (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
-                    (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
+                    touched += with_point([px, py, pz], [vx, vy, vz], i, |p, v| {
+                        collide_point_with_listed(p, v, radii[i], friction, boxes, grid, &part, near, &mut relisted, dt)
+                    });
                 }
             }
             None => {}
@@ -433,6 +418,22 @@ fn collide_in_lanes<W: Real>(
     CANDIDATES.set(listed);
     RELISTED.set(relisted);
     PART.set(part);
+    touched
+}
+
+/// Point `i` of the columns through `collide` (scalar work: a closure loses no vector target
+/// features here), written back; returns what `collide` returns.
+#[inline(always)]
+fn with_point(
+    [px, py, pz]: [&mut [f32]; 3],
+    [vx, vy, vz]: [&mut [f32]; 3],
+    i: usize,
+    collide: impl FnOnce(&mut Vec3, &mut Vec3) -> u32,
+) -> u32 {
+    let (mut p, mut v) = (Vec3::new(px[i], py[i], pz[i]), Vec3::new(vx[i], vy[i], vz[i]));
+    let touched = collide(&mut p, &mut v);
+    (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
+    (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
     touched
 }
 
