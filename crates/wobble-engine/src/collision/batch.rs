@@ -139,43 +139,48 @@ impl NearPart {
 /// (from the `part`'s when that holds the path, else from the grid) and goes on through those
 /// after the box that moved it (every later box if the new path has no finite bounds).
 /// `relisted` is scratch for those lists.
-#[allow(clippy::too_many_arguments)]
 fn collide_point_with_listed(
-    position: &mut Vec3,
-    velocity: &mut Vec3,
-    radius: f32,
-    friction: f32,
-    boxes: &[BoxCollider],
-    grid: &BoxGrid,
-    part: &NearPart,
+    scene: &PartScene,
+    (position, velocity, radius): (&mut Vec3, &mut Vec3, f32),
     listed: &[u32],
     relisted: &mut Vec<u32>,
-    dt: f32,
 ) -> u32 {
+    let PartScene {
+        friction, boxes, dt, ..
+    } = *scene;
     let (touched, moved_by) = collide_point_with_list(position, velocity, radius, friction, boxes, listed, 0, dt);
     match moved_by {
         None => touched,
-        Some(b) => {
-            touched + collide_point_after_move(position, velocity, radius, friction, boxes, grid, part, b, relisted, dt)
-        }
+        Some(b) => touched + collide_point_after_move(scene, (position, velocity, radius), b, relisted),
     }
+}
+
+/// What a point of a part goes through: its body's friction, the scene's boxes, their grid, the
+/// boxes near the part, and the step.
+#[derive(Clone, Copy)]
+struct PartScene<'a> {
+    friction: f32,
+    boxes: &'a [BoxCollider],
+    grid: &'a BoxGrid,
+    part: &'a NearPart,
+    dt: f32,
 }
 
 /// The rest of [`collide_point_with_listed`] for a point that box `moved_by` has just moved:
 /// through the boxes after it that are near its new path, asking again after every move.
-#[allow(clippy::too_many_arguments)]
 fn collide_point_after_move(
-    position: &mut Vec3,
-    velocity: &mut Vec3,
-    radius: f32,
-    friction: f32,
-    boxes: &[BoxCollider],
-    grid: &BoxGrid,
-    part: &NearPart,
+    scene: &PartScene,
+    (position, velocity, radius): (&mut Vec3, &mut Vec3, f32),
     mut moved_by: usize,
     relisted: &mut Vec<u32>,
-    dt: f32,
 ) -> u32 {
+    let PartScene {
+        friction,
+        boxes,
+        grid,
+        part,
+        dt,
+    } = *scene;
     let mut touched = 0;
     loop {
         let after = moved_by + 1;
@@ -292,6 +297,13 @@ fn collide_in_lanes<W: Real>(
         PART.set(part);
         return 0;
     }
+    let scene = grid.map(|grid| PartScene {
+        friction,
+        boxes,
+        grid,
+        part: &part,
+        dt,
+    });
     let (mut touched, mut k) = (0, 0);
     while k + lanes <= len {
         // (No closures here: they would not inherit the vector target features.)
@@ -301,15 +313,15 @@ fn collide_in_lanes<W: Real>(
         // The boxes near this row, or `None` for every box (no grid, or points that are not
         // finite).
         let mut near = None;
-        if let Some(grid) = grid
+        if let Some(scene) = scene
             && let Some((lo, hi)) = swept_bounds(position, velocity, radius, dt)
         {
-            part.boxes_near::<W>(lo, hi, &mut listed);
+            scene.part.boxes_near::<W>(lo, hi, &mut listed);
             if listed.is_empty() {
                 k += lanes;
                 continue;
             }
-            near = Some((grid, &listed[..], (lo, hi)));
+            near = Some((scene, &listed[..], (lo, hi)));
         }
         let may_touch = match near {
             Some((_, near, _)) => {
@@ -329,7 +341,7 @@ fn collide_in_lanes<W: Real>(
                 touched += row_touched;
             }
             // Many lanes near their listed boxes: the whole row through them in lanes.
-            Some((grid, near, bounds)) if candidates.count_ones() >= ROW_IN_LANES_FROM => {
+            Some((scene, near, bounds)) if candidates.count_ones() >= ROW_IN_LANES_FROM => {
                 let (mut position, mut velocity) = (position, velocity);
                 let mut moved_by = [0usize; 32];
                 let (row_touched, mut escaped) = collide_row_with_listed(
@@ -352,23 +364,12 @@ fn collide_in_lanes<W: Real>(
                     escaped &= escaped - 1;
                     let i = k + lane;
                     touched += with_point([px, py, pz], [vx, vy, vz], i, |p, v| {
-                        collide_point_after_move(
-                            p,
-                            v,
-                            radii[i],
-                            friction,
-                            boxes,
-                            grid,
-                            &part,
-                            moved_by[lane],
-                            &mut relisted,
-                            dt,
-                        )
+                        collide_point_after_move(&scene, (p, v, radii[i]), moved_by[lane], &mut relisted)
                     });
                 }
             }
             // A few lanes: point by point through the listed boxes.
-            Some((grid, near, _)) => {
+            Some((scene, near, _)) => {
                 while candidates != 0 {
                     let i = k + candidates.trailing_zeros() as usize;
                     candidates &= candidates - 1;
@@ -376,7 +377,7 @@ fn collide_in_lanes<W: Real>(
                         continue;
                     }
                     touched += with_point([px, py, pz], [vx, vy, vz], i, |p, v| {
-                        collide_point_with_listed(p, v, radii[i], friction, boxes, grid, &part, near, &mut relisted, dt)
+                        collide_point_with_listed(&scene, (p, v, radii[i]), near, &mut relisted)
                     });
                 }
             }
@@ -390,25 +391,14 @@ fn collide_in_lanes<W: Real>(
             continue;
         }
         let (mut p, mut v, radius) = (Vec3::new(px[i], py[i], pz[i]), Vec3::new(vx[i], vy[i], vz[i]), radii[i]);
-        touched += match (grid, swept_bounds::<f32>(p.into(), v.into(), radius, dt)) {
-            (Some(grid), Some((lo, hi))) => {
-                if part.holds(lo, hi) {
-                    part.boxes_near::<f32>(lo, hi, &mut listed);
+        touched += match (scene, swept_bounds::<f32>(p.into(), v.into(), radius, dt)) {
+            (Some(scene), Some((lo, hi))) => {
+                if scene.part.holds(lo, hi) {
+                    scene.part.boxes_near::<f32>(lo, hi, &mut listed);
                 } else {
-                    grid.candidates(lo, hi, &mut listed);
+                    scene.grid.candidates(lo, hi, &mut listed);
                 }
-                collide_point_with_listed(
-                    &mut p,
-                    &mut v,
-                    radius,
-                    friction,
-                    boxes,
-                    grid,
-                    &part,
-                    &listed,
-                    &mut relisted,
-                    dt,
-                )
+                collide_point_with_listed(&scene, (&mut p, &mut v, radius), &listed, &mut relisted)
             }
             _ => collide_point_with_scene(&mut p, &mut v, radius, friction, boxes, dt),
         };
