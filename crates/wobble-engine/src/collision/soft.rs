@@ -552,6 +552,13 @@ fn find_pairs<W: Real>(search: PairSearch) {
     // Every point of a cell is within half a cell of its centre (a little more for the rounding)
     // and reaches at most twice the largest radius from there.
     let half = 0.5 * grid.cell_size() * (1.0 + 1e-4) + 2.0 * contacts.max_radius;
+    // Cells wider than the contact reach, with room for the rounding of the binning (a few ulps
+    // of a coordinate of up to `dims` cells), as the snapshots' are (`CELL_OVER_REACH`): every
+    // point a cell's points can touch is in the cells next to it, found without dividing.
+    let dims = grid.dims();
+    let widest = dims.iter().copied().max().unwrap_or(1) as f32;
+    let next_cells_suffice =
+        2.0 * contacts.max_radius * (1.0 + 1e-3) + grid.cell_size() * widest * 8.0 * f32::EPSILON < grid.cell_size();
     // The rows of cells a cell's points search, found once per cell: the own row first.
     let mut rows = Vec::with_capacity(9);
     let mut slot = slots.start;
@@ -559,7 +566,14 @@ fn find_pairs<W: Real>(search: PairSearch) {
         let own = grid.cell_of(Vec3::new(xs[slot], ys[slot], zs[slot]));
         // (At least one slot: were a point's bin not its cell, the search would still end.)
         let cell_end = grid.cell_slots(own).end.clamp(slot + 1, slots.end);
-        let (lo, hi) = grid.cells_within(grid.cell_centre(own), half);
+        let (lo, hi) = if next_cells_suffice {
+            (
+                own.map(|c| (c - 1).max(0)),
+                std::array::from_fn(|a| (own[a] + 1).min(dims[a] - 1)),
+            )
+        } else {
+            grid.cells_within(grid.cell_centre(own), half)
+        };
         // Rows before the cell's own (in z, then y) hold only earlier slots; in its own row,
         // each point searches only the slots after its own.
         rows.clear();
