@@ -148,7 +148,7 @@ impl SoftContacts {
     /// [`Self::rebuild_from_near`] for points binned in the cells of `cells` already, body by
     /// body in ascending id order: each point comes with the cell [`SharedCells::add`] or
     /// [`SharedCells::cells_of`] gave it, and the snapshot's grid takes those cells instead of
-    /// binning the points again. Same contacts and responses.
+    /// binning the points again. Same contacts and responses, whatever `workers` share the work.
     pub fn rebuild_from_near_in_cells<'a, F: Fn(u32) -> ContactPoint + Send + 'a>(
         &mut self,
         bounds: Vec<Option<(Vec3, Vec3)>>,
