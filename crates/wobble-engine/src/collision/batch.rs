@@ -601,10 +601,7 @@ fn swept_bounds<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: f32) -
 /// lanes (as bits) where both are defined.
 #[inline(always)]
 fn axis_bounds<W: Real>(start: W, end: W, radius: W) -> (f32, f32, u32) {
-    let (lo, hi) = (
-        W::select(start.le(end), start, end),
-        W::select(start.ge(end), start, end),
-    );
+    let (lo, hi) = (lane_low(start, end), lane_high(start, end));
     let defined = W::and(start.defined(), end.defined());
     ((lo - radius).min_lane(), (hi + radius).max_lane(), W::bits(defined))
 }
@@ -686,19 +683,8 @@ fn collide_row_with_listed<W: Real>(
 /// one point's, lies within `lo..=hi` (never a lane that is not finite).
 #[inline(always)]
 fn paths_within<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: W, lo: V3<W>, hi: V3<W>) -> W::Mask {
-    let end = position + velocity.scale(dt);
-    let (low_x, high_x) = (
-        lane_low(position.x, end.x) - radius,
-        lane_high(position.x, end.x) + radius,
-    );
-    let (low_y, high_y) = (
-        lane_low(position.y, end.y) - radius,
-        lane_high(position.y, end.y) + radius,
-    );
-    let (low_z, high_z) = (
-        lane_low(position.z, end.z) - radius,
-        lane_high(position.z, end.z) + radius,
-    );
+    let (low, high) = path_box(position, velocity, radius, dt);
+    let (low_x, low_y, low_z, high_x, high_y, high_z) = (low.x, low.y, low.z, high.x, high.y, high.z);
     let largest = lane_high(
         lane_high(
             lane_high(low_x.abs(), high_x.abs()),
@@ -716,7 +702,7 @@ fn paths_within<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: W, lo:
     )
 }
 
-/// The lower of `a` and `b` in each lane, as [`axis_bounds`] takes it.
+/// The lower of `a` and `b` in each lane (a select, as every bound of a path takes it).
 #[inline(always)]
 fn lane_low<W: Real>(a: W, b: W) -> W {
     W::select(a.le(b), a, b)
