@@ -554,17 +554,13 @@ fn resolve_packed_contacts(
         &mut parts,
         |_, (snapshot_points, first, [px, py, pz, vx, vy, vz])| {
             let mut own = 0;
-            for k in snapshot_points.clone() {
-                let response = contacts.response(k);
-                if response.contacts == 0 {
-                    continue;
-                }
+            contacts.for_each_response(snapshot_points.clone(), |k, response| {
                 let i = (ids[k] - *first) as usize;
                 let (dv, dp) = (response.velocity_change, response.position_change);
                 (vx[i], vy[i], vz[i]) = (vx[i] + dv.x, vy[i] + dv.y, vz[i] + dv.z);
                 (px[i], py[i], pz[i]) = (px[i] + dp.x, py[i] + dp.y, pz[i] + dp.z);
                 own += 1;
-            }
+            });
             touched.fetch_add(own, Ordering::Relaxed);
         },
     );

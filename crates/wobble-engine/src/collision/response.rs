@@ -8,7 +8,24 @@ use crate::forces::lanes::{Real, V3};
 /// Combined friction of two surfaces (geometric mean, as Box2D and Jolt do by default).
 #[inline]
 pub fn combine_friction(a: f32, b: f32) -> f32 {
+    combine_friction_in(a, b)
+}
+
+/// [`combine_friction`] for any [`Real`] (the same bits in every lane).
+#[inline(always)]
+pub(crate) fn combine_friction_in<R: Real>(a: R, b: R) -> R {
     (a * b).sqrt()
+}
+
+/// The share of a contact's correction each of its points takes: one over the larger of their
+/// contact counts (at least one), so that a point with several contacts is not pushed by each in
+/// full (counts as `f32`, exact below 2^24).
+#[inline(always)]
+pub(crate) fn contact_share<R: Real>(count_i: R, count_j: R) -> R {
+    // (Selects, not a closure: a closure would not inherit a lane kernel's target features.)
+    let one = R::splat(1.0);
+    let larger = R::select(count_i.ge(count_j), count_i, count_j);
+    one / R::select(larger.ge(one), larger, one)
 }
 
 /// Which axis, as one mask per axis (exactly one set in every lane).
@@ -309,22 +326,50 @@ pub fn soft_contact_response(
     friction: f32,
     share: f32,
 ) -> (Vec3, Vec3) {
+    let (velocity_change, position_change) = soft_contact_response_in::<f32>(
+        contact.normal.into(),
+        contact.depth,
+        vel_i.into(),
+        inv_mass_i,
+        vel_j.into(),
+        inv_mass_j,
+        friction,
+        share,
+    );
+    (velocity_change.into(), position_change.into())
+}
+
+/// [`soft_contact_response`] for any [`Real`]: one contact, or one per lane, with the same
+/// operations in every lane (so the same bits as one at a time). Where both points are pinned
+/// there is no change, and where they do not approach only the overlap is split; those lanes
+/// compute the rest too and drop it, without branching.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn soft_contact_response_in<R: Real>(
+    normal: V3<R>,
+    depth: R,
+    vel_i: V3<R>,
+    inv_mass_i: R,
+    vel_j: V3<R>,
+    inv_mass_j: R,
+    friction: R,
+    share: R,
+) -> (V3<R>, V3<R>) {
+    let zero = R::splat(0.0);
+    let none = V3::new(zero, zero, zero);
     let inv_sum = inv_mass_i + inv_mass_j;
-    if inv_sum <= 0.0 {
-        return (Vec3::ZERO, Vec3::ZERO);
-    }
-    let n = contact.normal;
     let weight = inv_mass_i / inv_sum * share;
-    let position_change = -n * (contact.depth * weight);
+    let position_change = (-normal).scale(depth * weight);
     let rel = vel_i - vel_j;
-    let approach = rel.dot(n);
-    if approach <= 0.0 {
-        return (Vec3::ZERO, position_change);
-    }
+    let approach = rel.dot(normal);
     // Relative velocity change that stops the approach, with friction on the tangential part.
-    let new_rel: Vec3 = cancel_normal_with_friction::<f32>(rel.into(), n.into(), -approach, friction).into();
-    let velocity_change = (new_rel - rel) * weight;
-    (velocity_change, position_change)
+    let new_rel = cancel_normal_with_friction(rel, normal, -approach, friction);
+    let velocity_change = (new_rel - rel).scale(weight);
+    let pinned = inv_sum.le(zero);
+    (
+        V3::select(R::or(pinned, approach.le(zero)), none, velocity_change),
+        V3::select(pinned, none, position_change),
+    )
 }
 
 #[cfg(test)]

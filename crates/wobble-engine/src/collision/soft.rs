@@ -7,7 +7,10 @@
 
 use glam::Vec3;
 
-use super::response::{PointContact, combine_friction, point_contact, soft_contact_response};
+use super::response::{
+    PointContact, combine_friction, combine_friction_in, contact_share, point_contact, soft_contact_response,
+    soft_contact_response_in,
+};
 use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
 use crate::parallel::{Workers, for_each_item};
 use crate::topology::PointGrid;
@@ -450,13 +453,28 @@ impl SoftContacts {
         self.sum_responses(i, &self.contacts[range])
     }
 
+    /// Calls `visit(i, response)` for every point `i` of `points` that touches another, in
+    /// ascending order, with the response [`Self::response`] gives it (the same bits), the
+    /// contacts computed a row of lanes at a time. Needs [`Self::count_all_contacts`].
+    pub fn for_each_response(&self, points: std::ops::Range<usize>, visit: impl FnMut(usize, SoftContactResponse)) {
+        assert!(
+            points.start <= points.end && points.end <= self.len(),
+            "the points are the snapshot's"
+        );
+        run_in_widest_lanes(Responses {
+            contacts: self,
+            points,
+            visit,
+        });
+    }
+
     fn sum_responses(&self, i: usize, contacts: &[(u32, PointContact)]) -> SoftContactResponse {
         let p = self.points[i];
         let mut out = SoftContactResponse::default();
         for &(j, contact) in contacts {
             let j = j as usize;
             let q = &self.points[j];
-            let share = 1.0 / self.contact_counts[i].max(self.contact_counts[j]).max(1) as f32;
+            let share = contact_share(self.contact_counts[i] as f32, self.contact_counts[j] as f32);
             let friction = combine_friction(p.friction, q.friction);
             let (dv, dp) = soft_contact_response(
                 contact,
@@ -501,6 +519,149 @@ impl SoftContacts {
         }
         pairs.sort_unstable();
         pairs
+    }
+}
+
+/// The responses of a range of snapshot points: see [`SoftContacts::for_each_response`].
+struct Responses<'a, F> {
+    contacts: &'a SoftContacts,
+    points: std::ops::Range<usize>,
+    visit: F,
+}
+
+impl<F: FnMut(usize, SoftContactResponse)> LaneKernel for Responses<'_, F> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run<W: Real>(self) {
+        sum_responses_in_lanes::<W, F>(self);
+    }
+}
+
+/// Each contact of the points, a row of lanes at a time, as [`SoftContacts::sum_responses`]
+/// computes it one at a time (the same operations, in [`soft_contact_response_in`]); then each
+/// point's sum in the order of its list.
+#[inline(always)]
+fn sum_responses_in_lanes<W: Real, F: FnMut(usize, SoftContactResponse)>(responses: Responses<'_, F>) {
+    let Responses {
+        contacts,
+        points,
+        mut visit,
+    } = responses;
+    let (starts, entries) = (&contacts.contact_start, &contacts.contacts);
+    let (snapshot, counts) = (&contacts.points, &contacts.contact_counts);
+    let lanes = W::LANES;
+    let (mut e, end) = (starts[points.start] as usize, starts[points.end] as usize);
+    // The point whose contacts are being summed, and their sum so far.
+    let (mut owner, mut sum) = (points.start, SoftContactResponse::default());
+    let mut mine = [0usize; 16];
+    // Per lane: the contact (normal, depth), then each point's velocity, inverse mass,
+    // friction and contact count (an `f32`, exact), the own point's first. Loaded one by one:
+    // gathers are slower here than the loads.
+    let mut columns = [[0.0f32; 16]; 16];
+    while e < end {
+        let taken = (end - e).min(lanes);
+        let mut i = owner;
+        for lane in 0..lanes {
+            // Lanes past the end repeat the last contact; their results are not used.
+            let at = e + lane.min(taken - 1);
+            while starts[i + 1] as usize <= at {
+                i += 1;
+            }
+            let (j, contact) = entries[at];
+            let (p, q) = (&snapshot[i], &snapshot[j as usize]);
+            mine[lane] = i;
+            let values = [
+                contact.normal.x,
+                contact.normal.y,
+                contact.normal.z,
+                contact.depth,
+                p.velocity.x,
+                p.velocity.y,
+                p.velocity.z,
+                p.inverse_mass,
+                p.friction,
+                counts[i] as f32,
+                q.velocity.x,
+                q.velocity.y,
+                q.velocity.z,
+                q.inverse_mass,
+                q.friction,
+                counts[j as usize] as f32,
+            ];
+            for (column, value) in columns.iter_mut().zip(values) {
+                column[lane] = value;
+            }
+        }
+        // (No closures: they would not inherit the vector target features.)
+        let [
+            nx,
+            ny,
+            nz,
+            depth,
+            vix,
+            viy,
+            viz,
+            inverse_mass_i,
+            friction_i,
+            count_i,
+            vjx,
+            vjy,
+            vjz,
+            inverse_mass_j,
+            friction_j,
+            count_j,
+        ] = &columns;
+        let (vel_i, vel_j) = (
+            V3::new(W::load(vix, 0), W::load(viy, 0), W::load(viz, 0)),
+            V3::new(W::load(vjx, 0), W::load(vjy, 0), W::load(vjz, 0)),
+        );
+        let (count_i, count_j) = (W::load(count_i, 0), W::load(count_j, 0));
+        let (friction_i, friction_j) = (W::load(friction_i, 0), W::load(friction_j, 0));
+        let (inverse_mass_i, inverse_mass_j) = (W::load(inverse_mass_i, 0), W::load(inverse_mass_j, 0));
+        let (share, friction) = (
+            contact_share(count_i, count_j),
+            combine_friction_in(friction_i, friction_j),
+        );
+        let (dv, dp) = soft_contact_response_in::<W>(
+            V3::new(W::load(nx, 0), W::load(ny, 0), W::load(nz, 0)),
+            W::load(depth, 0),
+            vel_i,
+            inverse_mass_i,
+            vel_j,
+            inverse_mass_j,
+            friction,
+            share,
+        );
+        let mut changes = [[0.0f32; 16]; 6];
+        let [dvx, dvy, dvz, dpx, dpy, dpz] = &mut changes;
+        for (change, out) in [
+            (dv.x, dvx),
+            (dv.y, dvy),
+            (dv.z, dvz),
+            (dp.x, dpx),
+            (dp.y, dpy),
+            (dp.z, dpz),
+        ] {
+            change.store(out, 0);
+        }
+        for lane in 0..taken {
+            let i = mine[lane];
+            if i != owner {
+                if sum.contacts > 0 {
+                    visit(owner, sum);
+                }
+                (owner, sum) = (i, SoftContactResponse::default());
+            }
+            let [dvx, dvy, dvz, dpx, dpy, dpz] = &changes;
+            sum.velocity_change += Vec3::new(dvx[lane], dvy[lane], dvz[lane]);
+            sum.position_change += Vec3::new(dpx[lane], dpy[lane], dpz[lane]);
+            sum.contacts += 1;
+        }
+        e += taken;
+    }
+    if sum.contacts > 0 {
+        visit(owner, sum);
     }
 }
 
@@ -1200,6 +1361,56 @@ mod tests {
                 // A point the bounds filter left out touches nothing.
                 let expected = every.index_of_global(id).map_or(Vec::new(), |e| list_of(&every, e));
                 prop_assert_eq!(list_of(&in_cells, k), expected);
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn responses_in_lanes_are_the_responses_one_at_a_time(
+            raw in prop::collection::vec(
+                (0.0f32..0.5, 0.0f32..0.3, 0.0f32..0.4, -2.0f32..2.0, -2.0f32..2.0, 0u8..4, 0.0f32..1.0),
+                2..200,
+            ),
+            radius in 0.02f32..0.08,
+            cut in 0.0f64..1.0,
+        ) {
+            // Three bodies; velocities in x and y; some points pinned, frictions of every kind.
+            let points: Vec<(u32, ContactPoint)> = raw
+                .iter()
+                .enumerate()
+                .map(|(k, &(x, y, z, vx, vy, mass, friction))| {
+                    let inverse_mass = if mass == 0 { 0.0 } else { 1.0 / mass as f32 };
+                    let point = ContactPoint {
+                        position: Vec3::new(x, y, z),
+                        velocity: Vec3::new(vx, vy, 0.0),
+                        radius,
+                        inverse_mass,
+                        friction,
+                        body: k as u32 % 3,
+                    };
+                    (k as u32, point)
+                })
+                .collect();
+            let mut contacts = SoftContacts::default();
+            contacts.rebuild(points);
+            contacts.count_all_contacts(&crate::parallel::TwoThreads);
+            let bits = |r: SoftContactResponse| {
+                let [a, b] = [r.velocity_change, r.position_change];
+                ([a.x, a.y, a.z, b.x, b.y, b.z].map(f32::to_bits), r.contacts)
+            };
+            // The whole snapshot, and two ranges cut at a point that may have contacts.
+            let len = contacts.len();
+            let middle = (cut * len as f64) as usize;
+            for range in [0..len, 0..middle, middle..len] {
+                let mut seen = Vec::new();
+                contacts.for_each_response(range.clone(), |i, response| seen.push((i, bits(response))));
+                let expected: Vec<_> = range
+                    .map(|i| (i, contacts.response(i)))
+                    .filter(|(_, response)| response.contacts > 0)
+                    .map(|(i, response)| (i, bits(response)))
+                    .collect();
+                prop_assert_eq!(seen, expected);
             }
         }
     }
