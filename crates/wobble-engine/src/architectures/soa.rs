@@ -10,8 +10,8 @@ use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 use super::crew::{Crew, DisjointColumns};
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{
-    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, NearBody, SharedCells, body_bounds,
-    collide_points_with_scene, points_near,
+    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, NearBody, SharedCells, body_bounds_and_largest_radius,
+    collide_points_with_scene, points_near_in_cells,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
@@ -381,10 +381,10 @@ fn snapshot_packed_contacts(
         .filter(|(b, ..)| b.settings.collides_with_bodies)
         .collect();
     ordered.sort_by_key(|(b, ..)| b.index);
-    // Each body's bounds, the bodies shared among the crew.
+    // Each body's bounds and largest radius, the bodies shared among the crew.
     let mut found: Vec<_> = ordered.iter().map(|(body, p, _, r, _)| (*body, p, r, None)).collect();
     for_each_item(&*crew, &mut found, |_, (_, p, r, out)| {
-        *out = body_bounds(p.0.real(), &r.0)
+        *out = body_bounds_and_largest_radius(p.0.real(), &r.0)
     });
     let mut bounds = snapshot.0.take_body_bounds();
     bounds.clear();
@@ -393,7 +393,7 @@ fn snapshot_packed_contacts(
         if bounds.len() <= b {
             bounds.resize(b + 1, None);
         }
-        bounds[b] = *found;
+        bounds[b] = found.map(|(bounds, _)| bounds);
     }
     let SoftScratch {
         near,
@@ -404,56 +404,47 @@ fn snapshot_packed_contacts(
     } = &mut *scratch;
     near.resize_with(ordered.len(), Vec::new);
     others.resize_with(ordered.len(), Vec::new);
-    // In each body, the points near another body's bounds, with their largest radius.
-    let mut bodies: Vec<_> = ordered
-        .iter()
-        .zip(near.iter_mut().zip(others.iter_mut()))
-        .map(|((body, p, _, r, _), lists)| (body.index as usize, p, r, lists, 0.0f32))
-        .collect();
-    let every_bounds = &bounds;
-    for_each_item(&*crew, &mut bodies, |_, (index, p, r, (near, others), largest)| {
-        near.clear();
-        let Some((lo, hi)) = every_bounds[*index] else {
-            return;
-        };
-        // Only the bodies whose bounds reach this one's can be near any of its points.
+    in_cell.resize_with(ordered.len(), Vec::new);
+    // Only the bodies whose bounds reach a body's can be near any of its points; the cells span
+    // the bodies that some other reaches, for contacts of up to twice their largest radius.
+    let (mut lo, mut hi, mut reach, mut count) = (Vec3::INFINITY, Vec3::NEG_INFINITY, 0.0f32, 0);
+    for ((body, p, .., extent), others) in found.iter().zip(others.iter_mut()) {
         others.clear();
-        others.extend(every_bounds.iter().enumerate().filter_map(|(b, other)| {
-            other.filter(|&(olo, ohi)| b != *index && lo.cmple(ohi).all() && hi.cmpge(olo).all())
+        let index = body.index as usize;
+        let Some(((blo, bhi), largest)) = *extent else {
+            continue;
+        };
+        others.extend(bounds.iter().enumerate().filter_map(|(b, other)| {
+            other.filter(|&(olo, ohi)| b != index && blo.cmple(ohi).all() && bhi.cmpge(olo).all())
         }));
         if !others.is_empty() {
-            *largest = points_near(p.0.real(), &r.0, others, near);
-        }
-    });
-    // The contact reach of the near points: twice their largest radius.
-    let reach = bodies.iter().fold(0.0f32, |reach, body| reach.max(2.0 * body.4));
-    // The fine filter: of those, the points with a point of another body in the cells around.
-    let (mut lo, mut hi, mut count) = (Vec3::INFINITY, Vec3::NEG_INFINITY, 0);
-    for ((body, ..), near) in ordered.iter().zip(near.iter()) {
-        if let (false, Some((blo, bhi))) = (near.is_empty(), bounds[body.index as usize]) {
-            (lo, hi, count) = (lo.min(blo), hi.max(bhi), count + near.len());
+            (lo, hi) = (lo.min(blo), hi.max(bhi));
+            (reach, count) = (reach.max(2.0 * largest), count + p.0.len());
         }
     }
     if count > 0 {
         cells.reset(lo, hi, reach, count);
-
-        // The cells of each body's near points, in parts the crew shares (the bodies' near
-        // points are uneven); then marked.
-        in_cell.resize_with(ordered.len(), Vec::new);
-        {
-            let cells = &*cells;
-            let mut parts = Vec::new();
-            for (((_, p, ..), near), out) in ordered.iter().zip(near.iter()).zip(in_cell.iter_mut()) {
-                out.resize(near.len(), 0);
-                for (indices, out) in near.chunks(POINTS_PER_PART).zip(out.chunks_mut(POINTS_PER_PART)) {
-                    parts.push((p.0.real(), indices, out));
-                }
+        // In each body, the points near another body's bounds and their cells, found a row at a
+        // time.
+        let cells = &*cells;
+        let mut bodies: Vec<_> = ordered
+            .iter()
+            .zip(near.iter_mut().zip(in_cell.iter_mut()).zip(others.iter()))
+            .map(|((_, p, _, r, _), lists)| (p, r, lists))
+            .collect();
+        for_each_item(&*crew, &mut bodies, |_, (p, r, ((near, in_cell), others))| {
+            near.clear();
+            in_cell.clear();
+            if !others.is_empty() {
+                points_near_in_cells(p.0.real(), &r.0, others, cells, near, in_cell);
             }
-            for_each_item(&*crew, &mut parts, |_, (positions, indices, out)| {
-                cells.cells_into(*positions, indices, out);
-            });
-        }
-
+        });
+        count = near.iter().map(Vec::len).sum();
+    } else {
+        near.iter_mut().for_each(Vec::clear);
+    }
+    // The fine filter: of those, the points with a point of another body in the cells around.
+    if count > 0 {
         for ((body, ..), in_cell) in ordered.iter().zip(in_cell.iter()) {
             for &k in in_cell {
                 cells.mark(body.index, k);

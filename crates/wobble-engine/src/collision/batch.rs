@@ -9,6 +9,7 @@ use glam::Vec3;
 use super::broad_phase::BoxGrid;
 use super::colliders::BoxCollider;
 use super::response::{collide_point_with_box, collide_point_with_box_of, collide_point_with_scene, path_misses_box};
+use super::soft::SharedCells;
 use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
 
 /// Whether a point (one per lane) certainly misses `collider` this step: the box formula's own
@@ -717,6 +718,12 @@ fn lane_high<W: Real>(a: W, b: W) -> W {
 /// The bounds of a packed body's point boxes (the union of every point's centre less and plus
 /// its radius), equal as numbers to the soft-soft stage's own fold; `None` for no points.
 pub fn body_bounds(positions: [&[f32]; 3], radii: &[f32]) -> Option<(Vec3, Vec3)> {
+    body_bounds_and_largest_radius(positions, radii).map(|(bounds, _)| bounds)
+}
+
+/// [`body_bounds`] and the largest radius of the body's points (0 for none; NaN radii are
+/// passed over), found in the same pass.
+pub fn body_bounds_and_largest_radius(positions: [&[f32]; 3], radii: &[f32]) -> Option<((Vec3, Vec3), f32)> {
     run_in_widest_lanes(BodyBounds { positions, radii })
 }
 
@@ -726,35 +733,43 @@ struct BodyBounds<'a> {
 }
 
 impl LaneKernel for BodyBounds<'_> {
-    type Output = Option<(Vec3, Vec3)>;
+    type Output = Option<((Vec3, Vec3), f32)>;
     #[inline(always)]
-    fn run<W: Real>(self) -> Option<(Vec3, Vec3)> {
+    fn run<W: Real>(self) -> Option<((Vec3, Vec3), f32)> {
         let [px, py, pz] = self.positions;
         let (len, lanes) = (px.len(), W::LANES);
         if len == 0 {
             return None;
         }
-        let mut bounds = (Vec3::INFINITY, Vec3::NEG_INFINITY);
+        let (mut bounds, mut largest) = ((Vec3::INFINITY, Vec3::NEG_INFINITY), 0.0f32);
         let mut k = 0;
         if len >= lanes {
             let (mut lo, mut hi) = (V3::splat(Vec3::INFINITY), V3::splat(Vec3::NEG_INFINITY));
+            let mut largest_in_lanes = W::splat(0.0);
             while k + lanes <= len {
                 let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
                 let r = W::load(self.radii, k);
                 lo = lane_min(lo, p - V3::new(r, r, r));
                 hi = lane_max(hi, p + V3::new(r, r, r));
+                largest_in_lanes = W::select(largest_in_lanes.lt(r), r, largest_in_lanes);
                 k += lanes;
             }
             bounds = (
                 Vec3::new(lo.x.min_lane(), lo.y.min_lane(), lo.z.min_lane()),
                 Vec3::new(hi.x.max_lane(), hi.y.max_lane(), hi.z.max_lane()),
             );
+            largest = largest_in_lanes.max_lane();
         }
         for k in k..len {
             let (lo, hi) = super::soft::point_box(Vec3::new(px[k], py[k], pz[k]), self.radii[k]);
             bounds = (bounds.0.min(lo), bounds.1.max(hi));
+            largest = if largest < self.radii[k] {
+                self.radii[k]
+            } else {
+                largest
+            };
         }
-        Some(bounds)
+        Some((bounds, largest))
     }
 }
 
@@ -789,8 +804,32 @@ pub fn points_near(positions: [&[f32]; 3], radii: &[f32], others: &[(Vec3, Vec3)
         radii,
         others,
         out: &mut own,
+        cells: None,
     });
     *out = own;
+    largest
+}
+
+/// [`points_near`], and the cell of each of those points in `cells` (what
+/// [`SharedCells::cells_of`] gives), appended to `in_cell`, found in the same pass.
+pub fn points_near_in_cells(
+    positions: [&[f32]; 3],
+    radii: &[f32],
+    others: &[(Vec3, Vec3)],
+    cells: &SharedCells,
+    out: &mut Vec<u32>,
+    in_cell: &mut Vec<u32>,
+) -> f32 {
+    // Filled as lists of their own and handed back, as in `points_near`.
+    let (mut own, mut own_cells) = (std::mem::take(out), std::mem::take(in_cell));
+    let largest = run_in_widest_lanes(PointsNear {
+        positions,
+        radii,
+        others,
+        out: &mut own,
+        cells: Some((cells, &mut own_cells)),
+    });
+    (*out, *in_cell) = (own, own_cells);
     largest
 }
 
@@ -799,6 +838,8 @@ struct PointsNear<'a> {
     radii: &'a [f32],
     others: &'a [(Vec3, Vec3)],
     out: &'a mut Vec<u32>,
+    /// Where to write the cell of each point written to `out`, if anywhere.
+    cells: Option<(&'a SharedCells, &'a mut Vec<u32>)>,
 }
 
 impl LaneKernel for PointsNear<'_> {
@@ -807,6 +848,12 @@ impl LaneKernel for PointsNear<'_> {
     fn run<W: Real>(self) -> f32 {
         let [px, py, pz] = self.positions;
         let (len, lanes) = (px.len(), W::LANES);
+        let mut cells = self.cells;
+        // Cells in lanes are exact below 2^24 cells (as in `cells_of`); past that, one at a time.
+        let in_lanes = cells
+            .as_ref()
+            .is_some_and(|(cells, _)| cells.cells_in_lanes_are_exact());
+        let mut found = [0.0f32; 16];
         let mut largest = W::splat(0.0);
         let mut k = 0;
         while k + lanes <= len {
@@ -815,6 +862,23 @@ impl LaneKernel for PointsNear<'_> {
             let near = lanes_near(p, radius, self.others);
             largest = W::select(W::and(near, largest.lt(radius)), radius, largest);
             let mut near = W::bits(near);
+            if near != 0
+                && let Some((cells, in_cell)) = &mut cells
+            {
+                if in_lanes {
+                    cells.cell_in_lanes(p).store(&mut found, 0);
+                }
+                let mut lanes_left = near;
+                while lanes_left != 0 {
+                    let lane = lanes_left.trailing_zeros() as usize;
+                    lanes_left &= lanes_left - 1;
+                    in_cell.push(if in_lanes {
+                        found[lane] as u32
+                    } else {
+                        cells.cell_index_of(Vec3::new(px[k + lane], py[k + lane], pz[k + lane]))
+                    });
+                }
+            }
             while near != 0 {
                 self.out.push((k + near.trailing_zeros() as usize) as u32);
                 near &= near - 1;
@@ -826,6 +890,13 @@ impl LaneKernel for PointsNear<'_> {
             let (p, radius) = (V3::new(px[k], py[k], pz[k]), self.radii[k]);
             if lanes_near(p, radius, self.others) {
                 self.out.push(k as u32);
+                if let Some((cells, in_cell)) = &mut cells {
+                    in_cell.push(if in_lanes {
+                        cells.cell_in_lanes(p) as u32
+                    } else {
+                        cells.cell_index_of(Vec3::new(px[k], py[k], pz[k]))
+                    });
+                }
                 largest = if largest < radius { radius } else { largest };
             }
         }
@@ -924,6 +995,44 @@ mod tests {
                 .collect();
             prop_assert_eq!(&near, &expected);
             prop_assert_eq!(largest, expected.iter().map(|&i| radii[i as usize]).fold(0.0, f32::max));
+            // With their cells: the same points, each with the cell `cells_of` gives it, in a
+            // grid of cells finer than the points' spread and in one coarse enough to leave a
+            // few cells.
+            for reach in [0.01, 0.7] {
+                let mut cells = SharedCells::default();
+                cells.reset(Vec3::splat(-1.2), Vec3::splat(1.2), reach, raw.len().max(1));
+                let (mut near_too, mut in_cell) = (vec![7], vec![7]);
+                let largest_too = points_near_in_cells(
+                    [&columns[0], &columns[1], &columns[2]],
+                    &radii,
+                    &others,
+                    &cells,
+                    &mut near_too,
+                    &mut in_cell,
+                );
+                let mut expected_cells = vec![7];
+                cells.cells_of([&columns[0], &columns[1], &columns[2]], &expected, &mut expected_cells);
+                prop_assert_eq!(&near_too[1..], &expected[..]);
+                prop_assert_eq!(&in_cell, &expected_cells);
+                prop_assert_eq!(largest_too, largest);
+            }
+        }
+
+        /// A body's bounds and largest radius are the union of its point boxes and the largest
+        /// of its radii.
+        #[test]
+        fn body_bounds_are_the_union_of_the_point_boxes(
+            raw in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, 0.0f32..0.2), 0..80),
+        ) {
+            let columns: [Vec<f32>; 3] = std::array::from_fn(|a| raw.iter().map(|p| [p.0, p.1, p.2][a]).collect());
+            let radii: Vec<f32> = raw.iter().map(|p| p.3).collect();
+            let expected = raw.iter().fold(None, |found: Option<((Vec3, Vec3), f32)>, &(x, y, z, r)| {
+                let (lo, hi) = super::super::soft::point_box(Vec3::new(x, y, z), r);
+                Some(found.map_or(((lo, hi), r), |((flo, fhi), largest)| ((flo.min(lo), fhi.max(hi)), largest.max(r))))
+            });
+            let found = body_bounds_and_largest_radius([&columns[0], &columns[1], &columns[2]], &radii);
+            prop_assert_eq!(found, expected);
+            prop_assert_eq!(body_bounds([&columns[0], &columns[1], &columns[2]], &radii), expected.map(|(bounds, _)| bounds));
         }
     }
 

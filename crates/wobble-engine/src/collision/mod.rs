@@ -11,7 +11,10 @@ mod colliders;
 mod response;
 mod soft;
 
-pub use batch::{body_bounds, collide_points_with_scene, misses_box, points_near};
+pub use batch::{
+    body_bounds, body_bounds_and_largest_radius, collide_points_with_scene, misses_box, points_near,
+    points_near_in_cells,
+};
 pub use broad_phase::{BROAD_PHASE_FROM_BOXES, BoxGrid};
 pub use colliders::{BoxCollider, ColliderMotion, SceneCollider};
 pub use response::{

@@ -959,8 +959,13 @@ impl SharedCells {
         cell
     }
 
+    /// Whether [`Self::cell_in_lanes`] gives every cell exactly (below 2^24 cells).
+    pub(crate) fn cells_in_lanes_are_exact(&self) -> bool {
+        self.cell_count() < 1 << 24
+    }
+
     /// The index of the cell that holds `position`.
-    fn cell_index_of(&self, position: Vec3) -> u32 {
+    pub(crate) fn cell_index_of(&self, position: Vec3) -> u32 {
         self.index(self.cell_of(position)) as u32
     }
 
@@ -980,7 +985,7 @@ impl SharedCells {
             "every index names a point of the columns, and has its entry"
         );
         // Cell indices are computed in `f32`, exact below 2^24.
-        if self.cell_count() < 1 << 24 {
+        if self.cells_in_lanes_are_exact() {
             run_in_widest_lanes(CellsOf {
                 cells: self,
                 positions,
@@ -1104,7 +1109,7 @@ impl LaneKernel for CellsOf<'_> {
 impl SharedCells {
     /// `index(cell_of(p))` in lanes, as an `f32` (exact below 2^24 cells).
     #[inline(always)]
-    fn cell_in_lanes<R: Real>(&self, p: V3<R>) -> R {
+    pub(crate) fn cell_in_lanes<R: Real>(&self, p: V3<R>) -> R {
         let [nx, ny, nz] = self.dims;
         let cx = cell_coordinate(p.x, self.origin.x, self.cell, nx);
         let cy = cell_coordinate(p.y, self.origin.y, self.cell, ny);
