@@ -405,8 +405,11 @@ fn snapshot_packed_contacts(
     near.resize_with(ordered.len(), Vec::new);
     others.resize_with(ordered.len(), Vec::new);
     in_cell.resize_with(ordered.len(), Vec::new);
-    // Only the bodies whose bounds reach a body's can be near any of its points; the cells span
-    // the bodies that some other reaches, for contacts of up to twice their largest radius.
+    // Only the bodies whose bounds reach a body's can be near any of its points, and those points
+    // lie where its bounds meet theirs, widened by their radius: the cells span those meetings
+    // (widened by twice the largest radius, room for the rounding), for contacts of up to that
+    // reach. (A point outside the cells would still be exact, binned into the cells at their
+    // edge, as binning clamps; it would only share them with more points.)
     let (mut lo, mut hi, mut reach, mut count) = (Vec3::INFINITY, Vec3::NEG_INFINITY, 0.0f32, 0);
     for ((body, p, .., extent), others) in found.iter().zip(others.iter_mut()) {
         others.clear();
@@ -417,8 +420,11 @@ fn snapshot_packed_contacts(
         others.extend(bounds.iter().enumerate().filter_map(|(b, other)| {
             other.filter(|&(olo, ohi)| b != index && blo.cmple(ohi).all() && bhi.cmpge(olo).all())
         }));
+        let widening = Vec3::splat(2.0 * largest);
+        for &(olo, ohi) in others.iter() {
+            (lo, hi) = (lo.min(blo.max(olo - widening)), hi.max(bhi.min(ohi + widening)));
+        }
         if !others.is_empty() {
-            (lo, hi) = (lo.min(blo), hi.max(bhi));
             (reach, count) = (reach.max(2.0 * largest), count + p.0.len());
         }
     }
