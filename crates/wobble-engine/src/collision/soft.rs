@@ -556,8 +556,8 @@ fn sum_responses_in_lanes<W: Real, F: FnMut(usize, SoftContactResponse)>(respons
     let (mut owner, mut sum) = (points.start, SoftContactResponse::default());
     let mut mine = [0usize; 16];
     // Per lane: the contact (normal, depth), then each point's velocity, inverse mass,
-    // friction and contact count (an `f32`, exact), the own point's first. Loaded one by one:
-    // gathers are slower here than the loads.
+    // friction and contact count (an `f32`, exact), the own point's first. Loaded one by one
+    // from the points: gathers would need columns of their own, which cost what they save.
     let mut columns = [[0.0f32; 16]; 16];
     while e < end {
         let taken = (end - e).min(lanes);
