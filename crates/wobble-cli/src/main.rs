@@ -2,6 +2,7 @@
 
 mod bench;
 mod collisions;
+mod hash;
 mod plots;
 mod render;
 mod report;
@@ -26,8 +27,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Opens the interactive viewer (the default command); without a display, renders the scene to
-    /// a GIF instead.
+    /// Opens the interactive viewer (the default command); without a display or a graphics
+    /// adapter, renders the scene to a GIF instead.
     View(view::ViewArgs),
     /// Runs a scene headless and prints a summary.
     Run(run::RunArgs),
@@ -38,13 +39,17 @@ enum Command {
     },
     /// Lists the built-in scenes.
     Scenes,
+    /// Prints the hash of each scene's state after a number of frames (default: every built-in
+    /// scene after the frames of the committed hashes), to compare runs to the bit.
+    Hash(hash::HashArgs),
     /// Benchmarks: the dissertation's experiments (fig5-1, fig5-3) for every architecture, the
     /// standard speed workload (lattice) and the peer engines beside it (peers).
     Bench {
         #[command(subcommand)]
         what: bench::BenchCommand,
     },
-    /// Renders a scene offscreen into a GIF or a folder of PNGs (any wgpu adapter, software ones too).
+    /// Renders a scene offscreen into a GIF or a folder of PNGs (on any wgpu adapter, software ones
+    /// too, or on the CPU where there is none).
     Render(render::RenderArgs),
     /// One measurement of a benchmark sweep (run by `wobble bench` in a process of its own).
     #[command(hide = true)]
@@ -112,6 +117,7 @@ fn main() -> ExitCode {
         Command::Bench { what } => bench::run(&what),
         Command::BenchCell(args) => bench::run_cell(&args),
         Command::Render(args) => render::run(&args),
+        Command::Hash(args) => hash::run(&args),
         Command::Scenes => {
             for b in BUILTIN_SCENES {
                 let default = if b.name == DEFAULT_SCENE { " (default)" } else { "" };

@@ -171,6 +171,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         "final        centre of mass ({:.4}, {:.4}, {:.4}) m, min y {:.4} m, max speed {:.4} m/s",
         c.x, c.y, c.z, metrics.min_y, metrics.max_speed
     );
+    println!("state hash   {}", sim.state().hash());
     if let Some(path) = &args.trace {
         println!("trace        {}", path.display());
     }

@@ -1,12 +1,16 @@
 //! What the engine measures about itself: per-stage time (the dissertation's Entity Debugger,
 //! Figure 5-8) and per-frame physical bookkeeping (momentum, energies, extents).
 
+mod state_hash;
+
 use std::time::Duration;
 
 use glam::Vec3;
 
 use crate::forces::spring_energy;
 use serde::Serialize;
+
+pub use state_hash::StateHash;
 
 /// The pipeline's stages, in the order the physics runs them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
