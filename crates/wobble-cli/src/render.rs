@@ -2,11 +2,13 @@
 
 use std::path::PathBuf;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use wobble_engine::architectures::Arch;
 use wobble_engine::scene::{SceneOrigin, load_scene};
-use wobble_view::{RenderOptions, WobbleScene, median_ms, render_frames, write_gif, write_pngs};
+use wobble_view::{
+    RenderOptions, Renderer, RendererChoice, WobbleScene, median_ms, render_frames, write_gif, write_pngs,
+};
 
 use crate::CliError;
 
@@ -33,6 +35,28 @@ pub struct RenderArgs {
     /// Architecture that simulates the scene (oop cannot run inside Bevy).
     #[arg(long, default_value_t = Arch::default(), value_parser = crate::run::parse_arch)]
     pub arch: Arch,
+    /// Which renderer draws: gpu (Bevy on a wgpu adapter, software ones too), cpu (the CPU
+    /// rasteriser, no driver needed), or auto (gpu where an adapter exists, else cpu).
+    #[arg(long, value_enum, default_value_t = RendererArg::Auto)]
+    pub renderer: RendererArg,
+}
+
+/// `--renderer`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RendererArg {
+    Auto,
+    Gpu,
+    Cpu,
+}
+
+impl From<RendererArg> for RendererChoice {
+    fn from(arg: RendererArg) -> Self {
+        match arg {
+            RendererArg::Auto => RendererChoice::Auto,
+            RendererArg::Gpu => RendererChoice::Gpu,
+            RendererArg::Cpu => RendererChoice::Cpu,
+        }
+    }
 }
 
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -63,20 +87,22 @@ pub fn run(args: &RenderArgs) -> Result<(), CliError> {
         height: args.size.1,
         follow: !args.fixed_camera,
     };
+    let renderer = Renderer::choose(args.renderer.into())?;
+    println!("drawing with the {renderer}");
     let bar = ProgressBar::new(u64::from(args.frames));
     bar.set_style(
         ProgressStyle::with_template("rendering [{bar:30}] {pos}/{len} frames, eta {eta}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let frames = render_frames(scene, &options, |n| bar.set_position(u64::from(n)))?;
+    let frames = render_frames(scene, &options, &renderer, |n| bar.set_position(u64::from(n)))?;
     bar.finish_and_clear();
     if let Some(draw) = median_ms(&frames.draw_seconds) {
         let simulate = median_ms(&frames.simulate_seconds)
             .map_or_else(|| "not measured (one frame)".into(), |s| format!("{s:.2} ms"));
         let remesh = median_ms(&frames.remesh_seconds).unwrap_or(0.0);
         println!(
-            "median per frame: drawing {draw:.2} ms (an app update, read-back included; {remesh:.2} ms of it \
-             re-meshing the skins), simulating {simulate}"
+            "median per frame: drawing {draw:.2} ms ({remesh:.2} ms of it preparing the skins and boxes), \
+             simulating {simulate}"
         );
     }
     let gif = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("gif"));

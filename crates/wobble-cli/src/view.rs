@@ -1,5 +1,5 @@
-//! `wobble view`: the interactive viewer, or, where there is no display, the same scene rendered
-//! headlessly to a GIF.
+//! `wobble view`: the interactive viewer, or, where there is no display or no graphics adapter,
+//! the same scene rendered to a GIF (on the CPU where there is no adapter).
 
 use std::path::PathBuf;
 
@@ -9,7 +9,7 @@ use wobble_engine::scene::{BUILTIN_SCENES, DEFAULT_SCENE, SceneOrigin};
 use wobble_view::{ViewerError, ViewerOptions, run_viewer};
 
 use crate::CliError;
-use crate::render::{RenderArgs, parse_size};
+use crate::render::{RenderArgs, RendererArg, parse_size};
 
 /// Arguments of `wobble view`.
 #[derive(Args, Debug, Clone)]
@@ -31,6 +31,13 @@ pub struct ViewArgs {
     /// Where the no-display fallback writes its GIF.
     #[arg(long, default_value = "results/view")]
     pub fallback_dir: PathBuf,
+    /// Save a screenshot of the window to this PNG after `--screenshot-frame` scene frames, and
+    /// close (needs a display and a graphics adapter).
+    #[arg(long, value_name = "FILE.png")]
+    pub screenshot: Option<PathBuf>,
+    /// Scene frames simulated before the screenshot (the scene is held still otherwise).
+    #[arg(long, default_value_t = 0, requires = "screenshot")]
+    pub screenshot_frame: u64,
 }
 
 impl Default for ViewArgs {
@@ -41,11 +48,14 @@ impl Default for ViewArgs {
             size: (1280, 720),
             autopilot: None,
             fallback_dir: PathBuf::from("results/view"),
+            screenshot: None,
+            screenshot_frame: 0,
         }
     }
 }
 
-/// Opens the viewer; without a display, renders the scene to a GIF instead and says where.
+/// Opens the viewer; without a display or a graphics adapter, renders the scene to a GIF instead
+/// and says where.
 pub fn run(args: &ViewArgs) -> Result<(), CliError> {
     let autopilot: Option<Vec<String>> = args.autopilot.as_deref().map(|list| {
         if list == "all" {
@@ -68,32 +78,40 @@ pub fn run(args: &ViewArgs) -> Result<(), CliError> {
         width: args.size.0,
         height: args.size.1,
         autopilot: autopilot.clone(),
+        screenshot: args.screenshot.clone().map(|path| (path, args.screenshot_frame)),
     };
+    let fallback = |why: String| -> Result<(), CliError> {
+        let name = SceneOrigin::resolve(&args.scene)?
+            .path()
+            .file_stem()
+            .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
+        let out = args.fallback_dir.join(format!("{name}.gif"));
+        std::fs::create_dir_all(&args.fallback_dir).map_err(|source| CliError::Output {
+            path: args.fallback_dir.clone(),
+            source,
+        })?;
+        println!(
+            "{why}, so no window: rendering {} to {} instead",
+            args.scene,
+            out.display()
+        );
+        crate::render::run(&RenderArgs {
+            scene: args.scene.clone(),
+            frames: 90,
+            step: 2,
+            size: (640, 360),
+            out,
+            fixed_camera: false,
+            arch: args.arch,
+            renderer: RendererArg::Auto,
+        })
+    };
+    // The autopilot and the screenshot test the window itself: without one they fail.
+    let interactive = autopilot.is_none() && args.screenshot.is_none();
     match run_viewer(&options) {
-        Err(ViewerError::NoDisplay(why)) if autopilot.is_none() => {
-            let name = SceneOrigin::resolve(&args.scene)?
-                .path()
-                .file_stem()
-                .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
-            let out = args.fallback_dir.join(format!("{name}.gif"));
-            std::fs::create_dir_all(&args.fallback_dir).map_err(|source| CliError::Output {
-                path: args.fallback_dir.clone(),
-                source,
-            })?;
-            println!(
-                "no display ({why}), so no window: rendering {} headlessly to {} instead",
-                args.scene,
-                out.display()
-            );
-            crate::render::run(&RenderArgs {
-                scene: args.scene.clone(),
-                frames: 90,
-                step: 2,
-                size: (640, 360),
-                out,
-                fixed_camera: false,
-                arch: args.arch,
-            })
+        Err(ViewerError::NoDisplay(why)) if interactive => fallback(format!("no display ({why})")),
+        Err(ViewerError::NoAdapter(e)) if interactive => {
+            fallback(format!("no graphics adapter for a window ({})", e.reason))
         }
         Err(e) => Err(CliError::View(e)),
         Ok(()) => Ok(()),

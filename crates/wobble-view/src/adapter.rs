@@ -23,8 +23,18 @@ pub struct NoAdapter {
     pub reason: String,
 }
 
-/// Asks wgpu for an adapter the way Bevy's renderer will (honouring `WGPU_BACKEND`).
+/// The environment variable that hides every adapter from Wobble (set to anything but empty or
+/// `0`): the viewer and the renderer then behave as on a machine without a graphics driver.
+pub const HIDE_ADAPTERS_VARIABLE: &str = "WOBBLE_HIDE_ADAPTERS";
+
+/// Asks wgpu for an adapter the way Bevy's renderer will (honouring `WGPU_BACKEND`), unless
+/// [`HIDE_ADAPTERS_VARIABLE`] hides them.
 pub fn find_adapter() -> Result<AdapterSummary, NoAdapter> {
+    if std::env::var_os(HIDE_ADAPTERS_VARIABLE).is_some_and(|v| !v.is_empty() && v != "0") {
+        return Err(NoAdapter {
+            reason: format!("{HIDE_ADAPTERS_VARIABLE} hides them"),
+        });
+    }
     let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
     let adapter = bevy::tasks::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions::default()))
         .map_err(|e| NoAdapter { reason: e.to_string() })?;

@@ -17,6 +17,9 @@ use wobble_engine::model::SceneModel;
 use wobble_engine::scene::format::{BodyDesc, ColliderDesc, ShapeDesc, SpringsDesc};
 use wobble_engine::scene::{SceneFile, SceneOrigin, build_scene_file};
 
+use crate::scenery::{
+    BODY_ROUGHNESS, BOX_COLOUR_SRGB, BOX_ROUGHNESS, body_colour, box_mesh, point_sphere_mesh, point_sphere_radius,
+};
 use crate::skin::Skin;
 
 /// Adds a Wobble scene to the app: steps it in [`FixedUpdate`] at the scene's frame rate (one
@@ -473,13 +476,6 @@ pub struct ColliderBox {
 #[derive(Component)]
 struct SceneVisual;
 
-const BODY_COLOURS: [Color; 4] = [
-    Color::srgb(0.90, 0.35, 0.25),
-    Color::srgb(0.25, 0.55, 0.90),
-    Color::srgb(0.35, 0.75, 0.35),
-    Color::srgb(0.85, 0.70, 0.25),
-];
-
 fn start_scene(
     mut commands: Commands,
     scene: Res<WobbleScene>,
@@ -504,8 +500,8 @@ fn start_scene(
     for (b, body) in scene.model.bodies.iter().enumerate() {
         let skin = Skin::of(body);
         let material = materials.add(StandardMaterial {
-            base_color: BODY_COLOURS[b % BODY_COLOURS.len()],
-            perceptual_roughness: 0.6,
+            base_color: body_colour(b),
+            perceptual_roughness: BODY_ROUGHNESS,
             // Cloth is seen from both sides.
             cull_mode: None,
             double_sided: true,
@@ -514,18 +510,12 @@ fn start_scene(
         // Every point gets a sphere: the body's only visual where it has no skin, an optional
         // overlay (half the size, darker) where it has one.
         let skinless = skin.is_empty();
-        let radius = body.radii.first().copied().unwrap_or(0.01) * if skinless { 1.0 } else { 0.5 };
-        let sphere = meshes.add(
-            Sphere::new(radius)
-                .mesh()
-                .ico(1)
-                .unwrap_or_else(|_| Sphere::new(radius).into()),
-        );
+        let sphere = meshes.add(point_sphere_mesh(point_sphere_radius(body, skinless)));
         let sphere_material = if skinless {
             material.clone()
         } else {
             materials.add(StandardMaterial {
-                base_color: BODY_COLOURS[b % BODY_COLOURS.len()].darker(0.3),
+                base_color: body_colour(b).darker(0.3),
                 ..default()
             })
         };
@@ -565,17 +555,17 @@ fn start_scene(
             },
         ));
     }
+    let [r, g, b] = BOX_COLOUR_SRGB;
     let box_material = materials.add(StandardMaterial {
-        base_color: Color::srgb(0.55, 0.57, 0.60),
-        perceptual_roughness: 0.9,
+        base_color: Color::srgb(r, g, b),
+        perceptual_roughness: BOX_ROUGHNESS,
         ..default()
     });
     for (c, collider) in scene.model.colliders.iter().enumerate() {
-        let size = collider.half_extents * 2.0;
         commands.spawn((
             SceneVisual,
             ColliderBox { collider: c },
-            Mesh3d(meshes.add(Cuboid::new(size.x, size.y, size.z))),
+            Mesh3d(meshes.add(box_mesh(collider.half_extents))),
             MeshMaterial3d(box_material.clone()),
             Transform::from_translation(collider.center),
         ));

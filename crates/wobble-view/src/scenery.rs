@@ -1,37 +1,106 @@
-//! What every view of a scene shares, the renderer's and the viewer's: where the camera starts,
-//! the lights, the background.
+//! What every view of a scene shares, the GPU renderer's, the CPU renderer's and the viewer's:
+//! where the camera starts, the lights, the colours, the background. Each value is defined once
+//! here, so both renderers draw the same scene.
 
 use bevy::prelude::*;
-use wobble_engine::model::SceneModel;
+use wobble_engine::model::{BodyModel, SceneModel};
+
+/// The background colour, sRGB.
+pub(crate) const BACKGROUND_SRGB: [f32; 3] = [0.93, 0.94, 0.96];
 
 /// The background colour.
-pub(crate) const BACKGROUND: ClearColor = ClearColor(Color::srgb(0.93, 0.94, 0.96));
+pub(crate) const BACKGROUND: ClearColor =
+    ClearColor(Color::srgb(BACKGROUND_SRGB[0], BACKGROUND_SRGB[1], BACKGROUND_SRGB[2]));
+
+/// Brightness of the soft light from everywhere, so shadowed sides are not black (Bevy's
+/// `GlobalAmbientLight::brightness`, white).
+pub(crate) const AMBIENT_BRIGHTNESS: f32 = 300.0;
+
+/// A directional light: it shines from `from` towards the origin with `illuminance` lux, white.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Sunlight {
+    pub from: Vec3,
+    pub illuminance: f32,
+}
+
+/// A key light from above and in front, and a weaker fill light from the other side.
+pub(crate) const LIGHTS: [Sunlight; 2] = [
+    Sunlight {
+        from: Vec3::new(2.0, 6.0, 3.0),
+        illuminance: 9000.0,
+    },
+    Sunlight {
+        from: Vec3::new(-4.0, 2.0, -1.0),
+        illuminance: 2500.0,
+    },
+];
+
+/// A body's colour by its index in the scene, sRGB, cycling.
+pub(crate) const BODY_COLOURS_SRGB: [[f32; 3]; 4] = [
+    [0.90, 0.35, 0.25],
+    [0.25, 0.55, 0.90],
+    [0.35, 0.75, 0.35],
+    [0.85, 0.70, 0.25],
+];
+
+/// The colour of body `index`, sRGB.
+pub(crate) fn body_colour_srgb(index: usize) -> [f32; 3] {
+    BODY_COLOURS_SRGB[index % BODY_COLOURS_SRGB.len()]
+}
+
+/// The colour of body `index`.
+pub(crate) fn body_colour(index: usize) -> Color {
+    let [r, g, b] = body_colour_srgb(index);
+    Color::srgb(r, g, b)
+}
+
+/// Perceptual roughness of the bodies' surfaces.
+pub(crate) const BODY_ROUGHNESS: f32 = 0.6;
+
+/// The scene boxes' colour, sRGB, and roughness.
+pub(crate) const BOX_COLOUR_SRGB: [f32; 3] = [0.55, 0.57, 0.60];
+pub(crate) const BOX_ROUGHNESS: f32 = 0.9;
 
 /// Soft light from everywhere, so shadowed sides are not black.
 pub(crate) fn ambient_light() -> GlobalAmbientLight {
     GlobalAmbientLight {
         color: Color::WHITE,
-        brightness: 300.0,
+        brightness: AMBIENT_BRIGHTNESS,
         ..default()
     }
 }
 
-/// A key light from above and in front, and a weaker fill light from the other side.
+/// Spawns [`LIGHTS`].
 pub(crate) fn spawn_lights(commands: &mut Commands) {
-    commands.spawn((
-        DirectionalLight {
-            illuminance: 9000.0,
-            ..default()
-        },
-        Transform::from_xyz(2.0, 6.0, 3.0).looking_at(Vec3::ZERO, Vec3::Y),
-    ));
-    commands.spawn((
-        DirectionalLight {
-            illuminance: 2500.0,
-            ..default()
-        },
-        Transform::from_xyz(-4.0, 2.0, -1.0).looking_at(Vec3::ZERO, Vec3::Y),
-    ));
+    for light in LIGHTS {
+        commands.spawn((
+            DirectionalLight {
+                illuminance: light.illuminance,
+                ..default()
+            },
+            Transform::from_translation(light.from).looking_at(Vec3::ZERO, Vec3::Y),
+        ));
+    }
+}
+
+/// The radius of the sphere drawn at each of the body's points: the body's only visual where it
+/// has no skin, an optional overlay (half the size) where it has one.
+pub(crate) fn point_sphere_radius(body: &BodyModel, skinless: bool) -> f32 {
+    body.radii.first().copied().unwrap_or(0.01) * if skinless { 1.0 } else { 0.5 }
+}
+
+/// The mesh of the sphere drawn at a point.
+pub(crate) fn point_sphere_mesh(radius: f32) -> Mesh {
+    Sphere::new(radius)
+        .mesh()
+        .ico(1)
+        .unwrap_or_else(|_| Sphere::new(radius).into())
+}
+
+/// The mesh of a scene box with these half extents, centred on the origin.
+pub(crate) fn box_mesh(half_extents: Vec3) -> Mesh {
+    let size = half_extents * 2.0;
+    Cuboid::new(size.x, size.y, size.z).into()
 }
 
 /// The bounding box (lowest and highest corner) of the points, if there are any.

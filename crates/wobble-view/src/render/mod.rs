@@ -1,24 +1,23 @@
-//! Headless rendering: the scene drawn offscreen by the same plugin, on any wgpu adapter (a
-//! software Vulkan driver such as Mesa's lavapipe included), to RGBA frames, a GIF or PNGs.
+//! Drawing a scene offscreen, frame by frame, to RGBA images, a GIF or PNGs. Two renderers draw
+//! the same scene from the same camera: the GPU one is the plugin's own Bevy scene on any wgpu
+//! adapter (Mesa's lavapipe included); the CPU one ([`cpu`]) rasterises the same skins, spheres
+//! and boxes with a z-buffer and the same lights where there is no adapter at all.
 
-use std::fs;
-use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
+mod cpu;
+mod gpu;
+mod output;
 
-use bevy::app::PluginsState;
-use bevy::camera::RenderTarget;
-use bevy::log::LogPlugin;
+use std::fmt;
+
 use bevy::prelude::*;
-use bevy::render::RenderPlugin;
-use bevy::render::pipelined_rendering::PipelinedRenderingPlugin;
-use bevy::render::render_resource::{TextureFormat, TextureUsages};
-use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
-use bevy::window::ExitCondition;
-use bevy::winit::WinitPlugin;
 use wobble_engine::diagnostics::SimulationError;
+use wobble_engine::model::SceneModel;
 
-use crate::plugin::{WobbleControls, WobblePlugin, WobbleScene, WobbleSimulation};
-use crate::scenery::{BACKGROUND, ambient_light, bodies_centre, framing, spawn_lights};
+use crate::adapter::{AdapterSummary, NoAdapter, find_adapter};
+use crate::plugin::{WobbleScene, WobbleSimulation};
+use crate::scenery::{bodies_centre, framing};
+
+pub use output::{write_gif, write_png, write_pngs};
 
 /// What to render.
 #[derive(Clone, Debug)]
@@ -47,6 +46,74 @@ impl Default for RenderOptions {
     }
 }
 
+/// Which renderer to draw with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RendererChoice {
+    /// The GPU renderer where a graphics adapter exists, else the CPU one.
+    #[default]
+    Auto,
+    /// The GPU renderer (Bevy on wgpu); an error where there is no adapter.
+    Gpu,
+    /// The CPU renderer, whatever adapters there are.
+    Cpu,
+}
+
+/// The renderer chosen, and why.
+#[derive(Clone, Debug)]
+pub enum Renderer {
+    /// Bevy on this wgpu adapter.
+    Gpu(AdapterSummary),
+    /// The CPU rasteriser; the reason it was chosen.
+    Cpu(CpuReason),
+}
+
+/// Why the CPU renderer draws.
+#[derive(Clone, Debug)]
+pub enum CpuReason {
+    /// It was asked for.
+    Asked,
+    /// There is no graphics adapter.
+    NoAdapter(NoAdapter),
+}
+
+impl Renderer {
+    /// Picks the renderer for `choice`: asks wgpu for an adapter unless the CPU one was asked for.
+    pub fn choose(choice: RendererChoice) -> Result<Self, RenderError> {
+        match choice {
+            RendererChoice::Cpu => Ok(Renderer::Cpu(CpuReason::Asked)),
+            RendererChoice::Gpu => Ok(Renderer::Gpu(find_adapter()?)),
+            RendererChoice::Auto => Ok(match find_adapter() {
+                Ok(adapter) => Renderer::Gpu(adapter),
+                Err(no_adapter) => Renderer::Cpu(CpuReason::NoAdapter(no_adapter)),
+            }),
+        }
+    }
+
+    /// Whether this is the CPU renderer.
+    pub fn is_cpu(&self) -> bool {
+        matches!(self, Renderer::Cpu(_))
+    }
+}
+
+/// One line: which renderer draws, and why.
+impl fmt::Display for Renderer {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Renderer::Gpu(a) => write!(
+                f,
+                "GPU renderer (Bevy) on {} ({}{})",
+                a.name,
+                a.backend,
+                if a.software { ", a software adapter" } else { "" }
+            ),
+            Renderer::Cpu(CpuReason::Asked) => write!(f, "CPU renderer, as asked"),
+            Renderer::Cpu(CpuReason::NoAdapter(e)) => {
+                write!(f, "CPU renderer, because there is no graphics adapter ({})", e.reason)
+            }
+        }
+    }
+}
+
 /// Rendered frames, RGBA with 8 bits per channel (sRGB), row by row from the top.
 #[derive(Clone, Debug)]
 pub struct Frames {
@@ -55,13 +122,15 @@ pub struct Frames {
     /// Simulated time of each frame, seconds.
     pub times: Vec<f64>,
     pub images: Vec<Vec<u8>>,
-    /// Wall-clock seconds of one app update (re-meshing, drawing, and for a captured frame its
-    /// read-back), per written frame: the cost of drawing the scene once.
+    /// Where the camera stood for each frame.
+    pub cameras: Vec<CameraPose>,
+    /// Wall-clock seconds of drawing one frame (for the GPU renderer an app update, re-meshing
+    /// and read-back included), per written frame.
     pub draw_seconds: Vec<f64>,
     /// Wall-clock seconds of one simulation frame, per written frame after the first.
     pub simulate_seconds: Vec<f64>,
-    /// Wall-clock seconds the plugin spent re-meshing skins and moving spheres, per written frame
-    /// (the CPU side of drawing, part of `draw_seconds`).
+    /// Wall-clock seconds spent re-meshing skins and moving spheres, per written frame (the part
+    /// of `draw_seconds` that prepares the geometry).
     pub remesh_seconds: Vec<f64>,
 }
 
@@ -72,6 +141,50 @@ pub fn median_ms(seconds: &[f64]) -> Option<f64> {
     (!sorted.is_empty()).then(|| sorted[sorted.len() / 2] * 1e3)
 }
 
+/// A camera standing at `eye` looking at `look_at` (up is +y), with Bevy's default perspective:
+/// a 45-degree vertical field of view and a near plane 0.1 m away. Both renderers draw through it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CameraPose {
+    pub eye: Vec3,
+    pub look_at: Vec3,
+}
+
+impl CameraPose {
+    /// Vertical field of view, radians (Bevy's `PerspectiveProjection` default).
+    pub const FOV_Y: f32 = std::f32::consts::FRAC_PI_4;
+    /// Distance to the near plane, metres (Bevy's default).
+    pub const NEAR: f32 = 0.1;
+
+    /// Where the renderers and the viewer start for `model`: the bodies' starting bounds seen
+    /// from the front, a little above, far enough to keep them and their path in view.
+    pub fn framing(model: &SceneModel) -> Self {
+        let (eye, look_at) = framing(model);
+        Self { eye, look_at }
+    }
+
+    /// The camera's transform in the world.
+    pub fn transform(&self) -> Transform {
+        Transform::from_translation(self.eye).looking_at(self.look_at, Vec3::Y)
+    }
+
+    /// World to clip space for an image `aspect` (width / height) wide: Bevy's infinite
+    /// reverse-z perspective, so clip `w` is the distance in front of the camera.
+    pub fn clip_from_world(&self, aspect: f32) -> Mat4 {
+        let projection = Mat4::perspective_infinite_reverse_rh(Self::FOV_Y, aspect, Self::NEAR);
+        projection * self.transform().to_matrix().inverse()
+    }
+
+    /// Where `point` shows in a `width` x `height` image, in pixels from the top left; `None`
+    /// behind the near plane.
+    pub fn project(&self, point: Vec3, width: u32, height: u32) -> Option<Vec2> {
+        let clip = self.clip_from_world(width as f32 / height as f32) * point.extend(1.0);
+        (clip.w >= Self::NEAR).then(|| {
+            let ndc = clip.truncate().truncate() / clip.w;
+            Vec2::new((ndc.x + 1.0) * 0.5 * width as f32, (1.0 - ndc.y) * 0.5 * height as f32)
+        })
+    }
+}
+
 /// Why rendering failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
@@ -80,7 +193,7 @@ pub enum RenderError {
     )]
     Architecture(wobble_engine::architectures::Arch),
     #[error(transparent)]
-    NoAdapter(#[from] crate::adapter::NoAdapter),
+    NoAdapter(#[from] NoAdapter),
     #[error("the simulation diverged: {0}")]
     Simulation(#[from] SimulationError),
     #[error("frame {frame} was not captured after {updates} updates: the renderer produced no image")]
@@ -88,101 +201,75 @@ pub enum RenderError {
     #[error("image size {width}x{height} is out of range: each side must be 16 to 4096 pixels")]
     Size { width: u32, height: u32 },
     #[error("cannot write {path}: {source}")]
-    Write { path: PathBuf, source: std::io::Error },
+    Write {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
     #[error("cannot encode {path}: {reason}")]
-    Encode { path: PathBuf, reason: String },
+    Encode { path: std::path::PathBuf, reason: String },
 }
 
-/// Updates to wait for one screenshot before giving up.
-const MAX_UPDATES_PER_FRAME: u32 = 240;
-/// Updates before the first capture, so meshes and pipelines are ready.
-const WARM_UP_UPDATES: u32 = 4;
+/// A renderer's drawing side, behind the frame loop every renderer shares.
+trait Canvas {
+    /// The simulation being drawn.
+    fn simulation(&mut self) -> &mut WobbleSimulation;
+    /// Draws the simulation's current state from `camera`: the image and the seconds spent
+    /// re-meshing.
+    fn draw(&mut self, camera: CameraPose, frame: u32) -> Result<(Vec<u8>, f64), RenderError>;
+}
 
-/// Renders the scene offscreen; `progress` is called with each frame written.
+/// Renders the scene offscreen with `renderer`; `progress` is called with each frame written.
 pub fn render_frames(
     scene: WobbleScene,
     options: &RenderOptions,
-    mut progress: impl FnMut(u32),
+    renderer: &Renderer,
+    progress: impl FnMut(u32),
 ) -> Result<Frames, RenderError> {
     let (width, height) = (options.width, options.height);
     if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
         return Err(RenderError::Size { width, height });
     }
-    crate::adapter::find_adapter()?;
-    let mut app = App::new();
-    app.add_plugins(
-        DefaultPlugins
-            .set(WindowPlugin {
-                primary_window: None,
-                exit_condition: ExitCondition::DontExit,
-                ..default()
-            })
-            .set(RenderPlugin {
-                synchronous_pipeline_compilation: true,
-                ..default()
-            })
-            .set(LogPlugin {
-                filter: "warn,wgpu=error,naga=error,bevy_render=error".into(),
-                ..default()
-            })
-            .disable::<WinitPlugin>()
-            // One frame in, one frame out: the capture belongs to the state just stepped.
-            .disable::<PipelinedRenderingPlugin>(),
-    )
-    .add_plugins(WobblePlugin)
-    // Headless frames are stepped explicitly, not by the wall clock.
-    .insert_resource(WobbleControls {
-        paused: true,
-        pending_steps: 0,
-    })
-    .insert_resource(BACKGROUND)
-    .insert_resource(ambient_light());
-    while app.plugins_state() == PluginsState::Adding {
-        bevy::tasks::tick_global_task_pools_on_main_thread();
+    let model = scene.model.clone();
+    match renderer {
+        Renderer::Gpu(_) => record(
+            &mut gpu::GpuCanvas::new(scene, width, height)?,
+            &model,
+            options,
+            progress,
+        ),
+        Renderer::Cpu(_) => record(
+            &mut cpu::CpuCanvas::new(scene, width, height)?,
+            &model,
+            options,
+            progress,
+        ),
     }
-    app.finish();
-    app.cleanup();
+}
 
-    let target = {
-        let mut image = Image::new_target_texture(width, height, TextureFormat::Rgba8UnormSrgb, None);
-        image.texture_descriptor.usage |= TextureUsages::COPY_SRC;
-        app.world_mut().resource_mut::<Assets<Image>>().add(image)
-    };
-    let (eye, look_at) = framing(&scene.model);
-    let start_centre = bodies_centre(scene.model.bodies.iter().flat_map(|b| b.positions.iter().copied()));
-    let camera = app
-        .world_mut()
-        .spawn((
-            Camera3d::default(),
-            RenderTarget::Image(target.clone().into()),
-            Transform::from_translation(eye).looking_at(look_at, Vec3::Y),
-        ))
-        .id();
-    spawn_lights(&mut app.world_mut().commands());
-    app.world_mut().flush();
-    let arch = scene.arch;
-    app.insert_resource(scene);
-    for _ in 0..WARM_UP_UPDATES {
-        app.update();
-    }
-    // The plugin builds the simulation when the scene arrives, unless the architecture cannot run here.
-    if !app.world().contains_resource::<WobbleSimulation>() {
-        return Err(RenderError::Architecture(arch));
-    }
-
-    let captured: Arc<Mutex<Option<Vec<u8>>>> = Arc::default();
+/// The frame loop: steps the simulation `options.step` frames between images, keeps the camera
+/// on the bodies if asked, and times each part.
+fn record(
+    canvas: &mut impl Canvas,
+    model: &SceneModel,
+    options: &RenderOptions,
+    mut progress: impl FnMut(u32),
+) -> Result<Frames, RenderError> {
+    let start = CameraPose::framing(model);
+    let start_centre = bodies_centre(model.bodies.iter().flat_map(|b| b.positions.iter().copied()));
     let mut frames = Frames {
-        width,
-        height,
+        width: options.width,
+        height: options.height,
         times: Vec::new(),
         images: Vec::new(),
+        cameras: Vec::new(),
         draw_seconds: Vec::new(),
         simulate_seconds: Vec::new(),
         remesh_seconds: Vec::new(),
     };
+    let mut camera = start;
     for frame in 0..options.frames {
+        let simulation = canvas.simulation();
         if frame > 0 {
-            let mut simulation = app.world_mut().resource_mut::<WobbleSimulation>();
             let started = std::time::Instant::now();
             for _ in 0..options.step {
                 simulation.step_frame()?;
@@ -191,110 +278,31 @@ pub fn render_frames(
                 .simulate_seconds
                 .push(started.elapsed().as_secs_f64() / f64::from(options.step));
             if options.follow
-                && let Some(start) = start_centre
+                && let Some(centre) = start_centre
             {
-                let state = simulation.with(|sim| sim.state());
+                let state = simulation.state();
                 let positions = state
                     .bodies
                     .iter()
                     .flat_map(|b| b.positions.iter().map(|p| Vec3::from_array(*p)));
                 if let Some(now) = bodies_centre(positions) {
-                    let shift = now - start;
-                    let mut camera = app.world_mut().entity_mut(camera);
-                    if let Some(mut transform) = camera.get_mut::<Transform>() {
-                        *transform = Transform::from_translation(eye + shift).looking_at(look_at + shift, Vec3::Y);
-                    }
+                    let shift = now - centre;
+                    camera = CameraPose {
+                        eye: start.eye + shift,
+                        look_at: start.look_at + shift,
+                    };
                 }
             }
         }
-        let sink = captured.clone();
-        app.world_mut()
-            .spawn(Screenshot::image(target.clone()))
-            .observe(move |ev: On<ScreenshotCaptured>| {
-                *sink.lock().unwrap_or_else(|e| e.into_inner()) = ev.image.data.clone();
-            });
-        let mut updates = 0;
+        let time = canvas.simulation().with(|sim| sim.time());
         let drawing = std::time::Instant::now();
-        let image = loop {
-            app.update();
-            updates += 1;
-            if let Some(image) = captured.lock().unwrap_or_else(|e| e.into_inner()).take() {
-                break image;
-            }
-            if updates >= MAX_UPDATES_PER_FRAME {
-                return Err(RenderError::NoImage { frame, updates });
-            }
-        };
-        frames
-            .draw_seconds
-            .push(drawing.elapsed().as_secs_f64() / f64::from(updates));
-        frames
-            .remesh_seconds
-            .push(app.world().resource::<crate::plugin::SyncCost>().last.as_secs_f64());
-        let time = app.world().resource::<WobbleSimulation>().with(|sim| sim.time());
+        let (image, remesh) = canvas.draw(camera, frame)?;
+        frames.draw_seconds.push(drawing.elapsed().as_secs_f64());
+        frames.remesh_seconds.push(remesh);
         frames.times.push(time);
         frames.images.push(image);
+        frames.cameras.push(camera);
         progress(frame + 1);
     }
     Ok(frames)
-}
-
-/// Writes the frames as an animated GIF, `delay_cs` hundredths of a second apart, looping.
-pub fn write_gif(frames: &Frames, path: &Path, delay_cs: u16) -> Result<(), RenderError> {
-    let (file, encode) = (create(path)?, encode_error(path));
-    let (w, h) = (frames.width as u16, frames.height as u16);
-    let mut encoder = gif::Encoder::new(file, w, h, &[]).map_err(|e| encode(e.to_string()))?;
-    encoder
-        .set_repeat(gif::Repeat::Infinite)
-        .map_err(|e| encode(e.to_string()))?;
-    for image in &frames.images {
-        let mut rgba = image.clone();
-        let mut frame = gif::Frame::from_rgba_speed(w, h, &mut rgba, 10);
-        frame.delay = delay_cs;
-        encoder.write_frame(&frame).map_err(|e| encode(e.to_string()))?;
-    }
-    Ok(())
-}
-
-/// Writes the frames as `frame-00000.png`, ... into `dir` (created if missing); returns the files.
-pub fn write_pngs(frames: &Frames, dir: &Path) -> Result<Vec<PathBuf>, RenderError> {
-    fs::create_dir_all(dir).map_err(|source| RenderError::Write {
-        path: dir.to_path_buf(),
-        source,
-    })?;
-    let mut written = Vec::new();
-    for (i, image) in frames.images.iter().enumerate() {
-        let path = dir.join(format!("frame-{i:05}.png"));
-        write_png(&path, frames.width, frames.height, image)?;
-        written.push(path);
-    }
-    Ok(written)
-}
-
-fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<(), RenderError> {
-    let (file, encode) = (create(path)?, encode_error(path));
-    let mut encoder = png::Encoder::new(file, width, height);
-    encoder.set_color(png::ColorType::Rgba);
-    encoder.set_depth(png::BitDepth::Eight);
-    let mut writer = encoder.write_header().map_err(|e| encode(e.to_string()))?;
-    writer.write_image_data(rgba).map_err(|e| encode(e.to_string()))?;
-    writer.finish().map_err(|e| encode(e.to_string()))
-}
-
-/// Creates an output file, buffered.
-fn create(path: &Path) -> Result<std::io::BufWriter<fs::File>, RenderError> {
-    fs::File::create(path)
-        .map(std::io::BufWriter::new)
-        .map_err(|source| RenderError::Write {
-            path: path.to_path_buf(),
-            source,
-        })
-}
-
-/// The error for an encoder failing on `path`.
-fn encode_error(path: &Path) -> impl Fn(String) -> RenderError + '_ {
-    move |reason| RenderError::Encode {
-        path: path.to_path_buf(),
-        reason,
-    }
 }

@@ -1,9 +1,13 @@
 //! The orbit camera: drag to turn around the focus, scroll to come closer, shift-drag (or the
 //! middle button) to move the focus.
 
+use bevy::camera::CameraOutputMode;
+use bevy::camera::visibility::RenderLayers;
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll, MouseScrollUnit};
 use bevy::prelude::*;
+use bevy::render::render_resource::BlendState;
 use bevy_egui::input::EguiWantsInput;
+use bevy_egui::{EguiGlobalSettings, PrimaryEguiContext};
 
 use super::grab::Grab;
 use crate::plugin::WobbleScene;
@@ -76,11 +80,29 @@ impl OrbitCamera {
     }
 }
 
-/// Spawns the camera framing the scene.
-pub fn spawn_camera(mut commands: Commands, scene: Res<WobbleScene>) {
+/// Spawns the camera framing the scene, and the camera the panels are drawn with: egui's own,
+/// over the whole window and after the 3D view, so the panels sit at the window's edges
+/// whatever part of the window the 3D view is given.
+pub fn spawn_camera(mut commands: Commands, scene: Res<WobbleScene>, mut egui: ResMut<EguiGlobalSettings>) {
     let (eye, focus) = framing(&scene.model);
     let orbit = OrbitCamera::looking(eye, focus);
     commands.spawn((Camera3d::default(), orbit.transform(), orbit));
+    egui.auto_create_primary_context = false;
+    commands.spawn((
+        PrimaryEguiContext,
+        Camera2d,
+        // The panels only: no scene entity is drawn by this camera.
+        RenderLayers::none(),
+        Camera {
+            order: 1,
+            output_mode: CameraOutputMode::Write {
+                blend_state: Some(BlendState::ALPHA_BLENDING),
+                clear_color: ClearColorConfig::None,
+            },
+            clear_color: ClearColorConfig::Custom(Color::NONE),
+            ..default()
+        },
+    ));
 }
 
 /// Turns, pans and zooms the camera from the mouse, unless the pointer is on the panel or holds

@@ -5,6 +5,7 @@ use bevy::prelude::*;
 use bevy_egui::input::EguiWantsInput;
 use wobble_engine::forces::Pull;
 
+use super::camera::OrbitCamera;
 use crate::plugin::{WobbleScene, WobbleSimulation};
 
 /// How close the cursor must be to a point's image to pick it, pixels.
@@ -112,7 +113,7 @@ pub fn pick_point(
 pub fn grab_points(
     pointer: Res<Pointer>,
     mut grab: ResMut<Grab>,
-    cameras: Query<(&Camera, &GlobalTransform)>,
+    cameras: Query<(&Camera, &GlobalTransform), With<OrbitCamera>>,
     scene: Option<Res<WobbleScene>>,
     simulation: Option<ResMut<WobbleSimulation>>,
 ) {

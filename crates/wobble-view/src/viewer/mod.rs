@@ -8,10 +8,11 @@ pub mod camera;
 pub mod controls;
 pub mod grab;
 pub mod panel;
+pub mod screenshot;
 pub mod session;
 pub mod stats;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use bevy::log::LogPlugin;
@@ -26,6 +27,7 @@ use self::camera::{Reframe, orbit_camera, spawn_camera};
 use self::controls::{ViewerCommand, apply_commands, keyboard_shortcuts};
 use self::grab::{Grab, Pointer, draw_grab, grab_points, read_mouse};
 use self::panel::{PanelEdits, draw_panels};
+use self::screenshot::{ScreenshotPlan, take_screenshot};
 use self::session::ViewerSession;
 use self::stats::{RenderRate, measure_render_rate};
 use crate::adapter::{NoAdapter, find_adapter};
@@ -44,6 +46,8 @@ pub struct ViewerOptions {
     pub height: u32,
     /// Drive every control on these scenes (the first is opened), check each, and exit.
     pub autopilot: Option<Vec<String>>,
+    /// Save a screenshot of the window to this PNG after this many scene frames, and exit.
+    pub screenshot: Option<(PathBuf, u64)>,
 }
 
 impl Default for ViewerOptions {
@@ -54,6 +58,7 @@ impl Default for ViewerOptions {
             width: 1280,
             height: 720,
             autopilot: None,
+            screenshot: None,
         }
     }
 }
@@ -81,6 +86,9 @@ pub enum ViewerError {
     /// The app stopped with an error status.
     #[error("the viewer stopped with status {0}")]
     Exit(u8),
+    /// The screenshot asked for was not written.
+    #[error("the screenshot {} was not written (see the messages above)", .0.display())]
+    Screenshot(PathBuf),
 }
 
 /// Whether a window can be opened here: an X display that answers (this build of Bevy has X11
@@ -179,8 +187,19 @@ pub fn run_viewer(options: &ViewerOptions) -> Result<(), ViewerError> {
         scenes.dedup();
         app.insert_resource(Autopilot::new(scenes, report.clone()));
     }
+    if let Some((path, frames)) = &options.screenshot {
+        // A stale file must not pass for this run's screenshot.
+        let _ = std::fs::remove_file(path);
+        app.insert_resource(ScreenshotPlan::new(path.clone(), *frames))
+            .add_systems(Update, take_screenshot.run_if(resource_exists::<ScreenshotPlan>));
+    }
     app.insert_resource(scene).insert_resource(session);
     let exit = app.run();
+    if let Some((path, _)) = &options.screenshot
+        && !path.is_file()
+    {
+        return Err(ViewerError::Screenshot(path.clone()));
+    }
     let report = report.lock().unwrap_or_else(|e| e.into_inner()).clone();
     if let Some(failure) = report.failure {
         return Err(ViewerError::Autopilot(failure));

@@ -1,6 +1,7 @@
 //! The egui panels: controls on the left (scene, run controls, architecture, substeps, and per
-//! body topology, K, radius, stiffness and damping), statistics on the right. The 3D view is
-//! drawn in the space between them.
+//! body topology, K, radius, stiffness and damping), statistics on the right, at the window's
+//! edges (egui draws with a camera of its own over the whole window). The 3D camera's viewport
+//! is the space between them.
 
 use std::time::Instant;
 

@@ -35,7 +35,8 @@ pub fn measure_render_rate(time: Res<Time<Real>>, mut rate: ResMut<RenderRate>) 
 pub struct SimulationStats {
     /// Simulation frames finished in the last second of wall time.
     pub frames_per_second: f32,
-    /// Milliseconds per stage, averaged over those frames, in [`Stage::ALL`] order.
+    /// Milliseconds per stage, averaged over those frames (the last frame's while paused), in
+    /// [`Stage::ALL`] order.
     pub stage_ms: [f32; 4],
     /// Contacts in the last step of the last frame.
     pub contacts: u32,
@@ -62,12 +63,17 @@ impl SimulationStats {
                 stage_ms[stage as usize] += report.timings.get(stage).as_secs_f32() * 1e3;
             }
         }
+        let last = simulation.last_report;
         if !recent.is_empty() {
             for ms in &mut stage_ms {
                 *ms /= recent.len() as f32;
             }
+        } else if let Some(report) = last {
+            // Paused: what the last frame cost.
+            for stage in Stage::ALL {
+                stage_ms[stage as usize] = report.timings.get(stage).as_secs_f32() * 1e3;
+            }
         }
-        let last = simulation.last_report;
         Self {
             frames_per_second: recent.len() as f32,
             stage_ms,
