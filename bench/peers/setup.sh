@@ -31,7 +31,7 @@ fi
 "$venv/bin/python" -m pip install --quiet -r "$here/requirements.txt"
 "$venv/bin/python" - <<'PY'
 import importlib
-for m in ("numpy", "warp", "newton", "taichi", "mujoco", "pybullet"):
+for m in ("numpy", "warp", "newton", "taichi", "mujoco", "pybullet", "rapier3d"):
     try:
         importlib.import_module(m)
         print(f"ok   {m}")

@@ -252,7 +252,8 @@ pub fn run_lattice(args: &LatticeArgs) -> Result<(), CliError> {
 }
 
 /// The peer engines: name and script in `bench/peers/`.
-const PEERS: [(&str, &str); 5] = [
+const PEERS: [(&str, &str); 6] = [
+    ("rapier", "rapier_bench.py"),
     ("newton", "newton_bench.py"),
     ("warp", "warp_bench.py"),
     ("taichi", "taichi_bench.py"),
@@ -273,7 +274,7 @@ pub struct PeersArgs {
     /// Threads for every engine that can choose (default: every core).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
     pub threads: Option<u64>,
-    /// Only these peers (default: all of newton, warp, taichi, mujoco, pybullet).
+    /// Only these peers (default: all of rapier, newton, warp, taichi, mujoco, pybullet).
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
     /// Folder of the peer scripts; their virtualenv is `.venv` inside it (made by `setup.sh`).
