@@ -64,14 +64,25 @@ fn run_with_limit(mut command: Command, limit: Duration) -> Output {
     }
 }
 
-fn wobble_without_display(args: &[&str], dir: &Path) -> Output {
+/// `wobble ARGS` in `dir`, each variable of `env` set (or, where `None`, removed), to the end or
+/// for at most `limit`.
+fn wobble_with(args: &[&str], dir: &Path, env: &[(&str, Option<&str>)], limit: Duration) -> Output {
     let mut command = Command::new(env!("CARGO_BIN_EXE_wobble"));
-    command
-        .args(args)
-        .current_dir(dir)
-        .env_remove("DISPLAY")
-        .env_remove("WAYLAND_DISPLAY");
-    run_with_limit(command, Duration::from_secs(600))
+    command.args(args).current_dir(dir);
+    for &(name, value) in env {
+        match value {
+            Some(value) => command.env(name, value),
+            None => command.env_remove(name),
+        };
+    }
+    run_with_limit(command, limit)
+}
+
+/// What removes the display.
+const NO_DISPLAY: [(&str, Option<&str>); 2] = [("DISPLAY", None), ("WAYLAND_DISPLAY", None)];
+
+fn wobble_without_display(args: &[&str], dir: &Path) -> Output {
+    wobble_with(args, dir, &NO_DISPLAY, Duration::from_secs(600))
 }
 
 #[test]
@@ -94,13 +105,8 @@ fn bare_wobble_without_a_display_says_so_and_renders_the_default_scene_to_a_gif(
 #[test]
 fn without_a_display_or_an_adapter_the_cpu_renderer_draws_the_gif() {
     let dir = tempfile::tempdir().unwrap();
-    let mut command = Command::new(env!("CARGO_BIN_EXE_wobble"));
-    command
-        .current_dir(dir.path())
-        .env_remove("DISPLAY")
-        .env_remove("WAYLAND_DISPLAY")
-        .env("WOBBLE_HIDE_ADAPTERS", "1");
-    let o = run_with_limit(command, Duration::from_secs(600));
+    let hidden = [NO_DISPLAY[0], NO_DISPLAY[1], ("WOBBLE_HIDE_ADAPTERS", Some("1"))];
+    let o = wobble_with(&[], dir.path(), &hidden, Duration::from_secs(600));
     let (stdout, stderr) = (String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "{stdout}\n{stderr}");
     let lines: Vec<&str> = stdout.lines().collect();
@@ -123,14 +129,18 @@ fn the_cpu_renderer_draws_where_the_vulkan_loader_finds_no_driver() {
     // The Vulkan loader looks for drivers only in these files, which do not exist: wgpu then
     // finds no adapter at all, as on a machine without a driver.
     let dir = tempfile::tempdir().unwrap();
-    let mut command = Command::new(env!("CARGO_BIN_EXE_wobble"));
-    command
-        .args(["render", "stairs", "--frames", "2", "--out", "x.gif"])
-        .current_dir(dir.path())
-        .env("VK_ICD_FILENAMES", dir.path().join("no-driver.json"))
-        .env("VK_DRIVER_FILES", dir.path().join("no-driver.json"))
-        .env_remove("WOBBLE_HIDE_ADAPTERS");
-    let o = run_with_limit(command, Duration::from_secs(120));
+    let missing = dir.path().join("no-driver.json");
+    let missing = missing.to_str();
+    let o = wobble_with(
+        &["render", "stairs", "--frames", "2", "--out", "x.gif"],
+        dir.path(),
+        &[
+            ("VK_ICD_FILENAMES", missing),
+            ("VK_DRIVER_FILES", missing),
+            ("WOBBLE_HIDE_ADAPTERS", None),
+        ],
+        Duration::from_secs(120),
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&o.stderr));
     assert!(
@@ -145,21 +155,15 @@ fn the_cpu_renderer_draws_where_the_vulkan_loader_finds_no_driver() {
 #[test]
 fn render_with_the_gpu_renderer_and_no_adapter_says_what_to_install() {
     let dir = tempfile::tempdir().unwrap();
-    let mut command = Command::new(env!("CARGO_BIN_EXE_wobble"));
-    command
-        .args([
-            "render",
-            "stairs",
-            "--frames",
-            "2",
-            "--renderer",
-            "gpu",
-            "--out",
-            "x.gif",
-        ])
-        .current_dir(dir.path())
-        .env("WOBBLE_HIDE_ADAPTERS", "1");
-    let o = run_with_limit(command, Duration::from_secs(120));
+    let hidden = [("WOBBLE_HIDE_ADAPTERS", Some("1"))];
+    let limit = Duration::from_secs(120);
+    let render = ["render", "stairs", "--frames", "2", "--out", "x.gif"];
+    let o = wobble_with(
+        &[&render[..], &["--renderer", "gpu"]].concat(),
+        dir.path(),
+        &hidden,
+        limit,
+    );
     assert_eq!(o.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -168,12 +172,7 @@ fn render_with_the_gpu_renderer_and_no_adapter_says_what_to_install() {
     );
     assert!(!dir.path().join("x.gif").exists());
     // Auto, the default, draws on the CPU instead.
-    let mut command = Command::new(env!("CARGO_BIN_EXE_wobble"));
-    command
-        .args(["render", "stairs", "--frames", "2", "--out", "x.gif"])
-        .current_dir(dir.path())
-        .env("WOBBLE_HIDE_ADAPTERS", "1");
-    let o = run_with_limit(command, Duration::from_secs(120));
+    let o = wobble_with(&render, dir.path(), &hidden, limit);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("drawing with the CPU renderer, because"));
     assert!(dir.path().join("x.gif").is_file());
@@ -193,12 +192,12 @@ fn the_autopilot_needs_a_display_and_says_so() {
 #[test]
 fn a_dead_display_is_reported_not_a_panic() {
     let dir = tempfile::tempdir().unwrap();
-    let mut command = Command::new(env!("CARGO_BIN_EXE_wobble"));
-    command
-        .args(["view", "--autopilot", "stairs"])
-        .current_dir(dir.path())
-        .env("DISPLAY", ":4711");
-    let o = run_with_limit(command, Duration::from_secs(60));
+    let o = wobble_with(
+        &["view", "--autopilot", "stairs"],
+        dir.path(),
+        &[("DISPLAY", Some(":4711"))],
+        Duration::from_secs(60),
+    );
     assert_eq!(o.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(
