@@ -176,8 +176,8 @@ impl CpuCanvas {
     fn resolve(&self, eye: Vec3) -> Vec<u8> {
         let width = self.width as usize;
         let mut image = vec![255u8; width * self.height as usize * 4];
-        // Rows dealt out in turn to one thread per core, started for this frame and gone after it:
-        // threads left waiting between frames would take the cores from the simulation's own.
+        // Rows dealt out in turn to one thread per core, started for this frame and ended with it,
+        // so no thread waits beside the simulation's own workers between frames.
         let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
         let mut shares: Vec<Vec<(usize, &mut [u8])>> = (0..threads).map(|_| Vec::new()).collect();
         for (y, row) in image.chunks_exact_mut(width * 4).enumerate() {
