@@ -20,7 +20,7 @@ pub use plugin::{
 };
 pub use render::{
     CameraPose, CpuReason, Frames, RenderError, RenderOptions, Renderer, RendererChoice, median_ms, render_frames,
-    write_gif, write_png, write_pngs,
+    write_gif, write_pngs,
 };
 pub use skin::Skin;
 pub use viewer::{ViewerError, ViewerOptions, display_available, run_viewer};

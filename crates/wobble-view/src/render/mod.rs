@@ -17,7 +17,7 @@ use crate::adapter::{AdapterSummary, NoAdapter, find_adapter};
 use crate::plugin::{WobbleScene, WobbleSimulation};
 use crate::scenery::{bodies_centre, framing};
 
-pub use output::{write_gif, write_png, write_pngs};
+pub use output::{write_gif, write_pngs};
 
 /// What to render.
 #[derive(Clone, Debug)]
@@ -87,11 +87,6 @@ impl Renderer {
                 Err(no_adapter) => Renderer::Cpu(CpuReason::NoAdapter(no_adapter)),
             }),
         }
-    }
-
-    /// Whether this is the CPU renderer.
-    pub fn is_cpu(&self) -> bool {
-        matches!(self, Renderer::Cpu(_))
     }
 }
 

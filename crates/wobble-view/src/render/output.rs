@@ -112,7 +112,7 @@ pub fn write_pngs(frames: &Frames, dir: &Path) -> Result<Vec<PathBuf>, RenderErr
 }
 
 /// Writes one RGBA image as a PNG.
-pub fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<(), RenderError> {
+fn write_png(path: &Path, width: u32, height: u32, rgba: &[u8]) -> Result<(), RenderError> {
     let (file, encode) = (create(path)?, encode_error(path));
     let mut encoder = png::Encoder::new(file, width, height);
     encoder.set_color(png::ColorType::Rgba);

@@ -78,6 +78,8 @@ pub(super) struct CpuCanvas {
     colliders: Vec<(SceneCollider, Geometry)>,
     materials: Vec<Material>,
     lighting: Lighting,
+    /// The clear colour, linear: what uncovered samples show.
+    background: Vec3,
     encoder: SrgbEncoder,
     width: u32,
     height: u32,
@@ -119,6 +121,7 @@ impl CpuCanvas {
             colliders,
             materials,
             lighting: Lighting::scene(),
+            background: Vec3::from_array(BACKGROUND_SRGB.map(srgb_to_linear)),
             encoder: SrgbEncoder::new(),
             width,
             height,
@@ -196,7 +199,6 @@ impl CpuCanvas {
 
     /// One row of [`Self::resolve`].
     fn resolve_row(&self, y: usize, row: &mut [u8], eye: Vec3) {
-        let background = Vec3::from_array(BACKGROUND_SRGB.map(srgb_to_linear));
         let side = SAMPLES_PER_SIDE;
         let weight = 1.0 / (side * side) as f32;
         for (x, pixel) in row.chunks_exact_mut(4).enumerate() {
@@ -219,7 +221,7 @@ impl CpuCanvas {
             let mut colour = Vec3::ZERO;
             for &(id, count, at) in &seen[..distinct] {
                 let shaded = if id == NO_TRIANGLE {
-                    background
+                    self.background
                 } else {
                     let triangle = &self.triangles[id as usize];
                     let surface = triangle.surface_at(at);
