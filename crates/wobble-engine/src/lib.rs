@@ -24,6 +24,7 @@ pub mod diagnostics;
 pub mod ecs;
 pub mod forces;
 pub mod integration;
+pub mod lanes;
 pub mod model;
 pub mod parallel;
 pub mod scene;

@@ -5,7 +5,6 @@
 //! Every architecture calls the same formula functions of the pipeline's stage modules in the same
 //! order for every point, so all of them give the same trajectories to the bit.
 
-mod crew;
 mod oop;
 mod oop_master;
 mod pipeline;

@@ -7,7 +7,6 @@ use glam::Vec3;
 
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
-use super::crew::{Crew, DisjointColumns};
 use super::pipeline::{Stages, StepConfig};
 use crate::collision::{
     BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, NearBody, SharedCells, body_bounds_and_largest_radius,
@@ -22,7 +21,7 @@ use crate::forces::{
 };
 use crate::integration::integrate_positions;
 use crate::model::{BodySettings, SceneModel};
-use crate::parallel::{OneThread, for_each_item};
+use crate::parallel::{Crew, DisjointColumns, OneThread, for_each_item};
 use crate::topology::{NeighbourQuery, PackedSprings, RebuildState, SpringBands, rebuild_sliced_springs};
 
 /// Which body this is and where its points start in the scene's order.

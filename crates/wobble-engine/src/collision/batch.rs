@@ -10,7 +10,7 @@ use super::broad_phase::BoxGrid;
 use super::colliders::BoxCollider;
 use super::response::{collide_point_with_box, collide_point_with_box_of, collide_point_with_scene, path_misses_box};
 use super::soft::SharedCells;
-use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
+use crate::lanes::{self, Real, V3, run_in_widest_lanes};
 
 /// Whether a point (one per lane) certainly misses `collider` this step: the box formula's own
 /// first test ([`path_misses_box`]) on the point's path relative to the box, so such a point
@@ -248,13 +248,7 @@ struct SceneContacts<'a> {
     dt: f32,
 }
 
-impl LaneKernel for SceneContacts<'_> {
-    type Output = u32;
-    #[inline(always)]
-    fn run<W: Real>(self) -> u32 {
-        collide_in_lanes::<W>(self.points, self.friction, self.boxes, self.grid, self.dt)
-    }
-}
+crate::lane_kernel!(SceneContacts<'_> => u32, |kernel| collide_in_lanes::<W>(kernel.points, kernel.friction, kernel.boxes, kernel.grid, kernel.dt));
 
 thread_local! {
     /// Each thread's list of a row's candidate boxes, kept between rows and steps.
@@ -452,14 +446,14 @@ fn path_box<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: W) -> (V3<
     let end = position + velocity.scale(dt);
     (
         V3::new(
-            lane_low(position.x, end.x) - radius,
-            lane_low(position.y, end.y) - radius,
-            lane_low(position.z, end.z) - radius,
+            lanes::min(position.x, end.x) - radius,
+            lanes::min(position.y, end.y) - radius,
+            lanes::min(position.z, end.z) - radius,
         ),
         V3::new(
-            lane_high(position.x, end.x) + radius,
-            lane_high(position.y, end.y) + radius,
-            lane_high(position.z, end.z) + radius,
+            lanes::max(position.x, end.x) + radius,
+            lanes::max(position.y, end.y) + radius,
+            lanes::max(position.z, end.z) + radius,
         ),
     )
 }
@@ -492,7 +486,7 @@ fn part_swept_bounds<W: Real>(
     radii: &[f32],
     dt: f32,
 ) -> (Option<(Vec3, Vec3)>, bool) {
-    let (len, lanes, every_lane) = (px.len(), W::LANES, u32::MAX >> (32 - W::LANES));
+    let (len, lanes, every_lane) = (px.len(), W::LANES, lanes::first_lanes::<W>(W::LANES));
     let (infinity, lanes_dt) = (W::splat(f32::INFINITY), W::splat(dt));
     let (mut low, mut high) = (
         V3::new(infinity, infinity, infinity),
@@ -506,14 +500,14 @@ fn part_swept_bounds<W: Real>(
         let (row_low, row_high) = path_box(position, velocity, radius, lanes_dt);
         if W::bits(finite_path_box(row_low, row_high, radius)) == every_lane {
             low = V3::new(
-                lane_low(low.x, row_low.x),
-                lane_low(low.y, row_low.y),
-                lane_low(low.z, row_low.z),
+                lanes::min(low.x, row_low.x),
+                lanes::min(low.y, row_low.y),
+                lanes::min(low.z, row_low.z),
             );
             high = V3::new(
-                lane_high(high.x, row_high.x),
-                lane_high(high.y, row_high.y),
-                lane_high(high.z, row_high.z),
+                lanes::max(high.x, row_high.x),
+                lanes::max(high.y, row_high.y),
+                lanes::max(high.z, row_high.z),
             );
         } else {
             all_finite = false;
@@ -554,12 +548,12 @@ fn collide_row_with_scene<W: Real>(
 ) -> (V3<W>, V3<W>, u32) {
     let dt = W::splat(dt);
     // The lanes some box may touch (the others would come through every box unchanged anyway).
-    let mut may_touch = W::splat(0.0).lt(W::splat(0.0));
+    let mut may_touch = lanes::no_lane::<W>();
     for collider in boxes {
         may_touch = W::or(
             may_touch,
             W::and_not(
-                W::splat(0.0).le(W::splat(0.0)),
+                lanes::every_lane::<W>(),
                 misses_box(position, velocity, radius, collider, dt),
             ),
         );
@@ -586,7 +580,7 @@ fn swept_bounds<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: f32) -
     let x = axis_bounds(position.x, end.x, radius);
     let y = axis_bounds(position.y, end.y, radius);
     let z = axis_bounds(position.z, end.z, radius);
-    let every_lane = u32::MAX >> (32 - W::LANES);
+    let every_lane = lanes::first_lanes::<W>(W::LANES);
     // A negative or NaN radius would invert or hide the bounds: such rows test every box.
     let sized = W::bits(radius.ge(W::splat(0.0)));
     let (lo, hi) = (Vec3::new(x.0, y.0, z.0), Vec3::new(x.1, y.1, z.1));
@@ -602,7 +596,7 @@ fn swept_bounds<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: f32) -
 /// lanes (as bits) where both are defined.
 #[inline(always)]
 fn axis_bounds<W: Real>(start: W, end: W, radius: W) -> (f32, f32, u32) {
-    let (lo, hi) = (lane_low(start, end), lane_high(start, end));
+    let (lo, hi) = (lanes::min(start, end), lanes::max(start, end));
     let defined = W::and(start.defined(), end.defined());
     ((lo - radius).min_lane(), (hi + radius).max_lane(), W::bits(defined))
 }
@@ -617,8 +611,8 @@ fn boxes_may_touch<'a, W: Real>(
     boxes: impl Iterator<Item = &'a BoxCollider>,
     dt: f32,
 ) -> W::Mask {
-    let (dt, every_lane) = (W::splat(dt), W::splat(0.0).le(W::splat(0.0)));
-    let mut may_touch = W::splat(0.0).lt(W::splat(0.0));
+    let (dt, every_lane) = (W::splat(dt), lanes::every_lane::<W>());
+    let mut may_touch = lanes::no_lane::<W>();
     for collider in boxes {
         may_touch = W::or(
             may_touch,
@@ -686,12 +680,12 @@ fn collide_row_with_listed<W: Real>(
 fn paths_within<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: W, lo: V3<W>, hi: V3<W>) -> W::Mask {
     let (low, high) = path_box(position, velocity, radius, dt);
     let (low_x, low_y, low_z, high_x, high_y, high_z) = (low.x, low.y, low.z, high.x, high.y, high.z);
-    let largest = lane_high(
-        lane_high(
-            lane_high(low_x.abs(), high_x.abs()),
-            lane_high(low_y.abs(), high_y.abs()),
+    let largest = lanes::max(
+        lanes::max(
+            lanes::max(low_x.abs(), high_x.abs()),
+            lanes::max(low_y.abs(), high_y.abs()),
         ),
-        lane_high(low_z.abs(), high_z.abs()),
+        lanes::max(low_z.abs(), high_z.abs()),
     );
     let margin = W::splat(1e-4) * (W::splat(1.0) + largest);
     W::and(
@@ -701,18 +695,6 @@ fn paths_within<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: W, lo:
         ),
         W::and((low_z - margin).ge(lo.z), (high_z + margin).le(hi.z)),
     )
-}
-
-/// The lower of `a` and `b` in each lane (a select, as every bound of a path takes it).
-#[inline(always)]
-fn lane_low<W: Real>(a: W, b: W) -> W {
-    W::select(a.le(b), a, b)
-}
-
-/// The higher of `a` and `b` in each lane.
-#[inline(always)]
-fn lane_high<W: Real>(a: W, b: W) -> W {
-    W::select(a.ge(b), a, b)
 }
 
 /// The bounds of a packed body's point boxes (the union of every point's centre less and plus
@@ -732,63 +714,45 @@ struct BodyBounds<'a> {
     radii: &'a [f32],
 }
 
-impl LaneKernel for BodyBounds<'_> {
-    type Output = Option<((Vec3, Vec3), f32)>;
-    #[inline(always)]
-    fn run<W: Real>(self) -> Option<((Vec3, Vec3), f32)> {
-        let [px, py, pz] = self.positions;
-        let (len, lanes) = (px.len(), W::LANES);
-        if len == 0 {
-            return None;
-        }
-        let (mut bounds, mut largest) = ((Vec3::INFINITY, Vec3::NEG_INFINITY), 0.0f32);
-        let mut k = 0;
-        if len >= lanes {
-            let (mut lo, mut hi) = (V3::splat(Vec3::INFINITY), V3::splat(Vec3::NEG_INFINITY));
-            let mut largest_in_lanes = W::splat(0.0);
-            while k + lanes <= len {
-                let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
-                let r = W::load(self.radii, k);
-                lo = lane_min(lo, p - V3::new(r, r, r));
-                hi = lane_max(hi, p + V3::new(r, r, r));
-                largest_in_lanes = W::select(largest_in_lanes.lt(r), r, largest_in_lanes);
-                k += lanes;
-            }
-            bounds = (
-                Vec3::new(lo.x.min_lane(), lo.y.min_lane(), lo.z.min_lane()),
-                Vec3::new(hi.x.max_lane(), hi.y.max_lane(), hi.z.max_lane()),
-            );
-            largest = largest_in_lanes.max_lane();
-        }
-        for k in k..len {
-            let (lo, hi) = super::soft::point_box(Vec3::new(px[k], py[k], pz[k]), self.radii[k]);
-            bounds = (bounds.0.min(lo), bounds.1.max(hi));
-            largest = if largest < self.radii[k] {
-                self.radii[k]
-            } else {
-                largest
-            };
-        }
-        Some((bounds, largest))
+crate::lane_kernel!(BodyBounds<'_> => Option<((Vec3, Vec3), f32)>, |kernel| bounds_in_lanes::<W>(kernel));
+
+/// [`body_bounds_and_largest_radius`], a row of lanes at a time, the rest one point at a time.
+#[inline(always)]
+fn bounds_in_lanes<W: Real>(kernel: BodyBounds<'_>) -> Option<((Vec3, Vec3), f32)> {
+    let [px, py, pz] = kernel.positions;
+    let (len, lanes) = (px.len(), W::LANES);
+    if len == 0 {
+        return None;
     }
-}
-
-#[inline(always)]
-fn lane_min<W: Real>(a: V3<W>, b: V3<W>) -> V3<W> {
-    V3::new(
-        W::select(a.x.le(b.x), a.x, b.x),
-        W::select(a.y.le(b.y), a.y, b.y),
-        W::select(a.z.le(b.z), a.z, b.z),
-    )
-}
-
-#[inline(always)]
-fn lane_max<W: Real>(a: V3<W>, b: V3<W>) -> V3<W> {
-    V3::new(
-        W::select(a.x.ge(b.x), a.x, b.x),
-        W::select(a.y.ge(b.y), a.y, b.y),
-        W::select(a.z.ge(b.z), a.z, b.z),
-    )
+    let (mut bounds, mut largest) = ((Vec3::INFINITY, Vec3::NEG_INFINITY), 0.0f32);
+    let mut k = 0;
+    if len >= lanes {
+        let (mut lo, mut hi) = (V3::splat(Vec3::INFINITY), V3::splat(Vec3::NEG_INFINITY));
+        let mut largest_in_lanes = W::splat(0.0);
+        while k + lanes <= len {
+            let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+            let r = W::load(kernel.radii, k);
+            lo = V3::min(lo, p - V3::new(r, r, r));
+            hi = V3::max(hi, p + V3::new(r, r, r));
+            largest_in_lanes = W::select(largest_in_lanes.lt(r), r, largest_in_lanes);
+            k += lanes;
+        }
+        bounds = (
+            Vec3::new(lo.x.min_lane(), lo.y.min_lane(), lo.z.min_lane()),
+            Vec3::new(hi.x.max_lane(), hi.y.max_lane(), hi.z.max_lane()),
+        );
+        largest = largest_in_lanes.max_lane();
+    }
+    for k in k..len {
+        let (lo, hi) = super::soft::point_box(Vec3::new(px[k], py[k], pz[k]), kernel.radii[k]);
+        bounds = (bounds.0.min(lo), bounds.1.max(hi));
+        largest = if largest < kernel.radii[k] {
+            kernel.radii[k]
+        } else {
+            largest
+        };
+    }
+    Some((bounds, largest))
 }
 
 /// Appends to `out` the index of every point of a packed body whose box overlaps (closed) one
@@ -842,66 +806,66 @@ struct PointsNear<'a> {
     cells: Option<(&'a SharedCells, &'a mut Vec<u32>)>,
 }
 
-impl LaneKernel for PointsNear<'_> {
-    type Output = f32;
-    #[inline(always)]
-    fn run<W: Real>(self) -> f32 {
-        let [px, py, pz] = self.positions;
-        let (len, lanes) = (px.len(), W::LANES);
-        let mut cells = self.cells;
-        // Cells in lanes are exact below 2^24 cells (as in `cells_of`); past that, one at a time.
-        let in_lanes = cells
-            .as_ref()
-            .is_some_and(|(cells, _)| cells.cells_in_lanes_are_exact());
-        let mut found = [0.0f32; 16];
-        let mut largest = W::splat(0.0);
-        let mut k = 0;
-        while k + lanes <= len {
-            let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
-            let radius = W::load(self.radii, k);
-            let near = lanes_near(p, radius, self.others);
-            largest = W::select(W::and(near, largest.lt(radius)), radius, largest);
-            let mut near = W::bits(near);
-            if near != 0
-                && let Some((cells, in_cell)) = &mut cells
-            {
-                if in_lanes {
-                    cells.cell_in_lanes(p).store(&mut found, 0);
-                }
-                let mut lanes_left = near;
-                while lanes_left != 0 {
-                    let lane = lanes_left.trailing_zeros() as usize;
-                    lanes_left &= lanes_left - 1;
-                    in_cell.push(if in_lanes {
-                        found[lane] as u32
-                    } else {
-                        cells.cell_index_of(Vec3::new(px[k + lane], py[k + lane], pz[k + lane]))
-                    });
-                }
+crate::lane_kernel!(PointsNear<'_> => f32, |kernel| points_near_in_lanes::<W>(kernel));
+
+/// [`points_near`] and [`points_near_in_cells`], a row of lanes at a time.
+#[inline(always)]
+fn points_near_in_lanes<W: Real>(kernel: PointsNear<'_>) -> f32 {
+    let [px, py, pz] = kernel.positions;
+    let (len, lanes) = (px.len(), W::LANES);
+    let mut cells = kernel.cells;
+    // Cells in lanes are exact below 2^24 cells (as in `cells_of`); past that, one at a time.
+    let in_lanes = cells
+        .as_ref()
+        .is_some_and(|(cells, _)| cells.cells_in_lanes_are_exact());
+    let mut found = [0.0f32; 16];
+    let mut largest = W::splat(0.0);
+    let mut k = 0;
+    while k + lanes <= len {
+        let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+        let radius = W::load(kernel.radii, k);
+        let near = lanes_near(p, radius, kernel.others);
+        largest = W::select(W::and(near, largest.lt(radius)), radius, largest);
+        let mut near = W::bits(near);
+        if near != 0
+            && let Some((cells, in_cell)) = &mut cells
+        {
+            if in_lanes {
+                cells.cell_in_lanes(p).store(&mut found, 0);
             }
-            while near != 0 {
-                self.out.push((k + near.trailing_zeros() as usize) as u32);
-                near &= near - 1;
-            }
-            k += lanes;
-        }
-        let mut largest = largest.max_lane();
-        for k in k..len {
-            let (p, radius) = (V3::new(px[k], py[k], pz[k]), self.radii[k]);
-            if lanes_near(p, radius, self.others) {
-                self.out.push(k as u32);
-                if let Some((cells, in_cell)) = &mut cells {
-                    in_cell.push(if in_lanes {
-                        cells.cell_in_lanes(p) as u32
-                    } else {
-                        cells.cell_index_of(Vec3::new(px[k], py[k], pz[k]))
-                    });
-                }
-                largest = if largest < radius { radius } else { largest };
+            let mut lanes_left = near;
+            while lanes_left != 0 {
+                let lane = lanes_left.trailing_zeros() as usize;
+                lanes_left &= lanes_left - 1;
+                in_cell.push(if in_lanes {
+                    found[lane] as u32
+                } else {
+                    cells.cell_index_of(Vec3::new(px[k + lane], py[k + lane], pz[k + lane]))
+                });
             }
         }
-        largest
+        while near != 0 {
+            kernel.out.push((k + near.trailing_zeros() as usize) as u32);
+            near &= near - 1;
+        }
+        k += lanes;
     }
+    let mut largest = largest.max_lane();
+    for k in k..len {
+        let (p, radius) = (V3::new(px[k], py[k], pz[k]), kernel.radii[k]);
+        if lanes_near(p, radius, kernel.others) {
+            kernel.out.push(k as u32);
+            if let Some((cells, in_cell)) = &mut cells {
+                in_cell.push(if in_lanes {
+                    cells.cell_in_lanes(p) as u32
+                } else {
+                    cells.cell_index_of(Vec3::new(px[k], py[k], pz[k]))
+                });
+            }
+            largest = if largest < radius { radius } else { largest };
+        }
+    }
+    largest
 }
 
 /// The lanes whose point box overlaps one of `others` (the comparisons of
@@ -909,7 +873,7 @@ impl LaneKernel for PointsNear<'_> {
 #[inline(always)]
 fn lanes_near<W: Real>(p: V3<W>, r: W, others: &[(Vec3, Vec3)]) -> W::Mask {
     let (lo, hi) = (p - V3::new(r, r, r), p + V3::new(r, r, r));
-    let mut near = W::splat(0.0).lt(W::splat(0.0));
+    let mut near = lanes::no_lane::<W>();
     for &(blo, bhi) in others {
         near = W::or(near, super::soft::boxes_overlap(lo, hi, blo, bhi));
     }

@@ -3,7 +3,7 @@
 use glam::Vec3;
 
 use super::colliders::BoxCollider;
-use crate::forces::lanes::{Real, V3};
+use crate::lanes::{Real, V3, every_lane, no_lane, select_mask};
 
 /// Combined friction of two surfaces (geometric mean, as Box2D and Jolt do by default).
 #[inline]
@@ -71,24 +71,6 @@ pub(crate) fn path_misses_box<R: Real>(delta: V3<R>, end: V3<R>, reach: V3<R>) -
 fn beyond<R: Real>(d: R, e: R, r: R) -> R::Mask {
     let (lo, hi) = (R::select(d.le(e), d, e), R::select(d.ge(e), d, e));
     R::or(lo.ge(r), hi.le(-r))
-}
-
-/// A mask set in every lane.
-#[inline(always)]
-fn every_lane<R: Real>() -> R::Mask {
-    R::splat(0.0).ge(R::splat(0.0))
-}
-
-/// A mask set in no lane.
-#[inline(always)]
-fn no_lane<R: Real>() -> R::Mask {
-    R::splat(0.0).lt(R::splat(0.0))
-}
-
-/// `if mask { a } else { b }` for masks.
-#[inline(always)]
-fn select_mask<R: Real>(mask: R::Mask, a: R::Mask, b: R::Mask) -> R::Mask {
-    R::or(R::and(mask, a), R::and_not(b, mask))
 }
 
 /// Axis of least penetration of two overlapping boxes, given the centre offset `delta` (from the

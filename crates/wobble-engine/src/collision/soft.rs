@@ -11,7 +11,7 @@ use super::response::{
     PointContact, combine_friction, combine_friction_in, contact_share, point_contact, soft_contact_response,
     soft_contact_response_in,
 };
-use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
+use crate::lanes::{self, Real, V3, run_in_widest_lanes};
 use crate::parallel::{Workers, for_each_item};
 use crate::topology::PointGrid;
 
@@ -529,14 +529,7 @@ struct Responses<'a, F> {
     visit: F,
 }
 
-impl<F: FnMut(usize, SoftContactResponse)> LaneKernel for Responses<'_, F> {
-    type Output = ();
-
-    #[inline(always)]
-    fn run<W: Real>(self) {
-        sum_responses_in_lanes::<W, F>(self);
-    }
-}
+crate::lane_kernel!(Responses<'_, F> where [F: FnMut(usize, SoftContactResponse)] => (), |kernel| sum_responses_in_lanes::<W, F>(kernel));
 
 /// Each contact of the points, a row of lanes at a time, as [`SoftContacts::sum_responses`]
 /// computes it one at a time (the same operations, in [`soft_contact_response_in`]); then each
@@ -673,14 +666,7 @@ struct PairSearch<'a> {
     found: &'a mut Vec<(u32, u32, PointContact)>,
 }
 
-impl LaneKernel for PairSearch<'_> {
-    type Output = ();
-
-    #[inline(always)]
-    fn run<W: Real>(self) {
-        find_pairs::<W>(self);
-    }
-}
+crate::lane_kernel!(PairSearch<'_> => (), |kernel| find_pairs::<W>(kernel));
 
 /// Appends every touching pair `(i, j, contact)` (snapshot indices, the contact as `i` sees it)
 /// found from the points in the search's slots. A pair touches when the bodies differ and
@@ -780,8 +766,8 @@ fn find_pairs<W: Real>(search: PairSearch) {
                         W::and(zero.lt(reach - (qx - px).abs()), zero.lt(reach - (qy - py).abs())),
                         zero.lt(reach - (qz - pz).abs()),
                     );
-                    let past_end = lanes - (run.end - start).min(lanes);
-                    let mut touching = W::bits(overlaps) & (u32::MAX >> (32 - lanes + past_end));
+                    let taken = (run.end - start).min(lanes);
+                    let mut touching = W::bits(overlaps) & lanes::first_lanes::<W>(taken);
                     if bodies_fit_lanes {
                         touching &= !W::bits(W::and(qb.le(pb), qb.ge(pb)));
                     }
@@ -1063,46 +1049,45 @@ struct CellsOf<'a> {
     out: &'a mut [u32],
 }
 
-impl LaneKernel for CellsOf<'_> {
-    type Output = ();
+crate::lane_kernel!(CellsOf<'_> => (), |kernel| cells_in_lanes::<W>(kernel));
 
-    #[inline(always)]
-    fn run<W: Real>(self) {
-        let CellsOf {
-            cells,
-            positions: [x, y, z],
-            indices,
-            out,
-        } = self;
-        let lanes = W::LANES;
-        let mut found = [0.0f32; 16];
-        let mut k = 0;
-        // SAFETY (both loops): `k + lanes <= indices.len()` (one lane for `f32`), and
-        // `cells_of` checked every index against the columns.
-        while k + lanes <= indices.len() {
-            let p = unsafe {
-                V3::new(
-                    W::gather_unchecked(x, indices, k),
-                    W::gather_unchecked(y, indices, k),
-                    W::gather_unchecked(z, indices, k),
-                )
-            };
-            cells.cell_in_lanes(p).store(&mut found, 0);
-            for (out, &c) in out[k..k + lanes].iter_mut().zip(&found) {
-                *out = c as u32;
-            }
-            k += lanes;
+/// [`SharedCells::cells_into`], a row of lanes at a time, the rest one point at a time.
+#[inline(always)]
+fn cells_in_lanes<W: Real>(kernel: CellsOf<'_>) {
+    let CellsOf {
+        cells,
+        positions: [x, y, z],
+        indices,
+        out,
+    } = kernel;
+    let lanes = W::LANES;
+    let mut found = [0.0f32; 16];
+    let mut k = 0;
+    // SAFETY (both loops): `k + lanes <= indices.len()` (one lane for `f32`), and
+    // `cells_of` checked every index against the columns.
+    while k + lanes <= indices.len() {
+        let p = unsafe {
+            V3::new(
+                W::gather_unchecked(x, indices, k),
+                W::gather_unchecked(y, indices, k),
+                W::gather_unchecked(z, indices, k),
+            )
+        };
+        cells.cell_in_lanes(p).store(&mut found, 0);
+        for (out, &c) in out[k..k + lanes].iter_mut().zip(&found) {
+            *out = c as u32;
         }
-        for (k, out) in out.iter_mut().enumerate().skip(k) {
-            let p = unsafe {
-                V3::new(
-                    f32::gather_unchecked(x, indices, k),
-                    f32::gather_unchecked(y, indices, k),
-                    f32::gather_unchecked(z, indices, k),
-                )
-            };
-            *out = cells.cell_in_lanes(p) as u32;
-        }
+        k += lanes;
+    }
+    for (k, out) in out.iter_mut().enumerate().skip(k) {
+        let p = unsafe {
+            V3::new(
+                f32::gather_unchecked(x, indices, k),
+                f32::gather_unchecked(y, indices, k),
+                f32::gather_unchecked(z, indices, k),
+            )
+        };
+        *out = cells.cell_in_lanes(p) as u32;
     }
 }
 

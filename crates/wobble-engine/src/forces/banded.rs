@@ -5,9 +5,9 @@
 //! [`external_force_of`], [`integrate_velocity_of`]) with the springs of each point in the same
 //! order (ascending other end), so its results are the bits of the one-point path.
 
-use super::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
 use super::{PackedPoints, external_force_of, spring_force_of};
 use crate::integration::integrate_velocity_of;
+use crate::lanes::{Real, V3, run_in_widest_lanes};
 use crate::topology::SpringBands;
 
 /// What the banded force stage reads: the springs, and the points in padded arrays (point `i` at
@@ -35,13 +35,7 @@ struct BandedRows<'a, 'b> {
     out: [&'b mut [f32]; 3],
 }
 
-impl LaneKernel for BandedRows<'_, '_> {
-    type Output = ();
-    #[inline(always)]
-    fn run<W: Real>(self) {
-        banded_in_lanes::<W>(self.forces, self.start, self.out)
-    }
-}
+crate::lane_kernel!(BandedRows<'_, '_> => (), |kernel| banded_in_lanes::<W>(kernel.forces, kernel.start, kernel.out));
 
 #[inline(always)]
 fn banded_in_lanes<W: Real>(forces: &BandedForces, start: usize, out: [&mut [f32]; 3]) {
@@ -265,9 +259,9 @@ mod tests {
     use glam::Vec3;
 
     use super::*;
-    use crate::forces::lanes::Lanes;
     use crate::forces::point_force;
     use crate::integration::integrate_velocity;
+    use crate::lanes::Lanes;
     use crate::topology::{RestLength, SpringGraph, SpringRule};
 
     /// A 26-neighbour lattice of 7 x 5 x 9 = 315 points (not a multiple of any lane count), its
@@ -421,7 +415,7 @@ mod tests {
         assert_eq!(banded(&b, banded_velocities), expected, "the widest lanes this CPU has");
         #[cfg(target_arch = "x86_64")]
         {
-            use crate::forces::lanes::x86;
+            use crate::lanes::x86;
             let run = |f: &BandedForces, start: usize, out: [&mut [f32]; 3]| {
                 let rows = BandedRows { forces: f, start, out };
                 if std::arch::is_x86_feature_detected!("avx2") {

@@ -5,13 +5,12 @@
 //! architecture alone.
 
 mod banded;
-pub mod lanes;
 mod sliced;
 
 use glam::Vec3;
 
+use crate::lanes::{Real, V3};
 pub(crate) use banded::{BandedForces, banded_velocities};
-use lanes::{Real, V3};
 pub(crate) use sliced::{SlicedForces, sliced_velocities};
 
 /// What a force stage over packed arrays reads besides the springs: the points' arrays and the

@@ -6,9 +6,9 @@
 //! order (ascending other end), so its results are the bits of the one-point path.
 
 use super::banded::load3;
-use super::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
 use super::{PackedPoints, external_force_of, spring_force_of};
 use crate::integration::integrate_velocity_of;
+use crate::lanes::{Real, V3, run_in_widest_lanes};
 use crate::topology::SpringSlices;
 
 /// What the sliced force stage reads: the springs, and the points (point `i` at `i`).
@@ -33,13 +33,7 @@ struct SlicedRows<'a, 'b> {
     out: [&'b mut [f32]; 3],
 }
 
-impl LaneKernel for SlicedRows<'_, '_> {
-    type Output = ();
-    #[inline(always)]
-    fn run<W: Real>(self) {
-        sliced_in_lanes::<W>(self.forces, self.first, self.out)
-    }
-}
+crate::lane_kernel!(SlicedRows<'_, '_> => (), |kernel| sliced_in_lanes::<W>(kernel.forces, kernel.first, kernel.out));
 
 #[inline(always)]
 fn sliced_in_lanes<W: Real>(forces: &SlicedForces, first: usize, out: [&mut [f32]; 3]) {

@@ -7,7 +7,7 @@
 
 use glam::Vec3;
 
-use crate::forces::lanes::{LaneKernel, Real, V3, run_in_widest_lanes};
+use crate::lanes::{Real, V3, run_in_widest_lanes};
 
 /// `v += F/m · dt`. A pinned point has `inverse_mass == 0` and keeps its velocity.
 #[inline(always)]
@@ -49,33 +49,33 @@ struct PositionRows<'a> {
     dt: f32,
 }
 
-impl LaneKernel for PositionRows<'_> {
-    type Output = ();
-    #[inline(always)]
-    fn run<W: Real>(self) {
-        let ([px, py, pz], v) = (self.positions, self.velocities);
-        let len = px.len();
-        let mut k = 0;
-        while k + W::LANES <= len {
-            let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
-            let moved = integrate_position_of(
-                p,
-                V3::new(W::load(v[0], k), W::load(v[1], k), W::load(v[2], k)),
-                W::splat(self.dt),
-            );
-            moved.x.store(px, k);
-            moved.y.store(py, k);
-            moved.z.store(pz, k);
-            k += W::LANES;
-        }
-        for k in k..len {
-            let moved = integrate_position_of(
-                V3::new(px[k], py[k], pz[k]),
-                V3::new(v[0][k], v[1][k], v[2][k]),
-                self.dt,
-            );
-            (px[k], py[k], pz[k]) = (moved.x, moved.y, moved.z);
-        }
+crate::lane_kernel!(PositionRows<'_> => (), |kernel| positions_in_lanes::<W>(kernel));
+
+/// [`integrate_positions`], a row of lanes at a time, the rest one point at a time.
+#[inline(always)]
+fn positions_in_lanes<W: Real>(kernel: PositionRows<'_>) {
+    let ([px, py, pz], v) = (kernel.positions, kernel.velocities);
+    let len = px.len();
+    let mut k = 0;
+    while k + W::LANES <= len {
+        let p = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
+        let moved = integrate_position_of(
+            p,
+            V3::new(W::load(v[0], k), W::load(v[1], k), W::load(v[2], k)),
+            W::splat(kernel.dt),
+        );
+        moved.x.store(px, k);
+        moved.y.store(py, k);
+        moved.z.store(pz, k);
+        k += W::LANES;
+    }
+    for k in k..len {
+        let moved = integrate_position_of(
+            V3::new(px[k], py[k], pz[k]),
+            V3::new(v[0][k], v[1][k], v[2][k]),
+            kernel.dt,
+        );
+        (px[k], py[k], pz[k]) = (moved.x, moved.y, moved.z);
     }
 }
 

@@ -5,7 +5,7 @@
 
 use glam::Vec3;
 
-use crate::parallel::{Workers, for_each_item};
+use crate::parallel::{Workers, for_each_item, split_front};
 
 /// Largest number of cells per point before the grid coarsens its cells, so that a few points
 /// spread far apart cannot make it allocate a huge, empty grid.
@@ -161,17 +161,9 @@ impl PointGrid {
         let mut taken = 0;
         for &(first, end, slot_end) in &slots {
             let n = slot_end - taken;
-            let (own_points, rest) = std::mem::take(&mut points).split_at_mut(n);
-            let (own_starts, rest_starts) = std::mem::take(&mut starts).split_at_mut(end - first);
-            let own_columns: Vec<&mut [f32]> = columns
-                .iter_mut()
-                .map(|column| {
-                    let (own, rest) = std::mem::take(column).split_at_mut(n);
-                    *column = rest;
-                    own
-                })
-                .collect();
-            (points, starts) = (rest, rest_starts);
+            let own_points = split_front(&mut points, n);
+            let own_starts = split_front(&mut starts, end - first);
+            let own_columns: Vec<&mut [f32]> = columns.iter_mut().map(|column| split_front(column, n)).collect();
             placed.push((first, taken, own_starts, own_points, own_columns));
             taken = slot_end;
         }

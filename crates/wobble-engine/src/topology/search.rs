@@ -8,7 +8,7 @@ use glam::Vec3;
 
 use super::Picks;
 use super::grid::PointGrid;
-use crate::forces::lanes::{LaneKernel, Real, run_in_widest_lanes};
+use crate::lanes::{self, Real, run_in_widest_lanes};
 
 /// Most neighbours a radius query keeps per point: the nearest ones. A body that collapses into
 /// a clump would otherwise join every pair of its points, O(points²) springs.
@@ -244,29 +244,29 @@ struct Picking<'a> {
     rows: Option<&'a mut Picks>,
 }
 
-impl LaneKernel for Picking<'_> {
-    type Output = ();
-    #[inline(always)]
-    fn run<W: Real>(self) {
-        let Picking {
-            query,
-            grid,
-            positions,
-            first,
-            reach,
-            out,
-            scratch,
-            mut rows,
-        } = self;
-        for (k, reach) in reach.iter_mut().enumerate() {
-            let i = first + k;
-            *reach = match query {
-                NeighbourQuery::Radius(r) => within_radius::<W>(grid, positions[i], i, r, out, scratch),
-                NeighbourQuery::Nearest(k) => k_nearest::<W>(grid, positions, i, k, *reach, out, scratch),
-            };
-            if let Some(rows) = rows.as_deref_mut() {
-                rows.push_row(out);
-            }
+crate::lane_kernel!(Picking<'_> => (), |kernel| pick_in_lanes::<W>(kernel));
+
+/// The search of [`Picking`], in lanes `W`.
+#[inline(always)]
+fn pick_in_lanes<W: Real>(kernel: Picking<'_>) {
+    let Picking {
+        query,
+        grid,
+        positions,
+        first,
+        reach,
+        out,
+        scratch,
+        mut rows,
+    } = kernel;
+    for (k, reach) in reach.iter_mut().enumerate() {
+        let i = first + k;
+        *reach = match query {
+            NeighbourQuery::Radius(r) => within_radius::<W>(grid, positions[i], i, r, out, scratch),
+            NeighbourQuery::Nearest(k) => k_nearest::<W>(grid, positions, i, k, *reach, out, scratch),
+        };
+        if let Some(rows) = rows.as_deref_mut() {
+            rows.push_row(out);
         }
     }
 }
@@ -348,8 +348,8 @@ fn scan_rows<W: Real>(scan: RowScan) -> usize {
                 };
                 // The same operations as `(q - p).length_squared()`, so the same bits.
                 let d2 = dx * dx + dy * dy + dz * dz;
-                let past_end = lanes - (run.end - start).min(lanes);
-                let mut near = W::bits(d2.le(within)) & (u32::MAX >> (32 - lanes + past_end));
+                let taken = (run.end - start).min(lanes);
+                let mut near = W::bits(d2.le(within)) & lanes::first_lanes::<W>(taken);
                 if near == 0 {
                     continue;
                 }

@@ -4,6 +4,12 @@
 //! so that an architecture runs every stage on the same threads (two pools on two cores would
 //! take turns on them).
 
+mod crew;
+mod split;
+
+pub(crate) use crew::Crew;
+pub(crate) use split::{DisjointColumns, split_front};
+
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
