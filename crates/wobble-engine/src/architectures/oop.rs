@@ -10,7 +10,7 @@ use std::rc::Rc;
 use glam::Vec3;
 
 use super::pipeline::{Stages, StepConfig};
-use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
+use crate::collision::{BoxCollider, ContactPoint, GatheredBodies, SoftContacts, collide_point_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
@@ -140,6 +140,8 @@ pub struct ObjectOriented {
     colliders: Rc<ColliderObjects>,
     config: StepConfig,
     soft: SoftContacts,
+    /// The points' columns the soft-soft stage reads, gathered every step.
+    gathered: GatheredBodies,
 }
 
 impl ObjectOriented {
@@ -188,6 +190,7 @@ impl ObjectOriented {
             colliders,
             config: StepConfig::of(model),
             soft: SoftContacts::default(),
+            gathered: GatheredBodies::default(),
         }
     }
 }
@@ -263,7 +266,7 @@ impl Stages for ObjectOriented {
     fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {
         let mut contacts = 0;
         if self.config.soft_contacts {
-            self.soft.rebuild(self.objects.iter().filter_map(|o| {
+            self.gathered.gather(self.objects.iter().filter_map(|o| {
                 let p = o.borrow();
                 p.body.settings.collides_with_bodies.then(|| {
                     (
@@ -279,8 +282,8 @@ impl Stages for ObjectOriented {
                     )
                 })
             }));
+            self.soft.rebuild(&self.gathered.bodies(), &crate::parallel::OneThread);
             if !self.soft.is_empty() {
-                self.soft.count_all_contacts(&crate::parallel::OneThread);
                 for object in &self.objects {
                     let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
                     contacts += behaviour.update_soft_contact(&self.soft) as u32;

@@ -5,7 +5,7 @@
 use glam::Vec3;
 
 use super::pipeline::{Stages, StepConfig};
-use crate::collision::{BoxCollider, ContactPoint, SoftContacts, collide_point_with_scene};
+use crate::collision::{BoxCollider, ContactPoint, GatheredBodies, SoftContacts, collide_point_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
@@ -51,6 +51,8 @@ pub struct MasterScript {
     bodies: Vec<BodyRecord>,
     config: StepConfig,
     soft: SoftContacts,
+    /// The points' columns the soft-soft stage reads, gathered every step.
+    gathered: GatheredBodies,
     positions_scratch: Vec<Vec3>,
 }
 
@@ -91,6 +93,7 @@ impl MasterScript {
             bodies,
             config: StepConfig::of(model),
             soft: SoftContacts::default(),
+            gathered: GatheredBodies::default(),
             positions_scratch: Vec::new(),
         }
     }
@@ -177,7 +180,7 @@ impl Stages for MasterScript {
         let mut contacts = 0;
         if self.config.soft_contacts {
             let bodies = &self.bodies;
-            self.soft.rebuild(
+            self.gathered.gather(
                 self.points
                     .iter()
                     .enumerate()
@@ -197,8 +200,8 @@ impl Stages for MasterScript {
                         )
                     }),
             );
+            self.soft.rebuild(&self.gathered.bodies(), &crate::parallel::OneThread);
             if !self.soft.is_empty() {
-                self.soft.count_all_contacts(&crate::parallel::OneThread);
                 for i in 0..self.points.len() {
                     let Some(k) = self.soft.index_of_global(i as u32) else {
                         continue;

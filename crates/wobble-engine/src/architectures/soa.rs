@@ -8,10 +8,7 @@ use glam::Vec3;
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
 use super::pipeline::{Stages, StepConfig};
-use crate::collision::{
-    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactPoint, NearBody, SharedCells, body_bounds_and_largest_radius,
-    collide_points_with_scene, points_near_in_cells,
-};
+use crate::collision::{BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactBody, collide_points_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationConfig, SoftContactSnapshot};
@@ -348,160 +345,32 @@ fn for_each_part<T: Send, const K: usize>(
     sum.into_inner()
 }
 
-/// Per-step scratch of the soft-soft stage.
-#[derive(Resource, Debug, Default)]
-pub(crate) struct SoftScratch {
-    /// Per body in scene order, the indices of its points near another body.
-    near: Vec<Vec<u32>>,
-    /// Per body in scene order, the bounds of the other bodies near it.
-    others: Vec<Vec<(Vec3, Vec3)>>,
-    /// Where points of two bodies are close.
-    cells: SharedCells,
-    /// Per body in scene order, the cell of each of its near points.
-    in_cell: Vec<Vec<u32>>,
-}
-
-/// Takes the soft-soft snapshot: every body's bounds in lanes; in each body the points whose box
-/// reaches another body's bounds, found a row at a time; of those, the ones with a point of
-/// another body in the cells around ([`SharedCells`]); then the grid and contact counts. The
-/// contacts are those of [`SoftContacts::rebuild`] over every point.
+/// Takes the soft-soft snapshot of every colliding body, in scene order, and finds the
+/// contacts: the bodies' columns are what the stage reads.
 fn snapshot_packed_contacts(
     config: Res<SimulationConfig>,
     crew: Res<Crew>,
     mut snapshot: ResMut<SoftContactSnapshot>,
-    mut scratch: ResMut<SoftScratch>,
     bodies: Query<(&PackedBody, &Positions, &Velocities, &Radii, &Masses)>,
 ) {
     if !config.soft_contacts {
         return;
     }
-    let mut ordered: Vec<_> = bodies
+    let mut gathered: Vec<ContactBody> = bodies
         .iter()
-        .filter(|(b, ..)| b.settings.collides_with_bodies)
+        .filter(|(body, ..)| body.settings.collides_with_bodies)
+        .map(|(body, p, v, r, m)| ContactBody {
+            index: body.index,
+            first_id: body.first_global,
+            friction: body.settings.friction,
+            positions: p.0.real(),
+            velocities: v.0.real(),
+            radii: &r.0,
+            inverse_masses: &m.inverse[m.padding..m.padding + r.0.len()],
+        })
         .collect();
-    ordered.sort_by_key(|(b, ..)| b.index);
-    // Each body's bounds and largest radius, the bodies shared among the crew.
-    let mut found: Vec<_> = ordered.iter().map(|(body, p, _, r, _)| (*body, p, r, None)).collect();
-    for_each_item(&*crew, &mut found, |_, (_, p, r, out)| {
-        *out = body_bounds_and_largest_radius(p.0.real(), &r.0)
-    });
-    let mut bounds = snapshot.0.take_body_bounds();
-    bounds.clear();
-    for (body, .., found) in &found {
-        let b = body.index as usize;
-        if bounds.len() <= b {
-            bounds.resize(b + 1, None);
-        }
-        bounds[b] = found.map(|(bounds, _)| bounds);
-    }
-    let SoftScratch {
-        near,
-        others,
-        cells,
-        in_cell,
-        ..
-    } = &mut *scratch;
-    near.resize_with(ordered.len(), Vec::new);
-    others.resize_with(ordered.len(), Vec::new);
-    in_cell.resize_with(ordered.len(), Vec::new);
-    // Only the bodies whose bounds reach a body's can be near any of its points, and those points
-    // lie where its bounds meet theirs, widened by their radius: the cells span those meetings
-    // (widened by twice the largest radius, room for the rounding), for contacts of up to that
-    // reach. (A point outside the cells would still be exact, binned into the cells at their
-    // edge, as binning clamps; it would only share them with more points.)
-    let (mut lo, mut hi, mut reach, mut count) = (Vec3::INFINITY, Vec3::NEG_INFINITY, 0.0f32, 0);
-    for ((body, p, .., extent), others) in found.iter().zip(others.iter_mut()) {
-        others.clear();
-        let index = body.index as usize;
-        let Some(((blo, bhi), largest)) = *extent else {
-            continue;
-        };
-        others.extend(bounds.iter().enumerate().filter_map(|(b, other)| {
-            other.filter(|&(olo, ohi)| b != index && blo.cmple(ohi).all() && bhi.cmpge(olo).all())
-        }));
-        let widening = Vec3::splat(2.0 * largest);
-        for &(olo, ohi) in others.iter() {
-            (lo, hi) = (lo.min(blo.max(olo - widening)), hi.max(bhi.min(ohi + widening)));
-        }
-        if !others.is_empty() {
-            (reach, count) = (reach.max(2.0 * largest), count + p.0.len());
-        }
-    }
-    if count > 0 {
-        cells.reset(lo, hi, reach, count);
-        // In each body, the points near another body's bounds and their cells, found a row at a
-        // time.
-        let cells = &*cells;
-        let mut bodies: Vec<_> = ordered
-            .iter()
-            .zip(near.iter_mut().zip(in_cell.iter_mut()).zip(others.iter()))
-            .map(|((_, p, _, r, _), lists)| (p, r, lists))
-            .collect();
-        for_each_item(&*crew, &mut bodies, |_, (p, r, ((near, in_cell), others))| {
-            near.clear();
-            in_cell.clear();
-            if !others.is_empty() {
-                points_near_in_cells(p.0.real(), &r.0, others, cells, near, in_cell);
-            }
-        });
-        count = near.iter().map(Vec::len).sum();
-    } else {
-        near.iter_mut().for_each(Vec::clear);
-    }
-    // The fine filter: of those, the points with a point of another body in the cells around.
-    if count > 0 {
-        for ((body, ..), in_cell) in ordered.iter().zip(in_cell.iter()) {
-            for &k in in_cell {
-                cells.mark(body.index, k);
-            }
-        }
-        cells.finish(&*crew);
-        let cells = &*cells;
-        let mut bodies: Vec<_> = ordered
-            .iter()
-            .zip(near.iter_mut().zip(in_cell.iter_mut()))
-            .map(|((body, ..), lists)| (body.index, lists))
-            .collect();
-        for_each_item(&*crew, &mut bodies, |_, (body, (near, in_cell))| {
-            // One cell per near point, in the same order: both keep the near ones.
-            let mut kept = 0;
-            for k in 0..near.len() {
-                if cells.is_near_in(*body, in_cell[k]) {
-                    (near[kept], in_cell[kept]) = (near[k], in_cell[k]);
-                    kept += 1;
-                }
-            }
-            near.truncate(kept);
-            in_cell.truncate(kept);
-        });
-    }
-    if count == 0 {
-        snapshot.0.rebuild_from_near(bounds, std::iter::empty());
-    } else {
-        // The snapshot's grid is the fine filter's: its points keep the cells found above.
-        let bodies =
-            ordered
-                .iter()
-                .zip(near.iter().zip(in_cell.iter()))
-                .map(|((body, p, v, r, m), (near, in_cell))| NearBody {
-                    first_id: body.first_global,
-                    points: near,
-                    cells: in_cell,
-                    point: move |i: u32| {
-                        let i = i as usize;
-                        ContactPoint {
-                            position: p.0.get(i),
-                            velocity: v.0.get(i),
-                            radius: r.0[i],
-                            inverse_mass: m.inverse[m.padding + i],
-                            friction: body.settings.friction,
-                            body: body.index,
-                        }
-                    },
-                });
-        snapshot.0.rebuild_from_near_in_cells(bounds, cells, bodies, &*crew);
-    }
-    snapshot.0.count_all_contacts(&*crew);
+    gathered.sort_by_key(|body| body.index);
+    snapshot.0.rebuild(&gathered, &*crew);
 }
 
 /// Applies the soft-soft responses: each computed from the snapshot (which holds the state
@@ -655,7 +524,6 @@ impl PackedEcs {
         });
         world.init_resource::<ColliderPoses>();
         world.init_resource::<SceneBoxGrid>();
-        world.init_resource::<SoftScratch>();
         world.init_resource::<ContactCounters>();
         world.init_resource::<SoftContactSnapshot>();
         let mut first_global = 0u32;

@@ -11,14 +11,14 @@ mod colliders;
 mod response;
 mod soft;
 
-pub use batch::{
-    body_bounds, body_bounds_and_largest_radius, collide_points_with_scene, misses_box, points_near,
-    points_near_in_cells,
-};
+pub use batch::{collide_points_with_scene, misses_box};
 pub use broad_phase::{BROAD_PHASE_FROM_BOXES, BoxGrid};
 pub use colliders::{BoxCollider, ColliderMotion, SceneCollider};
 pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,
     soft_contact_response,
 };
-pub use soft::{ContactPoint, NearBody, SharedCells, SoftContactResponse, SoftContacts, near_another_body, point_box};
+pub use soft::{
+    ContactBody, ContactPoint, GatheredBodies, SharedCells, SoftContactResponse, SoftContacts, body_bounds,
+    body_bounds_and_largest_radius, near_another_body, point_box, points_near, points_near_in_cells,
+};

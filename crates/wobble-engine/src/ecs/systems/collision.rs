@@ -4,7 +4,7 @@ use std::sync::atomic::Ordering;
 
 use bevy_ecs::prelude::*;
 
-use crate::collision::{ContactPoint, collide_point_with_scene};
+use crate::collision::{ContactPoint, GatheredBodies, collide_point_with_scene};
 use crate::ecs::components::{BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, Velocity};
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationClock, SimulationConfig, SoftContactSnapshot};
 
@@ -21,10 +21,11 @@ pub fn update_collider_poses(
 }
 
 /// Takes the snapshot soft-soft contacts are solved from: every colliding point, in scene order,
-/// in a grid; then counts each point's contacts in parallel.
+/// gathered into columns per body; then finds each point's contacts in parallel.
 pub fn snapshot_soft_contacts(
     config: Res<SimulationConfig>,
     mut snapshot: ResMut<SoftContactSnapshot>,
+    mut gathered: Local<GatheredBodies>,
     points: Query<(
         &BodyMember,
         &Position,
@@ -55,8 +56,8 @@ pub fn snapshot_soft_contacts(
         })
         .collect();
     ordered.sort_unstable_by_key(|(global, _)| *global);
-    snapshot.0.rebuild(ordered);
-    snapshot.0.count_all_contacts(&crate::parallel::ComputePool);
+    gathered.gather(ordered);
+    snapshot.0.rebuild(&gathered.bodies(), &crate::parallel::ComputePool);
 }
 
 /// Applies each point's soft-soft response, in parallel, from the snapshot.

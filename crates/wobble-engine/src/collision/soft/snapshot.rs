@@ -1,0 +1,152 @@
+//! Phase 3 of soft-soft contact: the near points' state at the start of the contact stage, in a
+//! grid laid out by the cells of phase 2 (the points keep the cells found there).
+
+use glam::Vec3;
+
+use super::near::NearPoints;
+use super::{ContactBody, ContactPoint};
+use crate::parallel::{Workers, for_each_item, split_front};
+use crate::topology::PointGrid;
+
+/// Body indices below this are exact as `f32`, so that the pair search can tell bodies apart in
+/// lanes.
+const LANE_EXACT_BODIES: u32 = 1 << 24;
+
+/// The points that may touch a point of another body, in ascending id order, and their grid.
+#[derive(Clone, Debug, Default)]
+pub(super) struct Snapshot {
+    /// Each point's id.
+    pub(super) ids: Vec<u32>,
+    /// Each point's state.
+    pub(super) points: Vec<ContactPoint>,
+    /// The largest radius among the points.
+    pub(super) max_radius: f32,
+    /// The points in cells; its x, y and z columns in cell order are what the pair search reads.
+    pub(super) grid: PointGrid,
+    /// Radius of each point in the grid's cell order, then [`PointGrid::ROW_SLACK`] zeros.
+    pub(super) radii_in_cell_order: Vec<f32>,
+    /// Body of each point in the grid's cell order as an `f32` (exact where `bodies_fit_lanes`),
+    /// then [`PointGrid::ROW_SLACK`] zeros.
+    pub(super) bodies_in_cell_order: Vec<f32>,
+    /// Whether every body index is below 2^24, so that its `f32` is exact and the pair search
+    /// can tell bodies apart in lanes (otherwise it asks the points one by one).
+    pub(super) bodies_fit_lanes: bool,
+    /// Scratch in snapshot order, which the grid carries into cell order: each point's
+    /// position, cell, radius and body as an `f32`.
+    positions: Vec<Vec3>,
+    cells: Vec<u32>,
+    radii: Vec<f32>,
+    bodies: Vec<f32>,
+}
+
+/// One body's stretch of the snapshot's lists.
+struct Stretch<'a> {
+    ids: &'a mut [u32],
+    points: &'a mut [ContactPoint],
+    positions: &'a mut [Vec3],
+    cells: &'a mut [u32],
+    radii: &'a mut [f32],
+    bodies: &'a mut [f32],
+}
+
+impl<'a> Stretch<'a> {
+    /// The first `len` entries of each list, cut off the front of `self`.
+    fn split_front(&mut self, len: usize) -> Stretch<'a> {
+        Stretch {
+            ids: split_front(&mut self.ids, len),
+            points: split_front(&mut self.points, len),
+            positions: split_front(&mut self.positions, len),
+            cells: split_front(&mut self.cells, len),
+            radii: split_front(&mut self.radii, len),
+            bodies: split_front(&mut self.bodies, len),
+        }
+    }
+}
+
+impl Snapshot {
+    /// Takes the `kept` near points of `bodies` into the snapshot, each body's into its own
+    /// stretch of the lists (the bodies shared among `workers`), then bins them in the grid of
+    /// the near points' cells.
+    pub(super) fn take(&mut self, bodies: &[ContactBody<'_>], near: &NearPoints, kept: usize, workers: &dyn Workers) {
+        if kept == 0 {
+            self.clear();
+            return;
+        }
+        // Every entry is written below: the lists are only resized (`resize` writes only the
+        // entries a list did not have).
+        let unset = ContactPoint {
+            position: Vec3::ZERO,
+            velocity: Vec3::ZERO,
+            radius: 0.0,
+            inverse_mass: 0.0,
+            friction: 0.0,
+            body: 0,
+        };
+        self.ids.resize(kept, 0);
+        self.points.resize(kept, unset);
+        self.positions.resize(kept, Vec3::ZERO);
+        self.cells.resize(kept, 0);
+        self.radii.resize(kept, 0.0);
+        self.bodies.resize(kept, 0.0);
+        let mut rest = Stretch {
+            ids: &mut self.ids,
+            points: &mut self.points,
+            positions: &mut self.positions,
+            cells: &mut self.cells,
+            radii: &mut self.radii,
+            bodies: &mut self.bodies,
+        };
+        // Each stretch's largest radius, and whether its bodies fit the lanes, beside it.
+        let mut stretches: Vec<_> = near
+            .points
+            .iter()
+            .enumerate()
+            .map(|(k, points)| (k, rest.split_front(points.len()), (0.0f32, true)))
+            .collect();
+        for_each_item(workers, &mut stretches, |_, (k, out, found)| {
+            let (body, points) = (&bodies[*k], &near.points[*k]);
+            // Found in locals: the stretches lie side by side, written from different threads.
+            let (mut largest, mut fit) = (0.0f32, true);
+            for (n, &i) in points.iter().enumerate() {
+                let point = body.point(i as usize);
+                (out.ids[n], out.points[n], out.positions[n]) = (body.first_id + i, point, point.position);
+                (out.radii[n], out.bodies[n]) = (point.radius, point.body as f32);
+                largest = largest.max(point.radius);
+                fit &= point.body < LANE_EXACT_BODIES;
+            }
+            out.cells.copy_from_slice(&near.cells_of_points[*k]);
+            *found = (largest, fit);
+        });
+        self.max_radius = stretches.iter().fold(0.0, |largest, (.., found)| largest.max(found.0));
+        self.bodies_fit_lanes = stretches.iter().all(|(.., found)| found.1);
+        let cells = &near.cells;
+        self.grid.rebuild_in_cells(
+            cells.origin(),
+            cells.cell_size(),
+            cells.dims().map(|d| d as i32),
+            &self.positions,
+            &self.cells,
+            [
+                (&self.radii[..], &mut self.radii_in_cell_order),
+                (&self.bodies[..], &mut self.bodies_in_cell_order),
+            ],
+            workers,
+        );
+    }
+
+    /// No points: the snapshot of a step where no two bodies meet.
+    fn clear(&mut self) {
+        self.ids.clear();
+        self.points.clear();
+        self.positions.clear();
+        self.cells.clear();
+        self.radii.clear();
+        self.bodies.clear();
+        (self.max_radius, self.bodies_fit_lanes) = (0.0, true);
+        self.grid.rebuild(&[], 1.0);
+        for list in [&mut self.radii_in_cell_order, &mut self.bodies_in_cell_order] {
+            list.clear();
+            list.resize(PointGrid::ROW_SLACK, 0.0);
+        }
+    }
+}
