@@ -10,6 +10,8 @@
 
 use glam::Vec3;
 
+use crate::topology::GridLayout;
+
 use super::colliders::BoxCollider;
 
 /// Scenes with fewer boxes than this test every box in lanes, which is cheaper than asking a grid.
@@ -105,12 +107,9 @@ impl BoxGrid {
             return;
         }
         let extent = (hi - lo).max(Vec3::splat(median * 1e-3));
-        let mut cell = median.max(extent.max_element() / 1024.0);
-        let dims = |cell: f32| extent.to_array().map(|e| ((e / cell).floor() as usize + 1).max(1));
-        while dims(cell).iter().product::<usize>() > MAX_CELLS_PER_BOX * gridded + 64 {
-            cell *= 1.25;
-        }
-        (self.origin, self.region_end, self.cell_size, self.dims) = (lo, hi, cell, dims(cell));
+        let cell = median.max(extent.max_element() / 1024.0);
+        let layout = GridLayout::fit(lo, extent, cell, MAX_CELLS_PER_BOX * gridded + 64, 1.25);
+        (self.origin, self.region_end, self.cell_size, self.dims) = (lo, hi, layout.cell_size, layout.dims);
 
         // Counting sort of (cell, box) pairs, boxes ascending within a cell.
         let (origin, cell, dims) = (self.origin, self.cell_size, self.dims);

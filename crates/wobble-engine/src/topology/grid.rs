@@ -5,6 +5,7 @@
 
 use glam::Vec3;
 
+use super::GridLayout;
 use crate::parallel::{Workers, for_each_item, split_front};
 
 /// Largest number of cells per point before the grid coarsens its cells, so that a few points
@@ -48,35 +49,28 @@ impl PointGrid {
     pub fn rebuild_with_density(&mut self, positions: &[Vec3], min_cell_size: f32, max_cells_per_point: usize) {
         let (lo, hi) = bounds(positions);
         let extent = (hi - lo).max(Vec3::ZERO);
-        let mut cell = if min_cell_size.is_finite() && min_cell_size > 0.0 {
+        let cell = if min_cell_size.is_finite() && min_cell_size > 0.0 {
             min_cell_size
         } else {
             extent.max_element().max(1.0)
         };
         let max_cells = max_cells_per_point * positions.len() + 64;
-        let mut dims = dims_for(extent, cell);
-        while cell_count(dims) > max_cells {
-            cell *= 1.5;
-            dims = dims_for(extent, cell);
-        }
-        self.origin = lo;
-        self.cell_size = cell;
-        self.dims = dims;
+        let layout = GridLayout::fit(lo, extent, cell, max_cells, 1.5);
+        self.origin = layout.origin;
+        self.cell_size = layout.cell_size;
+        self.dims = layout.dims.map(|d| d as i32);
         self.sort_into_cells(positions, |grid, _, p| grid.cell_index(grid.cell_of(p)));
     }
 
-    /// Bins `positions` into a grid laid out by `origin`, `cell_size` and `dims`, point `i` into
-    /// the cell of index `cells[i]` (x fastest, then y, then z), which must be the cell
-    /// [`Self::cell_of`] gives it: for a caller that has already binned the points with the
-    /// same arithmetic, so that they are not binned twice. Each `carried` column (one value per
-    /// point) is written into its list in the grid's cell order, as the positions are, with
-    /// [`Self::ROW_SLACK`] zeros after it. The work is shared among `workers`.
-    #[allow(clippy::too_many_arguments)]
+    /// Bins `positions` into a grid of `layout`, point `i` into the cell of index `cells[i]`,
+    /// which must be the cell [`Self::cell_of`] gives it: for a caller that has already binned
+    /// the points with the same arithmetic, so that they are not binned twice. Each `carried`
+    /// column (one value per point) is written into its list in the grid's cell order, as the
+    /// positions are, with [`Self::ROW_SLACK`] zeros after it. The work is shared among
+    /// `workers`: a counting sort in ranges of cells, one per worker.
     pub(crate) fn rebuild_in_cells<const K: usize>(
         &mut self,
-        origin: Vec3,
-        cell_size: f32,
-        dims: [i32; 3],
+        layout: GridLayout,
         positions: &[Vec3],
         cells: &[u32],
         carried: [(&[f32], &mut Vec<f32>); K],
@@ -87,18 +81,22 @@ impl PointGrid {
             carried.iter().all(|(column, _)| column.len() == positions.len()),
             "one carried value per point"
         );
-        let count = cell_count(dims);
+        let count = layout.cell_count();
         assert!(
             cells.iter().all(|&c| (c as usize) < count),
             "every cell lies in the grid"
         );
-        self.origin = origin;
-        self.cell_size = cell_size;
-        self.dims = dims;
-        // A counting sort in ranges of cells, one per worker: each range counts its own points
-        // (and those before it, where its slots begin) and sums its counts, then places its
-        // points, last first, each at one before its cell's running end, so that the ends
-        // become the cells' starts and the points keep ascending order within a cell.
+        self.origin = layout.origin;
+        self.cell_size = layout.cell_size;
+        self.dims = layout.dims.map(|d| d as i32);
+        let slots = self.count_in_ranges(cells, count, workers);
+        self.place_in_ranges(positions, cells, carried, &slots, workers);
+    }
+
+    /// The counting half of [`Self::rebuild_in_cells`]: each range of cells counts its own
+    /// points (and those before it, where its slots begin) and sums its counts into the cells'
+    /// running ends. Returns each range's first cell, end cell and slot end.
+    fn count_in_ranges(&mut self, cells: &[u32], count: usize, workers: &dyn Workers) -> Vec<(usize, usize, usize)> {
         let ranges = workers.members().clamp(1, count.max(1));
         let per_range = count.div_ceil(ranges).max(1);
         // (Each range clears its own starts: no serial pass over every cell.)
@@ -134,6 +132,21 @@ impl PointGrid {
             .map(|&(first, ref starts, before, own)| (first, first + starts.len(), before + own))
             .collect();
         drop(counted);
+        slots
+    }
+
+    /// The placing half of [`Self::rebuild_in_cells`]: each range places its points, last
+    /// first, each at one before its cell's running end, so that the ends become the cells'
+    /// starts and the points keep ascending order within a cell.
+    fn place_in_ranges<const K: usize>(
+        &mut self,
+        positions: &[Vec3],
+        cells: &[u32],
+        carried: [(&[f32], &mut Vec<f32>); K],
+        slots: &[(usize, usize, usize)],
+        workers: &dyn Workers,
+    ) {
+        let count = self.cell_start.len() - 1;
         let total = positions.len();
         self.cell_start[count] = total as u32;
         // Every slot is written below: the lists are only resized (`resize` writes only the
@@ -159,7 +172,7 @@ impl PointGrid {
             .map(|list| &mut list[..total])
             .collect();
         let mut taken = 0;
-        for &(first, end, slot_end) in &slots {
+        for &(first, end, slot_end) in slots {
             let n = slot_end - taken;
             let own_points = split_front(&mut points, n);
             let own_starts = split_front(&mut starts, end - first);
@@ -362,17 +375,6 @@ fn bounds(positions: &[Vec3]) -> (Vec3, Vec3) {
     )
 }
 
-fn dims_for(extent: Vec3, cell: f32) -> [i32; 3] {
-    std::array::from_fn(|a| {
-        let n = (extent[a] / cell).floor();
-        if n.is_finite() {
-            (n as i64 + 1).clamp(1, 1 << 20) as i32
-        } else {
-            1
-        }
-    })
-}
-
 fn cell_count(dims: [i32; 3]) -> usize {
     dims.iter().map(|&d| d as usize).product()
 }
@@ -404,7 +406,8 @@ mod tests {
             // Stale contents first, which the rebuild must not keep.
             let (numbers, mut carried) = ((0..points.len()).map(|i| i as f32).collect::<Vec<f32>>(), vec![7.0; 5]);
             given.sorted_points = vec![9; 3];
-            given.rebuild_in_cells(here.origin, here.cell_size, here.dims, &points, &cells, [(&numbers[..], &mut carried)], workers);
+            let layout = GridLayout { origin: here.origin, cell_size: here.cell_size, dims: here.dims.map(|d| d as usize) };
+            given.rebuild_in_cells(layout, &points, &cells, [(&numbers[..], &mut carried)], workers);
             prop_assert_eq!(&given.cell_start, &here.cell_start);
             prop_assert_eq!(&given.sorted_points, &here.sorted_points);
             let expected: Vec<f32> = here.sorted_points.iter().map(|&i| i as f32).chain([0.0; PointGrid::ROW_SLACK]).collect();

@@ -7,12 +7,14 @@
 mod bands;
 mod graph;
 mod grid;
+mod layout;
 mod search;
 mod slices;
 
 pub use bands::{PackedSprings, SpringBands};
 pub use graph::{NewRows, OneSided, Picks, SpringGraph, SpringLink, SpringRule};
 pub use grid::PointGrid;
+pub use layout::GridLayout;
 pub use search::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery, SearchScratch};
 pub use slices::SpringSlices;
 

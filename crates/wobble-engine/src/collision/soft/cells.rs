@@ -5,6 +5,7 @@ use glam::Vec3;
 
 use crate::lanes::{Real, V3, run_in_widest_lanes};
 use crate::parallel::{Workers, for_each_item};
+use crate::topology::GridLayout;
 
 /// Cells are this much wider than the contact reach (twice the largest radius), so that the
 /// points a cell's points can touch lie in the cells next to it, with room for the rounding of
@@ -26,9 +27,7 @@ pub(super) const CELL_OVER_REACH: f32 = 1.01;
 /// the passes go through with 32), in 32 from the first that does not.
 #[derive(Clone, Debug, Default)]
 pub struct SharedCells {
-    origin: Vec3,
-    cell: f32,
-    dims: [usize; 3],
+    layout: GridLayout,
     /// The cells' bodies in 16 bits, while `wide` is not in use.
     narrow: CellBodies<u16>,
     /// The cells' bodies in 32 bits, once a body past 16 bits has been marked.
@@ -126,43 +125,27 @@ impl SharedCells {
     /// `points` of them.
     pub fn reset(&mut self, lo: Vec3, hi: Vec3, reach: f32, points: usize) {
         let extent = (hi - lo).max(Vec3::ZERO);
-        let mut cell = (reach * CELL_OVER_REACH).max(extent.max_element() / 1024.0).max(1e-6);
-        let dims = |cell: f32| extent.to_array().map(|e| (e / cell).floor() as usize + 1);
-        while dims(cell).iter().product::<usize>() > Self::MAX_CELLS_PER_POINT * points + 64 {
-            cell *= 1.25;
-        }
-        (self.origin, self.cell, self.dims) = (lo, cell, dims(cell));
+        let cell = (reach * CELL_OVER_REACH).max(extent.max_element() / 1024.0).max(1e-6);
+        self.layout = GridLayout::fit(lo, extent, cell, Self::MAX_CELLS_PER_POINT * points + 64, 1.25);
         self.narrow.reset(self.cell_count());
         self.is_wide = false;
     }
 
-    /// The corner of cell (0, 0, 0).
-    pub(super) fn origin(&self) -> Vec3 {
-        self.origin
-    }
-
-    /// The side of a cell.
-    pub(super) fn cell_size(&self) -> f32 {
-        self.cell
-    }
-
-    /// Cells along x, y and z.
-    pub(super) fn dims(&self) -> [usize; 3] {
-        self.dims
+    /// The layout of the cells.
+    pub(super) fn layout(&self) -> GridLayout {
+        self.layout
     }
 
     fn cell_count(&self) -> usize {
-        self.dims.iter().product()
+        self.layout.cell_count()
     }
 
     pub(super) fn cell_of(&self, p: Vec3) -> [usize; 3] {
-        // Truncation is the floor for the non-negative values kept (`floor` is a library call).
-        let c = (p - self.origin) / self.cell;
-        std::array::from_fn(|a| (c[a].max(0.0) as usize).min(self.dims[a] - 1))
+        self.layout.cell_of(p)
     }
 
     fn index(&self, c: [usize; 3]) -> usize {
-        c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
+        self.layout.index(c)
     }
 
     /// Marks a point of `body` at `position`; returns its cell.
@@ -251,9 +234,9 @@ impl SharedCells {
     /// The cells are cut into parts that `workers` share (the result does not depend on them).
     pub fn finish(&mut self, workers: &dyn Workers) {
         if self.is_wide {
-            self.wide.finish(self.dims, workers);
+            self.wide.finish(self.layout.dims, workers);
         } else {
-            self.narrow.finish(self.dims, workers);
+            self.narrow.finish(self.layout.dims, workers);
         }
     }
 
@@ -323,10 +306,14 @@ impl SharedCells {
     /// `index(cell_of(p))` in lanes, as an `f32` (exact below 2^24 cells).
     #[inline(always)]
     pub(crate) fn cell_in_lanes<R: Real>(&self, p: V3<R>) -> R {
-        let [nx, ny, nz] = self.dims;
-        let cx = cell_coordinate(p.x, self.origin.x, self.cell, nx);
-        let cy = cell_coordinate(p.y, self.origin.y, self.cell, ny);
-        let cz = cell_coordinate(p.z, self.origin.z, self.cell, nz);
+        let GridLayout {
+            origin,
+            cell_size,
+            dims: [nx, ny, nz],
+        } = self.layout;
+        let cx = cell_coordinate(p.x, origin.x, cell_size, nx);
+        let cy = cell_coordinate(p.y, origin.y, cell_size, ny);
+        let cz = cell_coordinate(p.z, origin.z, cell_size, nz);
         cx + R::splat(nx as f32) * (cy + R::splat(ny as f32) * cz)
     }
 }

@@ -119,11 +119,8 @@ impl Snapshot {
         });
         self.max_radius = stretches.iter().fold(0.0, |largest, (.., found)| largest.max(found.0));
         self.bodies_fit_lanes = stretches.iter().all(|(.., found)| found.1);
-        let cells = &near.cells;
         self.grid.rebuild_in_cells(
-            cells.origin(),
-            cells.cell_size(),
-            cells.dims().map(|d| d as i32),
+            near.cells.layout(),
             &self.positions,
             &self.cells,
             [

@@ -11,6 +11,10 @@ use super::colliders::BoxCollider;
 use super::response::{collide_point_with_box, collide_point_with_box_of, collide_point_with_scene, path_misses_box};
 use crate::lanes::{self, Real, V3, run_in_widest_lanes};
 
+mod near_part;
+
+use near_part::NearPart;
+
 /// Whether a point (one per lane) certainly misses `collider` this step: the box formula's own
 /// first test ([`path_misses_box`]) on the point's path relative to the box, so such a point
 /// would be left untouched; NaN lanes never count as missing.
@@ -50,85 +54,6 @@ pub fn collide_points_with_scene(
         grid,
         dt,
     })
-}
-
-/// The boxes near a part of a body's points: the broad phase asked once for the bounds of all
-/// its rows, with each candidate's reach ([`BoxGrid::reach_of`]) in columns, so that each row,
-/// and each point a box has moved, picks its own boxes from them instead of asking the grid.
-#[derive(Debug, Default)]
-struct NearPart {
-    /// The part's bounds: the rows' swept bounds lie within.
-    lo: Vec3,
-    hi: Vec3,
-    /// The grid's candidates for those bounds, ascending.
-    boxes: Vec<u32>,
-    /// Their reach: the lowest x, y and z, then the highest, with a row of lanes of slack that
-    /// no bounds overlap.
-    reach: [Vec<f32>; 6],
-}
-
-impl NearPart {
-    /// Asks `grid` for the boxes near `lo..=hi` and keeps those whose reach overlaps them, with
-    /// a slack of `lanes` in the columns.
-    fn fill(&mut self, grid: &BoxGrid, lo: Vec3, hi: Vec3, lanes: usize) {
-        (self.lo, self.hi) = (lo, hi);
-        grid.candidates(lo, hi, &mut self.boxes);
-        self.reach.iter_mut().for_each(Vec::clear);
-        self.boxes.retain(|&b| {
-            let (low, high) = grid.reach_of(b);
-            low.cmple(hi).all() && high.cmpge(lo).all()
-        });
-        for &b in &self.boxes {
-            let (low, high) = grid.reach_of(b);
-            for axis in 0..3 {
-                self.reach[axis].push(low[axis]);
-                self.reach[3 + axis].push(high[axis]);
-            }
-        }
-        for _ in 0..lanes {
-            for axis in 0..3 {
-                self.reach[axis].push(f32::INFINITY);
-                self.reach[3 + axis].push(f32::NEG_INFINITY);
-            }
-        }
-    }
-
-    /// Whether `lo..=hi` lies within the part's bounds (false for an empty part).
-    fn holds(&self, lo: Vec3, hi: Vec3) -> bool {
-        lo.cmpge(self.lo).all() && hi.cmple(self.hi).all()
-    }
-
-    /// Writes into `out`, ascending, the part's boxes whose reach overlaps `lo..=hi`: for
-    /// bounds the part [`holds`](Self::holds), every box that `BoxGrid::candidates` would find
-    /// that may touch a point there, a row of lanes of boxes at a time.
-    #[inline(always)]
-    fn boxes_near<W: Real>(&self, lo: Vec3, hi: Vec3, out: &mut Vec<u32>) {
-        out.clear();
-        let [lx, ly, lz, hx, hy, hz] = &self.reach;
-        let (row_lo, row_hi) = (
-            V3::new(W::splat(lo.x), W::splat(lo.y), W::splat(lo.z)),
-            V3::new(W::splat(hi.x), W::splat(hi.y), W::splat(hi.z)),
-        );
-        for start in (0..self.boxes.len()).step_by(W::LANES) {
-            // The slack's lanes overlap nothing.
-            let (reach_lo, reach_hi) = (
-                V3::new(W::load(lx, start), W::load(ly, start), W::load(lz, start)),
-                V3::new(W::load(hx, start), W::load(hy, start), W::load(hz, start)),
-            );
-            let overlaps = W::and(
-                W::and(
-                    W::and(reach_lo.x.le(row_hi.x), reach_hi.x.ge(row_lo.x)),
-                    W::and(reach_lo.y.le(row_hi.y), reach_hi.y.ge(row_lo.y)),
-                ),
-                W::and(reach_lo.z.le(row_hi.z), reach_hi.z.ge(row_lo.z)),
-            );
-            let mut near = W::bits(overlaps);
-            while near != 0 {
-                out.push(self.boxes[start + near.trailing_zeros() as usize]);
-                near &= near - 1;
-            }
-        }
-    }
 }
 
 /// [`collide_point_with_scene`] over the `listed` boxes only (ascending indices into `boxes`):
@@ -247,7 +172,7 @@ struct SceneContacts<'a> {
     dt: f32,
 }
 
-crate::lane_kernel!(SceneContacts<'_> => u32, |kernel| collide_in_lanes::<W>(kernel.points, kernel.friction, kernel.boxes, kernel.grid, kernel.dt));
+crate::lane_kernel!(SceneContacts<'_> => u32, |contacts| collide_in_lanes::<W>(contacts));
 
 thread_local! {
     /// Each thread's list of a row's candidate boxes, kept between rows and steps.
@@ -258,25 +183,118 @@ thread_local! {
     static PART: std::cell::Cell<NearPart> = std::cell::Cell::new(NearPart::default());
 }
 
+/// A thread's scratch of the scene-box stage, taken from the thread's own store and given back
+/// when dropped, so that its allocations last from row to row and from step to step.
+struct Scratch {
+    /// The boxes near the row in hand.
+    listed: Vec<u32>,
+    /// The boxes near a point's path after a box moved it.
+    relisted: Vec<u32>,
+    /// The boxes near the part of a body in hand.
+    part: NearPart,
+}
+
+impl Scratch {
+    fn take() -> Self {
+        Self {
+            listed: CANDIDATES.take(),
+            relisted: RELISTED.take(),
+            part: PART.take(),
+        }
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        CANDIDATES.set(std::mem::take(&mut self.listed));
+        RELISTED.set(std::mem::take(&mut self.relisted));
+        PART.set(std::mem::take(&mut self.part));
+    }
+}
+
+/// One row of lanes of a body's points.
+struct Row<W: Real> {
+    position: V3<W>,
+    velocity: V3<W>,
+    radius: W,
+    /// The lanes of pinned points (zero inverse mass), which no box moves.
+    pinned: W::Mask,
+}
+
+impl Points<'_> {
+    /// The row of lanes that starts at point `k`.
+    #[inline(always)]
+    fn row<W: Real>(&self, k: usize) -> Row<W> {
+        let ([px, py, pz], [vx, vy, vz]) = (&self.positions, &self.velocities);
+        let inverse_mass = W::load(self.inverse_masses, k);
+        Row {
+            position: V3::new(W::load(px, k), W::load(py, k), W::load(pz, k)),
+            velocity: V3::new(W::load(vx, k), W::load(vy, k), W::load(vz, k)),
+            radius: W::load(self.radii, k),
+            pinned: W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0))),
+        }
+    }
+
+    /// Writes a row of lanes back at point `k`.
+    #[inline(always)]
+    fn store_row<W: Real>(&mut self, k: usize, position: V3<W>, velocity: V3<W>) {
+        let ([px, py, pz], [vx, vy, vz]) = (&mut self.positions, &mut self.velocities);
+        position.x.store(px, k);
+        position.y.store(py, k);
+        position.z.store(pz, k);
+        velocity.x.store(vx, k);
+        velocity.y.store(vy, k);
+        velocity.z.store(vz, k);
+    }
+
+    /// Point `i` through `collide` (scalar work: a closure loses no vector target features
+    /// here), written back; returns what `collide` returns.
+    #[inline(always)]
+    fn with_point(&mut self, i: usize, collide: impl FnOnce(&mut Vec3, &mut Vec3) -> u32) -> u32 {
+        let ([px, py, pz], [vx, vy, vz]) = (&mut self.positions, &mut self.velocities);
+        let (mut p, mut v) = (Vec3::new(px[i], py[i], pz[i]), Vec3::new(vx[i], vy[i], vz[i]));
+        let touched = collide(&mut p, &mut v);
+        (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
+        (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
+        touched
+    }
+}
+
+/// How a row of lanes goes through the scene's boxes.
+enum RowPlan<'a, W: Real> {
+    /// No box can touch any lane this step.
+    Untouched,
+    /// Every box, the whole row in lanes (there is no grid, or a lane's path is not finite).
+    EveryBox,
+    /// Many lanes may touch the boxes listed near the row: the whole row through those in lanes.
+    ListedInLanes {
+        listed: &'a [u32],
+        bounds: (Vec3, Vec3),
+        may_touch: W::Mask,
+    },
+    /// A few lanes may: each of those points alone through the listed boxes.
+    ListedPointByPoint { listed: &'a [u32], lanes: u32 },
+}
+
+/// [`collide_points_with_scene`] a row of lanes at a time, each row by its [`RowPlan`], then the
+/// points short of a row one at a time.
 #[inline(always)]
-fn collide_in_lanes<W: Real>(
-    points: Points,
-    friction: f32,
-    boxes: &[BoxCollider],
-    grid: Option<&BoxGrid>,
-    dt: f32,
-) -> u32 {
-    let Points {
-        positions: [px, py, pz],
-        velocities: [vx, vy, vz],
-        radii,
-        inverse_masses,
-    } = points;
-    let (len, lanes) = (px.len(), W::LANES);
-    let (mut listed, mut relisted, mut part) = (CANDIDATES.take(), RELISTED.take(), PART.take());
+fn collide_in_lanes<W: Real>(contacts: SceneContacts) -> u32 {
+    let SceneContacts {
+        mut points,
+        friction,
+        boxes,
+        grid,
+        dt,
+    } = contacts;
+    let (len, lanes) = (points.radii.len(), W::LANES);
+    let mut scratch = Scratch::take();
+    let Scratch { listed, relisted, part } = &mut scratch;
     // The grid asked once for the boxes near the part's swept bounds (of the rows whose bounds
     // are finite; the others test every box). Without such bounds, every row tests every box.
-    let (bounds, all_finite) = part_swept_bounds::<W>([px, py, pz], [vx, vy, vz], radii, dt);
+    let [px, py, pz] = &points.positions;
+    let [vx, vy, vz] = &points.velocities;
+    let (bounds, all_finite) = part_swept_bounds::<W>([px, py, pz], [vx, vy, vz], points.radii, dt);
     let grid = match (grid, bounds) {
         (Some(grid), Some((lo, hi))) => {
             part.fill(grid, lo, hi, lanes);
@@ -286,156 +304,169 @@ fn collide_in_lanes<W: Real>(
     };
     // No box reaches any point of the part: nothing to do.
     if grid.is_some() && all_finite && part.boxes.is_empty() {
-        CANDIDATES.set(listed);
-        RELISTED.set(relisted);
-        PART.set(part);
         return 0;
     }
     let scene = grid.map(|grid| PartScene {
         friction,
         boxes,
         grid,
-        part: &part,
+        part,
         dt,
     });
     let (mut touched, mut k) = (0, 0);
     while k + lanes <= len {
-        // (No closures here: they would not inherit the vector target features.)
-        let position = V3::new(W::load(px, k), W::load(py, k), W::load(pz, k));
-        let velocity = V3::new(W::load(vx, k), W::load(vy, k), W::load(vz, k));
-        let radius = W::load(radii, k);
-        // The boxes near this row, or `None` for every box (no grid, or points that are not
-        // finite).
-        let mut near = None;
-        if let Some(scene) = scene
-            && let Some((lo, hi)) = swept_bounds(position, velocity, radius, dt)
-        {
-            scene.part.boxes_near::<W>(lo, hi, &mut listed);
-            if listed.is_empty() {
-                k += lanes;
-                continue;
-            }
-            near = Some((scene, &listed[..], (lo, hi)));
-        }
-        let may_touch = match near {
-            Some((_, near, _)) => {
-                boxes_may_touch(position, velocity, radius, near.iter().map(|&b| &boxes[b as usize]), dt)
-            }
-            None => boxes_may_touch(position, velocity, radius, boxes.iter(), dt),
-        };
-        let mut candidates = W::bits(may_touch);
-        let inverse_mass = W::load(inverse_masses, k);
-        let pinned = W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0)));
-        match near {
-            // Every box for the whole row in lanes, when the row tests every box.
-            None if candidates != 0 => {
+        let row = points.row::<W>(k);
+        touched += match plan_row(&row, scene.as_ref(), boxes, listed, dt) {
+            RowPlan::Untouched => 0,
+            RowPlan::EveryBox => {
                 let (position, velocity, row_touched) =
-                    collide_row_with_scene(position, velocity, radius, pinned, friction, boxes, dt);
-                store_row(position, velocity, [px, py, pz], [vx, vy, vz], k);
-                touched += row_touched;
+                    collide_row_with_scene(row.position, row.velocity, row.radius, row.pinned, friction, boxes, dt);
+                points.store_row(k, position, velocity);
+                row_touched
             }
-            // Many lanes near their listed boxes: the whole row through them in lanes.
-            Some((scene, near, bounds)) if candidates.count_ones() >= ROW_IN_LANES_FROM => {
-                let (mut position, mut velocity) = (position, velocity);
-                let mut moved_by = [0usize; 32];
-                let (row_touched, mut escaped) = collide_row_with_listed(
-                    &mut position,
-                    &mut velocity,
-                    radius,
-                    W::and_not(may_touch, pinned),
-                    friction,
-                    boxes,
-                    near,
-                    bounds,
-                    dt,
-                    &mut moved_by,
-                );
-                store_row(position, velocity, [px, py, pz], [vx, vy, vz], k);
-                touched += row_touched;
-                // Lanes a box moved out of the row's bounds go on alone.
-                while escaped != 0 {
-                    let lane = escaped.trailing_zeros() as usize;
-                    escaped &= escaped - 1;
-                    let i = k + lane;
-                    touched += with_point([px, py, pz], [vx, vy, vz], i, |p, v| {
-                        collide_point_after_move(&scene, (p, v, radii[i]), moved_by[lane], &mut relisted)
-                    });
-                }
+            RowPlan::ListedInLanes {
+                listed,
+                bounds,
+                may_touch,
+            } => {
+                let scene = scene.as_ref().expect("rows are listed only with a grid");
+                row_through_listed(&mut points, k, row, may_touch, scene, listed, bounds, relisted)
             }
-            // A few lanes: point by point through the listed boxes.
-            Some((scene, near, _)) => {
-                while candidates != 0 {
-                    let i = k + candidates.trailing_zeros() as usize;
-                    candidates &= candidates - 1;
-                    if inverse_masses[i] == 0.0 {
-                        continue;
+            RowPlan::ListedPointByPoint { listed, mut lanes } => {
+                let scene = scene.as_ref().expect("rows are listed only with a grid");
+                let mut row_touched = 0;
+                while lanes != 0 {
+                    let i = k + lanes.trailing_zeros() as usize;
+                    lanes &= lanes - 1;
+                    if points.inverse_masses[i] != 0.0 {
+                        let radius = points.radii[i];
+                        row_touched += points.with_point(i, |p, v| {
+                            collide_point_with_listed(scene, (p, v, radius), listed, relisted)
+                        });
                     }
-                    touched += with_point([px, py, pz], [vx, vy, vz], i, |p, v| {
-                        collide_point_with_listed(&scene, (p, v, radii[i]), near, &mut relisted)
-                    });
                 }
+                row_touched
             }
-            None => {}
-        }
+        };
         k += lanes;
     }
-    // The last points, short of a row, one at a time: through the boxes near each one's path.
     for i in k..len {
-        if inverse_masses[i] == 0.0 {
-            continue;
+        if points.inverse_masses[i] != 0.0 {
+            touched += collide_last_point(&mut points, i, scene.as_ref(), (friction, boxes, dt), listed, relisted);
         }
-        let (mut p, mut v, radius) = (Vec3::new(px[i], py[i], pz[i]), Vec3::new(vx[i], vy[i], vz[i]), radii[i]);
-        touched += match (scene, swept_bounds::<f32>(p.into(), v.into(), radius, dt)) {
+    }
+    touched
+}
+
+/// The plan of a row: with a grid and finite paths, the boxes near the row's swept bounds are
+/// listed into `listed`; the lanes that may touch a box decide the rest.
+#[inline(always)]
+fn plan_row<'a, W: Real>(
+    row: &Row<W>,
+    scene: Option<&PartScene>,
+    boxes: &[BoxCollider],
+    listed: &'a mut Vec<u32>,
+    dt: f32,
+) -> RowPlan<'a, W> {
+    let (position, velocity, radius) = (row.position, row.velocity, row.radius);
+    let near = match scene.and_then(|scene| swept_bounds(position, velocity, radius, dt).map(|b| (scene, b))) {
+        Some((scene, (lo, hi))) => {
+            scene.part.boxes_near::<W>(lo, hi, listed);
+            if listed.is_empty() {
+                return RowPlan::Untouched;
+            }
+            Some((lo, hi))
+        }
+        None => None,
+    };
+    let listed = &listed[..];
+    let may_touch = match near {
+        Some(_) => boxes_may_touch(
+            position,
+            velocity,
+            radius,
+            listed.iter().map(|&b| &boxes[b as usize]),
+            dt,
+        ),
+        None => boxes_may_touch(position, velocity, radius, boxes.iter(), dt),
+    };
+    let lanes = W::bits(may_touch);
+    match near {
+        _ if lanes == 0 => RowPlan::Untouched,
+        None => RowPlan::EveryBox,
+        Some(bounds) if lanes.count_ones() >= ROW_IN_LANES_FROM => RowPlan::ListedInLanes {
+            listed,
+            bounds,
+            may_touch,
+        },
+        Some(_) => RowPlan::ListedPointByPoint { listed, lanes },
+    }
+}
+
+/// A row through its listed boxes in lanes; the lanes a box moved out of the row's bounds then
+/// go on alone. Returns the contacts.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn row_through_listed<W: Real>(
+    points: &mut Points,
+    k: usize,
+    row: Row<W>,
+    may_touch: W::Mask,
+    scene: &PartScene,
+    listed: &[u32],
+    bounds: (Vec3, Vec3),
+    relisted: &mut Vec<u32>,
+) -> u32 {
+    let (mut position, mut velocity) = (row.position, row.velocity);
+    let mut moved_by = [0usize; 32];
+    let (mut touched, mut escaped) = collide_row_with_listed(
+        &mut position,
+        &mut velocity,
+        row.radius,
+        W::and_not(may_touch, row.pinned),
+        scene.friction,
+        scene.boxes,
+        listed,
+        bounds,
+        scene.dt,
+        &mut moved_by,
+    );
+    points.store_row(k, position, velocity);
+    while escaped != 0 {
+        let lane = escaped.trailing_zeros() as usize;
+        escaped &= escaped - 1;
+        let (i, radius) = (k + lane, points.radii[k + lane]);
+        touched += points.with_point(i, |p, v| {
+            collide_point_after_move(scene, (p, v, radius), moved_by[lane], relisted)
+        });
+    }
+    touched
+}
+
+/// One of the points short of a row (not pinned), alone: through the boxes near its path, or
+/// every box where there is no grid or its path is not finite.
+fn collide_last_point(
+    points: &mut Points,
+    i: usize,
+    scene: Option<&PartScene>,
+    (friction, boxes, dt): (f32, &[BoxCollider], f32),
+    listed: &mut Vec<u32>,
+    relisted: &mut Vec<u32>,
+) -> u32 {
+    let radius = points.radii[i];
+    points.with_point(i, |p, v| {
+        match (scene, swept_bounds::<f32>((*p).into(), (*v).into(), radius, dt)) {
             (Some(scene), Some((lo, hi))) => {
                 if scene.part.holds(lo, hi) {
-                    scene.part.boxes_near::<f32>(lo, hi, &mut listed);
+                    scene.part.boxes_near::<f32>(lo, hi, listed);
                 } else {
-                    scene.grid.candidates(lo, hi, &mut listed);
+                    scene.grid.candidates(lo, hi, listed);
                 }
-                collide_point_with_listed(&scene, (&mut p, &mut v, radius), &listed, &mut relisted)
+                collide_point_with_listed(scene, (p, v, radius), listed, relisted)
             }
-            _ => collide_point_with_scene(&mut p, &mut v, radius, friction, boxes, dt),
-        };
-        (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
-        (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
-    }
-    CANDIDATES.set(listed);
-    RELISTED.set(relisted);
-    PART.set(part);
-    touched
-}
-
-/// Point `i` of the columns through `collide` (scalar work: a closure loses no vector target
-/// features here), written back; returns what `collide` returns.
-#[inline(always)]
-fn with_point(
-    [px, py, pz]: [&mut [f32]; 3],
-    [vx, vy, vz]: [&mut [f32]; 3],
-    i: usize,
-    collide: impl FnOnce(&mut Vec3, &mut Vec3) -> u32,
-) -> u32 {
-    let (mut p, mut v) = (Vec3::new(px[i], py[i], pz[i]), Vec3::new(vx[i], vy[i], vz[i]));
-    let touched = collide(&mut p, &mut v);
-    (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
-    (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
-    touched
-}
-
-/// Writes a row of lanes back to the columns at `k`.
-#[inline(always)]
-fn store_row<W: Real>(
-    position: V3<W>,
-    velocity: V3<W>,
-    [px, py, pz]: [&mut [f32]; 3],
-    [vx, vy, vz]: [&mut [f32]; 3],
-    k: usize,
-) {
-    position.x.store(px, k);
-    position.y.store(py, k);
-    position.z.store(pz, k);
-    velocity.x.store(vx, k);
-    velocity.y.store(vy, k);
-    velocity.z.store(vz, k);
+            _ => collide_point_with_scene(p, v, radius, friction, boxes, dt),
+        }
+    })
 }
 
 /// The box of each lane's point swept along this step's path, unwidened: where it is and where
