@@ -1,9 +1,11 @@
 //! The architecture-neutral model of a scene: plain data built from a scene file, from which any
-//! architecture (the ECS here, others later) spawns its own representation.
+//! architecture spawns its own representation, and the settings and clock every architecture's
+//! stages read.
 //!
 //! Following Jolt's split, [`BodySettings`] are shared settings of a body and the per-point arrays
 //! are its instance state.
 
+use bevy_ecs::prelude::Resource;
 use glam::Vec3;
 
 use crate::collision::SceneCollider;
@@ -200,5 +202,56 @@ impl SceneModel {
     /// Total number of springs at creation.
     pub fn spring_count(&self) -> usize {
         self.bodies.iter().map(|b| b.springs.spring_count()).sum()
+    }
+}
+
+/// Scene-wide settings every stage reads, the same for every architecture (an ECS resource where
+/// the architecture runs on a world).
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct SimulationConfig {
+    /// Gravitational acceleration, m/s².
+    pub gravity: Vec3,
+    /// Linear drag rate, 1/s.
+    pub drag: f32,
+    /// Length of one integration step, seconds.
+    pub dt: f32,
+    /// Whether points of different bodies collide (at least two bodies take part).
+    pub soft_contacts: bool,
+}
+
+impl SimulationConfig {
+    /// The settings of `model`.
+    pub fn of(model: &SceneModel) -> Self {
+        Self {
+            gravity: model.gravity,
+            drag: model.drag,
+            dt: model.step_time(),
+            soft_contacts: model.bodies.iter().filter(|b| b.settings.collides_with_bodies).count() >= 2,
+        }
+    }
+}
+
+/// Simulated time. Steps are counted and time derived from them, so it never drifts and never
+/// depends on wall-clock frame time.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
+pub struct SimulationClock {
+    /// Steps completed.
+    pub step: u64,
+    /// Frames completed.
+    pub frame: u64,
+}
+
+impl SimulationClock {
+    /// The clock `model` starts at.
+    pub fn of(model: &SceneModel) -> Self {
+        Self {
+            step: model.start_step(),
+            frame: model.start.frame,
+        }
+    }
+
+    /// Simulated time at the start of the current step, seconds, for steps of `dt`.
+    pub fn time(&self, dt: f32) -> f64 {
+        self.step as f64 * dt as f64
     }
 }

@@ -7,7 +7,7 @@
 
 mod oop;
 mod oop_master;
-mod pipeline;
+pub(crate) mod pipeline;
 mod soa;
 
 use std::fmt;

@@ -9,12 +9,12 @@ use std::rc::Rc;
 
 use glam::Vec3;
 
-use super::pipeline::{Stages, StepConfig};
+use super::pipeline::Stages;
 use crate::collision::{BoxCollider, ContactPoint, GatheredBodies, SoftContacts, collide_point_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
-use crate::model::{BodySettings, SceneModel};
+use crate::model::{BodySettings, SceneModel, SimulationClock, SimulationConfig};
 use crate::parallel::OneThread;
 use crate::topology::{NeighbourQuery, RebuildState, SpringGraph, rebuild_springs};
 
@@ -60,7 +60,7 @@ struct MassPoint {
 /// What every scene object does each step, called through dynamic dispatch like an engine's
 /// per-object update callbacks.
 trait MassPointBehaviour {
-    fn update_force(&mut self, config: &StepConfig);
+    fn update_force(&mut self, config: &SimulationConfig);
     fn update_velocity(&mut self, dt: f32);
     fn update_soft_contact(&mut self, contacts: &SoftContacts) -> bool;
     fn update_scene_contact(&mut self, dt: f32) -> u32;
@@ -68,7 +68,7 @@ trait MassPointBehaviour {
 }
 
 impl MassPointBehaviour for MassPoint {
-    fn update_force(&mut self, c: &StepConfig) {
+    fn update_force(&mut self, c: &SimulationConfig) {
         let ends = self.neighbours.iter().map(|n| {
             let other = n.point.borrow();
             (other.position, other.velocity, n.rest, n.stiffness)
@@ -138,7 +138,8 @@ pub struct ObjectOriented {
     objects: Vec<Rc<RefCell<MassPoint>>>,
     bodies: Vec<BodyTopology>,
     colliders: Rc<ColliderObjects>,
-    config: StepConfig,
+    config: SimulationConfig,
+    clock: SimulationClock,
     soft: SoftContacts,
     /// The points' columns the soft-soft stage reads, gathered every step.
     gathered: GatheredBodies,
@@ -188,7 +189,8 @@ impl ObjectOriented {
             objects,
             bodies,
             colliders,
-            config: StepConfig::of(model),
+            config: SimulationConfig::of(model),
+            clock: SimulationClock::of(model),
             soft: SoftContacts::default(),
             gathered: GatheredBodies::default(),
         }
@@ -212,7 +214,15 @@ fn link(points: &[Rc<RefCell<MassPoint>>], graph: &SpringGraph) {
 }
 
 impl Stages for ObjectOriented {
-    fn config(&self) -> StepConfig {
+    fn clock(&self) -> SimulationClock {
+        self.clock
+    }
+
+    fn clock_mut(&mut self) -> &mut SimulationClock {
+        &mut self.clock
+    }
+
+    fn config(&self) -> SimulationConfig {
         self.config
     }
 
@@ -315,7 +325,7 @@ impl Stages for ObjectOriented {
         self.objects.iter().map(|o| o.borrow().neighbours.len()).sum::<usize>() / 2
     }
 
-    fn check_finite(&self, frame: u64) -> Result<(), SimulationError> {
+    fn check_finite(&mut self, frame: u64) -> Result<(), SimulationError> {
         let points: Vec<(Rc<BodyObject>, u32, Vec3, Vec3)> = self
             .objects
             .iter()

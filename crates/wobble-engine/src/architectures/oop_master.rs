@@ -4,12 +4,12 @@
 
 use glam::Vec3;
 
-use super::pipeline::{Stages, StepConfig};
+use super::pipeline::Stages;
 use crate::collision::{BoxCollider, ContactPoint, GatheredBodies, SoftContacts, collide_point_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
-use crate::model::{BodySettings, SceneModel};
+use crate::model::{BodySettings, SceneModel, SimulationClock, SimulationConfig};
 use crate::parallel::OneThread;
 use crate::topology::{NeighbourQuery, RebuildState, SpringGraph, rebuild_springs};
 
@@ -49,7 +49,8 @@ pub struct MasterScript {
     points: Vec<MassPoint>,
     springs: Vec<Vec<SpringEnd>>,
     bodies: Vec<BodyRecord>,
-    config: StepConfig,
+    config: SimulationConfig,
+    clock: SimulationClock,
     soft: SoftContacts,
     /// The points' columns the soft-soft stage reads, gathered every step.
     gathered: GatheredBodies,
@@ -91,7 +92,8 @@ impl MasterScript {
             points,
             springs,
             bodies,
-            config: StepConfig::of(model),
+            config: SimulationConfig::of(model),
+            clock: SimulationClock::of(model),
             soft: SoftContacts::default(),
             gathered: GatheredBodies::default(),
             positions_scratch: Vec::new(),
@@ -112,7 +114,15 @@ fn rows_of(graph: &SpringGraph, i: usize, first: usize) -> Vec<SpringEnd> {
 }
 
 impl Stages for MasterScript {
-    fn config(&self) -> StepConfig {
+    fn clock(&self) -> SimulationClock {
+        self.clock
+    }
+
+    fn clock_mut(&mut self) -> &mut SimulationClock {
+        &mut self.clock
+    }
+
+    fn config(&self) -> SimulationConfig {
         self.config
     }
 
@@ -239,7 +249,7 @@ impl Stages for MasterScript {
         self.springs.iter().map(Vec::len).sum::<usize>() / 2
     }
 
-    fn check_finite(&self, frame: u64) -> Result<(), SimulationError> {
+    fn check_finite(&mut self, frame: u64) -> Result<(), SimulationError> {
         find_non_finite(
             frame,
             self.points.iter().enumerate().map(|(i, p)| {

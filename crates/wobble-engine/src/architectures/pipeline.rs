@@ -1,9 +1,7 @@
-//! The frame driver shared by the architectures that are not schedules on an ECS world: the
-//! stages run in the physics' order and are timed one by one, as the ECS's schedules are.
+//! The one frame driver of every architecture: the stages run in the physics' order, each timed,
+//! through the [`Stages`] an architecture implements.
 
 use std::time::Instant;
-
-use glam::Vec3;
 
 use super::Architecture;
 use crate::collision::{BoxCollider, SceneCollider};
@@ -11,59 +9,83 @@ use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError, Stage, StageTimings,
 };
 use crate::forces::{Pull, PullError};
-use crate::model::SceneModel;
+use crate::model::{SceneModel, SimulationClock, SimulationConfig};
 
-/// Scene-wide settings every stage reads.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct StepConfig {
-    pub gravity: Vec3,
-    pub drag: f32,
-    pub dt: f32,
-    /// Whether points of different bodies collide (at least two bodies take part).
-    pub soft_contacts: bool,
-}
-
-impl StepConfig {
-    pub fn of(model: &SceneModel) -> Self {
-        Self {
-            gravity: model.gravity,
-            drag: model.drag,
-            dt: model.step_time(),
-            soft_contacts: model.bodies.iter().filter(|b| b.settings.collides_with_bodies).count() >= 2,
-        }
-    }
-}
-
-/// Simulated time and the scene's boxes.
+/// What the driver keeps between frames: the steps per frame and the scene's boxes, posed anew
+/// at every step.
 #[derive(Clone, Debug)]
-pub(crate) struct Clock {
-    pub step: u64,
-    pub frame: u64,
-    pub substeps: u32,
-    pub colliders: Vec<SceneCollider>,
-    pub poses: Vec<BoxCollider>,
+pub(crate) struct FrameDriver {
+    substeps: u32,
+    colliders: Vec<SceneCollider>,
+    poses: Vec<BoxCollider>,
 }
 
-impl Clock {
+impl FrameDriver {
     pub fn of(model: &SceneModel) -> Self {
         Self {
-            step: model.start_step(),
-            frame: model.start.frame,
             substeps: model.substeps,
             colliders: model.colliders.clone(),
             poses: Vec::new(),
         }
     }
 
-    /// Simulated time, computed the way the ECS's clock computes it.
-    pub fn time(&self, dt: f32) -> f64 {
-        self.step as f64 * dt as f64
+    /// Runs one frame of `stages`: the topology stage if a body rebuilds its springs, then
+    /// `substeps` steps of forces (and the pull), collisions and integration, each stage timed.
+    /// Fails if any point's state stops being finite.
+    pub fn run_frame(&mut self, stages: &mut impl Stages, pull: Option<&Pull>) -> Result<FrameReport, SimulationError> {
+        let config = stages.config();
+        let mut timings = StageTimings::default();
+        if stages.has_dynamic_topology() {
+            let start = Instant::now();
+            stages.topology();
+            timings.add(Stage::Topology, start.elapsed());
+        }
+        let mut contacts = 0;
+        for _ in 0..self.substeps {
+            let start = Instant::now();
+            self.poses.clear();
+            if !stages.moves_scene_boxes() {
+                let t = stages.clock_mut().time(config.dt) as f32;
+                self.poses.extend(self.colliders.iter().map(|c| c.at_time(t)));
+            }
+            stages.forces();
+            if let Some(pull) = pull {
+                stages.pull(pull, config.dt);
+            }
+            let forces_done = Instant::now();
+            timings.add(Stage::Forces, forces_done - start);
+            contacts = stages.collisions(&self.poses);
+            let collisions_done = Instant::now();
+            timings.add(Stage::Collisions, collisions_done - forces_done);
+            stages.integration();
+            timings.add(Stage::Integration, collisions_done.elapsed());
+            stages.clock_mut().step += 1;
+        }
+        let clock = stages.clock_mut();
+        clock.frame += 1;
+        let clock = *clock;
+        stages.check_finite(clock.frame)?;
+        Ok(FrameReport {
+            frame: clock.frame,
+            time: clock.time(config.dt),
+            timings,
+            springs: stages.spring_count(),
+            contacts,
+        })
     }
 }
 
 /// The stages as one architecture implements them.
 pub(crate) trait Stages {
-    fn config(&self) -> StepConfig;
+    fn config(&self) -> SimulationConfig;
+    /// Simulated time, which the driver advances.
+    fn clock(&self) -> SimulationClock;
+    fn clock_mut(&mut self) -> &mut SimulationClock;
+    /// Whether the stages pose the scene's boxes themselves (the ECS's systems do); otherwise the
+    /// driver poses them at every step and hands them to [`Self::collisions`].
+    fn moves_scene_boxes(&self) -> bool {
+        false
+    }
     fn has_dynamic_topology(&self) -> bool;
     /// Rebuilds every-frame topologies.
     fn topology(&mut self);
@@ -81,7 +103,7 @@ pub(crate) trait Stages {
     /// Every spring, per body, as `[lower, higher]` point indices.
     fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>>;
     /// Fails on the first non-finite point in scene order.
-    fn check_finite(&self, frame: u64) -> Result<(), SimulationError>;
+    fn check_finite(&mut self, frame: u64) -> Result<(), SimulationError>;
     /// Every body's positions and velocities, in scene order.
     fn body_states(&self) -> Vec<BodyState>;
     /// Momentum, energies and extents, summed in scene order.
@@ -95,7 +117,7 @@ pub(crate) trait Stages {
 /// [`Architecture`] for every layout that is not the ECS's own schedules.
 pub(crate) struct Driven<S> {
     stages: S,
-    clock: Clock,
+    driver: FrameDriver,
     pull: Option<Pull>,
 }
 
@@ -103,7 +125,7 @@ impl<S: Stages> Driven<S> {
     pub fn new(stages: S, model: &SceneModel) -> Self {
         Self {
             stages,
-            clock: Clock::of(model),
+            driver: FrameDriver::of(model),
             pull: None,
         }
     }
@@ -111,7 +133,7 @@ impl<S: Stages> Driven<S> {
 
 impl<S: Stages> Architecture for Driven<S> {
     fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
-        run_frame(&mut self.stages, &mut self.clock, self.pull.as_ref())
+        self.driver.run_frame(&mut self.stages, self.pull.as_ref())
     }
 
     fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError> {
@@ -124,7 +146,7 @@ impl<S: Stages> Architecture for Driven<S> {
 
     fn state(&self) -> SceneState {
         SceneState {
-            frame: self.clock.frame,
+            frame: self.stages.clock().frame,
             time: self.time(),
             bodies: self.stages.body_states(),
         }
@@ -147,53 +169,10 @@ impl<S: Stages> Architecture for Driven<S> {
     }
 
     fn time(&self) -> f64 {
-        self.clock.time(self.stages.config().dt)
+        self.stages.clock().time(self.stages.config().dt)
     }
 
     fn memory(&self) -> MemoryUse {
         self.stages.memory()
     }
-}
-
-/// Runs one frame of `stages`.
-pub(crate) fn run_frame(
-    stages: &mut impl Stages,
-    clock: &mut Clock,
-    pull: Option<&Pull>,
-) -> Result<FrameReport, SimulationError> {
-    let config = stages.config();
-    let mut timings = StageTimings::default();
-    if stages.has_dynamic_topology() {
-        let start = Instant::now();
-        stages.topology();
-        timings.add(Stage::Topology, start.elapsed());
-    }
-    let mut contacts = 0;
-    for _ in 0..clock.substeps {
-        let start = Instant::now();
-        let t = clock.time(config.dt) as f32;
-        clock.poses.clear();
-        clock.poses.extend(clock.colliders.iter().map(|c| c.at_time(t)));
-        stages.forces();
-        if let Some(pull) = pull {
-            stages.pull(pull, config.dt);
-        }
-        let forces_done = Instant::now();
-        timings.add(Stage::Forces, forces_done - start);
-        contacts = stages.collisions(&clock.poses);
-        let collisions_done = Instant::now();
-        timings.add(Stage::Collisions, collisions_done - forces_done);
-        stages.integration();
-        timings.add(Stage::Integration, collisions_done.elapsed());
-        clock.step += 1;
-    }
-    clock.frame += 1;
-    stages.check_finite(clock.frame)?;
-    Ok(FrameReport {
-        frame: clock.frame,
-        time: clock.time(config.dt),
-        timings,
-        springs: stages.spring_count(),
-        contacts,
-    })
 }

@@ -7,18 +7,17 @@ use glam::Vec3;
 
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
-use super::pipeline::{Stages, StepConfig};
+use super::pipeline::Stages;
 use crate::collision::{BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactBody, collide_points_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
-use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationConfig, SoftContactSnapshot};
-use crate::ecs::systems::{MIN_POINTS_PER_TASK, PARALLEL_THRESHOLD};
+use crate::ecs::resources::{ColliderPoses, ContactCounters, SoftContactSnapshot};
 use crate::forces::{
     BandedForces, PackedPoints, Pull, SlicedForces, banded_velocities, pulled_velocity, sliced_velocities,
 };
 use crate::integration::integrate_positions;
-use crate::model::{BodySettings, SceneModel};
-use crate::parallel::{Crew, DisjointColumns, OneThread, for_each_item};
+use crate::model::{BodySettings, SceneModel, SimulationClock, SimulationConfig};
+use crate::parallel::{Crew, DisjointColumns, MIN_POINTS_PER_TASK, OneThread, PARALLEL_THRESHOLD, for_each_item};
 use crate::topology::{NeighbourQuery, PackedSprings, RebuildState, SpringBands, rebuild_sliced_springs};
 
 /// Which body this is and where its points start in the scene's order.
@@ -500,7 +499,8 @@ pub struct PackedEcs {
     collisions: Schedule,
     integration: Schedule,
     bodies: Vec<Entity>,
-    config: StepConfig,
+    config: SimulationConfig,
+    clock: SimulationClock,
     has_dynamic: bool,
 }
 
@@ -508,7 +508,7 @@ impl PackedEcs {
     /// Spawns an entity per body with packed components.
     pub fn new(model: &SceneModel, options: SimulationOptions) -> Self {
         let threads = crate::ecs::init_thread_pool(None);
-        let config = StepConfig::of(model);
+        let config = SimulationConfig::of(model);
         let mut world = World::new();
         // Worker threads only where some body is big enough to be split.
         let splits = model
@@ -516,12 +516,7 @@ impl PackedEcs {
             .iter()
             .any(|b| Chunking::of(b.point_count(), threads, 0).is_some());
         world.insert_resource(Crew::new(if splits { threads } else { 1 }));
-        world.insert_resource(SimulationConfig {
-            gravity: config.gravity,
-            drag: config.drag,
-            dt: config.dt,
-            soft_contacts: config.soft_contacts,
-        });
+        world.insert_resource(config);
         world.init_resource::<ColliderPoses>();
         world.init_resource::<SceneBoxGrid>();
         world.init_resource::<ContactCounters>();
@@ -608,6 +603,7 @@ impl PackedEcs {
             integration,
             bodies,
             config,
+            clock: SimulationClock::of(model),
             has_dynamic,
         }
     }
@@ -627,7 +623,15 @@ impl PackedEcs {
 }
 
 impl Stages for PackedEcs {
-    fn config(&self) -> StepConfig {
+    fn clock(&self) -> SimulationClock {
+        self.clock
+    }
+
+    fn clock_mut(&mut self) -> &mut SimulationClock {
+        &mut self.clock
+    }
+
+    fn config(&self) -> SimulationConfig {
         self.config
     }
 
@@ -691,7 +695,7 @@ impl Stages for PackedEcs {
         self.packed().map(|(.., rows)| rows.0.spring_count()).sum()
     }
 
-    fn check_finite(&self, frame: u64) -> Result<(), SimulationError> {
+    fn check_finite(&mut self, frame: u64) -> Result<(), SimulationError> {
         // The common case in one vectorised pass over the arrays (ghosts are zero); the search
         // for the first bad point only when there is one.
         if self.packed().all(|(_, p, v, ..)| p.0.all_finite() && v.0.all_finite()) {

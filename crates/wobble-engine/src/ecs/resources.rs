@@ -7,37 +7,8 @@ use glam::Vec3;
 
 use crate::collision::{BoxCollider, SoftContacts};
 use crate::forces::Pull;
+pub use crate::model::{SimulationClock, SimulationConfig};
 use crate::topology::{NeighbourQuery, PointGrid, SpringGraph};
-
-/// Scene-wide simulation settings.
-#[derive(Resource, Clone, Copy, Debug, PartialEq)]
-pub struct SimulationConfig {
-    /// Gravitational acceleration, m/s².
-    pub gravity: Vec3,
-    /// Linear drag rate, 1/s.
-    pub drag: f32,
-    /// Length of one integration step, seconds.
-    pub dt: f32,
-    /// Whether points of different bodies collide.
-    pub soft_contacts: bool,
-}
-
-/// Simulated time. Steps are counted and time derived from them, so it never drifts and never
-/// depends on wall-clock frame time.
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
-pub struct SimulationClock {
-    /// Steps completed.
-    pub step: u64,
-    /// Frames completed.
-    pub frame: u64,
-}
-
-impl SimulationClock {
-    /// Simulated time at the start of the current step, seconds.
-    pub fn time(&self, dt: f32) -> f32 {
-        (self.step as f64 * dt as f64) as f32
-    }
-}
 
 /// The scene boxes as they stand during the current step.
 #[derive(Resource, Clone, Debug, Default)]

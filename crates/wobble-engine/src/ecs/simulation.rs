@@ -1,7 +1,6 @@
 //! The ECS pipeline as an explicit step, like rapier's: one schedule per stage, run in the
-//! physics' order and timed, so each stage's cost is reported separately.
-
-use std::time::Instant;
+//! physics' order by the frame driver every architecture shares, and timed, so each stage's cost
+//! is reported separately.
 
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::ScheduleLabel;
@@ -11,9 +10,10 @@ use glam::Vec3;
 use super::components::*;
 use super::resources::*;
 use super::systems::{collision, forces, integration, topology};
+use crate::architectures::pipeline::{FrameDriver, Stages};
+use crate::collision::BoxCollider;
 use crate::diagnostics::{
-    BodyState, FrameMetrics, FrameReport, MemoryUse, MetricsAccumulator, SceneState, SimulationError, Stage,
-    StageTimings,
+    BodyState, FrameMetrics, FrameReport, MemoryUse, MetricsAccumulator, SceneState, SimulationError,
 };
 use crate::forces::{Pull, PullError};
 use crate::model::SceneModel;
@@ -62,13 +62,17 @@ pub struct SimulationOptions {
 
 /// A scene simulated on a `bevy_ecs` world: an entity per mass point, parallel systems.
 pub struct Simulation {
+    stages: EcsStages,
+    driver: FrameDriver,
+}
+
+/// The world and the stage schedules, as the frame driver runs them.
+pub(crate) struct EcsStages {
     world: World,
     topology: Schedule,
     forces: Schedule,
     collisions: Schedule,
     integration: Schedule,
-    substeps: u32,
-    dt: f32,
     /// Body entities in scene order.
     bodies: Vec<Entity>,
     /// Spring count as of the last rebuild, per body.
@@ -86,177 +90,52 @@ impl Simulation {
     pub fn with_options(model: &SceneModel, options: SimulationOptions) -> Self {
         init_thread_pool(None);
         let mut world = World::new();
-        let dt = model.step_time();
-        let colliding_bodies = model.bodies.iter().filter(|b| b.settings.collides_with_bodies).count();
-        world.insert_resource(SimulationConfig {
-            gravity: model.gravity,
-            drag: model.drag,
-            dt,
-            soft_contacts: colliding_bodies >= 2,
-        });
-        world.insert_resource(SimulationClock {
-            step: model.start_step(),
-            frame: model.start.frame,
-        });
+        world.insert_resource(SimulationConfig::of(model));
+        world.insert_resource(SimulationClock::of(model));
         world.init_resource::<ColliderPoses>();
         world.init_resource::<ContactCounters>();
         world.init_resource::<SoftContactSnapshot>();
         world.init_resource::<ActivePull>();
-
-        let mut dynamic = DynamicTopology::default();
-        let mut bodies = Vec::new();
-        let mut global = 0u32;
-        for (body_index, body) in model.bodies.iter().enumerate() {
-            let body_entity = world.spawn_empty().id();
-            let is_dynamic = body.settings.topology.is_dynamic();
-            let material = PointMaterial {
-                damping: body.settings.damping,
-                friction: body.settings.friction,
-                collides_with_bodies: body.settings.collides_with_bodies,
-            };
-            let points: Vec<Entity> = (0..body.point_count())
-                .map(|i| {
-                    let member = BodyMember {
-                        body: body_entity,
-                        body_index: body_index as u32,
-                        index: i as u32,
-                        global,
-                    };
-                    global += 1;
-                    let mut e = world.spawn((
-                        Position(body.positions[i]),
-                        Velocity(body.velocities[i]),
-                        Force::default(),
-                        PointMass {
-                            mass: body.masses[i],
-                            inverse_mass: body.inverse_mass(i),
-                        },
-                        PointCollider { radius: body.radii[i] },
-                        material,
-                        member,
-                        Springs::default(),
-                    ));
-                    if is_dynamic {
-                        e.insert(NeighbourPicks::default());
-                    }
-                    e.id()
-                })
-                .collect();
-            for (i, &e) in points.iter().enumerate() {
-                let springs = body
-                    .springs
-                    .springs_of(i)
-                    .iter()
-                    .map(|l| Spring {
-                        other: points[l.other as usize],
-                        rest: l.rest,
-                        stiffness: l.stiffness,
-                    })
-                    .collect();
-                world.entity_mut(e).insert(Springs(springs));
-            }
-            dynamic.0.push(DynamicBodyFrame {
-                query: if is_dynamic {
-                    body.settings.topology.query()
-                } else {
-                    None
-                },
-                graph: body.springs.clone(),
-                entities: points.clone(),
-                ..Default::default()
-            });
-            world.entity_mut(body_entity).insert(SoftBody {
-                name: body.name.clone(),
-                index: body_index as u32,
-                settings: body.settings.clone(),
-                points,
-                triangles: body.triangles.clone(),
-            });
-            bodies.push(body_entity);
-        }
-        let has_dynamic = dynamic.0.iter().any(|f| f.query.is_some());
-        world.insert_resource(dynamic);
-        for collider in &model.colliders {
-            world.spawn(SceneBox(collider.clone()));
-        }
-
-        let mut topology_schedule = Schedule::new(TopologyStage);
-        topology_schedule.add_systems(
-            (
-                topology::gather_dynamic_bodies,
-                topology::pick_neighbours,
-                topology::link_picked_springs,
-                topology::write_picked_springs,
-            )
-                .chain(),
-        );
-        let mut force_schedule = Schedule::new(ForceStage);
-        // The collider update shares no data with the force systems, so the multi-threaded
-        // executor runs it beside them.
-        force_schedule.add_systems((
-            collision::update_collider_poses,
-            (forces::accumulate_forces, forces::apply_forces, forces::apply_pull).chain(),
-        ));
-        let mut collision_schedule = Schedule::new(CollisionStage);
-        collision_schedule.add_systems(
-            (
-                collision::snapshot_soft_contacts,
-                collision::resolve_soft_contacts,
-                collision::resolve_scene_contacts,
-            )
-                .chain(),
-        );
-        let mut integration_schedule = Schedule::new(IntegrationStage);
-        integration_schedule.add_systems(integration::integrate_positions);
-
-        if !options.parallel_systems {
-            for schedule in [
-                &mut topology_schedule,
-                &mut force_schedule,
-                &mut collision_schedule,
-                &mut integration_schedule,
-            ] {
-                schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
-            }
-        }
-        let spring_counts = model.bodies.iter().map(|b| b.springs.spring_count()).collect();
+        let (bodies, has_dynamic) = spawn_scene(&mut world, model);
+        let [topology, forces, collisions, integration] = stage_schedules(options);
         Self {
-            world,
-            topology: topology_schedule,
-            forces: force_schedule,
-            collisions: collision_schedule,
-            integration: integration_schedule,
-            substeps: model.substeps,
-            dt,
-            bodies,
-            spring_counts,
-            has_dynamic,
+            stages: EcsStages {
+                world,
+                topology,
+                forces,
+                collisions,
+                integration,
+                bodies,
+                spring_counts: model.bodies.iter().map(|b| b.springs.spring_count()).collect(),
+                has_dynamic,
+            },
+            driver: FrameDriver::of(model),
         }
     }
 
     /// The ECS world, for inspection or for adding systems and components of one's own.
     pub fn world(&self) -> &World {
-        &self.world
+        &self.stages.world
     }
 
     /// Mutable access to the world.
     pub fn world_mut(&mut self) -> &mut World {
-        &mut self.world
+        &mut self.stages.world
     }
 
     /// Frames completed.
     pub fn frame(&self) -> u64 {
-        self.world.resource::<SimulationClock>().frame
+        self.stages.clock().frame
     }
 
     /// Simulated time, seconds.
     pub fn time(&self) -> f64 {
-        self.world.resource::<SimulationClock>().step as f64 * self.dt as f64
+        self.stages.clock().time(self.stages.config().dt)
     }
 
     /// Springs in the scene now.
     pub fn spring_count(&self) -> usize {
-        self.spring_counts.iter().sum()
+        self.stages.spring_count()
     }
 
     /// Pulls one point towards a target in every step from now on; `None` releases it.
@@ -264,24 +143,121 @@ impl Simulation {
         let entity = match &pull {
             None => None,
             Some(pull) => {
-                let sizes: Vec<usize> = self
-                    .bodies
-                    .iter()
-                    .map(|&b| self.world.get::<SoftBody>(b).map_or(0, |s| s.points.len()))
-                    .collect();
+                let sizes = self.stages.body_sizes();
                 pull.validate(&sizes)?;
-                self.world
-                    .get::<SoftBody>(self.bodies[pull.body])
+                self.stages
+                    .world
+                    .get::<SoftBody>(self.stages.bodies[pull.body])
                     .map(|s| (s.points[pull.point], *pull))
             }
         };
-        self.world.resource_mut::<ActivePull>().0 = entity;
+        self.stages.world.resource_mut::<ActivePull>().0 = entity;
         Ok(())
     }
 
     /// Every spring now, per body, as `[lower, higher]` point indices, read from the point
     /// entities' spring lists.
     pub fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
+        self.stages.spring_pairs()
+    }
+
+    /// Bytes of component data: the per-point components (state) and every point's springs and
+    /// each body's spring graph (topology); the ECS's own tables and indices are not counted.
+    pub fn memory(&self) -> MemoryUse {
+        self.stages.memory()
+    }
+
+    /// Number of mass points.
+    pub fn point_count(&self) -> usize {
+        self.stages.point_count()
+    }
+
+    /// Runs one frame: the topology stage once, then `substeps` steps of forces, collisions and
+    /// integration. Fails if any point's state stops being finite.
+    pub fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
+        self.driver.run_frame(&mut self.stages, None)
+    }
+
+    /// Every point's position and velocity, per body, in index order.
+    pub fn state(&self) -> SceneState {
+        SceneState {
+            frame: self.frame(),
+            time: self.time(),
+            bodies: self.stages.body_states(),
+        }
+    }
+
+    /// Momentum, energies and extents of the scene now, summed in scene order.
+    pub fn metrics(&self) -> FrameMetrics {
+        self.stages.metrics()
+    }
+}
+
+impl Stages for EcsStages {
+    fn config(&self) -> SimulationConfig {
+        *self.world.resource::<SimulationConfig>()
+    }
+
+    fn clock(&self) -> SimulationClock {
+        *self.world.resource::<SimulationClock>()
+    }
+
+    fn clock_mut(&mut self) -> &mut SimulationClock {
+        self.world.resource_mut::<SimulationClock>().into_inner()
+    }
+
+    /// The force schedule poses the scene's boxes (`update_collider_poses`, from the `SceneBox`
+    /// entities).
+    fn moves_scene_boxes(&self) -> bool {
+        true
+    }
+
+    fn has_dynamic_topology(&self) -> bool {
+        self.has_dynamic
+    }
+
+    fn topology(&mut self) {
+        self.topology.run(&mut self.world);
+        let dynamic = self.world.resource::<DynamicTopology>();
+        for (count, frame) in self.spring_counts.iter_mut().zip(&dynamic.0) {
+            if frame.query.is_some() {
+                *count = frame.graph.spring_count();
+            }
+        }
+    }
+
+    fn forces(&mut self) {
+        self.world.resource::<ContactCounters>().reset();
+        self.forces.run(&mut self.world);
+    }
+
+    /// Nothing: the force schedule applies the pull (`apply_pull`, from [`ActivePull`]).
+    fn pull(&mut self, _pull: &Pull, _dt: f32) {}
+
+    /// The collision schedule, on the boxes the force schedule posed.
+    fn collisions(&mut self, _boxes: &[BoxCollider]) -> u32 {
+        self.collisions.run(&mut self.world);
+        self.world.resource::<ContactCounters>().total()
+    }
+
+    fn body_sizes(&self) -> Vec<usize> {
+        self.bodies
+            .iter()
+            .map(|&b| self.world.get::<SoftBody>(b).map_or(0, |s| s.points.len()))
+            .collect()
+    }
+
+    fn integration(&mut self) {
+        self.integration.run(&mut self.world);
+    }
+
+    fn spring_count(&self) -> usize {
+        self.spring_counts.iter().sum()
+    }
+
+    /// Every spring now, per body, as `[lower, higher]` point indices, read from the point
+    /// entities' spring lists.
+    fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
         self.bodies
             .iter()
             .filter_map(|&b| self.world.get::<SoftBody>(b))
@@ -299,84 +275,6 @@ impl Simulation {
                 pairs
             })
             .collect()
-    }
-
-    /// Bytes of component data: the per-point components (state) and every point's springs and
-    /// each body's spring graph (topology); the ECS's own tables and indices are not counted.
-    pub fn memory(&self) -> MemoryUse {
-        let per_point = size_of::<Position>()
-            + size_of::<Velocity>()
-            + size_of::<Force>()
-            + size_of::<PointMass>()
-            + size_of::<PointCollider>()
-            + size_of::<PointMaterial>()
-            + size_of::<BodyMember>()
-            + size_of::<Springs>();
-        let mut use_ = MemoryUse::default();
-        for &b in &self.bodies {
-            let Some(body) = self.world.get::<SoftBody>(b) else {
-                continue;
-            };
-            use_.state_bytes += body.points.len() * per_point;
-            use_.topology_bytes += body
-                .points
-                .iter()
-                .filter_map(|&p| self.world.get::<Springs>(p))
-                .map(|s| s.0.capacity() * size_of::<Spring>())
-                .sum::<usize>();
-        }
-        use_
-    }
-
-    /// Number of mass points.
-    pub fn point_count(&self) -> usize {
-        self.bodies
-            .iter()
-            .map(|&b| self.world.get::<SoftBody>(b).map_or(0, |s| s.points.len()))
-            .sum()
-    }
-
-    /// Runs one frame: the topology stage once, then `substeps` steps of forces, collisions and
-    /// integration. Fails if any point's state stops being finite.
-    pub fn step_frame(&mut self) -> Result<FrameReport, SimulationError> {
-        let mut timings = StageTimings::default();
-        if self.has_dynamic {
-            let start = Instant::now();
-            self.topology.run(&mut self.world);
-            timings.add(Stage::Topology, start.elapsed());
-            let dynamic = self.world.resource::<DynamicTopology>();
-            for (count, frame) in self.spring_counts.iter_mut().zip(&dynamic.0) {
-                if frame.query.is_some() {
-                    *count = frame.graph.spring_count();
-                }
-            }
-        }
-        for _ in 0..self.substeps {
-            self.world.resource::<ContactCounters>().reset();
-            for (stage, schedule) in [
-                (Stage::Forces, &mut self.forces),
-                (Stage::Collisions, &mut self.collisions),
-                (Stage::Integration, &mut self.integration),
-            ] {
-                let start = Instant::now();
-                schedule.run(&mut self.world);
-                timings.add(stage, start.elapsed());
-            }
-            self.world.resource_mut::<SimulationClock>().step += 1;
-        }
-        let frame = {
-            let mut clock = self.world.resource_mut::<SimulationClock>();
-            clock.frame += 1;
-            clock.frame
-        };
-        self.check_finite(frame)?;
-        Ok(FrameReport {
-            frame,
-            time: self.time(),
-            timings,
-            springs: self.spring_count(),
-            contacts: self.world.resource::<ContactCounters>().total(),
-        })
     }
 
     fn check_finite(&mut self, frame: u64) -> Result<(), SimulationError> {
@@ -412,10 +310,8 @@ impl Simulation {
         }
     }
 
-    /// Every point's position and velocity, per body, in index order.
-    pub fn state(&self) -> SceneState {
-        let bodies = self
-            .bodies
+    fn body_states(&self) -> Vec<BodyState> {
+        self.bodies
             .iter()
             .filter_map(|&b| self.world.get::<SoftBody>(b))
             .map(|body| {
@@ -431,16 +327,11 @@ impl Simulation {
                 }
                 state
             })
-            .collect();
-        SceneState {
-            frame: self.frame(),
-            time: self.time(),
-            bodies,
-        }
+            .collect()
     }
 
     /// Momentum, energies and extents of the scene now, summed in scene order.
-    pub fn metrics(&self) -> FrameMetrics {
+    fn metrics(&self) -> FrameMetrics {
         let mut m = MetricsAccumulator::new(self.world.resource::<SimulationConfig>().gravity);
         for body in self.bodies.iter().filter_map(|&b| self.world.get::<SoftBody>(b)) {
             for &e in &body.points {
@@ -461,4 +352,171 @@ impl Simulation {
         }
         m.finish()
     }
+
+    /// Number of mass points.
+    fn point_count(&self) -> usize {
+        self.bodies
+            .iter()
+            .map(|&b| self.world.get::<SoftBody>(b).map_or(0, |s| s.points.len()))
+            .sum()
+    }
+
+    /// Bytes of component data: the per-point components (state) and every point's springs and
+    /// each body's spring graph (topology); the ECS's own tables and indices are not counted.
+    fn memory(&self) -> MemoryUse {
+        let per_point = size_of::<Position>()
+            + size_of::<Velocity>()
+            + size_of::<Force>()
+            + size_of::<PointMass>()
+            + size_of::<PointCollider>()
+            + size_of::<PointMaterial>()
+            + size_of::<BodyMember>()
+            + size_of::<Springs>();
+        let mut use_ = MemoryUse::default();
+        for &b in &self.bodies {
+            let Some(body) = self.world.get::<SoftBody>(b) else {
+                continue;
+            };
+            use_.state_bytes += body.points.len() * per_point;
+            use_.topology_bytes += body
+                .points
+                .iter()
+                .filter_map(|&p| self.world.get::<Springs>(p))
+                .map(|s| s.0.capacity() * size_of::<Spring>())
+                .sum::<usize>();
+        }
+        use_
+    }
+}
+
+/// Spawns an entity per mass point and one per body, with their springs, and one per scene
+/// box; returns the body entities in scene order and whether any body rebuilds its springs.
+fn spawn_scene(world: &mut World, model: &SceneModel) -> (Vec<Entity>, bool) {
+    let mut dynamic = DynamicTopology::default();
+    let mut bodies = Vec::new();
+    let mut global = 0u32;
+    for (body_index, body) in model.bodies.iter().enumerate() {
+        let body_entity = world.spawn_empty().id();
+        let is_dynamic = body.settings.topology.is_dynamic();
+        let material = PointMaterial {
+            damping: body.settings.damping,
+            friction: body.settings.friction,
+            collides_with_bodies: body.settings.collides_with_bodies,
+        };
+        let points: Vec<Entity> = (0..body.point_count())
+            .map(|i| {
+                let member = BodyMember {
+                    body: body_entity,
+                    body_index: body_index as u32,
+                    index: i as u32,
+                    global,
+                };
+                global += 1;
+                let mut e = world.spawn((
+                    Position(body.positions[i]),
+                    Velocity(body.velocities[i]),
+                    Force::default(),
+                    PointMass {
+                        mass: body.masses[i],
+                        inverse_mass: body.inverse_mass(i),
+                    },
+                    PointCollider { radius: body.radii[i] },
+                    material,
+                    member,
+                    Springs::default(),
+                ));
+                if is_dynamic {
+                    e.insert(NeighbourPicks::default());
+                }
+                e.id()
+            })
+            .collect();
+        for (i, &e) in points.iter().enumerate() {
+            let springs = body
+                .springs
+                .springs_of(i)
+                .iter()
+                .map(|l| Spring {
+                    other: points[l.other as usize],
+                    rest: l.rest,
+                    stiffness: l.stiffness,
+                })
+                .collect();
+            world.entity_mut(e).insert(Springs(springs));
+        }
+        dynamic.0.push(DynamicBodyFrame {
+            query: if is_dynamic {
+                body.settings.topology.query()
+            } else {
+                None
+            },
+            graph: body.springs.clone(),
+            entities: points.clone(),
+            ..Default::default()
+        });
+        world.entity_mut(body_entity).insert(SoftBody {
+            name: body.name.clone(),
+            index: body_index as u32,
+            settings: body.settings.clone(),
+            points,
+            triangles: body.triangles.clone(),
+        });
+        bodies.push(body_entity);
+    }
+    let has_dynamic = dynamic.0.iter().any(|f| f.query.is_some());
+    world.insert_resource(dynamic);
+    for collider in &model.colliders {
+        world.spawn(SceneBox(collider.clone()));
+    }
+    (bodies, has_dynamic)
+}
+
+/// The topology, force, collision and integration schedules, each on the single-threaded
+/// executor unless `options` ask for the multi-threaded one.
+fn stage_schedules(options: SimulationOptions) -> [Schedule; 4] {
+    let mut topology_schedule = Schedule::new(TopologyStage);
+    topology_schedule.add_systems(
+        (
+            topology::gather_dynamic_bodies,
+            topology::pick_neighbours,
+            topology::link_picked_springs,
+            topology::write_picked_springs,
+        )
+            .chain(),
+    );
+    let mut force_schedule = Schedule::new(ForceStage);
+    // The collider update shares no data with the force systems, so the multi-threaded
+    // executor runs it beside them.
+    force_schedule.add_systems((
+        collision::update_collider_poses,
+        (forces::accumulate_forces, forces::apply_forces, forces::apply_pull).chain(),
+    ));
+    let mut collision_schedule = Schedule::new(CollisionStage);
+    collision_schedule.add_systems(
+        (
+            collision::snapshot_soft_contacts,
+            collision::resolve_soft_contacts,
+            collision::resolve_scene_contacts,
+        )
+            .chain(),
+    );
+    let mut integration_schedule = Schedule::new(IntegrationStage);
+    integration_schedule.add_systems(integration::integrate_positions);
+
+    if !options.parallel_systems {
+        for schedule in [
+            &mut topology_schedule,
+            &mut force_schedule,
+            &mut collision_schedule,
+            &mut integration_schedule,
+        ] {
+            schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
+        }
+    }
+    [
+        topology_schedule,
+        force_schedule,
+        collision_schedule,
+        integration_schedule,
+    ]
 }

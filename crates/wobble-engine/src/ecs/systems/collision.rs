@@ -15,7 +15,7 @@ pub fn update_collider_poses(
     boxes: Query<&SceneBox>,
     mut poses: ResMut<ColliderPoses>,
 ) {
-    let t = clock.time(config.dt);
+    let t = clock.time(config.dt) as f32;
     poses.0.clear();
     poses.0.extend(boxes.iter().map(|b| b.0.at_time(t)));
 }

@@ -24,12 +24,7 @@ pub mod topology;
 
 use bevy_ecs::batching::BatchingStrategy;
 
-/// How `par_iter` splits points into tasks: never fewer than this many per task, so that no task
-/// costs more to hand out than to run.
-pub const MIN_POINTS_PER_TASK: usize = 512;
-
-/// Fewest points a query must hold before a system spreads it over threads.
-pub const PARALLEL_THRESHOLD: usize = 2 * MIN_POINTS_PER_TASK;
+pub use crate::parallel::{MIN_POINTS_PER_TASK, PARALLEL_THRESHOLD};
 
 /// The batching every per-point system uses.
 pub fn point_batches() -> BatchingStrategy {
