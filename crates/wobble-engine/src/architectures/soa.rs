@@ -504,6 +504,89 @@ pub struct PackedEcs {
     has_dynamic: bool,
 }
 
+/// Spawns an entity per body holding its packed columns and springs; returns them in scene order.
+fn spawn_packed_bodies(world: &mut World, model: &SceneModel) -> Vec<Entity> {
+    let mut first_global = 0u32;
+    model
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(b, body)| {
+            let n = body.point_count();
+            let springs = if body.settings.topology.is_dynamic() {
+                PackedSprings::sliced(body.springs.clone(), &OneThread)
+            } else {
+                PackedSprings::pack(body.springs.clone(), &OneThread)
+            };
+            let padding = springs.padding();
+            let padded_len = match &springs {
+                PackedSprings::Bands(b) => b.padded_len(),
+                PackedSprings::Slices(..) => n,
+            };
+            let padded = |values: Vec<f32>| {
+                let mut out = vec![0.0; padded_len];
+                out[padding..padding + n].copy_from_slice(&values);
+                out
+            };
+            let entity = world.spawn((
+                PackedBody {
+                    name: body.name.clone(),
+                    index: b as u32,
+                    first_global,
+                    settings: body.settings.clone(),
+                },
+                Positions(Columns::new(&body.positions, padding, padded_len)),
+                Velocities(Columns::new(&body.velocities, padding, padded_len)),
+                NextVelocities(Columns::new(&body.velocities, padding, padded_len)),
+                Masses {
+                    mass: padded(body.masses.clone()),
+                    inverse: padded((0..n).map(|i| body.inverse_mass(i)).collect()),
+                    padding,
+                },
+                Radii(body.radii.clone()),
+                SpringRows(springs),
+                RebuildScratch {
+                    query: if body.settings.topology.is_dynamic() {
+                        body.settings.topology.query()
+                    } else {
+                        None
+                    },
+                    state: RebuildState::default(),
+                    positions: Vec::new(),
+                },
+            ));
+            first_global += n as u32;
+            entity.id()
+        })
+        .collect()
+}
+
+/// The topology, force, collision and integration schedules, each on the single-threaded
+/// executor unless `options` ask for the multi-threaded one.
+fn packed_schedules(options: SimulationOptions) -> [Schedule; 4] {
+    let mut topology = Schedule::default();
+    topology.add_systems(rebuild_packed_springs);
+    let mut forces = Schedule::default();
+    forces.add_systems(update_packed_velocities);
+    let mut collisions = Schedule::default();
+    collisions.add_systems(
+        (
+            snapshot_packed_contacts,
+            resolve_packed_contacts,
+            resolve_packed_scene_contacts,
+        )
+            .chain(),
+    );
+    let mut integration = Schedule::default();
+    integration.add_systems(integrate_packed_positions);
+    if !options.parallel_systems {
+        for schedule in [&mut topology, &mut forces, &mut collisions, &mut integration] {
+            schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
+        }
+    }
+    [topology, forces, collisions, integration]
+}
+
 impl PackedEcs {
     /// Spawns an entity per body with packed components.
     pub fn new(model: &SceneModel, options: SimulationOptions) -> Self {
@@ -521,79 +604,8 @@ impl PackedEcs {
         world.init_resource::<SceneBoxGrid>();
         world.init_resource::<ContactCounters>();
         world.init_resource::<SoftContactSnapshot>();
-        let mut first_global = 0u32;
-        let bodies = model
-            .bodies
-            .iter()
-            .enumerate()
-            .map(|(b, body)| {
-                let n = body.point_count();
-                let springs = if body.settings.topology.is_dynamic() {
-                    PackedSprings::sliced(body.springs.clone(), &OneThread)
-                } else {
-                    PackedSprings::pack(body.springs.clone(), &OneThread)
-                };
-                let padding = springs.padding();
-                let padded_len = match &springs {
-                    PackedSprings::Bands(b) => b.padded_len(),
-                    PackedSprings::Slices(..) => n,
-                };
-                let padded = |values: Vec<f32>| {
-                    let mut out = vec![0.0; padded_len];
-                    out[padding..padding + n].copy_from_slice(&values);
-                    out
-                };
-                let entity = world.spawn((
-                    PackedBody {
-                        name: body.name.clone(),
-                        index: b as u32,
-                        first_global,
-                        settings: body.settings.clone(),
-                    },
-                    Positions(Columns::new(&body.positions, padding, padded_len)),
-                    Velocities(Columns::new(&body.velocities, padding, padded_len)),
-                    NextVelocities(Columns::new(&body.velocities, padding, padded_len)),
-                    Masses {
-                        mass: padded(body.masses.clone()),
-                        inverse: padded((0..n).map(|i| body.inverse_mass(i)).collect()),
-                        padding,
-                    },
-                    Radii(body.radii.clone()),
-                    SpringRows(springs),
-                    RebuildScratch {
-                        query: if body.settings.topology.is_dynamic() {
-                            body.settings.topology.query()
-                        } else {
-                            None
-                        },
-                        state: RebuildState::default(),
-                        positions: Vec::new(),
-                    },
-                ));
-                first_global += n as u32;
-                entity.id()
-            })
-            .collect();
-        let mut topology = Schedule::default();
-        topology.add_systems(rebuild_packed_springs);
-        let mut forces = Schedule::default();
-        forces.add_systems(update_packed_velocities);
-        let mut collisions = Schedule::default();
-        collisions.add_systems(
-            (
-                snapshot_packed_contacts,
-                resolve_packed_contacts,
-                resolve_packed_scene_contacts,
-            )
-                .chain(),
-        );
-        let mut integration = Schedule::default();
-        integration.add_systems(integrate_packed_positions);
-        if !options.parallel_systems {
-            for schedule in [&mut topology, &mut forces, &mut collisions, &mut integration] {
-                schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
-            }
-        }
+        let bodies = spawn_packed_bodies(&mut world, model);
+        let [topology, forces, collisions, integration] = packed_schedules(options);
         let has_dynamic = model.bodies.iter().any(|b| b.settings.topology.is_dynamic());
         Self {
             world,

@@ -173,82 +173,29 @@ fn build_shape(
     match &desc.shape {
         ShapeDesc::Lattice { counts, spacing } => {
             let ok = check.positive(&format!("{field}.spacing"), *spacing);
-            if counts.0 == 0 || counts.1 == 0 || counts.2 == 0 {
-                check.fail(
-                    format!("{field}.counts"),
-                    format!("the body is empty: every count must be at least 1, got {counts:?}"),
-                );
-                return None;
-            }
-            let total = counts.0 as u64 * counts.1 as u64 * counts.2 as u64;
-            if total > MAX_SCENE_POINTS as u64 {
-                check.fail(
-                    format!("{field}.counts"),
-                    format!("{total} points is more than the {MAX_SCENE_POINTS} a scene may have"),
-                );
-                return None;
-            }
-            ok.then(|| (shapes::lattice(*counts, *spacing), Some(*spacing)))
+            let (x, y, z) = *counts;
+            let total = x as u64 * y as u64 * z as u64;
+            (point_count_fits(
+                &field,
+                total,
+                &format!("every count must be at least 1, got {counts:?}"),
+                check,
+            ) && ok)
+                .then(|| (shapes::lattice(*counts, *spacing), Some(*spacing)))
         }
-        ShapeDesc::Sphere { radius, spacing } => {
-            if !(check.positive(&format!("{field}.radius"), *radius)
-                & check.positive(&format!("{field}.spacing"), *spacing))
-            {
-                return None;
-            }
-            if (radius / spacing) > 130.0 {
-                check.fail(
-                    format!("{field}.spacing"),
-                    format!(
-                        "radius / spacing is {}; at most 130 is allowed (about 9,200,000 points)",
-                        radius / spacing
-                    ),
-                );
-                return None;
-            }
-            Some((shapes::sphere(*radius, *spacing), Some(*spacing)))
-        }
+        ShapeDesc::Sphere { radius, spacing } => sphere_shape(&field, *radius, *spacing, check),
         ShapeDesc::Cloth { counts, spacing } => {
             let ok = check.positive(&format!("{field}.spacing"), *spacing);
-            if counts.0 == 0 || counts.1 == 0 {
-                check.fail(
-                    format!("{field}.counts"),
-                    format!("the body is empty: both counts must be at least 1, got {counts:?}"),
-                );
-                return None;
-            }
             let total = counts.0 as u64 * counts.1 as u64;
-            if total > MAX_SCENE_POINTS as u64 {
-                check.fail(
-                    format!("{field}.counts"),
-                    format!("{total} points is more than the {MAX_SCENE_POINTS} a scene may have"),
-                );
-                return None;
-            }
-            ok.then(|| (shapes::cloth(*counts, *spacing), Some(*spacing)))
+            (point_count_fits(
+                &field,
+                total,
+                &format!("both counts must be at least 1, got {counts:?}"),
+                check,
+            ) && ok)
+                .then(|| (shapes::cloth(*counts, *spacing), Some(*spacing)))
         }
-        ShapeDesc::Mesh { path, scale } => {
-            if !check.positive(&format!("{field}.scale"), *scale) {
-                return None;
-            }
-            let text = match origin.read_asset(path) {
-                Ok(text) => text,
-                Err(reason) => {
-                    check.fail(
-                        format!("{field}.path"),
-                        format!("cannot read OBJ file `{path}`: {reason}"),
-                    );
-                    return None;
-                }
-            };
-            match shapes::obj_mesh(&text, *scale) {
-                Ok(shape) => Some((shape, None)),
-                Err(reason) => {
-                    check.fail(format!("{field}.path"), format!("`{path}`: {reason}"));
-                    None
-                }
-            }
-        }
+        ShapeDesc::Mesh { path, scale } => mesh_shape(&field, path, *scale, origin, check),
         ShapeDesc::Points(points) => {
             for (i, p) in points.iter().enumerate() {
                 check.finite_vec(&format!("{field}[{i}]"), *p);
@@ -264,15 +211,71 @@ fn build_shape(
     }
 }
 
-fn build_body(
-    index: usize,
-    desc: &BodyDesc,
+/// Whether a lattice or cloth of `total` points is neither empty (`empty` says which counts must
+/// grow) nor more than a scene may have; records the problem otherwise.
+fn point_count_fits(field: &str, total: u64, empty: &str, check: &mut Checker) -> bool {
+    if total == 0 {
+        check.fail(format!("{field}.counts"), format!("the body is empty: {empty}"));
+        return false;
+    }
+    if total > MAX_SCENE_POINTS as u64 {
+        check.fail(
+            format!("{field}.counts"),
+            format!("{total} points is more than the {MAX_SCENE_POINTS} a scene may have"),
+        );
+        return false;
+    }
+    true
+}
+
+fn sphere_shape(field: &str, radius: f32, spacing: f32, check: &mut Checker) -> Option<(ShapePoints, Option<f32>)> {
+    if !(check.positive(&format!("{field}.radius"), radius) & check.positive(&format!("{field}.spacing"), spacing)) {
+        return None;
+    }
+    if (radius / spacing) > 130.0 {
+        check.fail(
+            format!("{field}.spacing"),
+            format!(
+                "radius / spacing is {}; at most 130 is allowed (about 9,200,000 points)",
+                radius / spacing
+            ),
+        );
+        return None;
+    }
+    Some((shapes::sphere(radius, spacing), Some(spacing)))
+}
+
+fn mesh_shape(
+    field: &str,
+    path: &str,
+    scale: f32,
     origin: &SceneOrigin,
     check: &mut Checker,
-    budget: &mut Budget,
-) -> Option<BodyModel> {
-    let label = body_label(index, desc);
-    let before = check.problems.len();
+) -> Option<(ShapePoints, Option<f32>)> {
+    if !check.positive(&format!("{field}.scale"), scale) {
+        return None;
+    }
+    let text = match origin.read_asset(path) {
+        Ok(text) => text,
+        Err(reason) => {
+            check.fail(
+                format!("{field}.path"),
+                format!("cannot read OBJ file `{path}`: {reason}"),
+            );
+            return None;
+        }
+    };
+    match shapes::obj_mesh(&text, scale) {
+        Ok(shape) => Some((shape, None)),
+        Err(reason) => {
+            check.fail(format!("{field}.path"), format!("`{path}`: {reason}"));
+            None
+        }
+    }
+}
+
+/// Records every number of `desc` that is out of range.
+fn check_body_numbers(label: &str, desc: &BodyDesc, check: &mut Checker) {
     check.finite_vec(&format!("{label}.position"), desc.position);
     check.finite_vec(&format!("{label}.velocity"), desc.velocity);
     check.positive(&format!("{label}.mass"), desc.mass);
@@ -286,21 +289,12 @@ fn build_body(
     if let RestLengthDesc::Constant(r) = desc.rest_length {
         check.non_negative(&format!("{label}.rest_length"), r);
     }
-    let (shape, spacing) = build_shape(&label, desc, origin, check)?;
-    let n = shape.positions.len();
-    if n == 0 {
-        check.fail(format!("{label}.shape"), "the body is empty: its shape has no points");
-        return None;
-    }
-    if n > budget.points {
-        check.fail(
-            format!("{label}.shape"),
-            format!("its {n} points take the scene past the {MAX_SCENE_POINTS} points a scene may have"),
-        );
-        return None;
-    }
+}
 
-    let topology = resolve_topology(&label, desc, &shape, spacing, check)?;
+/// Which points are pinned: those `desc.pinned` names (a problem for each index out of range) and
+/// those inside `desc.pinned_region` once placed.
+fn pinned_points(label: &str, desc: &BodyDesc, positions: &[Vec3], check: &mut Checker) -> Vec<bool> {
+    let n = positions.len();
     let mut pinned = vec![false; n];
     for (k, &i) in desc.pinned.iter().enumerate() {
         if i as usize >= n {
@@ -319,18 +313,19 @@ fn build_body(
         && check.finite_vec(&format!("{label}.pinned_region.min"), region.min)
             & check.finite_vec(&format!("{label}.pinned_region.max"), region.max)
     {
-        for (i, p) in shape.positions.iter().enumerate() {
+        for (i, p) in positions.iter().enumerate() {
             let world = *p + desc.position;
             if world.cmpge(region.min).all() && world.cmple(region.max).all() {
                 pinned[i] = true;
             }
         }
     }
-    if check.problems.len() > before {
-        return None;
-    }
+    pinned
+}
 
-    let positions: Vec<Vec3> = shape.positions.iter().map(|p| *p + desc.position).collect();
+/// The shape's points placed at the body's position; a problem if one is not finite there.
+fn placed_positions(label: &str, desc: &BodyDesc, shape: &[Vec3], check: &mut Checker) -> Option<Vec<Vec3>> {
+    let positions: Vec<Vec3> = shape.iter().map(|p| *p + desc.position).collect();
     if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
         check.fail(
             format!("{label}.shape"),
@@ -341,6 +336,55 @@ fn build_body(
         );
         return None;
     }
+    Some(positions)
+}
+
+/// The body's shared settings.
+fn body_settings(desc: &BodyDesc, topology: Topology) -> BodySettings {
+    BodySettings {
+        stiffness: desc.stiffness,
+        damping: desc.damping,
+        friction: desc.friction,
+        topology,
+        rest_length: match desc.rest_length {
+            RestLengthDesc::Initial => RestLength::Initial,
+            RestLengthDesc::Constant(r) => RestLength::Constant(r),
+        },
+        collides_with_bodies: desc.collide_with_bodies,
+    }
+}
+
+fn build_body(
+    index: usize,
+    desc: &BodyDesc,
+    origin: &SceneOrigin,
+    check: &mut Checker,
+    budget: &mut Budget,
+) -> Option<BodyModel> {
+    let label = body_label(index, desc);
+    let before = check.problems.len();
+    check_body_numbers(&label, desc, check);
+    let (shape, spacing) = build_shape(&label, desc, origin, check)?;
+    let n = shape.positions.len();
+    if n == 0 {
+        check.fail(format!("{label}.shape"), "the body is empty: its shape has no points");
+        return None;
+    }
+    if n > budget.points {
+        check.fail(
+            format!("{label}.shape"),
+            format!("its {n} points take the scene past the {MAX_SCENE_POINTS} points a scene may have"),
+        );
+        return None;
+    }
+
+    let topology = resolve_topology(&label, desc, &shape, spacing, check)?;
+    let pinned = pinned_points(&label, desc, &shape.positions, check);
+    if check.problems.len() > before {
+        return None;
+    }
+
+    let positions = placed_positions(&label, desc, &shape.positions, check)?;
     if let Err(problem) = check_spring_budget(&positions, &shape.triangles, &topology, budget.springs) {
         check.fail(format!("{label}.springs"), problem);
         return None;
@@ -352,17 +396,7 @@ fn build_body(
         .iter()
         .map(|&p| if p { Vec3::ZERO } else { desc.velocity })
         .collect();
-    let settings = BodySettings {
-        stiffness: desc.stiffness,
-        damping: desc.damping,
-        friction: desc.friction,
-        topology,
-        rest_length: match desc.rest_length {
-            RestLengthDesc::Initial => RestLength::Initial,
-            RestLengthDesc::Constant(r) => RestLength::Constant(r),
-        },
-        collides_with_bodies: desc.collide_with_bodies,
-    };
+    let settings = body_settings(desc, topology);
     let springs = build_springs(
         &positions,
         &shape.triangles,
@@ -455,29 +489,35 @@ fn resolve_topology(
         }
         SpringsDesc::FixedNearest { k } => check_k(check, k).then_some(Topology::FixedNearest { k: k as usize })?,
         SpringsDesc::Explicit(pairs) => {
-            let mut ok = true;
-            for (k, &(a, b)) in pairs.iter().enumerate() {
-                if a as usize >= n || b as usize >= n {
-                    check.fail(
-                        format!("{field}[{k}]"),
-                        format!(
-                            "spring ({a}, {b}) refers to a point out of range: the body has {n} points (0 to {})",
-                            n - 1
-                        ),
-                    );
-                    ok = false;
-                } else if a == b {
-                    check.fail(
-                        format!("{field}[{k}]"),
-                        format!("spring ({a}, {b}) joins a point to itself"),
-                    );
-                    ok = false;
-                }
-            }
-            ok.then_some(Topology::Explicit(pairs))?
+            explicit_springs_fit(&field, &pairs, n, check).then_some(Topology::Explicit(pairs))?
         }
     };
     Some(topology)
+}
+
+/// Whether every explicit spring joins two different points of the body's `n`; records a
+/// problem for each that does not.
+fn explicit_springs_fit(field: &str, pairs: &[(u32, u32)], n: usize, check: &mut Checker) -> bool {
+    let mut ok = true;
+    for (k, &(a, b)) in pairs.iter().enumerate() {
+        if a as usize >= n || b as usize >= n {
+            check.fail(
+                format!("{field}[{k}]"),
+                format!(
+                    "spring ({a}, {b}) refers to a point out of range: the body has {n} points (0 to {})",
+                    n - 1
+                ),
+            );
+            ok = false;
+        } else if a == b {
+            check.fail(
+                format!("{field}[{k}]"),
+                format!("spring ({a}, {b}) joins a point to itself"),
+            );
+            ok = false;
+        }
+    }
+    ok
 }
 
 /// Refuses, before building it, a topology whose springs could not fit in what the scene has left

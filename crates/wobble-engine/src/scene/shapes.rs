@@ -164,51 +164,10 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
         let line = raw.split('#').next().unwrap_or("");
         let mut tokens = line.split_whitespace();
         match tokens.next() {
-            Some("v") => {
-                let mut c = [0.0f32; 3];
-                for (axis, value) in c.iter_mut().enumerate() {
-                    let token = tokens
-                        .next()
-                        .ok_or_else(|| format!("line {line_no}: a vertex needs x, y and z"))?;
-                    *value = token.parse::<f32>().map_err(|_| {
-                        format!(
-                            "line {line_no}: vertex coordinate {} is not a number: `{token}`",
-                            axis + 1
-                        )
-                    })?;
-                }
-                let p = Vec3::from(c) * scale;
-                if !p.is_finite() {
-                    return Err(format!(
-                        "line {line_no}: vertex {} is not finite once scaled: {p}",
-                        shape.positions.len() + 1
-                    ));
-                }
-                shape.positions.push(p);
-            }
-            Some("f") => {
-                let mut corners = Vec::new();
-                for token in tokens {
-                    let index = token.split('/').next().unwrap_or("");
-                    let index: i64 = index.parse().map_err(|_| {
-                        format!("line {line_no}: face corner `{token}` does not start with a valid vertex index")
-                    })?;
-                    // Negative indices count back from the latest vertex.
-                    let resolved = if index < 0 {
-                        shape.positions.len() as i64 + index + 1
-                    } else {
-                        index
-                    };
-                    corners.push((resolved, index));
-                }
-                if corners.len() < 3 {
-                    return Err(format!(
-                        "line {line_no}: a face needs at least 3 corners, got {}",
-                        corners.len()
-                    ));
-                }
-                faces.push((line_no, corners));
-            }
+            Some("v") => shape
+                .positions
+                .push(obj_vertex(tokens, line_no, scale, shape.positions.len())?),
+            Some("f") => faces.push((line_no, obj_face(tokens, line_no, shape.positions.len())?)),
             _ => {}
         }
     }
@@ -239,6 +198,63 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
     }
     shape.surface = shape.triangles.clone();
     Ok(shape)
+}
+
+/// The vertex of an OBJ `v` line (its `tokens` after the `v`), scaled; `before` vertices come
+/// before it.
+fn obj_vertex<'a>(
+    mut tokens: impl Iterator<Item = &'a str>,
+    line_no: usize,
+    scale: f32,
+    before: usize,
+) -> Result<Vec3, String> {
+    let mut c = [0.0f32; 3];
+    for (axis, value) in c.iter_mut().enumerate() {
+        let token = tokens
+            .next()
+            .ok_or_else(|| format!("line {line_no}: a vertex needs x, y and z"))?;
+        *value = token.parse::<f32>().map_err(|_| {
+            format!(
+                "line {line_no}: vertex coordinate {} is not a number: `{token}`",
+                axis + 1
+            )
+        })?;
+    }
+    let p = Vec3::from(c) * scale;
+    if !p.is_finite() {
+        return Err(format!(
+            "line {line_no}: vertex {} is not finite once scaled: {p}",
+            before + 1
+        ));
+    }
+    Ok(p)
+}
+
+/// The corners of an OBJ `f` line (its `tokens` after the `f`): per corner, the 1-based vertex
+/// index it resolves to (negative ones count back from the `before` vertices read so far) and
+/// the index as written.
+fn obj_face<'a>(
+    tokens: impl Iterator<Item = &'a str>,
+    line_no: usize,
+    before: usize,
+) -> Result<Vec<(i64, i64)>, String> {
+    let mut corners = Vec::new();
+    for token in tokens {
+        let index = token.split('/').next().unwrap_or("");
+        let index: i64 = index
+            .parse()
+            .map_err(|_| format!("line {line_no}: face corner `{token}` does not start with a valid vertex index"))?;
+        // Negative indices count back from the latest vertex.
+        let resolved = if index < 0 { before as i64 + index + 1 } else { index };
+        corners.push((resolved, index));
+    }
+    if corners.len() < 3 {
+        return Err(format!(
+            "line {line_no}: a face needs at least 3 corners, got {}",
+            corners.len()
+        ));
+    }
+    Ok(corners)
 }
 
 #[cfg(test)]
