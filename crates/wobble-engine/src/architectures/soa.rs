@@ -226,7 +226,7 @@ fn for_each_chunk<const K: usize>(
         if !range.is_empty() {
             let first = range.start;
             // SAFETY: each member takes the one range its index names; ranges do not overlap.
-            let chunk = unsafe { columns.chunk(range) };
+            let chunk = unsafe { columns.cut(range) };
             sum.fetch_add(update(first, chunk), Ordering::Relaxed);
         }
     });
@@ -308,16 +308,16 @@ fn update_packed_velocities(
     }
 }
 
-/// Points per part in [`for_each_part`]: a multiple of the widest vector, small enough that
-/// members balance uneven work, large enough that taking a part costs little.
-const POINTS_PER_PART: usize = 1024;
+/// Points per piece in [`for_each_piece`]: a multiple of the widest vector, small enough that
+/// members balance uneven work, large enough that taking a piece costs little.
+const POINTS_PER_PIECE: usize = 1024;
 
-/// Runs `update(first, part)` over `K` arrays of equal length cut into parts of
-/// [`POINTS_PER_PART`], the crew's members taking the next part as they finish one, and returns
+/// Runs `update(first, piece)` over `K` arrays of equal length cut into pieces of
+/// [`POINTS_PER_PIECE`], the crew's members taking the next piece as they finish one, and returns
 /// the sum of what it returned: for stages whose work per point is uneven (contacts are where
 /// bodies meet), where one chunk per member would leave the others waiting. Each point's update
-/// must depend on its own part only, so which member takes a part changes nothing.
-fn for_each_part<T: Send, const K: usize>(
+/// must depend on its own piece only, so which member takes a piece changes nothing.
+fn for_each_piece<T: Send, const K: usize>(
     crew: &Crew,
     columns: [&mut [T]; K],
     update: impl Fn(usize, [&mut [T]; K]) -> u32 + Sync,
@@ -331,13 +331,13 @@ fn for_each_part<T: Send, const K: usize>(
     crew.run(&|_| {
         let mut own = 0;
         loop {
-            let first = next.fetch_add(1, Ordering::Relaxed) * POINTS_PER_PART;
+            let first = next.fetch_add(1, Ordering::Relaxed) * POINTS_PER_PIECE;
             if first >= len {
                 break;
             }
-            // SAFETY: the counter hands each part out once; parts do not overlap.
-            let part = unsafe { columns.chunk(first..first + POINTS_PER_PART) };
-            own += update(first, part);
+            // SAFETY: the counter hands each piece out once; pieces do not overlap.
+            let piece = unsafe { columns.cut(first..first + POINTS_PER_PIECE) };
+            own += update(first, piece);
         }
         sum.fetch_add(own, Ordering::Relaxed);
     });
@@ -373,7 +373,7 @@ fn snapshot_packed_contacts(
 }
 
 /// Applies the soft-soft responses: each computed from the snapshot (which holds the state
-/// before any of them) and added to its body's point, in parts the crew shares.
+/// before any of them) and added to its body's point, in pieces the crew shares.
 fn resolve_packed_contacts(
     config: Res<SimulationConfig>,
     crew: Res<Crew>,
@@ -390,17 +390,17 @@ fn resolve_packed_contacts(
         .iter_mut()
         .filter(|(body, ..)| body.settings.collides_with_bodies)
         .collect();
-    // Each body's snapshot points in parts, each with the stretch of the body's columns that
-    // holds its points (the ids ascend, so the stretches of one body's parts do not overlap).
-    let mut parts = Vec::new();
+    // Each body's snapshot points in pieces, each with the range of the body's columns that
+    // holds its points (the ids ascend, so the ranges of one body's pieces do not overlap).
+    let mut pieces = Vec::new();
     for (body, positions, velocities) in &mut bodies {
         let (first, end) = (body.first_global, body.first_global + positions.0.len() as u32);
         let range = ids.partition_point(|&id| id < first)..ids.partition_point(|&id| id < end);
         let [px, py, pz] = positions.0.real_mut();
         let [vx, vy, vz] = velocities.0.real_mut();
         let (mut rest, mut taken) = ([px, py, pz, vx, vy, vz], 0);
-        for start in range.clone().step_by(POINTS_PER_PART) {
-            let snapshot_points = start..(start + POINTS_PER_PART).min(range.end);
+        for start in range.clone().step_by(POINTS_PER_PIECE) {
+            let snapshot_points = start..(start + POINTS_PER_PIECE).min(range.end);
             let lowest = (ids[start] - first) as usize;
             let past_highest = (ids[snapshot_points.end - 1] - first) as usize + 1;
             let mut own: [&mut [f32]; 6] = Default::default();
@@ -409,13 +409,13 @@ fn resolve_packed_contacts(
                 (*own, *column) = tail.split_at_mut(past_highest - lowest);
             }
             taken = past_highest;
-            parts.push((snapshot_points, first + lowest as u32, own));
+            pieces.push((snapshot_points, first + lowest as u32, own));
         }
     }
     let touched = AtomicU32::new(0);
     for_each_item(
         &*crew,
-        &mut parts,
+        &mut pieces,
         |_, (snapshot_points, first, [px, py, pz, vx, vy, vz])| {
             let mut own = 0;
             contacts.for_each_response(snapshot_points.clone(), |k, response| {
@@ -457,7 +457,7 @@ fn resolve_packed_scene_contacts(
         let inverse = &masses.inverse[masses.padding..];
         let [px, py, pz] = positions.0.real_mut();
         let [vx, vy, vz] = velocities.0.real_mut();
-        let touched = for_each_part(&crew, [px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
+        let touched = for_each_piece(&crew, [px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
             let range = first..first + px.len();
             collide_points_with_scene(
                 [px, py, pz],

@@ -51,7 +51,7 @@ struct Shared {
     job: std::cell::UnsafeCell<Option<Job>>,
     /// Workers that have not finished the current job.
     running: AtomicUsize,
-    /// Set when a worker's part of the current job panicked.
+    /// Set when a worker's share of the current job panicked.
     panicked: AtomicBool,
     stop: AtomicBool,
     /// Workers asleep on `wake`, counted under `sleep`.
@@ -190,7 +190,7 @@ impl std::fmt::Debug for Crew {
     }
 }
 
-/// A worker's loop: wait for a new epoch, run its part of the job, report it done.
+/// A worker's loop: wait for a new epoch, run its share of the job, report it done.
 fn work(shared: &Shared, member: usize) {
     let mut seen = 0;
     loop {
@@ -300,7 +300,7 @@ mod tests {
         let chunk = 1000usize.div_ceil(crew.members());
         crew.run(&|m| {
             // SAFETY: member m alone gets chunk m.
-            let [x, y] = unsafe { columns.chunk(m * chunk..(m + 1) * chunk) };
+            let [x, y] = unsafe { columns.cut(m * chunk..(m + 1) * chunk) };
             for (k, (x, y)) in x.iter_mut().zip(y).enumerate() {
                 *x += (m * chunk + k) as f32;
                 *y += 1.0;

@@ -63,7 +63,7 @@ impl Workers for ComputePool {
             for member in 1..members {
                 scope.spawn(async move { job(member) });
             }
-            // The calling thread takes its own part while the pool takes the others.
+            // The calling thread takes its own share while the pool takes the others.
             job(0);
         });
     }

@@ -1,6 +1,6 @@
-//! Cutting arrays into disjoint pieces of work, one piece per thread.
+//! Cutting arrays into disjoint ranges of work, each written by one thread.
 
-/// `K` arrays of one length that the members of a job cut into disjoint chunks, each member
+/// `K` arrays of one length that the members of a job cut into disjoint ranges (chunks or pieces), each member
 /// writing its own (what a crew job cannot get from `split_at_mut` without allocating a list of
 /// pieces per stage).
 pub(crate) struct DisjointColumns<'a, T, const K: usize> {
@@ -9,7 +9,7 @@ pub(crate) struct DisjointColumns<'a, T, const K: usize> {
     _borrow: std::marker::PhantomData<&'a mut [T]>,
 }
 
-// SAFETY: the arrays are borrowed mutably for 'a and handed out only as disjoint chunks, each
+// SAFETY: the arrays are borrowed mutably for 'a and handed out only as disjoint ranges, each
 // to one thread (hence `T: Send`).
 unsafe impl<T: Send, const K: usize> Sync for DisjointColumns<'_, T, K> {}
 
@@ -19,7 +19,7 @@ impl<'a, T, const K: usize> DisjointColumns<'a, T, K> {
         let len = columns.first().map_or(0, |c| c.len());
         assert!(
             columns.iter().all(|c| c.len() == len),
-            "the arrays of one chunked stage have one length"
+            "the arrays one job cuts have one length"
         );
         Self {
             starts: columns.map(|c| c.as_mut_ptr()),
@@ -32,11 +32,11 @@ impl<'a, T, const K: usize> DisjointColumns<'a, T, K> {
     ///
     /// # Safety
     /// No two calls on one value may be given overlapping ranges while both results live.
-    pub unsafe fn chunk(&self, range: std::ops::Range<usize>) -> [&'a mut [T]; K] {
+    pub unsafe fn cut(&self, range: std::ops::Range<usize>) -> [&'a mut [T]; K] {
         let end = range.end.min(self.len);
         let start = range.start.min(end);
         // SAFETY: `start..end` lies within every array (all are `len` long), and the caller
-        // guarantees no other live chunk overlaps it.
+        // guarantees no other live range overlaps it.
         self.starts
             .map(|p| unsafe { std::slice::from_raw_parts_mut(p.add(start), end - start) })
     }

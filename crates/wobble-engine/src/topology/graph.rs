@@ -133,11 +133,11 @@ impl Picks {
     /// the look-up.
     fn one_sided_into(&self, positions: &[Vec3], reach: Option<&[f32]>, out: &mut OneSided, workers: &dyn Workers) {
         let n = self.point_count();
-        let tasks = n.div_ceil(POINTS_PER_TASK);
-        out.found.resize_with(tasks, Vec::new);
-        for_each_item(workers, &mut out.found[..tasks], |t, found| {
+        let pieces = n.div_ceil(POINTS_PER_PIECE);
+        out.found.resize_with(pieces, Vec::new);
+        for_each_item(workers, &mut out.found[..pieces], |t, found| {
             found.clear();
-            for i in t * POINTS_PER_TASK..((t + 1) * POINTS_PER_TASK).min(n) {
+            for i in t * POINTS_PER_PIECE..((t + 1) * POINTS_PER_PIECE).min(n) {
                 for &j in self.of(i) {
                     let j = j as usize;
                     let mutual = match reach {
@@ -158,7 +158,7 @@ impl Picks {
         let rows = &mut out.rows;
         rows.starts.clear();
         rows.starts.resize(n + 1, 0);
-        for &(j, _) in out.found[..tasks].iter().flatten() {
+        for &(j, _) in out.found[..pieces].iter().flatten() {
             rows.starts[j as usize + 1] += 1;
         }
         for j in 0..n {
@@ -167,7 +167,7 @@ impl Picks {
         rows.picked.clear();
         rows.picked.resize(rows.starts[n] as usize, 0);
         let mut cursor = rows.starts.clone();
-        for &(j, i) in out.found[..tasks].iter().flatten() {
+        for &(j, i) in out.found[..pieces].iter().flatten() {
             rows.picked[cursor[j as usize] as usize] = i;
             cursor[j as usize] += 1;
         }
@@ -177,7 +177,7 @@ impl Picks {
 /// Scratch of [`SpringGraph::rebuild_from_picks`]: the picks that only one end of a pair made.
 #[derive(Clone, Debug, Default)]
 pub struct OneSided {
-    /// Per task, `(picked, picker)` for each pick its points made that was not returned.
+    /// Per piece, `(picked, picker)` for each pick its points made that was not returned.
     found: Vec<Vec<(u32, u32)>>,
     /// For every point, the points that picked it one-sidedly, ascending.
     rows: Picks,
@@ -297,8 +297,8 @@ fn for_each_in_union(a: &[u32], b: &[u32], mut visit: impl FnMut(u32)) {
     a[x..].iter().chain(&b[y..]).for_each(|&u| visit(u));
 }
 
-/// Points per parallel task when a graph is built from picks.
-const POINTS_PER_TASK: usize = 512;
+/// Points per parallel piece when a graph is built from picks.
+const POINTS_PER_PIECE: usize = 512;
 
 impl SpringGraph {
     /// A graph of `point_count` points and no springs.
@@ -324,7 +324,7 @@ impl SpringGraph {
 
     /// Builds the graph from each point's picks: a spring joins `i` and `j` when either picked
     /// the other. Rest lengths as in [`Self::from_pairs`]. The rows are filled by `workers`, a
-    /// few hundred points per task; the graph does not depend on how many there are.
+    /// few hundred points per piece; the graph does not depend on how many there are.
     pub fn from_picks(
         positions: &[Vec3],
         picks: &Picks,
@@ -354,7 +354,7 @@ impl SpringGraph {
     }
 
     /// Fills this graph's allocations with `rows` (on `workers`, a few hundred points per
-    /// task); `previous` is the graph before, for the rest lengths of surviving springs.
+    /// piece); `previous` is the graph before, for the rest lengths of surviving springs.
     pub fn rebuild_from_rows(&mut self, rows: &NewRows, previous: Option<&SpringGraph>, workers: &dyn Workers) {
         let n = rows.point_count();
         let offsets = &mut self.offsets;
@@ -371,17 +371,17 @@ impl SpringGraph {
         };
         self.links.clear();
         self.links.resize(offsets[n] as usize, unset);
-        let mut tasks: Vec<(usize, &mut [SpringLink])> = Vec::new();
+        let mut pieces: Vec<(usize, &mut [SpringLink])> = Vec::new();
         let mut rest_of_links = self.links.as_mut_slice();
-        for first in (0..n).step_by(POINTS_PER_TASK) {
-            let last = (first + POINTS_PER_TASK).min(n);
-            let (task, rest) = rest_of_links.split_at_mut((offsets[last] - offsets[first]) as usize);
-            tasks.push((first, task));
+        for first in (0..n).step_by(POINTS_PER_PIECE) {
+            let last = (first + POINTS_PER_PIECE).min(n);
+            let (piece, rest) = rest_of_links.split_at_mut((offsets[last] - offsets[first]) as usize);
+            pieces.push((first, piece));
             rest_of_links = rest;
         }
-        for_each_item(workers, &mut tasks, |_, (first, task_links)| {
+        for_each_item(workers, &mut pieces, |_, (first, task_links)| {
             let mut slot = 0;
-            for i in *first..(*first + POINTS_PER_TASK).min(n) {
+            for i in *first..(*first + POINTS_PER_PIECE).min(n) {
                 let before = previous
                     .filter(|g| i < g.point_count())
                     .map_or(&[][..], |g| g.springs_of(i));

@@ -129,8 +129,8 @@ pub struct RebuildState {
     grid: PointGrid,
     /// Per point, the squared distance of its farthest pick at the last rebuild.
     reach: Vec<f32>,
-    /// Per task of [`POINTS_PER_SEARCH`] points, the rows it picked.
-    tasks: Vec<(Picks, SearchScratch)>,
+    /// Per piece of [`POINTS_PER_PIECE`] points, the rows it picked.
+    pieces: Vec<(Picks, SearchScratch)>,
     picks: Picks,
     /// The picks that only one end of a pair made.
     one_sided: OneSided,
@@ -146,7 +146,7 @@ impl RebuildState {
         self.grid.memory_bytes()
             + self.reach.capacity() * size_of::<f32>()
             + self
-                .tasks
+                .pieces
                 .iter()
                 .map(|(rows, scratch)| rows.memory_bytes() + scratch.memory_bytes())
                 .sum::<usize>()
@@ -168,20 +168,20 @@ impl RebuildState {
         let n = positions.len();
         self.grid.rebuild(positions, query.cell_size(positions));
         self.reach.resize(n, 0.0);
-        let tasks = n.div_ceil(POINTS_PER_SEARCH);
-        self.tasks.resize_with(tasks, Default::default);
+        let pieces = n.div_ceil(POINTS_PER_PIECE);
+        self.pieces.resize_with(pieces, Default::default);
         let grid = &self.grid;
         let mut work: Vec<(&mut (Picks, SearchScratch), &mut [f32])> = self
-            .tasks
+            .pieces
             .iter_mut()
-            .zip(self.reach.chunks_mut(POINTS_PER_SEARCH))
+            .zip(self.reach.chunks_mut(POINTS_PER_PIECE))
             .collect();
-        for_each_item(workers, &mut work, |task, ((rows, scratch), reach)| {
+        for_each_item(workers, &mut work, |piece, ((rows, scratch), reach)| {
             rows.clear();
-            query.picks_into(grid, positions, task * POINTS_PER_SEARCH, reach, rows, scratch);
+            query.picks_into(grid, positions, piece * POINTS_PER_PIECE, reach, rows, scratch);
         });
         self.picks.clear();
-        for (rows, _) in &self.tasks {
+        for (rows, _) in &self.pieces {
             for i in 0..rows.point_count() {
                 self.picks.push_row(rows.of(i));
             }
@@ -191,8 +191,8 @@ impl RebuildState {
     }
 }
 
-/// Points per parallel search task.
-const POINTS_PER_SEARCH: usize = 256;
+/// Points per parallel search piece.
+const POINTS_PER_PIECE: usize = 256;
 
 /// Rebuilds the springs of a body whose topology runs `query` every frame, from its current
 /// positions: `graph` holds the springs before and receives the new ones. The points pick their

@@ -24,8 +24,8 @@ pub struct SpringSlices {
     springs: usize,
 }
 
-/// Slices filled per parallel task.
-const SLICES_PER_TASK: usize = 32;
+/// Slices filled per parallel piece.
+const SLICES_PER_PIECE: usize = 32;
 
 impl SpringSlices {
     /// Points per slice: the widest vector's lanes (narrower vectors take a slice in parts).
@@ -78,20 +78,20 @@ impl SpringSlices {
         rest.resize(slots, f32::NAN);
         stiffness.clear();
         stiffness.resize(slots, 0.0);
-        // Split the three arrays at task boundaries, so that each task fills its own slices.
-        let mut tasks = Vec::new();
+        // Split the three arrays at piece boundaries, so that each piece fills its own slices.
+        let mut pieces = Vec::new();
         let (mut o, mut r, mut k) = (other.as_mut_slice(), rest.as_mut_slice(), stiffness.as_mut_slice());
-        for first in (0..slices).step_by(SLICES_PER_TASK) {
-            let last = (first + SLICES_PER_TASK).min(slices);
+        for first in (0..slices).step_by(SLICES_PER_PIECE) {
+            let last = (first + SLICES_PER_PIECE).min(slices);
             let len = (starts[last] - starts[first]) as usize;
             let (o_task, o_rest) = o.split_at_mut(len);
             let (r_task, r_rest) = r.split_at_mut(len);
             let (k_task, k_rest) = k.split_at_mut(len);
-            tasks.push((first..last, o_task, r_task, k_task));
+            pieces.push((first..last, o_task, r_task, k_task));
             (o, r, k) = (o_rest, r_rest, k_rest);
         }
         let starts = &*starts;
-        for_each_item(workers, &mut tasks, |_, (range, other, rest, stiffness)| {
+        for_each_item(workers, &mut pieces, |_, (range, other, rest, stiffness)| {
             let base = starts[range.start] as usize;
             let mut scratch = Vec::new();
             for s in range.clone() {

@@ -11,9 +11,9 @@ use super::colliders::BoxCollider;
 use super::response::{collide_point_with_box, collide_point_with_box_of, collide_point_with_scene, path_misses_box};
 use crate::lanes::{self, Real, V3, run_in_widest_lanes};
 
-mod near_part;
+mod near_piece;
 
-use near_part::NearPart;
+use near_piece::NearPiece;
 
 /// Whether a point (one per lane) certainly misses `collider` this step: the box formula's own
 /// first test ([`path_misses_box`]) on the point's path relative to the box, so such a point
@@ -28,7 +28,7 @@ pub fn misses_box<R: Real>(position: V3<R>, velocity: V3<R>, radius: R, collider
 
 /// Collides every point of a packed body with every scene box in turn (as
 /// [`collide_point_with_scene`] does point by point) and returns the contacts. Points with zero
-/// inverse mass (pinned) are skipped. The arrays are one body's points (or a chunk of them).
+/// inverse mass (pinned) are skipped. The arrays are one body's points (or a piece of them).
 /// With a `grid` built for `boxes`, each row of points tests only the boxes near it (with the
 /// same result); without, every box.
 #[allow(clippy::too_many_arguments)]
@@ -61,16 +61,16 @@ pub fn collide_points_with_scene(
 /// touches a point without pushing it out only slows it (each velocity component shrinks towards
 /// zero), so its path stays within the bounds the list was made for; after a moving box touches
 /// it, or a box pushes it out, the point may leave them, so it takes the boxes near its new path
-/// (from the `part`'s when that holds the path, else from the grid) and goes on through those
+/// (from the `piece`'s when that holds the path, else from the grid) and goes on through those
 /// after the box that moved it (every later box if the new path has no finite bounds).
 /// `relisted` is scratch for those lists.
 fn collide_point_with_listed(
-    scene: &PartScene,
+    scene: &PieceScene,
     (position, velocity, radius): (&mut Vec3, &mut Vec3, f32),
     listed: &[u32],
     relisted: &mut Vec<u32>,
 ) -> u32 {
-    let PartScene {
+    let PieceScene {
         friction, boxes, dt, ..
     } = *scene;
     let (touched, moved_by) = collide_point_with_list(position, velocity, radius, friction, boxes, listed, 0, dt);
@@ -80,37 +80,37 @@ fn collide_point_with_listed(
     }
 }
 
-/// What a point of a part goes through: its body's friction, the scene's boxes, their grid, the
-/// boxes near the part, and the step.
+/// What a point of a piece goes through: its body's friction, the scene's boxes, their grid, the
+/// boxes near the piece, and the step.
 #[derive(Clone, Copy)]
-struct PartScene<'a> {
+struct PieceScene<'a> {
     friction: f32,
     boxes: &'a [BoxCollider],
     grid: &'a BoxGrid,
-    part: &'a NearPart,
+    piece: &'a NearPiece,
     dt: f32,
 }
 
 /// The rest of [`collide_point_with_listed`] for a point that box `moved_by` has just moved:
 /// through the boxes after it that are near its new path, asking again after every move.
 fn collide_point_after_move(
-    scene: &PartScene,
+    scene: &PieceScene,
     (position, velocity, radius): (&mut Vec3, &mut Vec3, f32),
     mut moved_by: usize,
     relisted: &mut Vec<u32>,
 ) -> u32 {
-    let PartScene {
+    let PieceScene {
         friction,
         boxes,
         grid,
-        part,
+        piece,
         dt,
     } = *scene;
     let mut touched = 0;
     loop {
         let after = moved_by + 1;
         match swept_bounds::<f32>((*position).into(), (*velocity).into(), radius, dt) {
-            Some((lo, hi)) if part.holds(lo, hi) => part.boxes_near::<f32>(lo, hi, relisted),
+            Some((lo, hi)) if piece.holds(lo, hi) => piece.boxes_near::<f32>(lo, hi, relisted),
             Some((lo, hi)) => grid.candidates(lo, hi, relisted),
             None => {
                 return touched + collide_point_with_scene(position, velocity, radius, friction, &boxes[after..], dt);
@@ -155,7 +155,7 @@ fn collide_point_with_list(
     (touched, None)
 }
 
-/// One body's points (or a chunk of them).
+/// One body's points (or a piece of them).
 struct Points<'a> {
     positions: [&'a mut [f32]; 3],
     velocities: [&'a mut [f32]; 3],
@@ -179,8 +179,8 @@ thread_local! {
     static CANDIDATES: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
     /// Each thread's list of the boxes near a point's path after a box moved it.
     static RELISTED: std::cell::Cell<Vec<u32>> = const { std::cell::Cell::new(Vec::new()) };
-    /// Each thread's boxes near the part of a body it is colliding.
-    static PART: std::cell::Cell<NearPart> = std::cell::Cell::new(NearPart::default());
+    /// Each thread's boxes near the piece of a body it is colliding.
+    static PIECE: std::cell::Cell<NearPiece> = std::cell::Cell::new(NearPiece::default());
 }
 
 /// A thread's scratch of the scene-box stage, taken from the thread's own store and given back
@@ -190,8 +190,8 @@ struct Scratch {
     listed: Vec<u32>,
     /// The boxes near a point's path after a box moved it.
     relisted: Vec<u32>,
-    /// The boxes near the part of a body in hand.
-    part: NearPart,
+    /// The boxes near the piece of a body in hand.
+    piece: NearPiece,
 }
 
 impl Scratch {
@@ -199,7 +199,7 @@ impl Scratch {
         Self {
             listed: CANDIDATES.take(),
             relisted: RELISTED.take(),
-            part: PART.take(),
+            piece: PIECE.take(),
         }
     }
 }
@@ -208,7 +208,7 @@ impl Drop for Scratch {
     fn drop(&mut self) {
         CANDIDATES.set(std::mem::take(&mut self.listed));
         RELISTED.set(std::mem::take(&mut self.relisted));
-        PART.set(std::mem::take(&mut self.part));
+        PIECE.set(std::mem::take(&mut self.piece));
     }
 }
 
@@ -289,28 +289,32 @@ fn collide_in_lanes<W: Real>(contacts: SceneContacts) -> u32 {
     } = contacts;
     let (len, lanes) = (points.radii.len(), W::LANES);
     let mut scratch = Scratch::take();
-    let Scratch { listed, relisted, part } = &mut scratch;
-    // The grid asked once for the boxes near the part's swept bounds (of the rows whose bounds
+    let Scratch {
+        listed,
+        relisted,
+        piece,
+    } = &mut scratch;
+    // The grid asked once for the boxes near the piece's swept bounds (of the rows whose bounds
     // are finite; the others test every box). Without such bounds, every row tests every box.
     let [px, py, pz] = &points.positions;
     let [vx, vy, vz] = &points.velocities;
-    let (bounds, all_finite) = part_swept_bounds::<W>([px, py, pz], [vx, vy, vz], points.radii, dt);
+    let (bounds, all_finite) = piece_swept_bounds::<W>([px, py, pz], [vx, vy, vz], points.radii, dt);
     let grid = match (grid, bounds) {
         (Some(grid), Some((lo, hi))) => {
-            part.fill(grid, lo, hi, lanes);
+            piece.fill(grid, lo, hi, lanes);
             Some(grid)
         }
         _ => None,
     };
-    // No box reaches any point of the part: nothing to do.
-    if grid.is_some() && all_finite && part.boxes.is_empty() {
+    // No box reaches any point of the piece: nothing to do.
+    if grid.is_some() && all_finite && piece.boxes.is_empty() {
         return 0;
     }
-    let scene = grid.map(|grid| PartScene {
+    let scene = grid.map(|grid| PieceScene {
         friction,
         boxes,
         grid,
-        part,
+        piece,
         dt,
     });
     let (mut touched, mut k) = (0, 0);
@@ -363,7 +367,7 @@ fn collide_in_lanes<W: Real>(contacts: SceneContacts) -> u32 {
 #[inline(always)]
 fn plan_row<'a, W: Real>(
     row: &Row<W>,
-    scene: Option<&PartScene>,
+    scene: Option<&PieceScene>,
     boxes: &[BoxCollider],
     listed: &'a mut Vec<u32>,
     dt: f32,
@@ -371,7 +375,7 @@ fn plan_row<'a, W: Real>(
     let (position, velocity, radius) = (row.position, row.velocity, row.radius);
     let near = match scene.and_then(|scene| swept_bounds(position, velocity, radius, dt).map(|b| (scene, b))) {
         Some((scene, (lo, hi))) => {
-            scene.part.boxes_near::<W>(lo, hi, listed);
+            scene.piece.boxes_near::<W>(lo, hi, listed);
             if listed.is_empty() {
                 return RowPlan::Untouched;
             }
@@ -412,7 +416,7 @@ fn row_through_listed<W: Real>(
     k: usize,
     row: Row<W>,
     may_touch: W::Mask,
-    scene: &PartScene,
+    scene: &PieceScene,
     listed: &[u32],
     bounds: (Vec3, Vec3),
     relisted: &mut Vec<u32>,
@@ -448,7 +452,7 @@ fn row_through_listed<W: Real>(
 fn collide_last_point(
     points: &mut Points,
     i: usize,
-    scene: Option<&PartScene>,
+    scene: Option<&PieceScene>,
     (friction, boxes, dt): (f32, &[BoxCollider], f32),
     listed: &mut Vec<u32>,
     relisted: &mut Vec<u32>,
@@ -457,8 +461,8 @@ fn collide_last_point(
     points.with_point(i, |p, v| {
         match (scene, swept_bounds::<f32>((*p).into(), (*v).into(), radius, dt)) {
             (Some(scene), Some((lo, hi))) => {
-                if scene.part.holds(lo, hi) {
-                    scene.part.boxes_near::<f32>(lo, hi, listed);
+                if scene.piece.holds(lo, hi) {
+                    scene.piece.boxes_near::<f32>(lo, hi, listed);
                 } else {
                     scene.grid.candidates(lo, hi, listed);
                 }
@@ -504,13 +508,13 @@ fn finite_path_box<W: Real>(low: V3<W>, high: V3<W>, radius: W) -> W::Mask {
     )
 }
 
-/// The bounds of a part's point boxes swept along this step's paths, over its rows of lanes
+/// The bounds of a piece's point boxes swept along this step's paths, over its rows of lanes
 /// whose boxes are all finite and its last points (short of a row) whose box is, widened as
 /// [`swept_bounds`] widens a row's (so that they hold the bounds `swept_bounds` gives each of
 /// those rows, and each of those points); `None` if there is no such row or point or the
 /// widened bounds are not finite. Also whether every point's box was finite.
 #[inline(always)]
-fn part_swept_bounds<W: Real>(
+fn piece_swept_bounds<W: Real>(
     [px, py, pz]: [&[f32]; 3],
     [vx, vy, vz]: [&[f32]; 3],
     radii: &[f32],

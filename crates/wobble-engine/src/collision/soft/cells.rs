@@ -82,10 +82,10 @@ impl<T: CellBody> CellBodies<T> {
 
     fn finish(&mut self, dims: [usize; 3], workers: &dyn Workers) {
         #[cfg(not(test))]
-        const CELLS_PER_PART: usize = 16384;
-        // Small parts in tests, so that their grids are split too.
+        const CELLS_PER_PIECE: usize = 16384;
+        // Small pieces in tests, so that their grids are split too.
         #[cfg(test)]
-        const CELLS_PER_PART: usize = 40;
+        const CELLS_PER_PIECE: usize = 40;
         let [nx, ny, nz] = dims;
         let len = self.lowest.len();
         self.next_lowest.resize(len, T::ZERO);
@@ -95,13 +95,13 @@ impl<T: CellBody> CellBodies<T> {
         for (stride, along) in [(1, nx), (nx, ny), (nx * ny, nz)] {
             if along > 1 {
                 let (lowest, highest) = (&self.lowest, &self.highest);
-                let mut parts: Vec<_> = self
+                let mut pieces: Vec<_> = self
                     .next_lowest
-                    .chunks_mut(CELLS_PER_PART)
-                    .zip(self.next_highest.chunks_mut(CELLS_PER_PART))
+                    .chunks_mut(CELLS_PER_PIECE)
+                    .zip(self.next_highest.chunks_mut(CELLS_PER_PIECE))
                     .collect();
-                for_each_item(workers, &mut parts, |part, (next_lowest, next_highest)| {
-                    let first = part * CELLS_PER_PART;
+                for_each_item(workers, &mut pieces, |piece, (next_lowest, next_highest)| {
+                    let first = piece * CELLS_PER_PIECE;
                     spread_part(lowest, next_lowest, first, stride, along, T::min);
                     spread_part(highest, next_highest, first, stride, along, T::max);
                 });
@@ -231,7 +231,7 @@ impl SharedCells {
 
     /// After every point is added: spreads each cell's lowest and highest body to the cells
     /// around it.
-    /// The cells are cut into parts that `workers` share (the result does not depend on them).
+    /// The cells are cut into pieces that `workers` share (the result does not depend on them).
     pub fn finish(&mut self, workers: &dyn Workers) {
         if self.is_wide {
             self.wide.finish(self.layout.dims, workers);

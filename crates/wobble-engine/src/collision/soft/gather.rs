@@ -17,7 +17,7 @@ pub struct GatheredBodies {
 
 impl GatheredBodies {
     /// Gathers `(id, point)` pairs in ascending id order, a new stretch of columns wherever the
-    /// body, the friction or the run of consecutive ids changes.
+    /// body or the friction changes or an id is not the one after the last.
     pub fn gather(&mut self, points: impl IntoIterator<Item = (u32, ContactPoint)>) {
         self.stretches.clear();
         for column in self.positions.iter_mut().chain(&mut self.velocities) {

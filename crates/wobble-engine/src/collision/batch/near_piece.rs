@@ -1,16 +1,16 @@
-//! The boxes near a part of a body's points, asked of the broad phase once per part.
+//! The boxes near a piece of a body's points, asked of the broad phase once per piece.
 
 use glam::Vec3;
 
 use crate::collision::broad_phase::BoxGrid;
 use crate::lanes::{Real, V3};
 
-/// The boxes near a part of a body's points: the broad phase asked once for the bounds of all
+/// The boxes near a piece of a body's points: the broad phase asked once for the bounds of all
 /// its rows, with each candidate's reach ([`BoxGrid::reach_of`]) in columns, so that each row,
 /// and each point a box has moved, picks its own boxes from them instead of asking the grid.
 #[derive(Debug, Default)]
-pub(super) struct NearPart {
-    /// The part's bounds: the rows' swept bounds lie within.
+pub(super) struct NearPiece {
+    /// The piece's bounds: the rows' swept bounds lie within.
     pub(super) lo: Vec3,
     pub(super) hi: Vec3,
     /// The grid's candidates for those bounds, ascending.
@@ -20,7 +20,7 @@ pub(super) struct NearPart {
     pub(super) reach: [Vec<f32>; 6],
 }
 
-impl NearPart {
+impl NearPiece {
     /// Asks `grid` for the boxes near `lo..=hi` and keeps those whose reach overlaps them, with
     /// a slack of `lanes` in the columns.
     pub(super) fn fill(&mut self, grid: &BoxGrid, lo: Vec3, hi: Vec3, lanes: usize) {
@@ -46,13 +46,13 @@ impl NearPart {
         }
     }
 
-    /// Whether `lo..=hi` lies within the part's bounds (false for an empty part).
+    /// Whether `lo..=hi` lies within the piece's bounds (false for an empty piece).
     pub(super) fn holds(&self, lo: Vec3, hi: Vec3) -> bool {
         lo.cmpge(self.lo).all() && hi.cmple(self.hi).all()
     }
 
-    /// Writes into `out`, ascending, the part's boxes whose reach overlaps `lo..=hi`: for
-    /// bounds the part [`holds`](Self::holds), every box that `BoxGrid::candidates` would find
+    /// Writes into `out`, ascending, the piece's boxes whose reach overlaps `lo..=hi`: for
+    /// bounds the piece [`holds`](Self::holds), every box that `BoxGrid::candidates` would find
     /// that may touch a point there, a row of lanes of boxes at a time.
     #[inline(always)]
     pub(super) fn boxes_near<W: Real>(&self, lo: Vec3, hi: Vec3, out: &mut Vec<u32>) {
