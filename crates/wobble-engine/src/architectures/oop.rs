@@ -14,7 +14,7 @@ use crate::collision::{BoxCollider, ContactPoint, GatheredBodies, SoftContacts, 
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
-use crate::model::{BodySettings, SceneModel, SimulationClock, SimulationConfig};
+use crate::model::{BodySettings, SceneModel, SimulationConfig};
 use crate::parallel::OneThread;
 use crate::topology::{NeighbourQuery, RebuildState, SpringGraph, rebuild_springs};
 
@@ -139,7 +139,6 @@ pub struct ObjectOriented {
     bodies: Vec<BodyTopology>,
     colliders: Rc<ColliderObjects>,
     config: SimulationConfig,
-    clock: SimulationClock,
     soft: SoftContacts,
     /// The points' columns the soft-soft stage reads, gathered every step.
     gathered: GatheredBodies,
@@ -190,7 +189,6 @@ impl ObjectOriented {
             bodies,
             colliders,
             config: SimulationConfig::of(model),
-            clock: SimulationClock::of(model),
             soft: SoftContacts::default(),
             gathered: GatheredBodies::default(),
         }
@@ -214,18 +212,6 @@ fn link(points: &[Rc<RefCell<MassPoint>>], graph: &SpringGraph) {
 }
 
 impl Stages for ObjectOriented {
-    fn clock(&self) -> SimulationClock {
-        self.clock
-    }
-
-    fn clock_mut(&mut self) -> &mut SimulationClock {
-        &mut self.clock
-    }
-
-    fn config(&self) -> SimulationConfig {
-        self.config
-    }
-
     fn has_dynamic_topology(&self) -> bool {
         self.bodies.iter().any(|b| b.query.is_some())
     }

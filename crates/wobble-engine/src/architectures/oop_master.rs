@@ -9,7 +9,7 @@ use crate::collision::{BoxCollider, ContactPoint, GatheredBodies, SoftContacts, 
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
-use crate::model::{BodySettings, SceneModel, SimulationClock, SimulationConfig};
+use crate::model::{BodySettings, SceneModel, SimulationConfig};
 use crate::parallel::OneThread;
 use crate::topology::{NeighbourQuery, RebuildState, SpringGraph, rebuild_springs};
 
@@ -50,7 +50,6 @@ pub struct MasterScript {
     springs: Vec<Vec<SpringEnd>>,
     bodies: Vec<BodyRecord>,
     config: SimulationConfig,
-    clock: SimulationClock,
     soft: SoftContacts,
     /// The points' columns the soft-soft stage reads, gathered every step.
     gathered: GatheredBodies,
@@ -93,7 +92,6 @@ impl MasterScript {
             springs,
             bodies,
             config: SimulationConfig::of(model),
-            clock: SimulationClock::of(model),
             soft: SoftContacts::default(),
             gathered: GatheredBodies::default(),
             positions_scratch: Vec::new(),
@@ -114,18 +112,6 @@ fn rows_of(graph: &SpringGraph, i: usize, first: usize) -> Vec<SpringEnd> {
 }
 
 impl Stages for MasterScript {
-    fn clock(&self) -> SimulationClock {
-        self.clock
-    }
-
-    fn clock_mut(&mut self) -> &mut SimulationClock {
-        &mut self.clock
-    }
-
-    fn config(&self) -> SimulationConfig {
-        self.config
-    }
-
     fn has_dynamic_topology(&self) -> bool {
         self.bodies.iter().any(|b| b.query.is_some())
     }

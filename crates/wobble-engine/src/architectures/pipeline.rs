@@ -11,10 +11,12 @@ use crate::diagnostics::{
 use crate::forces::{Pull, PullError};
 use crate::model::{SceneModel, SimulationClock, SimulationConfig};
 
-/// What the driver keeps between frames: the steps per frame and the scene's boxes, posed anew
-/// at every step.
+/// What the driver keeps between frames: the scene's settings, the simulated time, the steps per
+/// frame and the scene's boxes, posed anew at every step.
 #[derive(Clone, Debug)]
 pub(crate) struct FrameDriver {
+    config: SimulationConfig,
+    clock: SimulationClock,
     substeps: u32,
     colliders: Vec<SceneCollider>,
     poses: Vec<BoxCollider>,
@@ -23,17 +25,29 @@ pub(crate) struct FrameDriver {
 impl FrameDriver {
     pub fn of(model: &SceneModel) -> Self {
         Self {
+            config: SimulationConfig::of(model),
+            clock: SimulationClock::of(model),
             substeps: model.substeps,
             colliders: model.colliders.clone(),
             poses: Vec::new(),
         }
     }
 
+    /// Frames completed.
+    pub fn frame(&self) -> u64 {
+        self.clock.frame
+    }
+
+    /// Simulated time, seconds.
+    pub fn time(&self) -> f64 {
+        self.clock.time(self.config.dt)
+    }
+
     /// Runs one frame of `stages`: the topology stage if a body rebuilds its springs, then
     /// `substeps` steps of forces (and the pull), collisions and integration, each stage timed.
     /// Fails if any point's state stops being finite.
     pub fn run_frame(&mut self, stages: &mut impl Stages, pull: Option<&Pull>) -> Result<FrameReport, SimulationError> {
-        let config = stages.config();
+        let config = self.config;
         let mut timings = StageTimings::default();
         if stages.has_dynamic_topology() {
             let start = Instant::now();
@@ -43,9 +57,10 @@ impl FrameDriver {
         let mut contacts = 0;
         for _ in 0..self.substeps {
             let start = Instant::now();
+            stages.set_clock(self.clock);
             self.poses.clear();
             if !stages.moves_scene_boxes() {
-                let t = stages.clock_mut().time(config.dt) as f32;
+                let t = self.clock.time(config.dt) as f32;
                 self.poses.extend(self.colliders.iter().map(|c| c.at_time(t)));
             }
             stages.forces();
@@ -59,15 +74,14 @@ impl FrameDriver {
             timings.add(Stage::Collisions, collisions_done - forces_done);
             stages.integration();
             timings.add(Stage::Integration, collisions_done.elapsed());
-            stages.clock_mut().step += 1;
+            self.clock.step += 1;
         }
-        let clock = stages.clock_mut();
-        clock.frame += 1;
-        let clock = *clock;
-        stages.check_finite(clock.frame)?;
+        self.clock.frame += 1;
+        stages.set_clock(self.clock);
+        stages.check_finite(self.clock.frame)?;
         Ok(FrameReport {
-            frame: clock.frame,
-            time: clock.time(config.dt),
+            frame: self.clock.frame,
+            time: self.time(),
             timings,
             springs: stages.spring_count(),
             contacts,
@@ -77,10 +91,9 @@ impl FrameDriver {
 
 /// The stages as one architecture implements them.
 pub(crate) trait Stages {
-    fn config(&self) -> SimulationConfig;
-    /// Simulated time, which the driver advances.
-    fn clock(&self) -> SimulationClock;
-    fn clock_mut(&mut self) -> &mut SimulationClock;
+    /// Told the simulated time at the start of every step and at the end of every frame, for
+    /// stages whose systems read it (the ECS keeps it in a resource); nothing by default.
+    fn set_clock(&mut self, _clock: SimulationClock) {}
     /// Whether the stages pose the scene's boxes themselves (the ECS's systems do); otherwise the
     /// driver poses them at every step and hands them to [`Self::collisions`].
     fn moves_scene_boxes(&self) -> bool {
@@ -146,7 +159,7 @@ impl<S: Stages> Architecture for Driven<S> {
 
     fn state(&self) -> SceneState {
         SceneState {
-            frame: self.stages.clock().frame,
+            frame: self.driver.frame(),
             time: self.time(),
             bodies: self.stages.body_states(),
         }
@@ -169,7 +182,7 @@ impl<S: Stages> Architecture for Driven<S> {
     }
 
     fn time(&self) -> f64 {
-        self.stages.clock().time(self.stages.config().dt)
+        self.driver.time()
     }
 
     fn memory(&self) -> MemoryUse {

@@ -12,11 +12,12 @@ use crate::collision::{BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactBody
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SoftContactSnapshot};
+use crate::ecs::simulation::StageSchedules;
 use crate::forces::{
     BandedForces, PackedPoints, Pull, SlicedForces, banded_velocities, pulled_velocity, sliced_velocities,
 };
 use crate::integration::integrate_positions;
-use crate::model::{BodySettings, SceneModel, SimulationClock, SimulationConfig};
+use crate::model::{BodySettings, SceneModel, SimulationConfig};
 use crate::parallel::{Crew, DisjointColumns, MIN_POINTS_PER_TASK, OneThread, PARALLEL_THRESHOLD, for_each_item};
 use crate::topology::{NeighbourQuery, PackedSprings, RebuildState, SpringBands, rebuild_sliced_springs};
 
@@ -494,13 +495,9 @@ fn integrate_packed_positions(
 /// The packed (structure-of-arrays) simulation on a `bevy_ecs` world.
 pub struct PackedEcs {
     world: World,
-    topology: Schedule,
-    forces: Schedule,
-    collisions: Schedule,
-    integration: Schedule,
+    schedules: StageSchedules,
     bodies: Vec<Entity>,
     config: SimulationConfig,
-    clock: SimulationClock,
     has_dynamic: bool,
 }
 
@@ -561,9 +558,8 @@ fn spawn_packed_bodies(world: &mut World, model: &SceneModel) -> Vec<Entity> {
         .collect()
 }
 
-/// The topology, force, collision and integration schedules, each on the single-threaded
-/// executor unless `options` ask for the multi-threaded one.
-fn packed_schedules(options: SimulationOptions) -> [Schedule; 4] {
+/// The topology, force, collision and integration schedules and their systems.
+fn packed_schedules() -> [Schedule; 4] {
     let mut topology = Schedule::default();
     topology.add_systems(rebuild_packed_springs);
     let mut forces = Schedule::default();
@@ -579,11 +575,6 @@ fn packed_schedules(options: SimulationOptions) -> [Schedule; 4] {
     );
     let mut integration = Schedule::default();
     integration.add_systems(integrate_packed_positions);
-    if !options.parallel_systems {
-        for schedule in [&mut topology, &mut forces, &mut collisions, &mut integration] {
-            schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
-        }
-    }
     [topology, forces, collisions, integration]
 }
 
@@ -605,17 +596,13 @@ impl PackedEcs {
         world.init_resource::<ContactCounters>();
         world.init_resource::<SoftContactSnapshot>();
         let bodies = spawn_packed_bodies(&mut world, model);
-        let [topology, forces, collisions, integration] = packed_schedules(options);
+        let schedules = StageSchedules::new(packed_schedules(), options);
         let has_dynamic = model.bodies.iter().any(|b| b.settings.topology.is_dynamic());
         Self {
             world,
-            topology,
-            forces,
-            collisions,
-            integration,
+            schedules,
             bodies,
             config,
-            clock: SimulationClock::of(model),
             has_dynamic,
         }
     }
@@ -635,28 +622,16 @@ impl PackedEcs {
 }
 
 impl Stages for PackedEcs {
-    fn clock(&self) -> SimulationClock {
-        self.clock
-    }
-
-    fn clock_mut(&mut self) -> &mut SimulationClock {
-        &mut self.clock
-    }
-
-    fn config(&self) -> SimulationConfig {
-        self.config
-    }
-
     fn has_dynamic_topology(&self) -> bool {
         self.has_dynamic
     }
 
     fn topology(&mut self) {
-        self.topology.run(&mut self.world);
+        self.schedules.topology.run(&mut self.world);
     }
 
     fn forces(&mut self) {
-        self.forces.run(&mut self.world);
+        self.schedules.forces.run(&mut self.world);
     }
 
     fn pull(&mut self, pull: &Pull, dt: f32) {
@@ -695,12 +670,12 @@ impl Stages for PackedEcs {
             poses.0.extend_from_slice(boxes);
         }
         self.world.resource::<ContactCounters>().reset();
-        self.collisions.run(&mut self.world);
+        self.schedules.collisions.run(&mut self.world);
         self.world.resource::<ContactCounters>().total()
     }
 
     fn integration(&mut self) {
-        self.integration.run(&mut self.world);
+        self.schedules.integration.run(&mut self.world);
     }
 
     fn spring_count(&self) -> usize {

@@ -4,7 +4,7 @@
 
 pub mod components;
 pub mod resources;
-mod simulation;
+pub(crate) mod simulation;
 pub mod systems;
 
 pub use simulation::{

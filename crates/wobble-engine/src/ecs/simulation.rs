@@ -66,13 +66,37 @@ pub struct Simulation {
     driver: FrameDriver,
 }
 
+/// The four stage schedules of an architecture that runs on a world.
+pub(crate) struct StageSchedules {
+    pub topology: Schedule,
+    pub forces: Schedule,
+    pub collisions: Schedule,
+    pub integration: Schedule,
+}
+
+impl StageSchedules {
+    /// The topology, force, collision and integration schedules, each on the single-threaded
+    /// executor unless `options` ask for Bevy's multi-threaded one.
+    pub(crate) fn new(schedules: [Schedule; 4], options: SimulationOptions) -> Self {
+        let [mut topology, mut forces, mut collisions, mut integration] = schedules;
+        if !options.parallel_systems {
+            for schedule in [&mut topology, &mut forces, &mut collisions, &mut integration] {
+                schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
+            }
+        }
+        Self {
+            topology,
+            forces,
+            collisions,
+            integration,
+        }
+    }
+}
+
 /// The world and the stage schedules, as the frame driver runs them.
 pub(crate) struct EcsStages {
     world: World,
-    topology: Schedule,
-    forces: Schedule,
-    collisions: Schedule,
-    integration: Schedule,
+    schedules: StageSchedules,
     /// Body entities in scene order.
     bodies: Vec<Entity>,
     /// Spring count as of the last rebuild, per body.
@@ -97,14 +121,11 @@ impl Simulation {
         world.init_resource::<SoftContactSnapshot>();
         world.init_resource::<ActivePull>();
         let (bodies, has_dynamic) = spawn_scene(&mut world, model);
-        let [topology, forces, collisions, integration] = stage_schedules(options);
+        let schedules = StageSchedules::new(stage_schedules(), options);
         Self {
             stages: EcsStages {
                 world,
-                topology,
-                forces,
-                collisions,
-                integration,
+                schedules,
                 bodies,
                 spring_counts: model.bodies.iter().map(|b| b.springs.spring_count()).collect(),
                 has_dynamic,
@@ -125,12 +146,12 @@ impl Simulation {
 
     /// Frames completed.
     pub fn frame(&self) -> u64 {
-        self.stages.clock().frame
+        self.driver.frame()
     }
 
     /// Simulated time, seconds.
     pub fn time(&self) -> f64 {
-        self.stages.clock().time(self.stages.config().dt)
+        self.driver.time()
     }
 
     /// Springs in the scene now.
@@ -194,16 +215,9 @@ impl Simulation {
 }
 
 impl Stages for EcsStages {
-    fn config(&self) -> SimulationConfig {
-        *self.world.resource::<SimulationConfig>()
-    }
-
-    fn clock(&self) -> SimulationClock {
-        *self.world.resource::<SimulationClock>()
-    }
-
-    fn clock_mut(&mut self) -> &mut SimulationClock {
-        self.world.resource_mut::<SimulationClock>().into_inner()
+    /// The clock resource the systems read.
+    fn set_clock(&mut self, clock: SimulationClock) {
+        *self.world.resource_mut::<SimulationClock>() = clock;
     }
 
     /// The force schedule poses the scene's boxes (`update_collider_poses`, from the `SceneBox`
@@ -217,7 +231,7 @@ impl Stages for EcsStages {
     }
 
     fn topology(&mut self) {
-        self.topology.run(&mut self.world);
+        self.schedules.topology.run(&mut self.world);
         let dynamic = self.world.resource::<DynamicTopology>();
         for (count, frame) in self.spring_counts.iter_mut().zip(&dynamic.0) {
             if frame.query.is_some() {
@@ -228,7 +242,7 @@ impl Stages for EcsStages {
 
     fn forces(&mut self) {
         self.world.resource::<ContactCounters>().reset();
-        self.forces.run(&mut self.world);
+        self.schedules.forces.run(&mut self.world);
     }
 
     /// Nothing: the force schedule applies the pull (`apply_pull`, from [`ActivePull`]).
@@ -236,7 +250,7 @@ impl Stages for EcsStages {
 
     /// The collision schedule, on the boxes the force schedule posed.
     fn collisions(&mut self, _boxes: &[BoxCollider]) -> u32 {
-        self.collisions.run(&mut self.world);
+        self.schedules.collisions.run(&mut self.world);
         self.world.resource::<ContactCounters>().total()
     }
 
@@ -248,7 +262,7 @@ impl Stages for EcsStages {
     }
 
     fn integration(&mut self) {
-        self.integration.run(&mut self.world);
+        self.schedules.integration.run(&mut self.world);
     }
 
     fn spring_count(&self) -> usize {
@@ -471,9 +485,8 @@ fn spawn_scene(world: &mut World, model: &SceneModel) -> (Vec<Entity>, bool) {
     (bodies, has_dynamic)
 }
 
-/// The topology, force, collision and integration schedules, each on the single-threaded
-/// executor unless `options` ask for the multi-threaded one.
-fn stage_schedules(options: SimulationOptions) -> [Schedule; 4] {
+/// The topology, force, collision and integration schedules and their systems.
+fn stage_schedules() -> [Schedule; 4] {
     let mut topology_schedule = Schedule::new(TopologyStage);
     topology_schedule.add_systems(
         (
@@ -503,16 +516,6 @@ fn stage_schedules(options: SimulationOptions) -> [Schedule; 4] {
     let mut integration_schedule = Schedule::new(IntegrationStage);
     integration_schedule.add_systems(integration::integrate_positions);
 
-    if !options.parallel_systems {
-        for schedule in [
-            &mut topology_schedule,
-            &mut force_schedule,
-            &mut collision_schedule,
-            &mut integration_schedule,
-        ] {
-            schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
-        }
-    }
     [
         topology_schedule,
         force_schedule,
