@@ -11,7 +11,7 @@ use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{COLLISION_WORKLOAD_BODY, SceneOrigin, build_scene_file, collision_workload};
 
 use crate::CliError;
-use crate::speed::{Timed, time_frames};
+use crate::measure::{frames_of_steps, json_line, time_frames};
 
 /// Arguments of `wobble bench collisions`.
 #[derive(Args, Debug, Clone)]
@@ -32,7 +32,7 @@ pub struct CollisionsArgs {
     #[arg(long, default_value_t = 10)]
     pub warmup: u32,
     /// Architecture.
-    #[arg(long, value_parser = crate::run::parse_arch, default_value = "soa")]
+    #[arg(long, value_parser = crate::args::parse_arch, default_value = "soa")]
     pub arch: Arch,
     /// Measure the scaling curve instead: 1, 2, 4, 8 and 16 bodies (12,500 to 200,000 points)
     /// among the same boxes, each size once, smallest first.
@@ -79,22 +79,10 @@ fn measure(args: &CollisionsArgs, points: u32) -> Result<CollisionRun, CliError>
         .ok_or_else(|| CliError::Bench("the built-in lattice scene is missing".into()))?;
     let origin = SceneOrigin::builtin("lattice").ok_or_else(|| CliError::Bench("no built-in lattice scene".into()))?;
     let model = build_scene_file(&file, &origin)?.model;
-    let substeps = model.substeps;
-    for (flag, value) in [("--steps", args.steps), ("--warmup", args.warmup)] {
-        if !value.is_multiple_of(substeps) {
-            return Err(CliError::Bench(format!(
-                "{flag} {value} is not a multiple of the scene's {substeps} substeps per frame"
-            )));
-        }
-    }
+    let (warmup, frames) = frames_of_steps(args.steps, args.warmup, model.substeps)?;
     let (bodies, boxes) = (model.bodies.len() as u64, model.colliders.len() as u64);
     let mut sim = args.arch.build(&model, SimulationOptions::default());
-    let frames = args.steps / substeps;
-    let Timed {
-        seconds,
-        stages,
-        contacts,
-    } = time_frames(sim.as_mut(), args.warmup / substeps, frames)?;
+    let timed = time_frames(sim.as_mut(), warmup, frames)?;
     let metrics = sim.metrics();
     let steps = args.steps as f64;
     let min_y = metrics.min_y as f64;
@@ -105,12 +93,10 @@ fn measure(args: &CollisionsArgs, points: u32) -> Result<CollisionRun, CliError>
         springs: sim.spring_count() as u64,
         steps: args.steps,
         threads: threads as u64,
-        ms_per_step: 1e3 * seconds / steps,
-        collision_ms_per_step: stages[Stage::Collisions as usize] / steps,
-        stage_ms_per_step: Stage::ALL
-            .map(|s| (s.name().to_string(), stages[s as usize] / steps))
-            .to_vec(),
-        contacts_per_step: contacts as f64 / frames as f64,
+        ms_per_step: 1e3 * timed.seconds / steps,
+        collision_ms_per_step: timed.stages[Stage::Collisions as usize] / steps,
+        stage_ms_per_step: timed.stage_ms_per_step(args.steps),
+        contacts_per_step: timed.contacts as f64 / frames as f64,
         min_y,
         // The step's own finite check has passed (it fails the run otherwise).
         physics_ok: min_y.is_finite() && min_y > -0.01,
@@ -129,10 +115,7 @@ pub fn run_collisions(args: &CollisionsArgs) -> Result<(), CliError> {
     for &points in &sizes {
         let run = measure(args, points)?;
         if args.json {
-            println!(
-                "{}",
-                serde_json::to_string(&run).map_err(|e| CliError::Bench(e.to_string()))?
-            );
+            println!("{}", json_line(&run)?);
         }
         runs.push(run);
     }

@@ -8,7 +8,7 @@ use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{self, BUILTIN_SCENES, SceneOrigin};
 
 use crate::CliError;
-use crate::run::{MAX_FRAMES, MAX_THREADS, parse_arch};
+use crate::args::{MAX_FRAMES, MAX_THREADS, parse_arch};
 
 /// Frames each scene runs before its state is hashed: the frames of the committed hashes.
 pub const HASH_FRAMES: u64 = 120;

@@ -1,8 +1,11 @@
 //! `wobble`: run, check and trace soft-body scenes from the command line.
 
+mod args;
 mod bench;
 mod collisions;
 mod hash;
+mod measure;
+mod offscreen;
 mod plots;
 mod render;
 mod report;
@@ -14,6 +17,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use measure::Experiment;
 use wobble_engine::ecs::SimulationError;
 use wobble_engine::scene::{self, BUILTIN_SCENES, DEFAULT_SCENE, SceneError, SceneOrigin};
 
@@ -46,14 +50,32 @@ enum Command {
     /// standard speed workload (lattice) and the peer engines beside it (peers).
     Bench {
         #[command(subcommand)]
-        what: bench::BenchCommand,
+        what: BenchCommand,
     },
     /// Renders a scene offscreen into a GIF or a folder of PNGs (on any wgpu adapter, software ones
     /// too, or on the CPU where there is none).
     Render(render::RenderArgs),
     /// One measurement of a benchmark sweep (run by `wobble bench` in a process of its own).
-    #[command(hide = true)]
-    BenchCell(bench::CellArgs),
+    #[command(name = "bench-cell", hide = true)]
+    SweepPoint(measure::SweepPoint),
+}
+
+/// What `wobble bench` measures.
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// Figure 5-1: K nearest neighbours rebuilt every frame, every architecture.
+    #[command(name = "fig5-1")]
+    Fig5_1(bench::SweepArgs),
+    /// Figure 5-3: K nearest neighbours fixed at creation, every architecture.
+    #[command(name = "fig5-3")]
+    Fig5_3(bench::SweepArgs),
+    /// The standard speed workload (the `lattice` scene) at one size.
+    Lattice(speed::LatticeArgs),
+    /// Wobble and every installed peer engine on the standard workload, side by side.
+    Peers(speed::PeersArgs),
+    /// Soft bodies among a field of static boxes, touching each other: one size, or the scaling
+    /// curve over the point count.
+    Collisions(collisions::CollisionsArgs),
 }
 
 /// Why a command failed; each kind has its own exit status.
@@ -114,8 +136,8 @@ fn main() -> ExitCode {
         Command::View(args) => view::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Check { scene } => check(&scene),
-        Command::Bench { what } => bench::run(&what),
-        Command::BenchCell(args) => bench::run_cell(&args),
+        Command::Bench { what } => run_bench(&what),
+        Command::SweepPoint(point) => bench::run_point(&point),
         Command::Render(args) => render::run(&args),
         Command::Hash(args) => hash::run(&args),
         Command::Scenes => {
@@ -132,6 +154,17 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code())
         }
+    }
+}
+
+/// Runs a `wobble bench` command.
+fn run_bench(command: &BenchCommand) -> Result<(), CliError> {
+    match command {
+        BenchCommand::Fig5_1(args) => bench::run_sweep(Experiment::Fig5_1, args),
+        BenchCommand::Fig5_3(args) => bench::run_sweep(Experiment::Fig5_3, args),
+        BenchCommand::Lattice(args) => speed::run_lattice(args),
+        BenchCommand::Peers(args) => speed::run_peers(args),
+        BenchCommand::Collisions(args) => collisions::run_collisions(args),
     }
 }
 

@@ -10,7 +10,7 @@ use wobble_engine::architectures::Arch;
 use wobble_engine::diagnostics::Stage;
 
 use crate::CliError;
-use crate::bench::Cell;
+use crate::measure::Measurement;
 
 const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 const SIZE: (u32, u32) = (1500, 900);
@@ -36,7 +36,7 @@ fn stage_colour(stage: Stage) -> RGBColor {
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 /// Writes both plots as SVG and PNG into `dir`; returns the files written.
-pub fn write_plots(cells: &[Cell], dir: &Path, experiment: &str) -> Result<Vec<PathBuf>, CliError> {
+pub fn write_plots(measurements: &[Measurement], dir: &Path, experiment: &str) -> Result<Vec<PathBuf>, CliError> {
     // Registering twice (a second sweep in one process) is harmless.
     let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
     let mut written = Vec::new();
@@ -52,16 +52,16 @@ pub fn write_plots(cells: &[Cell], dir: &Path, experiment: &str) -> Result<Vec<P
         let result = if path.extension().is_some_and(|e| e == "svg") {
             let area = SVGBackend::new(&path, SIZE).into_drawing_area();
             if stages {
-                draw_stages(cells, experiment, area)
+                draw_stages(measurements, experiment, area)
             } else {
-                draw_fps(cells, experiment, area)
+                draw_fps(measurements, experiment, area)
             }
         } else {
             let area = BitMapBackend::new(&path, SIZE).into_drawing_area();
             if stages {
-                draw_stages(cells, experiment, area)
+                draw_stages(measurements, experiment, area)
             } else {
-                draw_fps(cells, experiment, area)
+                draw_fps(measurements, experiment, area)
             }
         };
         result.map_err(|e| plot_error(&path, e))?;
@@ -79,7 +79,11 @@ fn plot_error(path: &Path, e: Box<dyn std::error::Error>) -> CliError {
 
 /// Frames per second against springs per point (K): one panel per size, one line per architecture
 /// and thread count (solid one thread, dashed all threads), and a legend in a panel of its own.
-fn draw_fps<DB: DrawingBackend>(cells: &[Cell], experiment: &str, root: DrawingArea<DB, Shift>) -> DrawResult
+fn draw_fps<DB: DrawingBackend>(
+    measurements: &[Measurement],
+    experiment: &str,
+    root: DrawingArea<DB, Shift>,
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
@@ -88,24 +92,24 @@ where
         &format!("{experiment}: frames per second against springs per point"),
         ("sans-serif", 26),
     )?;
-    let mut sizes: Vec<usize> = cells.iter().map(|c| c.points).collect();
+    let mut sizes: Vec<usize> = measurements.iter().map(|m| m.points).collect();
     sizes.sort_unstable();
     sizes.dedup();
-    let mut series: Vec<(Arch, u64)> = cells.iter().map(|c| (c.args.arch, c.args.threads)).collect();
+    let mut series: Vec<(Arch, u64)> = measurements.iter().map(|m| (m.point.arch, m.point.threads)).collect();
     series.sort_by_key(|&(a, t)| (Arch::ALL.iter().position(|&b| b == a), t));
     series.dedup();
     // One panel per size plus one for the legend, three to a row.
     let columns = (sizes.len() + 1).min(3);
     let rows = (sizes.len() + 1).div_ceil(columns);
     let panels = root.split_evenly((rows, columns));
-    let max_k = cells.iter().map(|c| c.args.k).max().unwrap_or(48) as f64;
+    let max_k = measurements.iter().map(|m| m.point.k).max().unwrap_or(48) as f64;
     for (panel, &points) in panels.iter().zip(&sizes) {
-        let of_size: Vec<&Cell> = cells
+        let of_size: Vec<&Measurement> = measurements
             .iter()
-            .filter(|c| c.points == points && c.fps.is_finite())
+            .filter(|m| m.points == points && m.fps.is_finite())
             .collect();
-        let lowest = of_size.iter().map(|c| c.fps).fold(f64::INFINITY, f64::min);
-        let highest = of_size.iter().map(|c| c.fps).fold(0.0, f64::max);
+        let lowest = of_size.iter().map(|m| m.fps).fold(f64::INFINITY, f64::min);
+        let highest = of_size.iter().map(|m| m.fps).fold(0.0, f64::max);
         let (lowest, highest) = if lowest.is_finite() && highest > 0.0 {
             (lowest / 1.4, highest * 1.4)
         } else {
@@ -128,8 +132,8 @@ where
         for &(arch, threads) in &series {
             let mut line: Vec<(f64, f64)> = of_size
                 .iter()
-                .filter(|c| c.args.arch == arch && c.args.threads == threads)
-                .map(|c| (c.args.k as f64, c.fps))
+                .filter(|m| m.point.arch == arch && m.point.threads == threads)
+                .map(|m| (m.point.k as f64, m.fps))
                 .collect();
             line.sort_by(|a, b| a.0.total_cmp(&b.0));
             let style = series_style(arch, threads);
@@ -145,20 +149,29 @@ where
         }
     }
     if let Some(legend) = panels.get(sizes.len()) {
-        for (row, &(arch, threads)) in series.iter().enumerate() {
-            let y = 40 + 30 * row as i32;
-            let style = series_style(arch, threads);
-            let marker = if threads > 1 { style.filled() } else { style };
-            legend.draw(&PathElement::new(vec![(30, y), (80, y)], style))?;
-            legend.draw(&Circle::new((55, y), 4, marker))?;
-            let label = format!(
-                "{arch}, {threads} thread{}",
-                if threads > 1 { "s (dashed)" } else { "" }
-            );
-            legend.draw(&Text::new(label, (95, y - 9), ("sans-serif", 18)))?;
-        }
+        draw_legend(legend, &series)?;
     }
     root.present()?;
+    Ok(())
+}
+
+/// The legend of [`draw_fps`]: a line, a marker and a label for each architecture and thread count.
+fn draw_legend<DB: DrawingBackend>(legend: &DrawingArea<DB, Shift>, series: &[(Arch, u64)]) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    for (row, &(arch, threads)) in series.iter().enumerate() {
+        let y = 40 + 30 * row as i32;
+        let style = series_style(arch, threads);
+        let marker = if threads > 1 { style.filled() } else { style };
+        legend.draw(&PathElement::new(vec![(30, y), (80, y)], style))?;
+        legend.draw(&Circle::new((55, y), 4, marker))?;
+        let label = format!(
+            "{arch}, {threads} thread{}",
+            if threads > 1 { "s (dashed)" } else { "" }
+        );
+        legend.draw(&Text::new(label, (95, y - 9), ("sans-serif", 18)))?;
+    }
     Ok(())
 }
 
@@ -171,20 +184,27 @@ fn series_style(arch: Arch, threads: u64) -> ShapeStyle {
 }
 
 /// Time per stage for the largest size and K, one stacked bar per architecture and threads.
-fn draw_stages<DB: DrawingBackend>(cells: &[Cell], experiment: &str, root: DrawingArea<DB, Shift>) -> DrawResult
+fn draw_stages<DB: DrawingBackend>(
+    measurements: &[Measurement],
+    experiment: &str,
+    root: DrawingArea<DB, Shift>,
+) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let points = cells.iter().map(|c| c.points).max().unwrap_or(0);
-    let k = cells
+    let points = measurements.iter().map(|m| m.points).max().unwrap_or(0);
+    let k = measurements
         .iter()
-        .filter(|c| c.points == points)
-        .map(|c| c.args.k)
+        .filter(|m| m.points == points)
+        .map(|m| m.point.k)
         .max()
         .unwrap_or(0);
-    let bars: Vec<&Cell> = cells.iter().filter(|c| c.points == points && c.args.k == k).collect();
-    let top = bars.iter().map(|c| c.stage_ms.iter().sum::<f64>()).fold(0.1, f64::max) * 1.15;
+    let bars: Vec<&Measurement> = measurements
+        .iter()
+        .filter(|m| m.points == points && m.point.k == k)
+        .collect();
+    let top = bars.iter().map(|m| m.stage_ms.iter().sum::<f64>()).fold(0.1, f64::max) * 1.15;
     let mut chart = ChartBuilder::on(&root)
         .caption(
             format!("{experiment}: time per stage, {points} points, K = {k}"),
@@ -196,7 +216,7 @@ where
         .build_cartesian_2d(-0.5..bars.len() as f64 - 0.5, 0.0..top)?;
     let labels: Vec<String> = bars
         .iter()
-        .map(|c| format!("{} {}t", c.args.arch, c.args.threads))
+        .map(|m| format!("{} {}t", m.point.arch, m.point.threads))
         .collect();
     chart
         .configure_mesh()
@@ -213,11 +233,11 @@ where
         .y_desc("ms per frame (median)")
         .draw()?;
     for (s, stage) in Stage::ALL.iter().enumerate() {
-        let rects = bars.iter().enumerate().map(|(i, c)| {
-            let below: f64 = c.stage_ms[..s].iter().sum();
+        let rects = bars.iter().enumerate().map(|(i, m)| {
+            let below: f64 = m.stage_ms[..s].iter().sum();
             let x = i as f64;
             Rectangle::new(
-                [(x - 0.35, below), (x + 0.35, below + c.stage_ms[s])],
+                [(x - 0.35, below), (x + 0.35, below + m.stage_ms[s])],
                 stage_colour(*stage).filled(),
             )
         });

@@ -3,14 +3,12 @@
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
 use wobble_engine::architectures::Arch;
-use wobble_engine::scene::{SceneOrigin, load_scene};
-use wobble_view::{
-    RenderOptions, Renderer, RendererChoice, WobbleScene, median_ms, render_frames, write_gif, write_pngs,
-};
+use wobble_view::RendererChoice;
 
 use crate::CliError;
+use crate::args::parse_size;
+use crate::offscreen::{self, Offscreen};
 
 /// Arguments of `wobble render`.
 #[derive(Args, Debug)]
@@ -33,7 +31,7 @@ pub struct RenderArgs {
     #[arg(long)]
     pub fixed_camera: bool,
     /// Architecture that simulates the scene (oop cannot run inside Bevy).
-    #[arg(long, default_value_t = Arch::default(), value_parser = crate::run::parse_arch)]
+    #[arg(long, default_value_t = Arch::default(), value_parser = crate::args::parse_arch)]
     pub arch: Arch,
     /// Which renderer draws: gpu (Bevy on a wgpu adapter, software ones too), cpu (the CPU
     /// rasteriser, no driver needed), or auto (gpu where an adapter exists, else cpu).
@@ -59,76 +57,16 @@ impl From<RendererArg> for RendererChoice {
     }
 }
 
-pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let bad = || format!("`{s}` is not a size: write WIDTHxHEIGHT, for example 640x360");
-    let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u32, u32) = (
-        w.trim().parse().map_err(|_| bad())?,
-        h.trim().parse().map_err(|_| bad())?,
-    );
-    if !(16..=4096).contains(&w) || !(16..=4096).contains(&h) {
-        return Err(format!("{w}x{h}: each side must be 16 to 4096 pixels"));
-    }
-    Ok((w, h))
-}
-
 /// Renders the scene and writes the GIF or PNGs.
 pub fn run(args: &RenderArgs) -> Result<(), CliError> {
-    let loaded = load_scene(&SceneOrigin::resolve(&args.scene)?)?;
-    let scene = WobbleScene {
-        model: loaded.model,
-        arch: args.arch,
-    };
-    let frame_time = scene.model.frame_time;
-    let options = RenderOptions {
+    offscreen::render(&Offscreen {
+        scene: &args.scene,
         frames: args.frames,
         step: args.step,
-        width: args.size.0,
-        height: args.size.1,
+        size: args.size,
+        out: &args.out,
         follow: !args.fixed_camera,
-    };
-    let renderer = Renderer::choose(args.renderer.into())?;
-    println!("drawing with the {renderer}");
-    let bar = ProgressBar::new(u64::from(args.frames));
-    bar.set_style(
-        ProgressStyle::with_template("rendering [{bar:30}] {pos}/{len} frames, eta {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    let frames = render_frames(scene, &options, &renderer, |n| bar.set_position(u64::from(n)))?;
-    bar.finish_and_clear();
-    if let Some(draw) = median_ms(&frames.draw_seconds) {
-        let simulate = median_ms(&frames.simulate_seconds)
-            .map_or_else(|| "not measured (one frame)".into(), |s| format!("{s:.2} ms"));
-        let remesh = median_ms(&frames.remesh_seconds).unwrap_or(0.0);
-        println!(
-            "median per frame: drawing {draw:.2} ms ({remesh:.2} ms of it preparing the skins and boxes), \
-             simulating {simulate}"
-        );
-    }
-    let gif = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("gif"));
-    if gif {
-        // Play at the simulated speed (GIF delays are whole hundredths of a second).
-        let delay = (f64::from(frame_time) * f64::from(args.step) * 100.0)
-            .round()
-            .clamp(2.0, 1000.0) as u16;
-        write_gif(&frames, &args.out, delay)?;
-        println!(
-            "wrote {} ({} frames, {}x{}, {:.2} s simulated)",
-            args.out.display(),
-            frames.images.len(),
-            frames.width,
-            frames.height,
-            frames.times.last().copied().unwrap_or(0.0)
-        );
-    } else {
-        let files = write_pngs(&frames, &args.out)?;
-        println!(
-            "wrote {} PNG frames ({}x{}) into {}",
-            files.len(),
-            frames.width,
-            frames.height,
-            args.out.display()
-        );
-    }
-    Ok(())
+        arch: args.arch,
+        renderer: args.renderer.into(),
+    })
 }

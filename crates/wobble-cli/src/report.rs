@@ -1,11 +1,10 @@
-//! What `wobble run` writes: the per-frame trace (CSV), the final state (JSON) and the summary.
+//! What `wobble run` writes: the per-frame trace (CSV) and the final state (JSON).
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
-use wobble_engine::diagnostics::{FrameMetrics, SceneState, Stage, StageTimings};
+use wobble_engine::diagnostics::{FrameMetrics, SceneState};
 
 use crate::CliError;
 
@@ -81,50 +80,4 @@ pub fn write_state(path: &Path, scene: &str, state: &SceneState) -> Result<(), C
     let mut w = BufWriter::new(file);
     serde_json::to_writer(&mut w, &Out { scene, state }).map_err(|e| err(std::io::Error::other(e)))?;
     w.flush().map_err(err)
-}
-
-/// Milliseconds, kept as `f32` so that a long run's samples stay small (4 bytes a sample).
-pub fn millis(d: Duration) -> f32 {
-    (d.as_secs_f64() * 1e3) as f32
-}
-
-/// Median and 95th percentile of samples in milliseconds.
-pub fn median_p95(samples_ms: &[f32]) -> (f64, f64) {
-    if samples_ms.is_empty() {
-        return (0.0, 0.0);
-    }
-    let mut ms = samples_ms.to_vec();
-    ms.sort_by(f32::total_cmp);
-    let at = |q: f64| ms[((ms.len() - 1) as f64 * q).round() as usize] as f64;
-    (at(0.5), at(0.95))
-}
-
-/// Per-stage milliseconds of one frame, in [`Stage::ALL`] order.
-pub fn stage_millis(t: &StageTimings) -> [f32; 4] {
-    Stage::ALL.map(|s| millis(t.get(s)))
-}
-
-/// Median time of each stage over the frames, in milliseconds.
-pub fn stage_medians(frames: &[[f32; 4]]) -> Vec<(Stage, f64)> {
-    Stage::ALL
-        .iter()
-        .enumerate()
-        .map(|(k, &s)| {
-            let samples: Vec<f32> = frames.iter().map(|t| t[k]).collect();
-            (s, median_p95(&samples).0)
-        })
-        .collect()
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn median_and_p95_of_a_known_set() {
-        let samples: Vec<f32> = (1..=100).map(|ms| millis(Duration::from_millis(ms))).collect();
-        let (median, p95) = median_p95(&samples);
-        assert!((median - 50.0).abs() <= 1.0);
-        assert!((p95 - 95.0).abs() <= 1.0);
-    }
 }

@@ -5,11 +5,13 @@ use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use wobble_engine::architectures::Arch;
+use wobble_engine::architectures::{Arch, Architecture};
 use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{self, DEFAULT_SCENE, SceneOrigin};
 
 use crate::CliError;
+use crate::args::{MAX_FRAMES, MAX_THREADS, parse_arch};
+use crate::measure::{median_p95, millis, stage_medians, stage_millis};
 use crate::report::{self, TraceWriter};
 
 /// After this long a run shows a progress bar.
@@ -17,10 +19,6 @@ const PROGRESS_DELAY: Duration = Duration::from_millis(700);
 
 /// Frames `wobble run` simulates unless told otherwise.
 pub const DEFAULT_FRAMES: u64 = 300;
-/// Most frames one run may simulate (the summary keeps 24 bytes per frame).
-pub const MAX_FRAMES: u64 = 10_000_000;
-/// Most worker threads one may ask for.
-pub const MAX_THREADS: u64 = 256;
 
 /// Arguments of `wobble run`.
 #[derive(Args, Debug)]
@@ -50,9 +48,13 @@ pub struct RunArgs {
     pub state_out: Option<PathBuf>,
 }
 
-pub fn parse_arch(s: &str) -> Result<Arch, String> {
-    s.parse()
-        .map_err(|e: wobble_engine::architectures::UnknownArch| e.to_string())
+/// What a run measured for its summary: each frame's time, each frame's stage times and each
+/// frame's contacts.
+#[derive(Default)]
+struct Samples {
+    frame_ms: Vec<f32>,
+    stage_ms: Vec<[f32; 4]>,
+    contacts: Vec<u32>,
 }
 
 /// Runs the scene and prints the summary.
@@ -62,7 +64,6 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
-    let frames = args.frames;
     let threads = init_thread_pool(args.threads.map(|t| t as usize));
     let mut trace = args.trace.as_deref().map(TraceWriter::create).transpose()?;
     let model = &loaded.model;
@@ -75,7 +76,31 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     if let Some(t) = trace.as_mut() {
         t.row(0, 0.0, &sim.metrics(), sim.spring_count(), 0)?;
     }
+    let started = Instant::now();
+    let samples = simulate(sim.as_mut(), args.frames, trace.as_mut())?;
+    if let Some(t) = trace {
+        t.finish()?;
+    }
+    if let Some(path) = &args.state_out {
+        report::write_state(path, &model.name, &sim.state())?;
+    }
+    println!("scene        {} ({})", model.name, origin.path().display());
+    println!("points       {}", sim.point_count());
+    println!("springs      {} (at the end)", sim.spring_count());
+    println!(
+        "frames       {} x {} substeps of {:.3e} s = {:.3} s simulated",
+        args.frames,
+        model.substeps,
+        model.step_time(),
+        sim.time()
+    );
+    print_summary(args, sim.as_ref(), threads, started, &samples);
+    Ok(())
+}
 
+/// Steps `frames` frames, writing each to the trace, with a progress bar once the run takes a
+/// while.
+fn simulate(sim: &mut dyn Architecture, frames: u64, mut trace: Option<&mut TraceWriter>) -> Result<Samples, CliError> {
     let bar = ProgressBar::with_draw_target(Some(frames), ProgressDrawTarget::hidden());
     bar.set_style(
         ProgressStyle::with_template("{spinner} frame {pos}/{len} [{bar:30}] {per_sec} eta {eta}")
@@ -83,13 +108,11 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     );
     let started = Instant::now();
     let mut shown = false;
-    let mut frame_times = Vec::new();
-    let mut stage_times = Vec::new();
-    let mut contacts = Vec::new();
+    let mut samples = Samples::default();
     for _ in 0..frames {
         let t0 = Instant::now();
         let result = sim.step_frame();
-        frame_times.push(report::millis(t0.elapsed()));
+        samples.frame_ms.push(millis(t0.elapsed()));
         let report = match result {
             Ok(r) => r,
             Err(e) => {
@@ -97,8 +120,8 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
                 return Err(e.into());
             }
         };
-        stage_times.push(report::stage_millis(&report.timings));
-        contacts.push(report.contacts);
+        samples.stage_ms.push(stage_millis(&report.timings));
+        samples.contacts.push(report.contacts);
         if let Some(t) = trace.as_mut() {
             t.row(
                 report.frame,
@@ -115,29 +138,19 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    if let Some(t) = trace {
-        t.finish()?;
-    }
-    if let Some(path) = &args.state_out {
-        report::write_state(path, &model.name, &sim.state())?;
-    }
+    Ok(samples)
+}
 
-    let (median, p95) = report::median_p95(&frame_times);
+/// The summary's lines from the architecture on: how it ran, how long the frames took and where
+/// the scene ended.
+fn print_summary(args: &RunArgs, sim: &dyn Architecture, threads: usize, started: Instant, samples: &Samples) {
+    let (median, p95) = median_p95(&samples.frame_ms);
+    let contacts = &samples.contacts;
     let mean_contacts = if contacts.is_empty() {
         0.0
     } else {
         contacts.iter().map(|&c| c as f64).sum::<f64>() / contacts.len() as f64
     };
-    let metrics = sim.metrics();
-    println!("scene        {} ({})", model.name, origin.path().display());
-    println!("points       {}", sim.point_count());
-    println!("springs      {} (at the end)", sim.spring_count());
-    println!(
-        "frames       {frames} x {} substeps of {:.3e} s = {:.3} s simulated",
-        model.substeps,
-        model.step_time(),
-        sim.time()
-    );
     let executor = if args.parallel_systems {
         "multi-threaded"
     } else {
@@ -157,7 +170,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         "ms/frame     median {median:.3}, p95 {p95:.3} (wall clock {:.2} s)",
         started.elapsed().as_secs_f64()
     );
-    let stages: Vec<String> = report::stage_medians(&stage_times)
+    let stages: Vec<String> = stage_medians(&samples.stage_ms)
         .iter()
         .map(|(s, ms)| format!("{} {ms:.3}", s.name()))
         .collect();
@@ -166,6 +179,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         "contacts     {mean_contacts:.1} per frame (mean, last step), max {}",
         contacts.iter().max().copied().unwrap_or(0)
     );
+    let metrics = sim.metrics();
     let c = metrics.center_of_mass;
     println!(
         "final        centre of mass ({:.4}, {:.4}, {:.4}) m, min y {:.4} m, max speed {:.4} m/s",
@@ -178,5 +192,4 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     if let Some(path) = &args.state_out {
         println!("state        {}", path.display());
     }
-    Ok(())
 }

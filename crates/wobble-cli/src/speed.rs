@@ -11,13 +11,11 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use serde::{Deserialize, Serialize};
 use wobble_engine::architectures::Arch;
-use wobble_engine::diagnostics::Stage;
 use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{LATTICE_WORKLOAD_FLOOR, SceneOrigin, build_scene_file, lattice_workload, read_scene_file};
 
 use crate::CliError;
-use crate::bench::median_of_rounds;
-use crate::report::stage_millis;
+use crate::measure::{frames_of_steps, json_line, median_of_rounds, time_frames, turn_order, wobble_exe};
 
 /// Arguments of `wobble bench lattice`.
 #[derive(Args, Debug, Clone)]
@@ -35,7 +33,7 @@ pub struct LatticeArgs {
     #[arg(long, default_value_t = 10)]
     pub warmup: u32,
     /// Architecture.
-    #[arg(long, value_parser = crate::run::parse_arch, default_value = "soa")]
+    #[arg(long, value_parser = crate::args::parse_arch, default_value = "soa")]
     pub arch: Arch,
     /// Print one JSON line (the fields the peer scripts print) instead of a summary.
     #[arg(long)]
@@ -124,16 +122,10 @@ pub fn measure_lattice(args: &LatticeArgs) -> Result<WorkloadRun, CliError> {
         }
     }
     let model = build_scene_file(&file, &origin)?.model;
-    let substeps = model.substeps;
-    for (flag, value) in [("--steps", args.steps), ("--warmup", args.warmup)] {
-        if !value.is_multiple_of(substeps) {
-            return Err(CliError::Bench(format!(
-                "{flag} {value} is not a multiple of the scene's {substeps} substeps per frame"
-            )));
-        }
-    }
+    let (warmup, frames) = frames_of_steps(args.steps, args.warmup, model.substeps)?;
     let mut sim = args.arch.build(&model, SimulationOptions::default());
-    let Timed { seconds, stages, .. } = time_frames(sim.as_mut(), args.warmup / substeps, args.steps / substeps)?;
+    let timed = time_frames(sim.as_mut(), warmup, frames)?;
+    let seconds = timed.seconds;
     let metrics = sim.metrics();
     let springs = sim.spring_count() as u64;
     let memory = sim.memory();
@@ -148,11 +140,7 @@ pub fn measure_lattice(args: &LatticeArgs) -> Result<WorkloadRun, CliError> {
         spring_updates_per_second: springs as f64 * args.steps as f64 / seconds,
         com_y: metrics.center_of_mass.y as f64,
         min_y: metrics.min_y as f64,
-        stage_ms_per_step: Some(
-            Stage::ALL
-                .map(|s| (s.name().to_string(), stages[s as usize] / args.steps as f64))
-                .to_vec(),
-        ),
+        stage_ms_per_step: Some(timed.stage_ms_per_step(args.steps)),
         simulated_seconds: Some(sim.time()),
         state_bytes: Some(memory.state_bytes as u64),
         topology_bytes: Some(memory.topology_bytes as u64),
@@ -164,49 +152,11 @@ pub fn measure_lattice(args: &LatticeArgs) -> Result<WorkloadRun, CliError> {
     })
 }
 
-/// What [`time_frames`] measured.
-pub(crate) struct Timed {
-    /// Wall-clock seconds of the timed frames.
-    pub seconds: f64,
-    /// Milliseconds in each stage, summed over the timed frames.
-    pub stages: [f64; 4],
-    /// Contacts of each timed frame's last step, summed.
-    pub contacts: u64,
-}
-
-/// Runs `warmup` frames untimed, then times `frames` frames.
-pub(crate) fn time_frames(
-    sim: &mut dyn wobble_engine::architectures::Architecture,
-    warmup: u32,
-    frames: u32,
-) -> Result<Timed, CliError> {
-    for _ in 0..warmup {
-        sim.step_frame()?;
-    }
-    let start = Instant::now();
-    let (mut stages, mut contacts) = ([0.0f64; 4], 0);
-    for _ in 0..frames {
-        let report = sim.step_frame()?;
-        for (total, ms) in stages.iter_mut().zip(stage_millis(&report.timings)) {
-            *total += ms as f64;
-        }
-        contacts += report.contacts as u64;
-    }
-    Ok(Timed {
-        seconds: start.elapsed().as_secs_f64(),
-        stages,
-        contacts,
-    })
-}
-
 /// `wobble bench lattice`.
 pub fn run_lattice(args: &LatticeArgs) -> Result<(), CliError> {
     let run = measure_lattice(args)?;
     if args.json {
-        println!(
-            "{}",
-            serde_json::to_string(&run).map_err(|e| CliError::Bench(e.to_string()))?
-        );
+        println!("{}", json_line(&run)?);
         return Ok(());
     }
     let per = |bytes: Option<u64>, count: u64| bytes.unwrap_or(0) as f64 / count.max(1) as f64;
@@ -309,10 +259,9 @@ impl Contender {
 /// The engines to run: Wobble, then every peer whose script and virtualenv are there. Prints why
 /// a peer is left out.
 fn contenders(args: &PeersArgs) -> Result<Vec<Contender>, CliError> {
-    let exe = std::env::current_exe().map_err(|e| CliError::Bench(format!("cannot find the wobble binary: {e}")))?;
     let mut all = vec![Contender {
         name: "wobble".into(),
-        program: exe,
+        program: wobble_exe()?,
         args: vec!["bench".into(), "lattice".into(), "--json".into()],
     }];
     for wanted in &args.only {
@@ -421,8 +370,7 @@ pub fn run_peers(args: &PeersArgs) -> Result<(), CliError> {
         let mut runs: Vec<Vec<WorkloadRun>> = vec![Vec::new(); engines.len()];
         let mut failures: Vec<Option<String>> = vec![None; engines.len()];
         for round in 0..args.rounds as usize {
-            for turn in 0..engines.len() {
-                let which = (turn + round) % engines.len();
+            for which in turn_order(round, engines.len()) {
                 let engine = &engines[which];
                 if given_up[which].is_some() || failures[which].is_some() {
                     continue;

@@ -6,10 +6,11 @@ use std::path::PathBuf;
 use clap::Args;
 use wobble_engine::architectures::Arch;
 use wobble_engine::scene::{BUILTIN_SCENES, DEFAULT_SCENE, SceneOrigin};
-use wobble_view::{ViewerError, ViewerOptions, run_viewer};
+use wobble_view::{RendererChoice, ViewerError, ViewerOptions, run_viewer};
 
 use crate::CliError;
-use crate::render::{RenderArgs, RendererArg, parse_size};
+use crate::args::parse_size;
+use crate::offscreen::{self, Offscreen};
 
 /// Arguments of `wobble view`.
 #[derive(Args, Debug, Clone)]
@@ -18,7 +19,7 @@ pub struct ViewArgs {
     #[arg(default_value = DEFAULT_SCENE)]
     pub scene: String,
     /// Architecture to start in (switchable in the panel; oop cannot run inside Bevy).
-    #[arg(long, default_value_t = Arch::default(), value_parser = crate::run::parse_arch)]
+    #[arg(long, default_value_t = Arch::default(), value_parser = crate::args::parse_arch)]
     pub arch: Arch,
     /// Window size, WIDTHxHEIGHT logical pixels.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
@@ -95,15 +96,15 @@ pub fn run(args: &ViewArgs) -> Result<(), CliError> {
             args.scene,
             out.display()
         );
-        crate::render::run(&RenderArgs {
-            scene: args.scene.clone(),
+        offscreen::render(&Offscreen {
+            scene: &args.scene,
             frames: 90,
             step: 2,
             size: (640, 360),
-            out,
-            fixed_camera: false,
+            out: &out,
+            follow: true,
             arch: args.arch,
-            renderer: RendererArg::Auto,
+            renderer: RendererChoice::Auto,
         })
     };
     // The autopilot and the screenshot test the window itself: without one they fail.
