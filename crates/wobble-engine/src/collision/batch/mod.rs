@@ -217,8 +217,6 @@ struct Row<W: Real> {
     position: V3<W>,
     velocity: V3<W>,
     radius: W,
-    /// The lanes of pinned points (zero inverse mass), which no box moves.
-    pinned: W::Mask,
 }
 
 impl Points<'_> {
@@ -226,13 +224,19 @@ impl Points<'_> {
     #[inline(always)]
     fn row<W: Real>(&self, k: usize) -> Row<W> {
         let ([px, py, pz], [vx, vy, vz]) = (&self.positions, &self.velocities);
-        let inverse_mass = W::load(self.inverse_masses, k);
         Row {
             position: V3::new(W::load(px, k), W::load(py, k), W::load(pz, k)),
             velocity: V3::new(W::load(vx, k), W::load(vy, k), W::load(vz, k)),
             radius: W::load(self.radii, k),
-            pinned: W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0))),
         }
+    }
+
+    /// The lanes of pinned points (zero inverse mass) in the row at `k`, which no box moves;
+    /// loaded only for the rows a box may touch.
+    #[inline(always)]
+    fn pinned<W: Real>(&self, k: usize) -> W::Mask {
+        let inverse_mass = W::load(self.inverse_masses, k);
+        W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0)))
     }
 
     /// Writes a row of lanes back at point `k`.
@@ -323,8 +327,9 @@ fn collide_in_lanes<W: Real>(contacts: SceneContacts) -> u32 {
         touched += match plan_row(&row, scene.as_ref(), boxes, listed, dt) {
             RowPlan::Untouched => 0,
             RowPlan::EveryBox => {
+                let pinned = points.pinned::<W>(k);
                 let (position, velocity, row_touched) =
-                    collide_row_with_scene(row.position, row.velocity, row.radius, row.pinned, friction, boxes, dt);
+                    collide_row_with_scene(row.position, row.velocity, row.radius, pinned, friction, boxes, dt);
                 points.store_row(k, position, velocity);
                 row_touched
             }
@@ -373,16 +378,17 @@ fn plan_row<'a, W: Real>(
     dt: f32,
 ) -> RowPlan<'a, W> {
     let (position, velocity, radius) = (row.position, row.velocity, row.radius);
-    let near = match scene.and_then(|scene| swept_bounds(position, velocity, radius, dt).map(|b| (scene, b))) {
-        Some((scene, (lo, hi))) => {
-            scene.piece.boxes_near::<W>(lo, hi, listed);
-            if listed.is_empty() {
-                return RowPlan::Untouched;
-            }
-            Some((lo, hi))
+    // (No closures here: they would not inherit the vector target features.)
+    let mut near = None;
+    if let Some(scene) = scene
+        && let Some((lo, hi)) = swept_bounds(position, velocity, radius, dt)
+    {
+        scene.piece.boxes_near::<W>(lo, hi, listed);
+        if listed.is_empty() {
+            return RowPlan::Untouched;
         }
-        None => None,
-    };
+        near = Some((lo, hi));
+    }
     let listed = &listed[..];
     let may_touch = match near {
         Some(_) => boxes_may_touch(
@@ -427,7 +433,7 @@ fn row_through_listed<W: Real>(
         &mut position,
         &mut velocity,
         row.radius,
-        W::and_not(may_touch, row.pinned),
+        W::and_not(may_touch, points.pinned::<W>(k)),
         scene.friction,
         scene.boxes,
         listed,
@@ -449,6 +455,7 @@ fn row_through_listed<W: Real>(
 
 /// One of the points short of a row (not pinned), alone: through the boxes near its path, or
 /// every box where there is no grid or its path is not finite.
+#[inline(always)]
 fn collide_last_point(
     points: &mut Points,
     i: usize,

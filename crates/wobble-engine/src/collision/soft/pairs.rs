@@ -61,16 +61,19 @@ impl ContactLists {
     /// Each pair into both points' lists (a counting sort by point), with the contact as that
     /// point sees it.
     fn fill_lists(&mut self, points: usize) {
+        // Slices in locals: their pointers stay in registers through the loops that write them.
+        let found = &self.found[..];
         self.counts.clear();
         self.counts.resize(points, 0);
-        for &(a, b, _) in self.found.iter().flatten() {
-            self.counts[a as usize] += 1;
-            self.counts[b as usize] += 1;
+        let counts = &mut self.counts[..];
+        for &(a, b, _) in found.iter().flatten() {
+            counts[a as usize] += 1;
+            counts[b as usize] += 1;
         }
         self.starts.clear();
         self.starts.push(0);
         let mut total = 0;
-        self.starts.extend(self.counts.iter().map(|&n| {
+        self.starts.extend(counts.iter().map(|&n| {
             total += n;
             total
         }));
@@ -82,7 +85,8 @@ impl ContactLists {
         self.lists.resize(total as usize, (0, unset));
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.starts[..points]);
-        for &(a, b, contact) in self.found.iter().flatten() {
+        let (lists, cursor) = (&mut self.lists[..], &mut self.cursor[..]);
+        for &(a, b, contact) in found.iter().flatten() {
             // The other point sees the opposite normal (`point_contact` both ways round; the
             // subtraction from zero keeps the zero components +0, as it gives them).
             let seen_by_b = PointContact {
@@ -90,8 +94,8 @@ impl ContactLists {
                 depth: contact.depth,
             };
             for (i, j, contact) in [(a, b, contact), (b, a, seen_by_b)] {
-                self.lists[self.cursor[i as usize] as usize] = (j, contact);
-                self.cursor[i as usize] += 1;
+                lists[cursor[i as usize] as usize] = (j, contact);
+                cursor[i as usize] += 1;
             }
         }
     }
@@ -170,13 +174,14 @@ fn find_pairs<W: Real>(search: PairSearch) {
         "the cell-ordered columns keep a row of lanes of slack"
     );
     // The rows of cells a cell's points search, found once per cell: the own row first.
+    let reach = Reach::of(snapshot);
     let mut rows = Vec::with_capacity(9);
     let mut slot = slots.start;
     while slot < slots.end {
         let own = grid.cell_of(Vec3::new(xs[slot], ys[slot], zs[slot]));
         // (At least one slot: were a point's bin not its cell, the search would still end.)
         let cell_end = grid.cell_slots(own).end.clamp(slot + 1, slots.end);
-        rows_searched_from(snapshot, own, &mut rows);
+        rows_searched_from(grid, &reach, own, &mut rows);
         for slot in slot..cell_end {
             pairs_of_slot::<W>(snapshot, &columns, slot, &rows, &mut found);
         }
@@ -185,27 +190,42 @@ fn find_pairs<W: Real>(search: PairSearch) {
     *out = found;
 }
 
+/// How far the points of a cell reach: into the cells next to it, or within `half` of its centre.
+struct Reach {
+    /// Cells are wider than the contact reach, with room for the rounding of the binning (a few
+    /// ulps of a coordinate of up to `dims` cells), as the snapshot's are (`CELL_OVER_REACH`):
+    /// every point a cell's points can touch is in the cells next to it, found without dividing.
+    next_cells_suffice: bool,
+    /// Otherwise: every point of a cell is within half a cell of its centre (a little more for
+    /// the rounding) and reaches at most twice the largest radius from there.
+    half: f32,
+}
+
+impl Reach {
+    fn of(snapshot: &Snapshot) -> Self {
+        let grid = &snapshot.grid;
+        let widest = grid.dims().iter().copied().max().unwrap_or(1) as f32;
+        Self {
+            next_cells_suffice: 2.0 * snapshot.max_radius * (1.0 + 1e-3)
+                + grid.cell_size() * widest * 8.0 * f32::EPSILON
+                < grid.cell_size(),
+            half: 0.5 * grid.cell_size() * (1.0 + 1e-4) + 2.0 * snapshot.max_radius,
+        }
+    }
+}
+
 /// The runs of slots the points of cell `own` search: the rows of cells around it from its own
 /// row on (rows before it, in z then y, hold only earlier slots), its own row first.
-fn rows_searched_from(snapshot: &Snapshot, own: [i32; 3], rows: &mut Vec<Range<usize>>) {
-    let grid = &snapshot.grid;
+#[inline(always)]
+fn rows_searched_from(grid: &PointGrid, reach: &Reach, own: [i32; 3], rows: &mut Vec<Range<usize>>) {
     let dims = grid.dims();
-    // Cells wider than the contact reach, with room for the rounding of the binning (a few ulps
-    // of a coordinate of up to `dims` cells), as the snapshot's are (`CELL_OVER_REACH`): every
-    // point a cell's points can touch is in the cells next to it, found without dividing.
-    let widest = dims.iter().copied().max().unwrap_or(1) as f32;
-    let next_cells_suffice =
-        2.0 * snapshot.max_radius * (1.0 + 1e-3) + grid.cell_size() * widest * 8.0 * f32::EPSILON < grid.cell_size();
-    let (lo, hi) = if next_cells_suffice {
+    let (lo, hi) = if reach.next_cells_suffice {
         (
             own.map(|c| (c - 1).max(0)),
             std::array::from_fn(|a| (own[a] + 1).min(dims[a] - 1)),
         )
     } else {
-        // Every point of a cell is within half a cell of its centre (a little more for the
-        // rounding) and reaches at most twice the largest radius from there.
-        let half = 0.5 * grid.cell_size() * (1.0 + 1e-4) + 2.0 * snapshot.max_radius;
-        grid.cells_within(grid.cell_centre(own), half)
+        grid.cells_within(grid.cell_centre(own), reach.half)
     };
     rows.clear();
     for z in own[2]..=hi[2] {
@@ -246,7 +266,7 @@ fn pairs_of_slot<W: Real>(
         let mut start = run.start;
         while start < run.end {
             // SAFETY: `start < points.len()`, and every column holds `points.len() + lanes`.
-            let (overlaps, qb) = unsafe { overlaps_in_lanes::<W>(pw, rw, columns, start) };
+            let (overlaps, qb) = unsafe { overlaps_in_lanes::<W>(pw, rw, [xs, ys, zs, radii, bodies], start) };
             let taken = (run.end - start).min(W::LANES);
             let mut touching = W::bits(overlaps) & lanes::first_lanes::<W>(taken);
             if bodies_fit_lanes {
@@ -273,23 +293,27 @@ fn pairs_of_slot<W: Real>(
     }
 }
 
-/// Whether the boxes of the points in slots `start..start + lanes` overlap the box of `p` and
-/// `radius` in every lane (`point_contact`'s test: 0 < reach - |q - p| on every axis), and
+/// Whether the boxes of the points in slots `start..start + lanes` of the cell-ordered x, y, z,
+/// radius and body columns overlap the box of `p` and `radius` in every lane (`point_contact`'s test: 0 < reach - |q - p| on every axis), and
 /// their bodies.
 ///
 /// # Safety
 /// `start + W::LANES` is within every column.
 #[inline(always)]
-unsafe fn overlaps_in_lanes<W: Real>(p: V3<W>, radius: W, columns: &CellOrder, start: usize) -> (W::Mask, W) {
-    let [xs, ys, zs] = columns.positions;
+unsafe fn overlaps_in_lanes<W: Real>(
+    p: V3<W>,
+    radius: W,
+    [xs, ys, zs, radii, bodies]: [&[f32]; 5],
+    start: usize,
+) -> (W::Mask, W) {
     // SAFETY: the caller keeps `start + lanes` within the columns.
     let (qx, qy, qz, qr, qb) = unsafe {
         (
             W::load_unchecked(xs, start),
             W::load_unchecked(ys, start),
             W::load_unchecked(zs, start),
-            W::load_unchecked(columns.radii, start),
-            W::load_unchecked(columns.bodies, start),
+            W::load_unchecked(radii, start),
+            W::load_unchecked(bodies, start),
         )
     };
     let (zero, reach) = (W::splat(0.0), radius + qr);

@@ -99,10 +99,11 @@ fn sum_responses_in_lanes<W: Real, F: FnMut(usize, SoftContactResponse)>(respons
         owners: [0; 16],
         columns: [[0.0; 16]; 16],
     };
+    let mut changes = [[0.0f32; 16]; 6];
     while e < end {
         let taken = (end - e).min(W::LANES);
         gather_row(contacts, e, taken, W::LANES, owner, &mut row);
-        let changes = respond_in_lanes::<W>(&row.columns);
+        respond_in_lanes::<W>(&row.columns, &mut changes);
         let [dvx, dvy, dvz, dpx, dpy, dpz] = &changes;
         for lane in 0..taken {
             let i = row.owners[lane];
@@ -168,9 +169,9 @@ fn gather_row(contacts: &SoftContacts, first: usize, taken: usize, lanes: usize,
 }
 
 /// The response formula on a row of contacts: per lane, the velocity and position change of
-/// the own point (x, y, z of each).
+/// the own point (x, y, z of each), into `changes`.
 #[inline(always)]
-fn respond_in_lanes<W: Real>(columns: &[[f32; 16]; 16]) -> [[f32; 16]; 6] {
+fn respond_in_lanes<W: Real>(columns: &[[f32; 16]; 16], changes: &mut [[f32; 16]; 6]) {
     // (No closures: they would not inherit the vector target features.)
     let [
         nx,
@@ -206,9 +207,7 @@ fn respond_in_lanes<W: Real>(columns: &[[f32; 16]; 16]) -> [[f32; 16]; 6] {
         friction,
         share,
     );
-    let mut changes = [[0.0f32; 16]; 6];
-    for (change, out) in [dv.x, dv.y, dv.z, dp.x, dp.y, dp.z].into_iter().zip(&mut changes) {
+    for (change, out) in [dv.x, dv.y, dv.z, dp.x, dp.y, dp.z].into_iter().zip(changes) {
         change.store(out, 0);
     }
-    changes
 }
