@@ -277,7 +277,7 @@ enum RowPlan<'a, W: Real> {
         may_touch: W::Mask,
     },
     /// A few lanes may: each of those points alone through the listed boxes.
-    ListedPointByPoint { listed: &'a [u32], lanes: u32 },
+    ListedPointByPoint { listed: &'a [u32], near_lanes: u32 },
 }
 
 /// [`collide_points_with_scene`] a row of lanes at a time, each row by its [`RowPlan`], then the
@@ -341,20 +341,9 @@ fn collide_in_lanes<W: Real>(contacts: SceneContacts) -> u32 {
                 let scene = scene.as_ref().expect("rows are listed only with a grid");
                 row_through_listed(&mut points, k, row, may_touch, scene, listed, bounds, relisted)
             }
-            RowPlan::ListedPointByPoint { listed, mut lanes } => {
+            RowPlan::ListedPointByPoint { listed, near_lanes } => {
                 let scene = scene.as_ref().expect("rows are listed only with a grid");
-                let mut row_touched = 0;
-                while lanes != 0 {
-                    let i = k + lanes.trailing_zeros() as usize;
-                    lanes &= lanes - 1;
-                    if points.inverse_masses[i] != 0.0 {
-                        let radius = points.radii[i];
-                        row_touched += points.with_point(i, |p, v| {
-                            collide_point_with_listed(scene, (p, v, radius), listed, relisted)
-                        });
-                    }
-                }
-                row_touched
+                lanes_through_listed(&mut points, k, near_lanes, scene, listed, relisted)
             }
         };
         k += lanes;
@@ -409,7 +398,10 @@ fn plan_row<'a, W: Real>(
             bounds,
             may_touch,
         },
-        Some(_) => RowPlan::ListedPointByPoint { listed, lanes },
+        Some(_) => RowPlan::ListedPointByPoint {
+            listed,
+            near_lanes: lanes,
+        },
     }
 }
 
@@ -449,6 +441,31 @@ fn row_through_listed<W: Real>(
         touched += points.with_point(i, |p, v| {
             collide_point_after_move(scene, (p, v, radius), moved_by[lane], relisted)
         });
+    }
+    touched
+}
+
+/// The points of `lanes` in the row at `k` (not pinned ones) alone through the row's listed
+/// boxes. Returns the contacts.
+#[inline(always)]
+fn lanes_through_listed(
+    points: &mut Points,
+    k: usize,
+    mut lanes: u32,
+    scene: &PieceScene,
+    listed: &[u32],
+    relisted: &mut Vec<u32>,
+) -> u32 {
+    let mut touched = 0;
+    while lanes != 0 {
+        let i = k + lanes.trailing_zeros() as usize;
+        lanes &= lanes - 1;
+        if points.inverse_masses[i] != 0.0 {
+            let radius = points.radii[i];
+            touched += points.with_point(i, |p, v| {
+                collide_point_with_listed(scene, (p, v, radius), listed, relisted)
+            });
+        }
     }
     touched
 }
