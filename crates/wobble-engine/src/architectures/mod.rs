@@ -13,7 +13,7 @@ mod soa;
 use std::fmt;
 use std::str::FromStr;
 
-pub use soa::{Columns, Masses, NextVelocities, PackedBody, Positions, Radii, SpringRows, Velocities};
+pub use soa::{BodySprings, Columns, Masses, NextVelocities, PackedBody, Positions, Radii, Velocities};
 
 use oop::ObjectOriented;
 use oop_master::MasterScript;

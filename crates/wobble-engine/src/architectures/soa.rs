@@ -11,7 +11,7 @@ use super::pipeline::Stages;
 use crate::collision::{BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactBody, collide_points_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
-use crate::ecs::resources::{ColliderPoses, ContactCounters, SoftContactSnapshot};
+use crate::ecs::resources::{ColliderPoses, ContactCounters, SoftContactsOfStep};
 use crate::ecs::simulation::StageSchedules;
 use crate::forces::{
     BandedForces, PackedPoints, Pull, SlicedForces, banded_velocities, pulled_velocity, sliced_velocities,
@@ -158,7 +158,7 @@ pub struct Masses {
 pub struct Radii(pub Vec<f32>);
 /// The body's springs, in bands where they fit and slices otherwise.
 #[derive(Component, Clone, Debug)]
-pub struct SpringRows(pub PackedSprings);
+pub struct BodySprings(pub PackedSprings);
 /// Scratch for rebuilding every-frame topologies.
 #[derive(Component, Clone, Debug, Default)]
 pub struct RebuildScratch {
@@ -236,7 +236,7 @@ fn for_each_chunk<const K: usize>(
 
 fn rebuild_packed_springs(
     crew: Res<Crew>,
-    mut bodies: Query<(&PackedBody, &Positions, &mut SpringRows, &mut RebuildScratch)>,
+    mut bodies: Query<(&PackedBody, &Positions, &mut BodySprings, &mut RebuildScratch)>,
 ) {
     for (body, positions, mut rows, mut scratch) in &mut bodies {
         let Some(query) = scratch.query else { continue };
@@ -269,7 +269,7 @@ fn update_packed_velocities(
         &Positions,
         &mut Velocities,
         &Masses,
-        &SpringRows,
+        &BodySprings,
         &mut NextVelocities,
     )>,
 ) {
@@ -350,7 +350,7 @@ fn for_each_piece<T: Send, const K: usize>(
 fn snapshot_packed_contacts(
     config: Res<SimulationConfig>,
     crew: Res<Crew>,
-    mut snapshot: ResMut<SoftContactSnapshot>,
+    mut snapshot: ResMut<SoftContactsOfStep>,
     bodies: Query<(&PackedBody, &Positions, &Velocities, &Radii, &Masses)>,
 ) {
     if !config.soft_contacts {
@@ -378,7 +378,7 @@ fn snapshot_packed_contacts(
 fn resolve_packed_contacts(
     config: Res<SimulationConfig>,
     crew: Res<Crew>,
-    snapshot: Res<SoftContactSnapshot>,
+    snapshot: Res<SoftContactsOfStep>,
     counters: Res<ContactCounters>,
     mut bodies: Query<(&PackedBody, &mut Positions, &mut Velocities)>,
 ) {
@@ -541,7 +541,7 @@ fn spawn_packed_bodies(world: &mut World, model: &SceneModel) -> Vec<Entity> {
                     padding,
                 },
                 Radii(body.radii.clone()),
-                SpringRows(springs),
+                BodySprings(springs),
                 RebuildScratch {
                     query: if body.settings.topology.is_dynamic() {
                         body.settings.topology.query()
@@ -594,7 +594,7 @@ impl PackedEcs {
         world.init_resource::<ColliderPoses>();
         world.init_resource::<SceneBoxGrid>();
         world.init_resource::<ContactCounters>();
-        world.init_resource::<SoftContactSnapshot>();
+        world.init_resource::<SoftContactsOfStep>();
         let bodies = spawn_packed_bodies(&mut world, model);
         let schedules = StageSchedules::new(packed_schedules(), options);
         let has_dynamic = model.bodies.iter().any(|b| b.settings.topology.is_dynamic());
@@ -607,7 +607,7 @@ impl PackedEcs {
         }
     }
 
-    fn packed(&self) -> impl Iterator<Item = (&PackedBody, &Positions, &Velocities, &Masses, &SpringRows)> + '_ {
+    fn packed(&self) -> impl Iterator<Item = (&PackedBody, &Positions, &Velocities, &Masses, &BodySprings)> + '_ {
         self.bodies.iter().filter_map(|&e| {
             let w = &self.world;
             Some((
@@ -615,7 +615,7 @@ impl PackedEcs {
                 w.get::<Positions>(e)?,
                 w.get::<Velocities>(e)?,
                 w.get::<Masses>(e)?,
-                w.get::<SpringRows>(e)?,
+                w.get::<BodySprings>(e)?,
             ))
         })
     }
@@ -738,7 +738,7 @@ impl Stages for PackedEcs {
                 .get::<Masses>(e)
                 .map_or(0, |m| (m.mass.capacity() + m.inverse.capacity()) * 4);
             use_.state_bytes += w.get::<Radii>(e).map_or(0, |r| r.0.capacity() * 4);
-            use_.topology_bytes += w.get::<SpringRows>(e).map_or(0, |r| r.0.memory_bytes());
+            use_.topology_bytes += w.get::<BodySprings>(e).map_or(0, |r| r.0.memory_bytes());
             // What a body rebuilt every frame keeps for its next rebuild: grid, picks, the spare
             // slices.
             use_.topology_bytes += w.get::<RebuildScratch>(e).map_or(0, |s| {

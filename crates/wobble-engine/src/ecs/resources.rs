@@ -42,7 +42,7 @@ pub struct ActivePull(pub Option<(Entity, Pull)>);
 
 /// The soft-soft contact snapshot of the current step.
 #[derive(Resource, Debug, Default)]
-pub struct SoftContactSnapshot(pub SoftContacts);
+pub struct SoftContactsOfStep(pub SoftContacts);
 
 /// Per-body scratch for rebuilding springs every frame.
 #[derive(Debug, Default)]

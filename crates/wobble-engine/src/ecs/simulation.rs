@@ -118,7 +118,7 @@ impl Simulation {
         world.insert_resource(SimulationClock::of(model));
         world.init_resource::<ColliderPoses>();
         world.init_resource::<ContactCounters>();
-        world.init_resource::<SoftContactSnapshot>();
+        world.init_resource::<SoftContactsOfStep>();
         world.init_resource::<ActivePull>();
         let (bodies, has_dynamic) = spawn_scene(&mut world, model);
         let schedules = StageSchedules::new(stage_schedules(), options);
@@ -514,7 +514,7 @@ fn stage_schedules() -> [Schedule; 4] {
             .chain(),
     );
     let mut integration_schedule = Schedule::new(IntegrationStage);
-    integration_schedule.add_systems(integration::integrate_positions);
+    integration_schedule.add_systems(integration::integrate_point_positions);
 
     [
         topology_schedule,

@@ -6,7 +6,7 @@ use bevy_ecs::prelude::*;
 
 use crate::collision::{ContactPoint, GatheredBodies, collide_point_with_scene};
 use crate::ecs::components::{BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, Velocity};
-use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationClock, SimulationConfig, SoftContactSnapshot};
+use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationClock, SimulationConfig, SoftContactsOfStep};
 
 /// Moves the kinematic scene boxes to where their paths put them at the start of this step.
 pub fn update_collider_poses(
@@ -24,7 +24,7 @@ pub fn update_collider_poses(
 /// gathered into columns per body; then finds each point's contacts in parallel.
 pub fn snapshot_soft_contacts(
     config: Res<SimulationConfig>,
-    mut snapshot: ResMut<SoftContactSnapshot>,
+    mut snapshot: ResMut<SoftContactsOfStep>,
     mut gathered: Local<GatheredBodies>,
     points: Query<(
         &BodyMember,
@@ -63,7 +63,7 @@ pub fn snapshot_soft_contacts(
 /// Applies each point's soft-soft response, in parallel, from the snapshot.
 pub fn resolve_soft_contacts(
     config: Res<SimulationConfig>,
-    snapshot: Res<SoftContactSnapshot>,
+    snapshot: Res<SoftContactsOfStep>,
     counters: Res<ContactCounters>,
     mut points: Query<(&BodyMember, &PointMaterial, &mut Position, &mut Velocity)>,
 ) {
