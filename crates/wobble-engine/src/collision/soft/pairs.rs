@@ -133,7 +133,9 @@ struct PairSearch<'a> {
 
 crate::lane_kernel!(PairSearch<'_> => (), |search| find_pairs::<W>(search));
 
-/// The snapshot's columns in the grid's cell order, which the pair search reads.
+/// The snapshot's columns in the grid's cell order, which the pair search reads (copied into
+/// each loop that reads them, so that their pointers stay in registers past the pushes).
+#[derive(Clone, Copy)]
 struct CellOrder<'a> {
     positions: [&'a [f32]; 3],
     radii: &'a [f32],
@@ -183,7 +185,7 @@ fn find_pairs<W: Real>(search: PairSearch) {
         let cell_end = grid.cell_slots(own).end.clamp(slot + 1, slots.end);
         rows_searched_from(grid, &reach, own, &mut rows);
         for slot in slot..cell_end {
-            pairs_of_slot::<W>(snapshot, &columns, slot, &rows, &mut found);
+            pairs_of_slot::<W>(snapshot, columns, slot, &rows, &mut found);
         }
         slot = cell_end;
     }
@@ -241,7 +243,7 @@ fn rows_searched_from(grid: &PointGrid, reach: &Reach, own: [i32; 3], rows: &mut
 #[inline(always)]
 fn pairs_of_slot<W: Real>(
     snapshot: &Snapshot,
-    columns: &CellOrder,
+    columns: CellOrder,
     slot: usize,
     rows: &[Range<usize>],
     found: &mut Vec<(u32, u32, PointContact)>,
@@ -251,7 +253,7 @@ fn pairs_of_slot<W: Real>(
         radii,
         bodies,
         points,
-    } = *columns;
+    } = columns;
     let (p, radius) = (Vec3::new(xs[slot], ys[slot], zs[slot]), radii[slot]);
     let (pw, rw, pb) = (V3::<W>::splat(p), W::splat(radius), W::splat(bodies[slot]));
     let own_index = points[slot];
@@ -266,7 +268,7 @@ fn pairs_of_slot<W: Real>(
         let mut start = run.start;
         while start < run.end {
             // SAFETY: `start < points.len()`, and every column holds `points.len() + lanes`.
-            let (overlaps, qb) = unsafe { overlaps_in_lanes::<W>(pw, rw, [xs, ys, zs, radii, bodies], start) };
+            let (overlaps, qb) = unsafe { overlaps_in_lanes::<W>(pw, rw, columns, start) };
             let taken = (run.end - start).min(W::LANES);
             let mut touching = W::bits(overlaps) & lanes::first_lanes::<W>(taken);
             if bodies_fit_lanes {
@@ -293,19 +295,20 @@ fn pairs_of_slot<W: Real>(
     }
 }
 
-/// Whether the boxes of the points in slots `start..start + lanes` of the cell-ordered x, y, z,
-/// radius and body columns overlap the box of `p` and `radius` in every lane (`point_contact`'s test: 0 < reach - |q - p| on every axis), and
-/// their bodies.
+/// Whether the boxes of the points in slots `start..start + lanes` of `columns` overlap the box
+/// of `p` and `radius` in every lane (`point_contact`'s test: 0 < reach - |q - p| on every axis),
+/// and their bodies.
 ///
 /// # Safety
 /// `start + W::LANES` is within every column.
 #[inline(always)]
-unsafe fn overlaps_in_lanes<W: Real>(
-    p: V3<W>,
-    radius: W,
-    [xs, ys, zs, radii, bodies]: [&[f32]; 5],
-    start: usize,
-) -> (W::Mask, W) {
+unsafe fn overlaps_in_lanes<W: Real>(p: V3<W>, radius: W, columns: CellOrder, start: usize) -> (W::Mask, W) {
+    let CellOrder {
+        positions: [xs, ys, zs],
+        radii,
+        bodies,
+        ..
+    } = columns;
     // SAFETY: the caller keeps `start + lanes` within the columns.
     let (qx, qy, qz, qr, qb) = unsafe {
         (

@@ -102,7 +102,7 @@ fn sum_responses_in_lanes<W: Real, F: FnMut(usize, SoftContactResponse)>(respons
     let mut changes = [[0.0f32; 16]; 6];
     while e < end {
         let taken = (end - e).min(W::LANES);
-        gather_row(contacts, e, taken, W::LANES, owner, &mut row);
+        gather_row::<W>(contacts, e, taken, owner, &mut row);
         respond_in_lanes::<W>(&row.columns, &mut changes);
         let [dvx, dvy, dvz, dpx, dpy, dpz] = &changes;
         for lane in 0..taken {
@@ -128,7 +128,7 @@ fn sum_responses_in_lanes<W: Real, F: FnMut(usize, SoftContactResponse)>(respons
 /// (their results are not used). Loaded one by one from the points: gathers would need columns
 /// of their own, which cost what they save.
 #[inline(always)]
-fn gather_row(contacts: &SoftContacts, first: usize, taken: usize, lanes: usize, owner: usize, row: &mut ContactRow) {
+fn gather_row<W: Real>(contacts: &SoftContacts, first: usize, taken: usize, owner: usize, row: &mut ContactRow) {
     let (starts, lists, counts) = (
         &contacts.contacts.starts,
         &contacts.contacts.lists,
@@ -136,7 +136,7 @@ fn gather_row(contacts: &SoftContacts, first: usize, taken: usize, lanes: usize,
     );
     let points = &contacts.snapshot.points;
     let mut i = owner;
-    for lane in 0..lanes {
+    for lane in 0..W::LANES {
         let at = first + lane.min(taken - 1);
         while starts[i + 1] as usize <= at {
             i += 1;
