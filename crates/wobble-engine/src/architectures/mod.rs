@@ -39,7 +39,7 @@ pub trait Architecture {
     fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError>;
     /// Springs in the scene now.
     fn spring_count(&self) -> usize;
-    /// Every spring now, per body, as `[lower, higher]` point indices in row order (for drawing).
+    /// Every spring now, per body, as `[lower, higher]` point indices in the order of the spring lists (for drawing).
     fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>>;
     /// Mass points in the scene.
     fn point_count(&self) -> usize;

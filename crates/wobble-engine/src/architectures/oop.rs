@@ -10,13 +10,13 @@ use std::rc::Rc;
 use glam::Vec3;
 
 use super::pipeline::Stages;
-use crate::collision::{BoxCollider, ContactPoint, GatheredBodies, SoftContacts, collide_point_with_scene};
+use crate::collision::{BoxCollider, CollectedBodies, ContactPoint, SoftContacts, collide_point_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel, SimulationConfig};
 use crate::parallel::OneThread;
-use crate::topology::{NeighbourQuery, RebuildState, SpringGraph, rebuild_springs};
+use crate::topology::{BodySpringGraph, SpringGraph};
 
 /// A soft body as an object: its settings, shared by its points.
 #[derive(Debug)]
@@ -49,9 +49,9 @@ struct MassPoint {
     mass: f32,
     inverse_mass: f32,
     radius: f32,
-    /// Index within the body, and in the whole scene.
+    /// Index within the body, and id (index in the whole scene).
     index: u32,
-    global: u32,
+    id: u32,
     body: Rc<BodyObject>,
     neighbours: Vec<Neighbour>,
     colliders: Rc<ColliderObjects>,
@@ -90,7 +90,7 @@ impl MassPointBehaviour for MassPoint {
     }
 
     fn update_soft_contact(&mut self, contacts: &SoftContacts) -> bool {
-        let Some(k) = contacts.index_of_global(self.global) else {
+        let Some(k) = contacts.index_of_id(self.id) else {
             return false;
         };
         let response = contacts.response(k);
@@ -128,9 +128,7 @@ impl MassPointBehaviour for MassPoint {
 struct BodyTopology {
     body: Rc<BodyObject>,
     points: Vec<Rc<RefCell<MassPoint>>>,
-    query: Option<NeighbourQuery>,
-    graph: SpringGraph,
-    state: RebuildState,
+    springs: BodySpringGraph,
 }
 
 /// The object-oriented simulation: a list of mass point objects.
@@ -140,8 +138,8 @@ pub struct ObjectOriented {
     colliders: Rc<ColliderObjects>,
     config: SimulationConfig,
     soft: SoftContacts,
-    /// The points' columns the soft-soft stage reads, gathered every step.
-    gathered: GatheredBodies,
+    /// The points' columns the soft-soft stage reads, collected every step.
+    collected: CollectedBodies,
 }
 
 impl ObjectOriented {
@@ -166,7 +164,7 @@ impl ObjectOriented {
                         inverse_mass: body.inverse_mass(i),
                         radius: body.radii[i],
                         index: i as u32,
-                        global: (objects.len() + i) as u32,
+                        id: (objects.len() + i) as u32,
                         body: Rc::clone(&object),
                         neighbours: Vec::new(),
                         colliders: Rc::clone(&colliders),
@@ -175,13 +173,10 @@ impl ObjectOriented {
                 .collect();
             link(&points, &body.springs);
             objects.extend(points.iter().cloned());
-            let dynamic = body.settings.topology.is_dynamic();
             bodies.push(BodyTopology {
                 body: object,
                 points,
-                query: if dynamic { body.settings.topology.query() } else { None },
-                graph: body.springs.clone(),
-                state: RebuildState::default(),
+                springs: BodySpringGraph::new(body.springs.clone(), &body.settings.topology),
             });
         }
         Self {
@@ -190,12 +185,12 @@ impl ObjectOriented {
             colliders,
             config: SimulationConfig::of(model),
             soft: SoftContacts::default(),
-            gathered: GatheredBodies::default(),
+            collected: CollectedBodies::default(),
         }
     }
 }
 
-/// Points each object at its neighbours, in the graph's row order.
+/// Points each object at its neighbours, in the order of the graph's lists.
 fn link(points: &[Rc<RefCell<MassPoint>>], graph: &SpringGraph) {
     for (i, point) in points.iter().enumerate() {
         let neighbours = graph
@@ -213,22 +208,14 @@ fn link(points: &[Rc<RefCell<MassPoint>>], graph: &SpringGraph) {
 
 impl Stages for ObjectOriented {
     fn has_dynamic_topology(&self) -> bool {
-        self.bodies.iter().any(|b| b.query.is_some())
+        self.bodies.iter().any(|b| b.springs.is_dynamic())
     }
 
     fn topology(&mut self) {
-        for body in &mut self.bodies {
-            let Some(query) = body.query else { continue };
+        for body in self.bodies.iter_mut().filter(|b| b.springs.is_dynamic()) {
             let positions: Vec<Vec3> = body.points.iter().map(|p| p.borrow().position).collect();
-            rebuild_springs(
-                &positions,
-                query,
-                body.body.settings.spring_rule(),
-                &mut body.graph,
-                &mut body.state,
-                &OneThread,
-            );
-            link(&body.points, &body.graph);
+            body.springs.rebuild(&positions, body.body.settings.spring_rule());
+            link(&body.points, &body.springs.graph);
         }
     }
 
@@ -252,7 +239,7 @@ impl Stages for ObjectOriented {
     }
 
     fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
-        self.bodies.iter().map(|b| b.graph.pairs()).collect()
+        self.bodies.iter().map(|b| b.springs.graph.pairs()).collect()
     }
 
     fn body_sizes(&self) -> Vec<usize> {
@@ -262,11 +249,11 @@ impl Stages for ObjectOriented {
     fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {
         let mut contacts = 0;
         if self.config.soft_contacts {
-            self.gathered.gather(self.objects.iter().filter_map(|o| {
+            self.collected.collect(self.objects.iter().filter_map(|o| {
                 let p = o.borrow();
                 p.body.settings.collides_with_bodies.then(|| {
                     (
-                        p.global,
+                        p.id,
                         ContactPoint {
                             position: p.position,
                             velocity: p.velocity,
@@ -278,7 +265,7 @@ impl Stages for ObjectOriented {
                     )
                 })
             }));
-            self.soft.rebuild(&self.gathered.bodies(), &crate::parallel::OneThread);
+            self.soft.rebuild(&self.collected.bodies(), &OneThread);
             if !self.soft.is_empty() {
                 for object in &self.objects {
                     let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
@@ -363,7 +350,11 @@ impl Stages for ObjectOriented {
                 .iter()
                 .map(|o| o.borrow().neighbours.capacity() * size_of::<Neighbour>())
                 .sum::<usize>()
-                + self.bodies.iter().map(|b| b.graph.memory_bytes()).sum::<usize>(),
+                + self
+                    .bodies
+                    .iter()
+                    .map(|b| b.springs.graph.memory_bytes())
+                    .sum::<usize>(),
         }
     }
 }

@@ -5,13 +5,13 @@
 use glam::Vec3;
 
 use super::pipeline::Stages;
-use crate::collision::{BoxCollider, ContactPoint, GatheredBodies, SoftContacts, collide_point_with_scene};
+use crate::collision::{BoxCollider, CollectedBodies, ContactPoint, SoftContacts, collide_point_with_scene};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::model::{BodySettings, SceneModel, SimulationConfig};
 use crate::parallel::OneThread;
-use crate::topology::{NeighbourQuery, RebuildState, SpringGraph, rebuild_springs};
+use crate::topology::{BodySpringGraph, SpringGraph};
 
 /// One mass point, as the master script stores it.
 #[derive(Clone, Copy, Debug)]
@@ -39,9 +39,7 @@ struct BodyRecord {
     settings: BodySettings,
     first: usize,
     len: usize,
-    query: Option<NeighbourQuery>,
-    graph: SpringGraph,
-    state: RebuildState,
+    springs: BodySpringGraph,
 }
 
 /// The master-script simulation.
@@ -51,8 +49,8 @@ pub struct MasterScript {
     bodies: Vec<BodyRecord>,
     config: SimulationConfig,
     soft: SoftContacts,
-    /// The points' columns the soft-soft stage reads, gathered every step.
-    gathered: GatheredBodies,
+    /// The points' columns the soft-soft stage reads, collected every step.
+    collected: CollectedBodies,
     positions_scratch: Vec<Vec3>,
 }
 
@@ -74,17 +72,14 @@ impl MasterScript {
                     radius: body.radii[i],
                     body: b as u32,
                 });
-                springs.push(rows_of(&body.springs, i, first));
+                springs.push(spring_ends_of(&body.springs, i, first));
             }
-            let dynamic = body.settings.topology.is_dynamic();
             bodies.push(BodyRecord {
                 name: body.name.clone(),
                 settings: body.settings.clone(),
                 first,
                 len: body.point_count(),
-                query: if dynamic { body.settings.topology.query() } else { None },
-                graph: body.springs.clone(),
-                state: RebuildState::default(),
+                springs: BodySpringGraph::new(body.springs.clone(), &body.settings.topology),
             });
         }
         Self {
@@ -93,13 +88,13 @@ impl MasterScript {
             bodies,
             config: SimulationConfig::of(model),
             soft: SoftContacts::default(),
-            gathered: GatheredBodies::default(),
+            collected: CollectedBodies::default(),
             positions_scratch: Vec::new(),
         }
     }
 }
 
-fn rows_of(graph: &SpringGraph, i: usize, first: usize) -> Vec<SpringEnd> {
+fn spring_ends_of(graph: &SpringGraph, i: usize, first: usize) -> Vec<SpringEnd> {
     graph
         .springs_of(i)
         .iter()
@@ -113,28 +108,21 @@ fn rows_of(graph: &SpringGraph, i: usize, first: usize) -> Vec<SpringEnd> {
 
 impl Stages for MasterScript {
     fn has_dynamic_topology(&self) -> bool {
-        self.bodies.iter().any(|b| b.query.is_some())
+        self.bodies.iter().any(|b| b.springs.is_dynamic())
     }
 
     fn topology(&mut self) {
-        for body in &mut self.bodies {
-            let Some(query) = body.query else { continue };
+        for body in self.bodies.iter_mut().filter(|b| b.springs.is_dynamic()) {
             self.positions_scratch.clear();
             self.positions_scratch.extend(
                 self.points[body.first..body.first + body.len]
                     .iter()
                     .map(|p| p.position),
             );
-            rebuild_springs(
-                &self.positions_scratch,
-                query,
-                body.settings.spring_rule(),
-                &mut body.graph,
-                &mut body.state,
-                &OneThread,
-            );
+            body.springs
+                .rebuild(&self.positions_scratch, body.settings.spring_rule());
             for i in 0..body.len {
-                self.springs[body.first + i] = rows_of(&body.graph, i, body.first);
+                self.springs[body.first + i] = spring_ends_of(&body.springs.graph, i, body.first);
             }
         }
     }
@@ -165,7 +153,7 @@ impl Stages for MasterScript {
     }
 
     fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
-        self.bodies.iter().map(|b| b.graph.pairs()).collect()
+        self.bodies.iter().map(|b| b.springs.graph.pairs()).collect()
     }
 
     fn body_sizes(&self) -> Vec<usize> {
@@ -176,7 +164,7 @@ impl Stages for MasterScript {
         let mut contacts = 0;
         if self.config.soft_contacts {
             let bodies = &self.bodies;
-            self.gathered.gather(
+            self.collected.collect(
                 self.points
                     .iter()
                     .enumerate()
@@ -196,10 +184,10 @@ impl Stages for MasterScript {
                         )
                     }),
             );
-            self.soft.rebuild(&self.gathered.bodies(), &crate::parallel::OneThread);
+            self.soft.rebuild(&self.collected.bodies(), &OneThread);
             if !self.soft.is_empty() {
                 for i in 0..self.points.len() {
-                    let Some(k) = self.soft.index_of_global(i as u32) else {
+                    let Some(k) = self.soft.index_of_id(i as u32) else {
                         continue;
                     };
                     let response = self.soft.response(k);
@@ -284,9 +272,13 @@ impl Stages for MasterScript {
             topology_bytes: self
                 .springs
                 .iter()
-                .map(|row| size_of::<Vec<SpringEnd>>() + row.capacity() * size_of::<SpringEnd>())
+                .map(|list| size_of::<Vec<SpringEnd>>() + list.capacity() * size_of::<SpringEnd>())
                 .sum::<usize>()
-                + self.bodies.iter().map(|b| b.graph.memory_bytes()).sum::<usize>(),
+                + self
+                    .bodies
+                    .iter()
+                    .map(|b| b.springs.graph.memory_bytes())
+                    .sum::<usize>(),
         }
     }
 }

@@ -18,7 +18,7 @@ use crate::forces::{
 };
 use crate::integration::integrate_positions;
 use crate::model::{BodySettings, SceneModel, SimulationConfig};
-use crate::parallel::{Crew, DisjointColumns, MIN_POINTS_PER_TASK, OneThread, PARALLEL_THRESHOLD, for_each_item};
+use crate::parallel::{Crew, DisjointColumns, MIN_POINTS_PER_PIECE, OneThread, PARALLEL_THRESHOLD, for_each_item};
 use crate::topology::{NeighbourQuery, PackedSprings, RebuildState, SpringBands, rebuild_sliced_springs};
 
 /// Which body this is and where its points start in the scene's order.
@@ -29,7 +29,7 @@ pub struct PackedBody {
     /// Index of the body in the scene.
     pub index: u32,
     /// Scene-wide index of its first point.
-    pub first_global: u32,
+    pub first_id: u32,
     /// Shared settings.
     pub settings: BodySettings,
 }
@@ -179,15 +179,15 @@ impl Chunking {
     /// The chunks for a body of `len` points on `members` threads, where every chunk but the
     /// first also does the work of `lead` extra points (the banded force stage's halo): the
     /// first chunk is longer by `lead` so that all take the same time. Chunks are multiples of
-    /// the widest vector and never shorter than [`MIN_POINTS_PER_TASK`]. `None` when the body
+    /// the widest vector and never shorter than [`MIN_POINTS_PER_PIECE`]. `None` when the body
     /// should be updated on the calling thread alone (small body, or one thread).
     fn of(len: usize, members: usize, lead: usize) -> Option<Self> {
-        let members = members.min(len / MIN_POINTS_PER_TASK);
+        let members = members.min(len / MIN_POINTS_PER_PIECE);
         if len < PARALLEL_THRESHOLD || members < 2 {
             return None;
         }
         let even = (len + (members - 1) * lead).div_ceil(members);
-        let rest_len = even.saturating_sub(lead).max(MIN_POINTS_PER_TASK);
+        let rest_len = even.saturating_sub(lead).max(MIN_POINTS_PER_PIECE);
         Some(Self {
             len,
             first_len: even.next_multiple_of(SpringBands::ALIGN),
@@ -356,12 +356,12 @@ fn snapshot_packed_contacts(
     if !config.soft_contacts {
         return;
     }
-    let mut gathered: Vec<ContactBody> = bodies
+    let mut collected: Vec<ContactBody> = bodies
         .iter()
         .filter(|(body, ..)| body.settings.collides_with_bodies)
         .map(|(body, p, v, r, m)| ContactBody {
             index: body.index,
-            first_id: body.first_global,
+            first_id: body.first_id,
             friction: body.settings.friction,
             positions: p.0.real(),
             velocities: v.0.real(),
@@ -369,8 +369,8 @@ fn snapshot_packed_contacts(
             inverse_masses: &m.inverse[m.padding..m.padding + r.0.len()],
         })
         .collect();
-    gathered.sort_by_key(|body| body.index);
-    snapshot.0.rebuild(&gathered, &*crew);
+    collected.sort_by_key(|body| body.index);
+    snapshot.0.rebuild(&collected, &*crew);
 }
 
 /// Applies the soft-soft responses: each computed from the snapshot (which holds the state
@@ -395,7 +395,7 @@ fn resolve_packed_contacts(
     // holds its points (the ids ascend, so the ranges of one body's pieces do not overlap).
     let mut pieces = Vec::new();
     for (body, positions, velocities) in &mut bodies {
-        let (first, end) = (body.first_global, body.first_global + positions.0.len() as u32);
+        let (first, end) = (body.first_id, body.first_id + positions.0.len() as u32);
         let range = ids.partition_point(|&id| id < first)..ids.partition_point(|&id| id < end);
         let [px, py, pz] = positions.0.real_mut();
         let [vx, vy, vz] = velocities.0.real_mut();
@@ -503,7 +503,7 @@ pub struct PackedEcs {
 
 /// Spawns an entity per body holding its packed columns and springs; returns them in scene order.
 fn spawn_packed_bodies(world: &mut World, model: &SceneModel) -> Vec<Entity> {
-    let mut first_global = 0u32;
+    let mut first_id = 0u32;
     model
         .bodies
         .iter()
@@ -529,7 +529,7 @@ fn spawn_packed_bodies(world: &mut World, model: &SceneModel) -> Vec<Entity> {
                 PackedBody {
                     name: body.name.clone(),
                     index: b as u32,
-                    first_global,
+                    first_id,
                     settings: body.settings.clone(),
                 },
                 Positions(Columns::new(&body.positions, padding, padded_len)),
@@ -552,7 +552,7 @@ fn spawn_packed_bodies(world: &mut World, model: &SceneModel) -> Vec<Entity> {
                     positions: Vec::new(),
                 },
             ));
-            first_global += n as u32;
+            first_id += n as u32;
             entity.id()
         })
         .collect()
@@ -771,7 +771,7 @@ mod tests {
             }
             for r in ranges.iter().filter(|r| !r.is_empty()) {
                 assert_eq!(r.start % SpringBands::ALIGN, 0);
-                assert!(r.len() >= MIN_POINTS_PER_TASK.min(len) || r.end == len, "{r:?}");
+                assert!(r.len() >= MIN_POINTS_PER_PIECE.min(len) || r.end == len, "{r:?}");
             }
             // Work per chunk (its points plus the halo after the first) within a vector row
             // and the rounding of the last chunk.
@@ -783,7 +783,7 @@ mod tests {
                 .collect();
             let (lo, hi) = (work.iter().min().unwrap(), work.iter().max().unwrap());
             assert!(
-                hi - lo <= members * SpringBands::ALIGN + MIN_POINTS_PER_TASK,
+                hi - lo <= members * SpringBands::ALIGN + MIN_POINTS_PER_PIECE,
                 "{work:?}"
             );
         }

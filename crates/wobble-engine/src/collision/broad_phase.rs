@@ -28,11 +28,10 @@ pub struct BoxGrid {
     /// The static boxes the grid was built for, with their indices (to know when to rebuild).
     built_for: Vec<(usize, Vec3, Vec3)>,
     box_count: usize,
-    origin: Vec3,
+    /// The cells over the gridded boxes' bounds (none where no box is gridded).
+    layout: Option<GridLayout>,
     /// The far corner of the gridded boxes' bounds.
     region_end: Vec3,
-    cell_size: f32,
-    dims: [usize; 3],
     /// Per cell, where its boxes start in `cell_boxes` (one more entry than cells).
     cell_start: Vec<u32>,
     /// Box indices by cell, ascending within a cell.
@@ -103,22 +102,21 @@ impl BoxGrid {
         }
         let gridded = boxes.len() - self.everywhere.len();
         if gridded == 0 {
-            self.dims = [0; 3];
+            self.layout = None;
             return;
         }
         let extent = (hi - lo).max(Vec3::splat(median * 1e-3));
         let cell = median.max(extent.max_element() / 1024.0);
         let layout = GridLayout::fit(lo, extent, cell, MAX_CELLS_PER_BOX * gridded + 64, 1.25);
-        (self.origin, self.region_end, self.cell_size, self.dims) = (lo, hi, layout.cell_size, layout.dims);
+        (self.layout, self.region_end) = (Some(layout), hi);
 
         // Counting sort of (cell, box) pairs, boxes ascending within a cell.
-        let (origin, cell, dims) = (self.origin, self.cell_size, self.dims);
-        let cells = dims.iter().product::<usize>();
+        let cells = layout.cell_count();
         let starts = &mut self.cell_start;
         starts.resize(cells + 1, 0);
         for b in boxes.iter().filter(|b| in_grid(b)) {
             let (lo, hi) = widened_bounds(b);
-            for_each_cell_in(origin, cell, dims, lo, hi, |c| starts[c + 1] += 1);
+            for_each_cell_in(layout, lo, hi, |c| starts[c + 1] += 1);
         }
         for c in 0..cells {
             starts[c + 1] += starts[c];
@@ -127,15 +125,11 @@ impl BoxGrid {
         let mut next = starts.clone();
         for (i, b) in boxes.iter().enumerate().filter(|(_, b)| in_grid(b)) {
             let (lo, hi) = widened_bounds(b);
-            for_each_cell_in(origin, cell, dims, lo, hi, |c| {
+            for_each_cell_in(layout, lo, hi, |c| {
                 self.cell_boxes[next[c] as usize] = i as u32;
                 next[c] += 1;
             });
         }
-    }
-
-    fn for_each_cell(&self, lo: Vec3, hi: Vec3, visit: impl FnMut(usize)) {
-        for_each_cell_in(self.origin, self.cell_size, self.dims, lo, hi, visit);
     }
 
     /// Writes into `out`, ascending and without repeats, every box that may touch a point whose
@@ -145,9 +139,11 @@ impl BoxGrid {
         out.clear();
         out.extend_from_slice(&self.everywhere);
         // Most rows of most scenes are nowhere near the gridded boxes: nothing to sort then.
-        let (region_lo, region_hi) = (self.origin, self.region_end);
-        if self.dims != [0; 3] && lo.cmple(region_hi).all() && hi.cmpge(region_lo).all() {
-            self.for_each_cell(lo, hi, |c| {
+        if let Some(layout) = self.layout
+            && lo.cmple(self.region_end).all()
+            && hi.cmpge(layout.origin).all()
+        {
+            for_each_cell_in(layout, lo, hi, |c| {
                 let range = self.cell_start[c] as usize..self.cell_start[c + 1] as usize;
                 out.extend_from_slice(&self.cell_boxes[range]);
             });
@@ -198,8 +194,13 @@ fn widened_bounds(b: &BoxCollider) -> (Vec3, Vec3) {
 
 /// Calls `visit` with the index of every cell of the grid that `lo..=hi` overlaps (clamped to
 /// the grid; nothing when the range lies wholly outside it or is not finite).
-fn for_each_cell_in(origin: Vec3, cell: f32, dims: [usize; 3], lo: Vec3, hi: Vec3, mut visit: impl FnMut(usize)) {
-    if dims.contains(&0) || !(lo.is_finite() && hi.is_finite()) {
+fn for_each_cell_in(layout: GridLayout, lo: Vec3, hi: Vec3, mut visit: impl FnMut(usize)) {
+    let GridLayout {
+        origin,
+        cell_size: cell,
+        dims,
+    } = layout;
+    if !(lo.is_finite() && hi.is_finite()) {
         return;
     }
     let (a, b) = (((lo - origin) / cell).to_array(), ((hi - origin) / cell).to_array());
@@ -215,7 +216,7 @@ fn for_each_cell_in(origin: Vec3, cell: f32, dims: [usize; 3], lo: Vec3, hi: Vec
     for z in range[2].0..=range[2].1 {
         for y in range[1].0..=range[1].1 {
             for x in range[0].0..=range[0].1 {
-                visit(x + dims[0] * (y + dims[1] * z));
+                visit(layout.index([x, y, z]));
             }
         }
     }

@@ -19,6 +19,6 @@ pub use response::{
     soft_contact_response,
 };
 pub use soft::{
-    ContactBody, ContactPoint, GatheredBodies, SharedCells, SoftContactResponse, SoftContacts, body_bounds,
+    CollectedBodies, ContactBody, ContactPoint, SharedCells, SoftContactResponse, SoftContacts, body_bounds,
     body_bounds_and_largest_radius, near_another_body, point_box, points_near, points_near_in_cells,
 };

@@ -53,8 +53,8 @@ pub struct BodyMember {
     pub body_index: u32,
     /// Index of the point within its body.
     pub index: u32,
-    /// Index of the point in the whole scene (bodies in order): the order of every output.
-    pub global: u32,
+    /// The point's id: its index in the whole scene (bodies in order), the order of every output.
+    pub id: u32,
 }
 
 /// One spring seen from one of its ends.

@@ -46,8 +46,8 @@ pub struct SoftContactsOfStep(pub SoftContacts);
 
 /// Per-body scratch for rebuilding springs every frame.
 #[derive(Debug, Default)]
-pub struct DynamicBodyFrame {
-    /// Positions gathered from the point entities, by index within the body.
+pub struct DynamicBodyScratch {
+    /// Positions collected from the point entities, by index within the body.
     pub positions: Vec<Vec3>,
     /// The point entities, by index within the body.
     pub entities: Vec<Entity>,
@@ -62,4 +62,4 @@ pub struct DynamicBodyFrame {
 /// Scratch for every body whose springs are rebuilt every frame, by body index (empty entries for
 /// the others).
 #[derive(Resource, Debug, Default)]
-pub struct DynamicTopology(pub Vec<DynamicBodyFrame>);
+pub struct DynamicTopology(pub Vec<DynamicBodyScratch>);

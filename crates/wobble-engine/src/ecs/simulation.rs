@@ -303,9 +303,9 @@ impl Stages for EcsStages {
                 None
             };
             if let Some((quantity, value)) = bad
-                && worst.as_ref().is_none_or(|w| member.global < w.0)
+                && worst.as_ref().is_none_or(|w| member.id < w.0)
             {
-                worst = Some((member.global, member.body, member.index, quantity, format!("{value}")));
+                worst = Some((member.id, member.body, member.index, quantity, format!("{value}")));
             }
         }
         match worst {
@@ -408,7 +408,7 @@ impl Stages for EcsStages {
 fn spawn_scene(world: &mut World, model: &SceneModel) -> (Vec<Entity>, bool) {
     let mut dynamic = DynamicTopology::default();
     let mut bodies = Vec::new();
-    let mut global = 0u32;
+    let mut id = 0u32;
     for (body_index, body) in model.bodies.iter().enumerate() {
         let body_entity = world.spawn_empty().id();
         let is_dynamic = body.settings.topology.is_dynamic();
@@ -423,9 +423,9 @@ fn spawn_scene(world: &mut World, model: &SceneModel) -> (Vec<Entity>, bool) {
                     body: body_entity,
                     body_index: body_index as u32,
                     index: i as u32,
-                    global,
+                    id,
                 };
-                global += 1;
+                id += 1;
                 let mut e = world.spawn((
                     Position(body.positions[i]),
                     Velocity(body.velocities[i]),
@@ -458,7 +458,7 @@ fn spawn_scene(world: &mut World, model: &SceneModel) -> (Vec<Entity>, bool) {
                 .collect();
             world.entity_mut(e).insert(Springs(springs));
         }
-        dynamic.0.push(DynamicBodyFrame {
+        dynamic.0.push(DynamicBodyScratch {
             query: if is_dynamic {
                 body.settings.topology.query()
             } else {
@@ -490,7 +490,7 @@ fn stage_schedules() -> [Schedule; 4] {
     let mut topology_schedule = Schedule::new(TopologyStage);
     topology_schedule.add_systems(
         (
-            topology::gather_dynamic_bodies,
+            topology::collect_dynamic_bodies,
             topology::pick_neighbours,
             topology::link_picked_springs,
             topology::write_picked_springs,

@@ -22,7 +22,7 @@ pub(crate) struct BandedForces<'a> {
 
 /// Writes the velocity after this step's forces of the padded indices `start..start + len` into
 /// `out` (three columns of `len` values each). `start` is at least `bands.padding()` and a
-/// multiple of [`SpringBands::ALIGN`] (the ring's rows must fall on its slots), and the range ends
+/// multiple of [`SpringBands::ALIGN`] (the ring's rows must fall on its places), and the range ends
 /// within the points rounded up to `ALIGN`: what the packed architecture passes.
 pub(crate) fn banded_velocities(forces: &BandedForces, start: usize, out: [&mut [f32]; 3]) {
     run_in_widest_lanes(BandedRows { forces, start, out })
@@ -103,11 +103,11 @@ thread_local! {
 /// spring's force is computed once, at its lower end, and read back negated at its upper end
 /// (exactly the force computed from that end: [`spring_force_of`] is antisymmetric to the bit).
 ///
-/// Point `i`'s forces sit at slot `i % slots`; the first row of lanes is mirrored after the last
-/// slot so that a row read at any slot is contiguous.
+/// Point `i`'s forces sit at place `i % places`; the first row of lanes is mirrored after the last
+/// place so that a row read at any place is contiguous.
 struct SpringRing<'a> {
     buffer: &'a mut [f32],
-    slots: usize,
+    places: usize,
     lanes: usize,
     offsets: usize,
 }
@@ -115,14 +115,14 @@ struct SpringRing<'a> {
 impl<'a> SpringRing<'a> {
     fn new(buffer: &'a mut Vec<f32>, bands: &SpringBands, lanes: usize) -> Self {
         // Room for the farthest backward neighbour, the current row and one more.
-        let slots = (bands.padding() + 2 * lanes).next_multiple_of(lanes);
-        let needed = bands.offsets().len() * 3 * (slots + lanes);
+        let places = (bands.padding() + 2 * lanes).next_multiple_of(lanes);
+        let needed = bands.offsets().len() * 3 * (places + lanes);
         if buffer.len() < needed {
             buffer.resize(needed, 0.0);
         }
         Self {
             buffer: &mut buffer[..needed],
-            slots,
+            places,
             lanes,
             offsets: bands.offsets().len(),
         }
@@ -131,7 +131,7 @@ impl<'a> SpringRing<'a> {
     /// Start of offset `o`'s component `c`.
     #[inline(always)]
     fn column(&self, o: usize, c: usize) -> usize {
-        (o * 3 + c) * (self.slots + self.lanes)
+        (o * 3 + c) * (self.places + self.lanes)
     }
 
     /// Computes and keeps the forward springs of the row at padded index `i`.
@@ -144,7 +144,7 @@ impl<'a> SpringRing<'a> {
         // SAFETY (loads): the rows at `i` and at `i + d` (`d <= padding`) are in every array.
         let (position, velocity) = unsafe { (load3::<W>(f.points.positions, i), load3::<W>(f.points.velocities, i)) };
         let damping = W::splat(f.points.damping);
-        let slot = i % self.slots;
+        let place = i % self.places;
         for (o, &d) in f.bands.offsets().iter().enumerate() {
             let rest = unsafe { W::load_unchecked(f.bands.rest(o), i) };
             if !W::any(rest.defined()) {
@@ -161,29 +161,29 @@ impl<'a> SpringRing<'a> {
                 W::splat(f.bands.stiffness(o)),
                 damping,
             );
-            // SAFETY: `slot < slots`; the lanes as the caller guarantees.
+            // SAFETY: `place < places`; the lanes as the caller guarantees.
             unsafe {
-                self.keep(o, 0, slot, force.x);
-                self.keep(o, 1, slot, force.y);
-                self.keep(o, 2, slot, force.z);
+                self.keep(o, 0, place, force.x);
+                self.keep(o, 1, place, force.y);
+                self.keep(o, 2, place, force.z);
             }
         }
     }
 
-    /// Stores component `c` of offset `o`'s forces at `slot`, and in the mirror for the first row.
+    /// Stores component `c` of offset `o`'s forces at `place`, and in the mirror for the first row.
     ///
     /// # Safety
-    /// `W::LANES` is at most the ring's lanes, `slot < slots`, `o` one of the body's offsets.
+    /// `W::LANES` is at most the ring's lanes, `place < places`, `o` one of the body's offsets.
     #[inline(always)]
-    unsafe fn keep<W: Real>(&mut self, o: usize, c: usize, slot: usize, value: W) {
-        debug_assert!(W::LANES <= self.lanes && slot < self.slots && o < self.offsets);
+    unsafe fn keep<W: Real>(&mut self, o: usize, c: usize, place: usize, value: W) {
+        debug_assert!(W::LANES <= self.lanes && place < self.places && o < self.offsets);
         let column = self.column(o, c);
-        // SAFETY: a column holds `slots + lanes` values (the constructor sized the buffer for
+        // SAFETY: a column holds `places + lanes` values (the constructor sized the buffer for
         // every offset's three columns), and by the caller's bounds the lanes fit.
-        unsafe { value.store_unchecked(self.buffer, column + slot) };
-        if slot == 0 {
+        unsafe { value.store_unchecked(self.buffer, column + place) };
+        if place == 0 {
             // SAFETY: as above, the mirror being the column's last `lanes` values.
-            unsafe { value.store_unchecked(self.buffer, column + self.slots) };
+            unsafe { value.store_unchecked(self.buffer, column + self.places) };
         }
     }
 
@@ -194,9 +194,9 @@ impl<'a> SpringRing<'a> {
     #[inline(always)]
     unsafe fn force<W: Real>(&self, o: usize, i: usize) -> V3<W> {
         debug_assert!(W::LANES <= self.lanes && o < self.offsets);
-        let slot = i % self.slots;
-        let column = |c| self.column(o, c) + slot;
-        // SAFETY: as in `keep`: `slot < slots`, a column holds `slots + lanes` values.
+        let place = i % self.places;
+        let column = |c| self.column(o, c) + place;
+        // SAFETY: as in `keep`: `place < places`, a column holds `places + lanes` values.
         unsafe {
             V3::new(
                 W::load_unchecked(self.buffer, column(0)),
@@ -207,7 +207,7 @@ impl<'a> SpringRing<'a> {
     }
 
     /// New velocity of the row at padded index `m`, its springs in ascending order of the other
-    /// end (as compressed rows give them to [`point_force`](super::point_force)).
+    /// end (as spring lists give them to [`point_force`](super::point_force)).
     ///
     /// # Safety
     /// `m >= padding`, every array of `f` holds `m + W::LANES` values, and `W::LANES` is at most
@@ -332,7 +332,7 @@ mod tests {
     const DRAG: f32 = 0.3;
     const DT: f32 = 1.0 / 600.0;
 
-    /// The one-point path over compressed rows, as every other architecture runs it.
+    /// The one-point path over spring lists, as every other architecture runs it.
     fn reference(b: &Body) -> Vec<[u32; 3]> {
         (0..b.positions.len())
             .map(|i| {

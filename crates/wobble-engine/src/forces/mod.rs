@@ -124,7 +124,7 @@ pub fn external_force_of<R: Real>(mass: R, velocity: V3<R>, gravity: V3<R>, drag
 
 /// Total force on one point: external forces, then every spring in the order given. `springs`
 /// yields `(other position, other velocity, rest, stiffness)`; the order is part of the result
-/// (floating-point sums are not associative), so every architecture gives springs in row order.
+/// (floating-point sums are not associative), so every architecture gives each point's springs in ascending order of the other end.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub fn point_force(

@@ -70,7 +70,7 @@ fn sliced_in_lanes<W: Real>(forces: &SlicedForces, first: usize, out: [&mut [f32
 }
 
 /// New velocity of the row of points at `i` (within one slice): external force, then each
-/// point's springs in slot order, which is row order.
+/// point's springs in entry order, which is ascending order of the other end.
 ///
 /// # Safety
 /// `i + W::LANES <= points`, every array of `f` holds every point, `W::LANES` divides the slice.
@@ -90,26 +90,26 @@ unsafe fn velocity<W: Real>(f: &SlicedForces, i: usize) -> V3<W> {
     let (start, width) = slices.columns(i / SpringSlices::SLICE);
     let lane = i % SpringSlices::SLICE;
     for k in 0..width {
-        let slot = start + k * SpringSlices::SLICE + lane;
-        // SAFETY: a slice's columns hold `SLICE` slots each, and the lanes from `lane` stay
+        let entry = start + k * SpringSlices::SLICE + lane;
+        // SAFETY: a slice's columns hold `SLICE` entries each, and the lanes from `lane` stay
         // within the slice; the other ends are points of the body, which every array holds.
         unsafe {
-            let rest = W::load_unchecked(slices.rest(), slot);
+            let rest = W::load_unchecked(slices.rest(), entry);
             let present = rest.defined();
             if !W::any(present) {
                 continue;
             }
             let other = V3::new(
-                W::gather_unchecked(f.points.positions[0], slices.other(), slot),
-                W::gather_unchecked(f.points.positions[1], slices.other(), slot),
-                W::gather_unchecked(f.points.positions[2], slices.other(), slot),
+                W::gather_unchecked(f.points.positions[0], slices.other(), entry),
+                W::gather_unchecked(f.points.positions[1], slices.other(), entry),
+                W::gather_unchecked(f.points.positions[2], slices.other(), entry),
             );
             let other_velocity = V3::new(
-                W::gather_unchecked(f.points.velocities[0], slices.other(), slot),
-                W::gather_unchecked(f.points.velocities[1], slices.other(), slot),
-                W::gather_unchecked(f.points.velocities[2], slices.other(), slot),
+                W::gather_unchecked(f.points.velocities[0], slices.other(), entry),
+                W::gather_unchecked(f.points.velocities[1], slices.other(), entry),
+                W::gather_unchecked(f.points.velocities[2], slices.other(), entry),
             );
-            let stiffness = W::load_unchecked(slices.stiffness(), slot);
+            let stiffness = W::load_unchecked(slices.stiffness(), entry);
             let force = spring_force_of(position, velocity, other, other_velocity, rest, stiffness, damping);
             total = V3::select(present, total + force, total);
         }

@@ -9,17 +9,39 @@
 //! formula on them and scatters the results. [`lane_kernel!`](crate::lane_kernel) declares one,
 //! [`run_in_widest_lanes`] runs it with the widest vectors the CPU has. The helpers below
 //! ([`min`], [`max`], [`every_lane`], [`no_lane`], [`select_mask`], [`V3::min`], [`V3::max`])
-//! are the lane operations every stage shares, so that no stage writes its own.
+//! are the lane operations every stage shares, so that no stage writes its own. Indices (cells,
+//! bodies) ride beside the values in [`Integer`] lanes ([`Real::Int`]), compared exactly
+//! whatever their size.
 
 mod portable;
 mod vector;
 #[cfg(target_arch = "x86_64")]
 pub(crate) mod x86;
 
-pub use portable::Lanes;
+pub use portable::{IntLanes, Lanes};
 pub use vector::V3;
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
+
+/// Unsigned 32-bit integers side by side, one per lane of a [`Real`]: cell and body indices.
+/// `+` and `*` wrap in the lanes of a vector and panic on overflow in a debug build's single
+/// `u32`: the indices they compute stay below 2^32.
+pub trait Integer: Copy + Add<Output = Self> + Mul<Output = Self> {
+    /// Every lane `v`.
+    fn splat(v: u32) -> Self;
+    /// `values[start..]`, as many as there are lanes.
+    fn load(values: &[u32], start: usize) -> Self;
+    /// Writes the lanes to `values[start..]`.
+    fn store(self, values: &mut [u32], start: usize);
+    /// [`load`](Integer::load) without the bounds check where the type can skip it.
+    ///
+    /// # Safety
+    /// `start + lanes <= values.len()`.
+    #[inline(always)]
+    unsafe fn load_unchecked(values: &[u32], start: usize) -> Self {
+        Self::load(values, start)
+    }
+}
 
 /// A number, or a row of numbers computed in lock step.
 pub trait Real:
@@ -27,12 +49,19 @@ pub trait Real:
 {
     /// Per-lane truth values.
     type Mask: Copy;
+    /// As many `u32` lanes, with the same masks.
+    type Int: Integer;
     /// Values side by side.
     const LANES: usize;
     /// Every lane `v`.
     fn splat(v: f32) -> Self;
     /// Square root, correctly rounded.
     fn sqrt(self) -> Self;
+    /// Each lane rounded toward zero to an integer, as `value as u32` does, for lanes in
+    /// `0.0..2^31` (callers clamp first: other lanes give an unspecified integer).
+    fn truncate(self) -> Self::Int;
+    /// `a == b` in each lane.
+    fn equal(a: Self::Int, b: Self::Int) -> Self::Mask;
     /// `self <= other` in each lane (false where either is NaN).
     fn le(self, other: Self) -> Self::Mask;
     /// `self >= other` in each lane (false where either is NaN).
@@ -171,4 +200,74 @@ pub fn select_mask<R: Real>(mask: R::Mask, a: R::Mask, b: R::Mask) -> R::Mask {
 pub fn first_lanes<R: Real>(taken: usize) -> u32 {
     debug_assert!(taken <= R::LANES && R::LANES <= 32);
     u32::MAX >> (32 - R::LANES) >> (R::LANES - taken)
+}
+
+#[cfg(test)]
+mod tests {
+    use proptest::prelude::*;
+
+    use super::*;
+
+    /// Each lane's truncation, equality, sum and product, a row of lanes at a time (the lanes
+    /// past the last whole row are not computed).
+    struct IntegerOps<'a> {
+        values: &'a [f32],
+        a: &'a [u32],
+        b: &'a [u32],
+    }
+
+    crate::lane_kernel!(IntegerOps<'_> => Vec<(u32, bool, u32, u32)>, |ops| integer_ops::<W>(ops));
+
+    fn integer_ops<W: Real>(ops: IntegerOps<'_>) -> Vec<(u32, bool, u32, u32)> {
+        let (mut truncated, mut sums, mut products) = ([0; 16], [0; 16], [0; 16]);
+        let mut out = Vec::new();
+        let mut k = 0;
+        while k + W::LANES <= ops.values.len() {
+            let (a, b) = (W::Int::load(ops.a, k), W::Int::load(ops.b, k));
+            W::load(ops.values, k).truncate().store(&mut truncated, 0);
+            (a + b).store(&mut sums, 0);
+            (a * b).store(&mut products, 0);
+            let equal = W::bits(W::equal(a, b));
+            out.extend((0..W::LANES).map(|lane| (truncated[lane], equal >> lane & 1 == 1, sums[lane], products[lane])));
+            k += W::LANES;
+        }
+        out
+    }
+
+    proptest! {
+        /// Integer lanes give what one `u32` gives: `as u32` for values in `0..2^31`, exact
+        /// equality (also of indices past 2^24, which an `f32` cannot tell apart), and wrapping
+        /// sums and products, in every lane type this CPU runs.
+        #[test]
+        fn integer_lanes_are_exact(
+            raw in prop::collection::vec((0.0f32..2_147_483_520.0, any::<u32>(), 0u8..3), 0..80),
+        ) {
+            let values: Vec<f32> = raw.iter().map(|&(v, ..)| v).collect();
+            let a: Vec<u32> = raw.iter().map(|&(_, a, _)| a).collect();
+            // Equal, one apart (near 2^24 too), or unrelated.
+            let b: Vec<u32> = raw.iter().map(|&(v, a, kind)| match kind {
+                0 => a,
+                1 => a ^ 1,
+                _ => v as u32,
+            }).collect();
+            let expected: Vec<_> = (0..raw.len())
+                .map(|k| (values[k] as u32, a[k] == b[k], a[k].wrapping_add(b[k]), a[k].wrapping_mul(b[k])))
+                .collect();
+            let ops = || IntegerOps { values: &values, a: &a, b: &b };
+            let widest = run_in_widest_lanes(ops());
+            prop_assert_eq!(&widest[..], &expected[..widest.len()]);
+            let portable = ops().run::<Lanes<8>>();
+            prop_assert_eq!(&portable[..], &expected[..portable.len()]);
+            let near_2_24: Vec<u32> = a.iter().map(|&a| (1 << 24) + (a & 3)).collect();
+            let one_apart: Vec<u32> = near_2_24.iter().map(|&a| a ^ 1).collect();
+            let apart = IntegerOps { values: &values, a: &near_2_24, b: &one_apart };
+            prop_assert!(run_in_widest_lanes(apart).iter().all(|&(_, equal, ..)| !equal));
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, checked just above.
+                let avx2 = unsafe { x86::run_avx2(ops()) };
+                prop_assert_eq!(&avx2[..], &expected[..avx2.len()]);
+            }
+        }
+    }
 }

@@ -2,10 +2,26 @@
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-use super::Real;
+use super::{Integer, Real};
+
+impl Integer for u32 {
+    #[inline(always)]
+    fn splat(v: u32) -> Self {
+        v
+    }
+    #[inline(always)]
+    fn load(values: &[u32], start: usize) -> Self {
+        values[start]
+    }
+    #[inline(always)]
+    fn store(self, values: &mut [u32], start: usize) {
+        values[start] = self;
+    }
+}
 
 impl Real for f32 {
     type Mask = bool;
+    type Int = u32;
     const LANES: usize = 1;
     #[inline(always)]
     fn splat(v: f32) -> Self {
@@ -14,6 +30,14 @@ impl Real for f32 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         f32::sqrt(self)
+    }
+    #[inline(always)]
+    fn truncate(self) -> u32 {
+        self as u32
+    }
+    #[inline(always)]
+    fn equal(a: u32, b: u32) -> bool {
+        a == b
     }
     #[inline(always)]
     fn le(self, other: Self) -> bool {
@@ -108,6 +132,44 @@ lane_op!(Sub, sub, -=);
 lane_op!(Mul, mul, *=);
 lane_op!(Div, div, /=);
 
+/// `N` lanes of `u32` beside [`Lanes<N>`]; `+` and `*` wrap.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct IntLanes<const N: usize>(pub [u32; N]);
+
+impl<const N: usize> Add for IntLanes<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, other: Self) -> Self {
+        Self(std::array::from_fn(|k| self.0[k].wrapping_add(other.0[k])))
+    }
+}
+
+impl<const N: usize> Mul for IntLanes<N> {
+    type Output = Self;
+    #[inline(always)]
+    fn mul(self, other: Self) -> Self {
+        Self(std::array::from_fn(|k| self.0[k].wrapping_mul(other.0[k])))
+    }
+}
+
+impl<const N: usize> Integer for IntLanes<N> {
+    #[inline(always)]
+    fn splat(v: u32) -> Self {
+        Self([v; N])
+    }
+    #[inline(always)]
+    fn load(values: &[u32], start: usize) -> Self {
+        let mut out = [0; N];
+        out.copy_from_slice(&values[start..start + N]);
+        Self(out)
+    }
+    #[inline(always)]
+    fn store(self, values: &mut [u32], start: usize) {
+        values[start..start + N].copy_from_slice(&self.0);
+    }
+}
+
 impl<const N: usize> Lanes<N> {
     /// `test(self, other)` in each lane.
     #[inline(always)]
@@ -134,6 +196,7 @@ impl<const N: usize> Neg for Lanes<N> {
 
 impl<const N: usize> Real for Lanes<N> {
     type Mask = [bool; N];
+    type Int = IntLanes<N>;
     const LANES: usize = N;
     #[inline(always)]
     fn splat(v: f32) -> Self {
@@ -146,6 +209,14 @@ impl<const N: usize> Real for Lanes<N> {
             *v = v.sqrt();
         }
         Self(out)
+    }
+    #[inline(always)]
+    fn truncate(self) -> IntLanes<N> {
+        IntLanes(self.0.map(|v| v as u32))
+    }
+    #[inline(always)]
+    fn equal(a: IntLanes<N>, b: IntLanes<N>) -> [bool; N] {
+        std::array::from_fn(|k| a.0[k] == b.0[k])
     }
     #[inline(always)]
     fn le(self, other: Self) -> [bool; N] {

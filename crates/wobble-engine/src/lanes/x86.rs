@@ -6,7 +6,7 @@
 use std::arch::x86_64::*;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-use super::{LaneKernel, Real};
+use super::{Integer, LaneKernel, Real};
 
 /// `kernel` compiled for AVX-512: its `run` and the lane operations are `#[inline(always)]`,
 /// so they are compiled here with the feature (were one not inlined, it would still only be
@@ -29,6 +29,82 @@ struct F32x16(__m512);
 /// 8 lanes in an AVX register.
 #[derive(Clone, Copy, Debug)]
 struct F32x8(__m256);
+
+/// 16 `u32` lanes in an AVX-512 register.
+#[derive(Clone, Copy, Debug)]
+struct U32x16(__m512i);
+
+/// 8 `u32` lanes in an AVX register.
+#[derive(Clone, Copy, Debug)]
+struct U32x8(__m256i);
+
+/// Wrapping `+` and `*` of integer lanes, and their loads and stores.
+macro_rules! integer_ops {
+    ($t:ident, $lanes:literal, $add:ident, $mul:ident, $set1:ident, $load:ident, $store:ident) => {
+        impl Add for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn add(self, o: Self) -> Self {
+                // SAFETY: reachable only after the CPU was checked for the feature (module docs).
+                Self(unsafe { $add(self.0, o.0) })
+            }
+        }
+        impl Mul for $t {
+            type Output = Self;
+            #[inline(always)]
+            fn mul(self, o: Self) -> Self {
+                // SAFETY: as above.
+                Self(unsafe { $mul(self.0, o.0) })
+            }
+        }
+        // SAFETY (every `unsafe` below): as above; loads and stores go through a bounds-checked
+        // slice of exactly the lanes' length, or the caller's promise.
+        impl Integer for $t {
+            #[inline(always)]
+            fn splat(v: u32) -> Self {
+                Self(unsafe { $set1(v as i32) })
+            }
+            #[inline(always)]
+            fn load(values: &[u32], start: usize) -> Self {
+                let lanes = &values[start..start + $lanes];
+                Self(unsafe { $load(lanes.as_ptr().cast()) })
+            }
+            #[inline(always)]
+            fn store(self, values: &mut [u32], start: usize) {
+                let lanes = &mut values[start..start + $lanes];
+                unsafe { $store(lanes.as_mut_ptr().cast(), self.0) }
+            }
+            #[inline(always)]
+            unsafe fn load_unchecked(values: &[u32], start: usize) -> Self {
+                debug_assert!(
+                    start + $lanes <= values.len(),
+                    "lanes {start}.. of {}",
+                    values.len()
+                );
+                // SAFETY: the caller keeps `start + lanes` within `values`.
+                Self(unsafe { $load(values.as_ptr().add(start).cast()) })
+            }
+        }
+    };
+}
+integer_ops!(
+    U32x16,
+    16,
+    _mm512_add_epi32,
+    _mm512_mullo_epi32,
+    _mm512_set1_epi32,
+    _mm512_loadu_si512,
+    _mm512_storeu_si512
+);
+integer_ops!(
+    U32x8,
+    8,
+    _mm256_add_epi32,
+    _mm256_mullo_epi32,
+    _mm256_set1_epi32,
+    _mm256_loadu_si256,
+    _mm256_storeu_si256
+);
 
 macro_rules! ops {
     ($t:ident, $add:ident, $sub:ident, $mul:ident, $div:ident) => {
@@ -100,6 +176,7 @@ ops!(F32x8, _mm256_add_ps, _mm256_sub_ps, _mm256_mul_ps, _mm256_div_ps);
 // slice of exactly the lanes' length.
 impl Real for F32x16 {
     type Mask = __mmask16;
+    type Int = U32x16;
     const LANES: usize = 16;
     #[inline(always)]
     fn splat(v: f32) -> Self {
@@ -108,6 +185,14 @@ impl Real for F32x16 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         Self(unsafe { _mm512_sqrt_ps(self.0) })
+    }
+    #[inline(always)]
+    fn truncate(self) -> U32x16 {
+        U32x16(unsafe { _mm512_cvttps_epi32(self.0) })
+    }
+    #[inline(always)]
+    fn equal(a: U32x16, b: U32x16) -> __mmask16 {
+        unsafe { _mm512_cmpeq_epi32_mask(a.0, b.0) }
     }
     #[inline(always)]
     fn le(self, other: Self) -> __mmask16 {
@@ -197,6 +282,7 @@ impl Real for F32x16 {
 
 impl Real for F32x8 {
     type Mask = __m256;
+    type Int = U32x8;
     const LANES: usize = 8;
     #[inline(always)]
     fn splat(v: f32) -> Self {
@@ -205,6 +291,14 @@ impl Real for F32x8 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         Self(unsafe { _mm256_sqrt_ps(self.0) })
+    }
+    #[inline(always)]
+    fn truncate(self) -> U32x8 {
+        U32x8(unsafe { _mm256_cvttps_epi32(self.0) })
+    }
+    #[inline(always)]
+    fn equal(a: U32x8, b: U32x8) -> __m256 {
+        unsafe { _mm256_castsi256_ps(_mm256_cmpeq_epi32(a.0, b.0)) }
     }
     #[inline(always)]
     fn le(self, other: Self) -> __m256 {

@@ -15,10 +15,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// How a per-point stage splits points into tasks (`par_iter`'s batches, the crew's chunks): never fewer than this many per task, so that no task
 /// costs more to hand out than to run.
-pub const MIN_POINTS_PER_TASK: usize = 512;
+pub const MIN_POINTS_PER_PIECE: usize = 512;
 
 /// Fewest points a query must hold before a stage spreads them over threads.
-pub const PARALLEL_THRESHOLD: usize = 2 * MIN_POINTS_PER_TASK;
+pub const PARALLEL_THRESHOLD: usize = 2 * MIN_POINTS_PER_PIECE;
 
 /// Threads that run one job on every member at once.
 pub trait Workers: Sync {

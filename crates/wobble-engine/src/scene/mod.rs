@@ -1,5 +1,5 @@
 //! Scenes: the RON file format, its validation, the built-in scenes, and loading them into a
-//! [`SceneModel`](crate::model::SceneModel).
+//! [`SceneModel`].
 
 mod build;
 mod error;

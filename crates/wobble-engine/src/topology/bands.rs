@@ -1,5 +1,5 @@
 //! A body's springs as bands: for a body whose springs join each point to the points a few fixed
-//! index offsets away (a lattice in row order, a grid cloth), the springs of offset `d` are one
+//! index offsets away (a lattice numbered x fastest, a grid cloth), the springs of offset `d` are one
 //! array indexed by the lower end, the way a banded (diagonal) sparse matrix is stored.
 //!
 //! Point `i`'s springs are then `i ± d` for every offset `d`: the neighbours of consecutive points
@@ -110,7 +110,7 @@ impl SpringBands {
         &self.rest[o]
     }
 
-    /// The springs of point `i`, ascending by the other end, as compressed rows would give them.
+    /// The springs of point `i`, ascending by the other end, as its spring list gives them.
     pub fn links_of(&self, i: usize) -> impl Iterator<Item = SpringLink> + '_ {
         let at = self.padding + i;
         let backward = (0..self.forward.len()).rev().filter_map(move |o| {
@@ -190,7 +190,7 @@ impl PackedSprings {
         }
     }
 
-    /// Every spring once as `[lower, higher]`, in row order.
+    /// Every spring once as `[lower, higher]`, in the order of the spring lists.
     pub fn pairs(&self) -> Vec<[u32; 2]> {
         let points = match self {
             PackedSprings::Slices(slices) => slices.point_count(),

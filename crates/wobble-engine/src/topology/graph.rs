@@ -1,6 +1,7 @@
-//! The spring graph of a body: symmetric adjacency in compressed rows.
+//! The spring graph of a body: each point's spring list, the lists end to end in one array
+//! (compressed sparse rows).
 //!
-//! Every spring appears in the rows of both its points with the same rest length and stiffness,
+//! Every spring appears in the lists of both its points with the same rest length and stiffness,
 //! which is what makes the pair of spring forces equal and opposite and conserves momentum.
 
 use glam::Vec3;
@@ -8,7 +9,7 @@ use glam::Vec3;
 use super::RestLength;
 use crate::parallel::{OneThread, Workers, for_each_item};
 
-/// One end of a spring, stored in the row of the other end.
+/// One end of a spring, stored in the list of the other end.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SpringLink {
     /// Index (within the body) of the point at the far end.
@@ -32,7 +33,7 @@ pub struct SpringRule {
     pub weaken_by_degree: bool,
 }
 
-/// A body's springs as symmetric compressed rows: the springs of point `i` are
+/// A body's springs as symmetric lists, end to end in one array: the springs of point `i` are
 /// `links[offsets[i]..offsets[i + 1]]`, ascending by `other`.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SpringGraph {
@@ -40,7 +41,7 @@ pub struct SpringGraph {
     links: Vec<SpringLink>,
 }
 
-/// The neighbours each point picked, in compressed rows: point `i` picked
+/// The neighbours each point picked, as lists end to end in one array: point `i` picked
 /// `picked[starts[i]..starts[i + 1]]`, ascending, never itself. Picks are one-sided: a spring
 /// joins two points when either picked the other.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -50,7 +51,7 @@ pub struct Picks {
 }
 
 impl Picks {
-    /// No points yet; [`Self::push_row`] adds them in order.
+    /// No points yet; [`Self::push_list`] adds them in order.
     pub fn clear(&mut self) {
         self.starts.clear();
         self.starts.push(0);
@@ -58,11 +59,11 @@ impl Picks {
     }
 
     /// Adds the next point's picks (ascending, without itself).
-    pub fn push_row(&mut self, row: &[u32]) {
+    pub fn push_list(&mut self, list: &[u32]) {
         if self.starts.is_empty() {
             self.starts.push(0);
         }
-        self.picked.extend_from_slice(row);
+        self.picked.extend_from_slice(list);
         self.starts.push(self.picked.len() as u32);
     }
 
@@ -92,10 +93,10 @@ impl Picks {
         let mut picks = Self::default();
         picks.clear();
         for low in 0..point_count {
-            let row = &mut higher[starts[low] as usize..starts[low + 1] as usize];
-            row.sort_unstable();
+            let list = &mut higher[starts[low] as usize..starts[low + 1] as usize];
+            list.sort_unstable();
             let mut last = None;
-            for &b in row.iter() {
+            for &b in list.iter() {
                 if last != Some(b) {
                     picks.picked.push(b);
                     last = Some(b);
@@ -122,10 +123,10 @@ impl Picks {
     }
 
     /// Writes into `out`, for every point `j`, the points that picked `j` without `j` picking
-    /// them, ascending: what `j`'s row holds besides its own picks. Nearest neighbours are
-    /// mostly mutual, so these are few, and finding them (a look into the row of each pick) costs
+    /// them, ascending: what `j`'s list holds besides its own picks. Nearest neighbours are
+    /// mostly mutual, so these are few, and finding them (a look into the list of each pick) costs
     /// less than transposing every pick. The look-ups run on `workers` a few hundred points at a
-    /// time; the rows are then filled by a counting sort that visits the pickers in order.
+    /// time; the lists are then filled by a counting sort that visits the pickers in order.
     ///
     /// With `reach`, every point's picks are known to be the first points in order of (squared
     /// distance, index) up to the squared distance `reach[j]` (what a neighbour search returns):
@@ -155,20 +156,20 @@ impl Picks {
                 }
             }
         });
-        let rows = &mut out.rows;
-        rows.starts.clear();
-        rows.starts.resize(n + 1, 0);
+        let lists = &mut out.lists;
+        lists.starts.clear();
+        lists.starts.resize(n + 1, 0);
         for &(j, _) in out.found[..pieces].iter().flatten() {
-            rows.starts[j as usize + 1] += 1;
+            lists.starts[j as usize + 1] += 1;
         }
         for j in 0..n {
-            rows.starts[j + 1] += rows.starts[j];
+            lists.starts[j + 1] += lists.starts[j];
         }
-        rows.picked.clear();
-        rows.picked.resize(rows.starts[n] as usize, 0);
-        let mut cursor = rows.starts.clone();
+        lists.picked.clear();
+        lists.picked.resize(lists.starts[n] as usize, 0);
+        let mut cursor = lists.starts.clone();
         for &(j, i) in out.found[..pieces].iter().flatten() {
-            rows.picked[cursor[j as usize] as usize] = i;
+            lists.picked[cursor[j as usize] as usize] = i;
             cursor[j as usize] += 1;
         }
     }
@@ -180,24 +181,24 @@ pub struct OneSided {
     /// Per piece, `(picked, picker)` for each pick its points made that was not returned.
     found: Vec<Vec<(u32, u32)>>,
     /// For every point, the points that picked it one-sidedly, ascending.
-    rows: Picks,
+    lists: Picks,
 }
 
 impl OneSided {
-    /// Finds the picks of `picks` that only one end made, and returns the rows of the graph they
+    /// Finds the picks of `picks` that only one end made, and returns the lists of the graph they
     /// make: a spring wherever either end picked the other.
     ///
     /// `reach`, where the picks are those of a neighbour search, is what it returned for each
     /// point: the squared distance of its farthest pick (it makes finding the one-sided picks
     /// cheaper; the result is the same without it).
-    pub fn rows<'a>(
+    pub fn lists<'a>(
         &'a mut self,
         positions: &'a [Vec3],
         picks: &'a Picks,
         reach: Option<&[f32]>,
         rule: SpringRule,
         workers: &dyn Workers,
-    ) -> NewRows<'a> {
+    ) -> NewLists<'a> {
         assert_eq!(
             picks.point_count(),
             positions.len(),
@@ -208,10 +209,10 @@ impl OneSided {
             "a reach for every point"
         );
         picks.one_sided_into(positions, reach, self, workers);
-        NewRows {
+        NewLists {
             positions,
             picks,
-            one_sided: &self.rows,
+            one_sided: &self.lists,
             rule,
         }
     }
@@ -222,22 +223,22 @@ impl OneSided {
             .iter()
             .map(|f| f.capacity() * size_of::<(u32, u32)>())
             .sum::<usize>()
-            + self.rows.memory_bytes()
+            + self.lists.memory_bytes()
     }
 }
 
-/// The rows of a graph being built from picks: each point's picks and the points that picked it
+/// The lists of a graph being built from picks: each point's picks and the points that picked it
 /// one-sidedly, merged, with rest lengths and stiffness by the rule. Both spring layouts are
 /// filled from it, so they hold the same springs.
 #[derive(Clone, Copy, Debug)]
-pub struct NewRows<'a> {
+pub struct NewLists<'a> {
     positions: &'a [Vec3],
     picks: &'a Picks,
     one_sided: &'a Picks,
     rule: SpringRule,
 }
 
-impl NewRows<'_> {
+impl NewLists<'_> {
     /// Points.
     pub fn point_count(&self) -> usize {
         self.positions.len()
@@ -250,7 +251,7 @@ impl NewRows<'_> {
     }
 
     /// Calls `visit` with each spring of point `i`, ascending by the other end. `before` is the
-    /// point's row in the graph before (ascending), walked alongside for the rest lengths of the
+    /// point's list in the graph before (ascending), walked alongside for the rest lengths of the
     /// springs that survive: with [`RestLength::Initial`], a surviving spring keeps its rest
     /// length (it is the same spring, made earlier); a new one gets the points' distance.
     #[inline]
@@ -323,7 +324,7 @@ impl SpringGraph {
     }
 
     /// Builds the graph from each point's picks: a spring joins `i` and `j` when either picked
-    /// the other. Rest lengths as in [`Self::from_pairs`]. The rows are filled by `workers`, a
+    /// the other. Rest lengths as in [`Self::from_pairs`]. The lists are filled by `workers`, a
     /// few hundred points per piece; the graph does not depend on how many there are.
     pub fn from_picks(
         positions: &[Vec3],
@@ -349,19 +350,19 @@ impl SpringGraph {
         workers: &dyn Workers,
         scratch: &mut OneSided,
     ) {
-        let rows = scratch.rows(positions, picks, None, rule, workers);
-        self.rebuild_from_rows(&rows, previous, workers);
+        let lists = scratch.lists(positions, picks, None, rule, workers);
+        self.rebuild_from_lists(&lists, previous, workers);
     }
 
-    /// Fills this graph's allocations with `rows` (on `workers`, a few hundred points per
+    /// Fills this graph's allocations with `lists` (on `workers`, a few hundred points per
     /// piece); `previous` is the graph before, for the rest lengths of surviving springs.
-    pub fn rebuild_from_rows(&mut self, rows: &NewRows, previous: Option<&SpringGraph>, workers: &dyn Workers) {
-        let n = rows.point_count();
+    pub fn rebuild_from_lists(&mut self, lists: &NewLists, previous: Option<&SpringGraph>, workers: &dyn Workers) {
+        let n = lists.point_count();
         let offsets = &mut self.offsets;
         offsets.clear();
         offsets.resize(n + 1, 0);
         for i in 0..n {
-            offsets[i + 1] = offsets[i] + rows.degree(i);
+            offsets[i + 1] = offsets[i] + lists.degree(i);
         }
         let offsets = &self.offsets;
         let unset = SpringLink {
@@ -385,7 +386,7 @@ impl SpringGraph {
                 let before = previous
                     .filter(|g| i < g.point_count())
                     .map_or(&[][..], |g| g.springs_of(i));
-                rows.for_each_link(i, before, |link| {
+                lists.for_each_link(i, before, |link| {
                     task_links[slot] = link;
                     slot += 1;
                 });
@@ -403,7 +404,7 @@ impl SpringGraph {
         self.links.len() / 2
     }
 
-    /// Every spring once, as `[lower, higher]` point indices, in row order.
+    /// Every spring once, as `[lower, higher]` point indices, in the order of the lists.
     pub fn pairs(&self) -> Vec<[u32; 2]> {
         (0..self.point_count())
             .flat_map(|i| {
@@ -430,8 +431,8 @@ impl SpringGraph {
         if a as usize >= self.point_count() {
             return None;
         }
-        let row = self.springs_of(a as usize);
-        row.binary_search_by_key(&b, |l| l.other).ok().map(|k| row[k].rest)
+        let list = self.springs_of(a as usize);
+        list.binary_search_by_key(&b, |l| l.other).ok().map(|k| list[k].rest)
     }
 
     /// Every spring once, as `(i, j, link)` with `i < j`.

@@ -12,13 +12,20 @@ use crate::parallel::{Workers, for_each_item, split_front};
 /// spread far apart cannot make it allocate a huge, empty grid.
 const MAX_CELLS_PER_POINT: usize = 4;
 
+/// Per-point columns that [`PointGrid::rebuild_in_cells`] writes in the grid's cell order beside
+/// the positions, each as `(one value per point, the list to write)`.
+pub(crate) struct Carried<'a, const K: usize, const J: usize> {
+    /// Columns of numbers.
+    pub(crate) values: [(&'a [f32], &'a mut Vec<f32>); K],
+    /// Columns of indices.
+    pub(crate) indices: [(&'a [u32], &'a mut Vec<u32>); J],
+}
+
 /// Points binned into cubic cells. Within a cell, points keep ascending index order, so every
 /// query visits candidates in an order that does not depend on threads.
 #[derive(Clone, Debug, Default)]
 pub struct PointGrid {
-    origin: Vec3,
-    cell_size: f32,
-    dims: [i32; 3],
+    layout: GridLayout,
     cell_start: Vec<u32>,
     sorted_points: Vec<u32>,
     /// x, y and z of `sorted_points[s]` at `s`, then [`PointGrid::ROW_SLACK`] zeros: queries read
@@ -55,40 +62,39 @@ impl PointGrid {
             extent.max_element().max(1.0)
         };
         let max_cells = max_cells_per_point * positions.len() + 64;
-        let layout = GridLayout::fit(lo, extent, cell, max_cells, 1.5);
-        self.origin = layout.origin;
-        self.cell_size = layout.cell_size;
-        self.dims = layout.dims.map(|d| d as i32);
+        self.layout = GridLayout::fit(lo, extent, cell, max_cells, 1.5);
         self.sort_into_cells(positions, |grid, _, p| grid.cell_index(grid.cell_of(p)));
     }
 
     /// Bins `positions` into a grid of `layout`, point `i` into the cell of index `cells[i]`,
     /// which must be the cell [`Self::cell_of`] gives it: for a caller that has already binned
     /// the points with the same arithmetic, so that they are not binned twice. Each `carried`
-    /// column (one value per point) is written into its list in the grid's cell order, as the
+    /// column (one entry per point) is written into its list in the grid's cell order, as the
     /// positions are, with [`Self::ROW_SLACK`] zeros after it. The work is shared among
     /// `workers`: a counting sort in ranges of cells, one per worker.
-    pub(crate) fn rebuild_in_cells<const K: usize>(
+    pub(crate) fn rebuild_in_cells<const K: usize, const J: usize>(
         &mut self,
         layout: GridLayout,
         positions: &[Vec3],
         cells: &[u32],
-        carried: [(&[f32], &mut Vec<f32>); K],
+        carried: Carried<'_, K, J>,
         workers: &dyn Workers,
     ) {
         assert_eq!(positions.len(), cells.len(), "one cell per point");
         assert!(
-            carried.iter().all(|(column, _)| column.len() == positions.len()),
-            "one carried value per point"
+            carried.values.iter().all(|(column, _)| column.len() == positions.len())
+                && carried
+                    .indices
+                    .iter()
+                    .all(|(column, _)| column.len() == positions.len()),
+            "one carried entry per point"
         );
         let count = layout.cell_count();
         assert!(
             cells.iter().all(|&c| (c as usize) < count),
             "every cell lies in the grid"
         );
-        self.origin = layout.origin;
-        self.cell_size = layout.cell_size;
-        self.dims = layout.dims.map(|d| d as i32);
+        self.layout = layout;
         let slots = self.count_in_ranges(cells, count, workers);
         self.place_in_ranges(positions, cells, carried, &slots, workers);
     }
@@ -138,11 +144,11 @@ impl PointGrid {
     /// The placing half of [`Self::rebuild_in_cells`]: each range places its points, last
     /// first, each at one before its cell's running end, so that the ends become the cells'
     /// starts and the points keep ascending order within a cell.
-    fn place_in_ranges<const K: usize>(
+    fn place_in_ranges<const K: usize, const J: usize>(
         &mut self,
         positions: &[Vec3],
         cells: &[u32],
-        carried: [(&[f32], &mut Vec<f32>); K],
+        carried: Carried<'_, K, J>,
         slots: &[(usize, usize, usize)],
         workers: &dyn Workers,
     ) {
@@ -152,39 +158,29 @@ impl PointGrid {
         // Every slot is written below: the lists are only resized (`resize` writes only the
         // entries a list did not have), then given their slack.
         self.sorted_points.resize(total, 0);
-        let (values, mut lists): (Vec<&[f32]>, Vec<&mut Vec<f32>>) = carried.into_iter().unzip();
-        for list in self
-            .sorted_positions
-            .iter_mut()
-            .chain(lists.iter_mut().map(|list| &mut **list))
-        {
-            list.resize(total + Self::ROW_SLACK, 0.0);
-            list[total..].fill(0.0);
-        }
-        // Each range's slots, from where the range before ends: the points, then the x, y and
-        // z columns and the carried ones.
+        let (values, value_lists): (Vec<&[f32]>, Vec<&mut Vec<f32>>) = carried.values.into_iter().unzip();
+        let (indices, index_lists): (Vec<&[u32]>, Vec<&mut Vec<u32>>) = carried.indices.into_iter().unzip();
+        // The x, y and z columns first, then the carried numbers.
+        let mut value_columns = with_slack(self.sorted_positions.iter_mut().chain(value_lists), total);
+        let mut index_columns = with_slack(index_lists.into_iter(), total);
+        // Each range's slots, from where the range before ends.
         let mut placed = Vec::with_capacity(slots.len());
         let (mut points, mut starts) = (&mut self.sorted_points[..], &mut self.cell_start[..count]);
-        let mut columns: Vec<&mut [f32]> = self
-            .sorted_positions
-            .iter_mut()
-            .chain(lists.iter_mut().map(|list| &mut **list))
-            .map(|list| &mut list[..total])
-            .collect();
         let mut taken = 0;
         for &(first, end, slot_end) in slots {
             let n = slot_end - taken;
             let own_points = split_front(&mut points, n);
             let own_starts = split_front(&mut starts, end - first);
-            let own_columns: Vec<&mut [f32]> = columns.iter_mut().map(|column| split_front(column, n)).collect();
-            placed.push((first, taken, own_starts, own_points, own_columns));
+            let own_values: Vec<&mut [f32]> = value_columns.iter_mut().map(|c| split_front(c, n)).collect();
+            let own_indices: Vec<&mut [u32]> = index_columns.iter_mut().map(|c| split_front(c, n)).collect();
+            placed.push((first, taken, own_starts, own_points, own_values, own_indices));
             taken = slot_end;
         }
-        let values = &values;
+        let (values, indices) = (&values, &indices);
         for_each_item(
             workers,
             &mut placed,
-            |_, (first, first_slot, starts, points, columns)| {
+            |_, (first, first_slot, starts, points, value_columns, index_columns)| {
                 let end = *first + starts.len();
                 for (i, &c) in cells.iter().enumerate().rev() {
                     let c = c as usize;
@@ -193,9 +189,15 @@ impl PointGrid {
                         let slot = starts[c - *first] as usize - *first_slot;
                         let p = positions[i];
                         points[slot] = i as u32;
-                        (columns[0][slot], columns[1][slot], columns[2][slot]) = (p.x, p.y, p.z);
-                        for (column, values) in columns[3..].iter_mut().zip(values) {
+                        let [xs, ys, zs, carried @ ..] = &mut value_columns[..] else {
+                            unreachable!("the x, y and z columns come first");
+                        };
+                        (xs[slot], ys[slot], zs[slot]) = (p.x, p.y, p.z);
+                        for (column, values) in carried.iter_mut().zip(values) {
                             column[slot] = values[i];
+                        }
+                        for (column, indices) in index_columns.iter_mut().zip(indices) {
+                            column[slot] = indices[i];
                         }
                     }
                 }
@@ -206,7 +208,7 @@ impl PointGrid {
     /// The counting sort of the points into the cells `cell_of(grid, i, position)` names.
     #[inline(always)]
     fn sort_into_cells(&mut self, positions: &[Vec3], cell_of: impl Fn(&Self, usize, Vec3) -> usize) {
-        let cells = cell_count(self.dims);
+        let cells = self.layout.cell_count();
         // Each cell counted two entries up and the counts summed: entry c + 1 is then where cell
         // c starts, and serves as its cursor, so that after the scatter it is where c ends, which
         // is where c + 1 starts (no copy of the starts to count with).
@@ -253,28 +255,26 @@ impl PointGrid {
 
     /// Edge length of a cell in metres.
     pub fn cell_size(&self) -> f32 {
-        self.cell_size
+        self.layout.cell_size
     }
 
-    /// Number of cells along each axis.
+    /// The grid's layout.
+    pub fn layout(&self) -> GridLayout {
+        self.layout
+    }
+
+    /// Number of cells along each axis (signed, for the offsets of neighbouring cells).
     pub fn dims(&self) -> [i32; 3] {
-        self.dims
+        self.layout.dims.map(|d| d as i32)
     }
 
-    /// Integer cell coordinates of a point, clamped into the grid.
+    /// Integer cell coordinates of a point, clamped into the grid ([`GridLayout::cell_of`]).
     pub fn cell_of(&self, p: Vec3) -> [i32; 3] {
-        let rel = (p - self.origin) / self.cell_size;
-        let mut c = [0; 3];
-        for a in 0..3 {
-            // Truncation is the floor for the non-negative values kept (and `floor` is a library
-            // call on baseline x86-64); below the grid, and NaN, clamp to the first cell.
-            c[a] = (rel[a].max(0.0) as i32).min(self.dims[a] - 1);
-        }
-        c
+        self.layout.cell_of(p).map(|c| c as i32)
     }
 
     fn cell_index(&self, c: [i32; 3]) -> usize {
-        (c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])) as usize
+        self.layout.index(c.map(|c| c as usize))
     }
 
     /// Points in one cell, ascending by index.
@@ -317,7 +317,7 @@ impl PointGrid {
 
     /// The centre of a cell.
     pub(crate) fn cell_centre(&self, c: [i32; 3]) -> Vec3 {
-        self.origin + (Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) + 0.5) * self.cell_size
+        self.layout.origin + (Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32) + 0.5) * self.layout.cell_size
     }
 
     /// The slots of [`Self::sorted_points`] in the cells `first_x..=last_x` of row `(y, z)`:
@@ -357,14 +357,15 @@ impl PointGrid {
 
     /// An absolute distance that covers the rounding of coordinate arithmetic near `p`.
     fn rounding_margin(&self, p: Vec3) -> f32 {
-        let scale = p.abs().max_element() + self.origin.abs().max_element() + self.cell_size;
+        let scale = p.abs().max_element() + self.layout.origin.abs().max_element() + self.layout.cell_size;
         8.0 * f32::EPSILON * scale
     }
 
     /// True when a sphere of `radius` around `centre` can touch every cell of the grid.
     pub fn reach_covers_grid(&self, centre: Vec3, radius: f32) -> bool {
         let (lo, hi) = self.cells_within(centre, radius);
-        (0..3).all(|a| lo[a] == 0 && hi[a] == self.dims[a] - 1)
+        let dims = self.dims();
+        (0..3).all(|a| lo[a] == 0 && hi[a] == dims[a] - 1)
     }
 }
 
@@ -375,8 +376,19 @@ fn bounds(positions: &[Vec3]) -> (Vec3, Vec3) {
     )
 }
 
-fn cell_count(dims: [i32; 3]) -> usize {
-    dims.iter().map(|&d| d as usize).product()
+/// Each list resized to `total` entries followed by [`PointGrid::ROW_SLACK`] zeros, cut to its
+/// first `total` (the entries the placing pass writes).
+fn with_slack<'a, T: Copy + Default + 'a>(
+    lists: impl Iterator<Item = &'a mut Vec<T>>,
+    total: usize,
+) -> Vec<&'a mut [T]> {
+    lists
+        .map(|list| {
+            list.resize(total + PointGrid::ROW_SLACK, T::default());
+            list[total..].fill(T::default());
+            &mut list[..total]
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -406,12 +418,15 @@ mod tests {
             // Stale contents first, which the rebuild must not keep.
             let (numbers, mut carried) = ((0..points.len()).map(|i| i as f32).collect::<Vec<f32>>(), vec![7.0; 5]);
             given.sorted_points = vec![9; 3];
-            let layout = GridLayout { origin: here.origin, cell_size: here.cell_size, dims: here.dims.map(|d| d as usize) };
-            given.rebuild_in_cells(layout, &points, &cells, [(&numbers[..], &mut carried)], workers);
+            let layout = here.layout;
+            let (ids, mut carried_ids) = ((0..points.len() as u32).rev().collect::<Vec<u32>>(), vec![3; 2]);
+            given.rebuild_in_cells(layout, &points, &cells, Carried { values: [(&numbers[..], &mut carried)], indices: [(&ids[..], &mut carried_ids)] }, workers);
             prop_assert_eq!(&given.cell_start, &here.cell_start);
             prop_assert_eq!(&given.sorted_points, &here.sorted_points);
             let expected: Vec<f32> = here.sorted_points.iter().map(|&i| i as f32).chain([0.0; PointGrid::ROW_SLACK]).collect();
             prop_assert_eq!(carried, expected);
+            let expected: Vec<u32> = here.sorted_points.iter().map(|&i| ids[i as usize]).chain([0; PointGrid::ROW_SLACK]).collect();
+            prop_assert_eq!(carried_ids, expected);
             for axis in 0..3 {
                 let bits = |g: &PointGrid| g.sorted_positions[axis].iter().map(|v| v.to_bits()).collect::<Vec<_>>();
                 prop_assert_eq!(bits(&given), bits(&here));
@@ -426,9 +441,10 @@ mod tests {
             .collect();
         let grid = PointGrid::build(&pts, 0.5);
         let mut seen = vec![0; pts.len()];
-        for z in 0..grid.dims[2] {
-            for y in 0..grid.dims[1] {
-                for x in 0..grid.dims[0] {
+        let dims = grid.dims();
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
                     for &i in grid.points_in_cell([x, y, z]) {
                         seen[i as usize] += 1;
                     }
@@ -442,7 +458,7 @@ mod tests {
     fn far_apart_points_do_not_allocate_a_huge_grid() {
         let pts = vec![Vec3::ZERO, Vec3::splat(1.0e6)];
         let grid = PointGrid::build(&pts, 0.01);
-        assert!(cell_count(grid.dims) <= MAX_CELLS_PER_POINT * 2 + 64);
+        assert!(grid.layout.cell_count() <= MAX_CELLS_PER_POINT * 2 + 64);
     }
 
     #[test]

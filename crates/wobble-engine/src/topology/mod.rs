@@ -12,7 +12,8 @@ mod search;
 mod slices;
 
 pub use bands::{PackedSprings, SpringBands};
-pub use graph::{NewRows, OneSided, Picks, SpringGraph, SpringLink, SpringRule};
+pub use graph::{NewLists, OneSided, Picks, SpringGraph, SpringLink, SpringRule};
+pub(crate) use grid::Carried;
 pub use grid::PointGrid;
 pub use layout::GridLayout;
 pub use search::{MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery, SearchScratch};
@@ -20,7 +21,7 @@ pub use slices::SpringSlices;
 
 use glam::Vec3;
 
-use crate::parallel::{Workers, for_each_item};
+use crate::parallel::{OneThread, Workers, for_each_item};
 
 /// How a body's springs are built.
 #[derive(Clone, Debug, PartialEq)]
@@ -129,7 +130,7 @@ pub struct RebuildState {
     grid: PointGrid,
     /// Per point, the squared distance of its farthest pick at the last rebuild.
     reach: Vec<f32>,
-    /// Per piece of [`POINTS_PER_PIECE`] points, the rows it picked.
+    /// Per piece of [`POINTS_PER_PIECE`] points, the lists it picked.
     pieces: Vec<(Picks, SearchScratch)>,
     picks: Picks,
     /// The picks that only one end of a pair made.
@@ -148,7 +149,7 @@ impl RebuildState {
             + self
                 .pieces
                 .iter()
-                .map(|(rows, scratch)| rows.memory_bytes() + scratch.memory_bytes())
+                .map(|(lists, scratch)| lists.memory_bytes() + scratch.memory_bytes())
                 .sum::<usize>()
             + self.picks.memory_bytes()
             + self.one_sided.memory_bytes()
@@ -156,15 +157,15 @@ impl RebuildState {
             + self.spare_slices.memory_bytes()
     }
 
-    /// The rows of the rebuilt graph: the points pick their neighbours a few hundred at a time
+    /// The lists of the rebuilt graph: the points pick their neighbours a few hundred at a time
     /// on `workers`, each starting from its reach of the last rebuild.
-    fn rows<'a>(
+    fn lists<'a>(
         &'a mut self,
         positions: &'a [Vec3],
         query: NeighbourQuery,
         rule: SpringRule,
         workers: &dyn Workers,
-    ) -> NewRows<'a> {
+    ) -> NewLists<'a> {
         let n = positions.len();
         self.grid.rebuild(positions, query.cell_size(positions));
         self.reach.resize(n, 0.0);
@@ -176,18 +177,53 @@ impl RebuildState {
             .iter_mut()
             .zip(self.reach.chunks_mut(POINTS_PER_PIECE))
             .collect();
-        for_each_item(workers, &mut work, |piece, ((rows, scratch), reach)| {
-            rows.clear();
-            query.picks_into(grid, positions, piece * POINTS_PER_PIECE, reach, rows, scratch);
+        for_each_item(workers, &mut work, |piece, ((lists, scratch), reach)| {
+            lists.clear();
+            query.picks_into(grid, positions, piece * POINTS_PER_PIECE, reach, lists, scratch);
         });
         self.picks.clear();
-        for (rows, _) in &self.pieces {
-            for i in 0..rows.point_count() {
-                self.picks.push_row(rows.of(i));
+        for (lists, _) in &self.pieces {
+            for i in 0..lists.point_count() {
+                self.picks.push_list(lists.of(i));
             }
         }
         self.one_sided
-            .rows(positions, &self.picks, Some(&self.reach), rule, workers)
+            .lists(positions, &self.picks, Some(&self.reach), rule, workers)
+    }
+}
+
+/// A body's spring graph and what rebuilding it every frame takes: the neighbour query of a
+/// dynamic topology (none for springs built once) and the state kept between rebuilds. The
+/// per-object architectures hold one per body.
+#[derive(Clone, Debug, Default)]
+pub struct BodySpringGraph {
+    /// The springs now.
+    pub graph: SpringGraph,
+    query: Option<NeighbourQuery>,
+    state: RebuildState,
+}
+
+impl BodySpringGraph {
+    /// `graph`, rebuilt every frame by `topology`'s query where the topology is dynamic.
+    pub fn new(graph: SpringGraph, topology: &Topology) -> Self {
+        Self {
+            graph,
+            query: topology.is_dynamic().then(|| topology.query()).flatten(),
+            state: RebuildState::default(),
+        }
+    }
+
+    /// Whether the springs are rebuilt every frame.
+    pub fn is_dynamic(&self) -> bool {
+        self.query.is_some()
+    }
+
+    /// Rebuilds the springs from `positions` on one thread ([`rebuild_springs`]) where the
+    /// topology is dynamic; returns whether it did.
+    pub fn rebuild(&mut self, positions: &[Vec3], rule: SpringRule) -> bool {
+        let Some(query) = self.query else { return false };
+        rebuild_springs(positions, query, rule, &mut self.graph, &mut self.state, &OneThread);
+        true
     }
 }
 
@@ -209,8 +245,8 @@ pub fn rebuild_springs(
     workers: &dyn Workers,
 ) {
     let mut spare = std::mem::take(&mut state.spare);
-    let rows = state.rows(positions, query, rule, workers);
-    spare.rebuild_from_rows(&rows, Some(graph), workers);
+    let lists = state.lists(positions, query, rule, workers);
+    spare.rebuild_from_lists(&lists, Some(graph), workers);
     state.spare = std::mem::replace(graph, spare);
 }
 
@@ -224,8 +260,8 @@ pub fn rebuild_sliced_springs(
     workers: &dyn Workers,
 ) {
     let mut spare = std::mem::take(&mut state.spare_slices);
-    let rows = state.rows(positions, query, rule, workers);
-    spare.rebuild_from_rows(&rows, Some(slices), workers);
+    let lists = state.lists(positions, query, rule, workers);
+    spare.rebuild_from_lists(&lists, Some(slices), workers);
     state.spare_slices = std::mem::replace(slices, spare);
 }
 
@@ -267,12 +303,12 @@ fn bending_pairs(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::parallel::{OneThread, TwoThreads};
+    use crate::parallel::TwoThreads;
     use proptest::prelude::*;
 
     /// Every point's springs in slot order (slices hold NaN where there is none, which `==` would
     /// never find equal).
-    fn rows_of(slices: &SpringSlices) -> Vec<Vec<SpringLink>> {
+    fn lists_of(slices: &SpringSlices) -> Vec<Vec<SpringLink>> {
         (0..slices.point_count())
             .map(|i| slices.links_of(i).collect())
             .collect()
@@ -325,7 +361,7 @@ mod tests {
                 rebuild_springs(&positions, query, rule, &mut graph, &mut state, &TwoThreads);
                 prop_assert_eq!(&graph, &expected, "frame {}", frame);
                 rebuild_sliced_springs(&positions, query, rule, &mut slices, &mut sliced_state, &TwoThreads);
-                prop_assert_eq!(rows_of(&slices), rows_of(&SpringSlices::from_graph(&expected, &OneThread)), "frame {}", frame);
+                prop_assert_eq!(lists_of(&slices), lists_of(&SpringSlices::from_graph(&expected, &OneThread)), "frame {}", frame);
             }
         }
     }

@@ -69,13 +69,13 @@ impl NeighbourQuery {
             reach: &mut reach,
             out,
             scratch,
-            rows: None,
+            lists: None,
         });
         reach[0]
     }
 
     /// [`Self::picks`] for the points `first..first + reach.len()`: `reach` holds their hints
-    /// and receives what each search returns, and `rows` gets each point's picks as a row. One
+    /// and receives what each search returns, and `lists` gets each point's picks as a list. One
     /// call for many points runs all their searches in the widest vectors at once.
     pub fn picks_into(
         &self,
@@ -83,7 +83,7 @@ impl NeighbourQuery {
         positions: &[Vec3],
         first: usize,
         reach: &mut [f32],
-        rows: &mut Picks,
+        lists: &mut Picks,
         scratch: &mut SearchScratch,
     ) {
         let mut out = std::mem::take(&mut scratch.out);
@@ -95,7 +95,7 @@ impl NeighbourQuery {
             reach,
             out: &mut out,
             scratch,
-            rows: Some(rows),
+            lists: Some(lists),
         });
         scratch.out = out;
     }
@@ -221,7 +221,7 @@ pub struct SearchScratch {
     /// Candidate keys: a query uses the front, the rest is room left from earlier queries
     /// (neither cleared nor refilled between them).
     keys: Vec<u64>,
-    /// One point's picks, on their way into rows.
+    /// One point's picks, on their way into lists.
     out: Vec<u32>,
 }
 
@@ -241,7 +241,7 @@ struct Picking<'a> {
     reach: &'a mut [f32],
     out: &'a mut Vec<u32>,
     scratch: &'a mut SearchScratch,
-    rows: Option<&'a mut Picks>,
+    lists: Option<&'a mut Picks>,
 }
 
 crate::lane_kernel!(Picking<'_> => (), |kernel| pick_in_lanes::<W>(kernel));
@@ -257,7 +257,7 @@ fn pick_in_lanes<W: Real>(kernel: Picking<'_>) {
         reach,
         out,
         scratch,
-        mut rows,
+        mut lists,
     } = kernel;
     for (k, reach) in reach.iter_mut().enumerate() {
         let i = first + k;
@@ -265,8 +265,8 @@ fn pick_in_lanes<W: Real>(kernel: Picking<'_>) {
             NeighbourQuery::Radius(r) => within_radius::<W>(grid, positions[i], i, r, out, scratch),
             NeighbourQuery::Nearest(k) => k_nearest::<W>(grid, positions, i, k, *reach, out, scratch),
         };
-        if let Some(rows) = rows.as_deref_mut() {
-            rows.push_row(out);
+        if let Some(lists) = lists.as_deref_mut() {
+            lists.push_list(out);
         }
     }
 }

@@ -1,13 +1,13 @@
 //! A body's springs in slices: for springs that fit no bands (a body rebuilt every frame, an
-//! irregular mesh), the rows of every [`SpringSlices::SLICE`] consecutive points side by side,
+//! irregular mesh), the lists of every [`SpringSlices::SLICE`] consecutive points side by side,
 //! the k-th spring of each point of a slice next to the k-th of the others (the sliced ELLPACK
 //! layout of sparse matrices).
 //!
 //! A row of points in vector lanes then reads the k-th spring of each with one plain load per
 //! field, and the other ends' positions with one gather per component, instead of walking
-//! sixteen rows one spring at a time.
+//! sixteen lists one spring at a time.
 
-use super::{NewRows, SpringGraph, SpringLink};
+use super::{NewLists, SpringGraph, SpringLink};
 use crate::parallel::{Workers, for_each_item};
 
 /// Springs in slices. Slice `s` holds points `s * SLICE ..`, and its `width` (the most springs any
@@ -31,7 +31,7 @@ impl SpringSlices {
     /// Points per slice: the widest vector's lanes (narrower vectors take a slice in parts).
     pub const SLICE: usize = 16;
 
-    /// The graph's rows in slices, filled by `workers`.
+    /// The graph's lists in slices, filled by `workers`.
     pub fn from_graph(graph: &SpringGraph, workers: &dyn Workers) -> Self {
         let mut slices = Self::default();
         slices.rebuild_from_graph(graph, workers);
@@ -43,14 +43,14 @@ impl SpringSlices {
         self.fill(graph, workers);
     }
 
-    /// [`Self::from_graph`] from the rows of a rebuild, into these slices' allocations;
+    /// [`Self::from_graph`] from the lists of a rebuild, into these slices' allocations;
     /// `previous` are the slices before, for the rest lengths of surviving springs.
-    pub fn rebuild_from_rows(&mut self, rows: &NewRows, previous: Option<&SpringSlices>, workers: &dyn Workers) {
-        self.fill(&(rows, previous), workers);
+    pub fn rebuild_from_lists(&mut self, lists: &NewLists, previous: Option<&SpringSlices>, workers: &dyn Workers) {
+        self.fill(&(lists, previous), workers);
     }
 
-    /// Lays out the rows of `source` and fills them, slice by slice on `workers`.
-    fn fill(&mut self, source: &impl RowSource, workers: &dyn Workers) {
+    /// Lays out the lists of `source` and fills them, slice by slice on `workers`.
+    fn fill(&mut self, source: &impl ListSource, workers: &dyn Workers) {
         let points = source.point_count();
         let slices = points.div_ceil(Self::SLICE);
         let Self {
@@ -71,13 +71,13 @@ impl SpringSlices {
                 .unwrap_or(0);
             starts.push(starts[s] + (width * Self::SLICE) as u32);
         }
-        let slots = starts[slices] as usize;
+        let entries = starts[slices] as usize;
         other.clear();
-        other.resize(slots, 0);
+        other.resize(entries, 0);
         rest.clear();
-        rest.resize(slots, f32::NAN);
+        rest.resize(entries, f32::NAN);
         stiffness.clear();
-        stiffness.resize(slots, 0.0);
+        stiffness.resize(entries, 0.0);
         // Split the three arrays at piece boundaries, so that each piece fills its own slices.
         let mut pieces = Vec::new();
         let (mut o, mut r, mut k) = (other.as_mut_slice(), rest.as_mut_slice(), stiffness.as_mut_slice());
@@ -101,11 +101,11 @@ impl SpringSlices {
                 // there, so that gathers need no mask (the NaN rest says there is no spring).
                 other[start..start + width * Self::SLICE].fill((s * Self::SLICE) as u32);
                 for i in Self::points_of(s, points) {
-                    let mut slot = start + i % Self::SLICE;
+                    let mut entry = start + i % Self::SLICE;
                     source.for_each_link(i, &mut scratch, |link| {
                         assert!((link.other as usize) < points, "a spring to a point the body lacks");
-                        (other[slot], rest[slot], stiffness[slot]) = (link.other, link.rest, link.stiffness);
-                        slot += Self::SLICE;
+                        (other[entry], rest[entry], stiffness[entry]) = (link.other, link.rest, link.stiffness);
+                        entry += Self::SLICE;
                     });
                 }
             }
@@ -134,31 +134,31 @@ impl SpringSlices {
         (start, (self.starts[s + 1] as usize - start) / Self::SLICE)
     }
 
-    /// The other end of every slot (the slice's first point where there is no spring).
+    /// The other end of every entry (the slice's first point where there is no spring).
     pub fn other(&self) -> &[u32] {
         &self.other
     }
 
-    /// The rest length of every slot (NaN: no spring).
+    /// The rest length of every entry (NaN: no spring).
     pub fn rest(&self) -> &[f32] {
         &self.rest
     }
 
-    /// The stiffness of every slot.
+    /// The stiffness of every entry.
     pub fn stiffness(&self) -> &[f32] {
         &self.stiffness
     }
 
-    /// The springs of point `i` in slot order: its row of the graph.
+    /// The springs of point `i` in entry order: its list of the graph.
     pub fn links_of(&self, i: usize) -> impl Iterator<Item = SpringLink> + '_ {
         let (start, width) = self.columns(i / Self::SLICE);
         (0..width)
             .map(move |k| start + k * Self::SLICE + i % Self::SLICE)
-            .filter(|&slot| !self.rest[slot].is_nan())
-            .map(|slot| SpringLink {
-                other: self.other[slot],
-                rest: self.rest[slot],
-                stiffness: self.stiffness[slot],
+            .filter(|&entry| !self.rest[entry].is_nan())
+            .map(|entry| SpringLink {
+                other: self.other[entry],
+                rest: self.rest[entry],
+                stiffness: self.stiffness[entry],
             })
     }
 
@@ -181,14 +181,14 @@ impl PartialEq for SpringSlices {
 }
 
 /// Rows to lay out in slices: a graph's, or those of a rebuild.
-trait RowSource: Sync {
+trait ListSource: Sync {
     fn point_count(&self) -> usize;
     fn degree(&self, i: usize) -> usize;
     /// Point `i`'s springs, ascending by the other end (`scratch` for the source's own use).
     fn for_each_link(&self, i: usize, scratch: &mut Vec<SpringLink>, visit: impl FnMut(SpringLink));
 }
 
-impl RowSource for SpringGraph {
+impl ListSource for SpringGraph {
     fn point_count(&self) -> usize {
         SpringGraph::point_count(self)
     }
@@ -200,8 +200,8 @@ impl RowSource for SpringGraph {
     }
 }
 
-/// A rebuild's rows, with the slices before for the rest lengths of surviving springs.
-impl RowSource for (&NewRows<'_>, Option<&SpringSlices>) {
+/// A rebuild's lists, with the slices before for the rest lengths of surviving springs.
+impl ListSource for (&NewLists<'_>, Option<&SpringSlices>) {
     fn point_count(&self) -> usize {
         self.0.point_count()
     }
@@ -209,7 +209,7 @@ impl RowSource for (&NewRows<'_>, Option<&SpringSlices>) {
         self.0.degree(i) as usize
     }
     fn for_each_link(&self, i: usize, before: &mut Vec<SpringLink>, visit: impl FnMut(SpringLink)) {
-        // The row before, gathered from its slice once (the walk alongside the new row reads it
+        // The list before, copied out of its slice once (the walk alongside the new list reads it
         // link by link).
         before.clear();
         if let Some(previous) = self.1.filter(|p| i < p.point_count()) {
@@ -229,7 +229,7 @@ mod tests {
 
     #[test]
     fn slices_give_every_point_its_row_in_order() {
-        // 37 points (two full slices and a partial one), rows of uneven length.
+        // 37 points (two full slices and a partial one), lists of uneven length.
         let positions: Vec<Vec3> = (0..37).map(|i| Vec3::new(i as f32, (i * i % 7) as f32, 0.0)).collect();
         let pairs: Vec<(u32, u32)> = (0..37u32)
             .flat_map(|i| (1..=(i % 5)).map(move |d| (i, (i + d * 3) % 37)))

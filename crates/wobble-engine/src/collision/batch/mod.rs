@@ -16,8 +16,8 @@ mod near_piece;
 use near_piece::NearPiece;
 
 /// Whether a point (one per lane) certainly misses `collider` this step: the box formula's own
-/// first test ([`path_misses_box`]) on the point's path relative to the box, so such a point
-/// would be left untouched; NaN lanes never count as missing.
+/// first test (`path_misses_box` in `collision/response.rs`) on the point's path relative to the
+/// box, so such a point would be left untouched; NaN lanes never count as missing.
 #[inline(always)]
 pub fn misses_box<R: Real>(position: V3<R>, velocity: V3<R>, radius: R, collider: &BoxCollider, dt: R) -> R::Mask {
     let reach = V3::splat(collider.half_extents) + V3::new(radius, radius, radius);

@@ -10,11 +10,11 @@ use crate::parallel::{Workers, for_each_item};
 /// The bodies' bounds of one step.
 #[derive(Clone, Debug, Default)]
 pub(super) struct BodyBounds {
-    /// By body index: the union of the body's point boxes (`None` for a body not gathered).
+    /// By body index: the union of the body's point boxes (`None` for a body not handed over).
     by_index: Vec<Option<(Vec3, Vec3)>>,
-    /// Per gathered body: its bounds and largest radius (`None` for no points).
+    /// Per contact body: its bounds and largest radius (`None` for no points).
     own: Vec<Option<((Vec3, Vec3), f32)>>,
-    /// Per gathered body: the bounds of the other bodies that meet its own.
+    /// Per contact body: the bounds of the other bodies that meet its own.
     pub(super) others: Vec<Vec<(Vec3, Vec3)>>,
 }
 

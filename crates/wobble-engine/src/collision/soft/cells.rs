@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use crate::lanes::{Real, V3, run_in_widest_lanes};
+use crate::lanes::{self, Integer, Real, V3, run_in_widest_lanes};
 use crate::parallel::{Workers, for_each_item};
 use crate::topology::GridLayout;
 
@@ -156,11 +156,6 @@ impl SharedCells {
         cell
     }
 
-    /// Whether [`Self::cell_in_lanes`] gives every cell exactly (below 2^24 cells).
-    pub(crate) fn cells_in_lanes_are_exact(&self) -> bool {
-        self.cell_count() < 1 << 24
-    }
-
     /// The index of the cell that holds `position`.
     pub(crate) fn cell_index_of(&self, position: Vec3) -> u32 {
         self.index(self.cell_of(position)) as u32
@@ -181,21 +176,12 @@ impl SharedCells {
             indices.iter().all(|&i| (i as usize) < len) && out.len() == indices.len(),
             "every index names a point of the columns, and has its entry"
         );
-        // Cell indices are computed in `f32`, exact below 2^24.
-        if self.cells_in_lanes_are_exact() {
-            run_in_widest_lanes(CellsOf {
-                cells: self,
-                positions,
-                indices,
-                out,
-            });
-        } else {
-            let [x, y, z] = positions;
-            for (out, &i) in out.iter_mut().zip(indices) {
-                let i = i as usize;
-                *out = self.cell_index_of(Vec3::new(x[i], y[i], z[i]));
-            }
-        }
+        run_in_widest_lanes(CellsOf {
+            cells: self,
+            positions,
+            indices,
+            out,
+        });
     }
 
     /// Marks a point of `body` in `cell` (as [`Self::add`] or [`Self::cells_of`] gave it).
@@ -272,7 +258,6 @@ fn cells_in_lanes<W: Real>(kernel: CellsOf<'_>) {
         out,
     } = kernel;
     let lanes = W::LANES;
-    let mut found = [0.0f32; 16];
     let mut k = 0;
     // SAFETY (both loops): `k + lanes <= indices.len()` (one lane for `f32`), and
     // `cells_of` checked every index against the columns.
@@ -284,10 +269,7 @@ fn cells_in_lanes<W: Real>(kernel: CellsOf<'_>) {
                 W::gather_unchecked(z, indices, k),
             )
         };
-        cells.cell_in_lanes(p).store(&mut found, 0);
-        for (out, &c) in out[k..k + lanes].iter_mut().zip(&found) {
-            *out = c as u32;
-        }
+        cells.cell_in_lanes(p).store(out, k);
         k += lanes;
     }
     for (k, out) in out.iter_mut().enumerate().skip(k) {
@@ -298,14 +280,14 @@ fn cells_in_lanes<W: Real>(kernel: CellsOf<'_>) {
                 f32::gather_unchecked(z, indices, k),
             )
         };
-        *out = cells.cell_in_lanes(p) as u32;
+        *out = cells.cell_in_lanes(p);
     }
 }
 
 impl SharedCells {
-    /// `index(cell_of(p))` in lanes, as an `f32` (exact below 2^24 cells).
+    /// `index(cell_of(p))` in lanes.
     #[inline(always)]
-    pub(crate) fn cell_in_lanes<R: Real>(&self, p: V3<R>) -> R {
+    pub(crate) fn cell_in_lanes<R: Real>(&self, p: V3<R>) -> R::Int {
         let GridLayout {
             origin,
             cell_size,
@@ -314,23 +296,17 @@ impl SharedCells {
         let cx = cell_coordinate(p.x, origin.x, cell_size, nx);
         let cy = cell_coordinate(p.y, origin.y, cell_size, ny);
         let cz = cell_coordinate(p.z, origin.z, cell_size, nz);
-        cx + R::splat(nx as f32) * (cy + R::splat(ny as f32) * cz)
+        cx + R::Int::splat(nx as u32) * (cy + R::Int::splat(ny as u32) * cz)
     }
 }
 
-/// `((value - origin) / cell).max(0) as usize).min(cells - 1)` in lanes, as an `f32`: the same
-/// division, NaN and values below the grid to the first cell, past it to the last, and the floor
-/// taken exactly by rounding through 2^23 (exact for the at most 1,025 cells an axis has).
+/// `((value - origin) / cell).max(0) as usize).min(cells - 1)` in lanes: the same division, NaN
+/// and values below the grid to the first cell, past it to the last (clamped before the
+/// truncation, which then takes the floor of a value in `0..=cells - 1`).
 #[inline(always)]
-fn cell_coordinate<R: Real>(value: R, origin: f32, cell: f32, cells: usize) -> R {
-    let last = (cells - 1) as f32;
+fn cell_coordinate<R: Real>(value: R, origin: f32, cell: f32, cells: usize) -> R::Int {
     let c = (value - R::splat(origin)) / R::splat(cell);
-    let c = R::select(c.ge(R::splat(0.0)), c, R::splat(0.0));
-    let c = R::select(c.lt(R::splat(last + 1.0)), c, R::splat(last + 1.0));
-    let big = R::splat(8_388_608.0);
-    let rounded = (c + big) - big;
-    let floor = R::select(c.lt(rounded), rounded - R::splat(1.0), rounded);
-    R::select(floor.lt(R::splat(last)), floor, R::splat(last))
+    lanes::min(lanes::max(c, R::splat(0.0)), R::splat((cells - 1) as f32)).truncate()
 }
 
 /// Writes into `out`, the cells `first..first + out.len()`, `pick` of each cell of `values`

@@ -5,7 +5,7 @@
 //! impulse is seen with opposite signs by its two points, so momentum is conserved, and the result
 //! does not depend on how points are split over threads.
 //!
-//! An architecture gathers its bodies ([`ContactBody`]: columns of positions, velocities, radii
+//! An architecture hands over its bodies ([`ContactBody`]: columns of positions, velocities, radii
 //! and inverse masses) and calls [`SoftContacts::rebuild`], which takes the snapshot in phases,
 //! each in its own module with its own scratch:
 //! 1. [`bounds`]: each body's bounds, and the bounds of the other bodies that meet them;
@@ -19,7 +19,7 @@
 
 mod bounds;
 mod cells;
-mod gather;
+mod collect;
 mod near;
 mod pairs;
 mod responses;
@@ -29,7 +29,7 @@ use glam::Vec3;
 
 pub use bounds::{body_bounds, body_bounds_and_largest_radius, near_another_body, point_box};
 pub use cells::SharedCells;
-pub use gather::GatheredBodies;
+pub use collect::CollectedBodies;
 pub use near::{points_near, points_near_in_cells};
 
 use super::response::{PointContact, point_contact};
@@ -129,7 +129,7 @@ impl SoftContacts {
     /// Takes the step's snapshot of `bodies` (ids ascending from body to body) and finds every
     /// point's contacts, `workers` sharing each phase (the result does not depend on them).
     /// Only the points that may touch a point of another body enter the snapshot;
-    /// [`Self::index_of_global`] maps an id to its index there, if it is there.
+    /// [`Self::index_of_id`] maps an id to its index there, if it is there.
     pub fn rebuild(&mut self, bodies: &[ContactBody<'_>], workers: &dyn Workers) {
         assert!(
             bodies.iter().all(ContactBody::is_whole),
@@ -153,7 +153,7 @@ impl SoftContacts {
     }
 
     /// Snapshot index of the point with this id, if it is in the snapshot.
-    pub fn index_of_global(&self, id: u32) -> Option<usize> {
+    pub fn index_of_id(&self, id: u32) -> Option<usize> {
         self.snapshot.ids.binary_search(&id).ok()
     }
 

@@ -8,15 +8,15 @@ use glam::Vec3;
 use super::bounds::near_another_body;
 use super::bounds::{BodyBounds, ContactRegion, boxes_overlap};
 use super::{ContactBody, SharedCells};
-use crate::lanes::{self, Real, V3, run_in_widest_lanes};
+use crate::lanes::{self, Integer, Real, V3, run_in_widest_lanes};
 use crate::parallel::{Workers, for_each_item};
 
 /// The points of each body that may touch another body.
 #[derive(Clone, Debug, Default)]
 pub(super) struct NearPoints {
-    /// Per gathered body, the indices of its points near another body, ascending.
+    /// Per contact body, the indices of its points near another body, ascending.
     pub(super) points: Vec<Vec<u32>>,
-    /// Per gathered body, the cell of each of those points in `cells`.
+    /// Per contact body, the cell of each of those points in `cells`.
     pub(super) cells_of_points: Vec<Vec<u32>>,
     /// The cells of the region where bodies meet, and which bodies each cell's neighbourhood
     /// holds.
@@ -144,11 +144,7 @@ fn points_near_in_lanes<W: Real>(kernel: PointsNear<'_>) -> f32 {
     let [px, py, pz] = kernel.positions;
     let (len, lanes) = (px.len(), W::LANES);
     let mut cells = kernel.cells;
-    // Cells in lanes are exact below 2^24 cells (as in `cells_of`); past that, one at a time.
-    let in_lanes = cells
-        .as_ref()
-        .is_some_and(|(cells, _)| cells.cells_in_lanes_are_exact());
-    let mut found = [0.0f32; 16];
+    let mut found = [0u32; 16];
     let mut largest = W::splat(0.0);
     let mut k = 0;
     while k + lanes <= len {
@@ -160,18 +156,12 @@ fn points_near_in_lanes<W: Real>(kernel: PointsNear<'_>) -> f32 {
         if near != 0
             && let Some((cells, in_cell)) = &mut cells
         {
-            if in_lanes {
-                cells.cell_in_lanes(p).store(&mut found, 0);
-            }
+            cells.cell_in_lanes(p).store(&mut found, 0);
             let mut lanes_left = near;
             while lanes_left != 0 {
                 let lane = lanes_left.trailing_zeros() as usize;
                 lanes_left &= lanes_left - 1;
-                in_cell.push(if in_lanes {
-                    found[lane] as u32
-                } else {
-                    cells.cell_index_of(Vec3::new(px[k + lane], py[k + lane], pz[k + lane]))
-                });
+                in_cell.push(found[lane]);
             }
         }
         while near != 0 {
@@ -186,11 +176,7 @@ fn points_near_in_lanes<W: Real>(kernel: PointsNear<'_>) -> f32 {
         if lanes_near(p, radius, kernel.others) {
             kernel.out.push(k as u32);
             if let Some((cells, in_cell)) = &mut cells {
-                in_cell.push(if in_lanes {
-                    cells.cell_in_lanes(p) as u32
-                } else {
-                    cells.cell_index_of(Vec3::new(px[k], py[k], pz[k]))
-                });
+                in_cell.push(cells.cell_in_lanes(p));
             }
             largest = if largest < radius { radius } else { largest };
         }

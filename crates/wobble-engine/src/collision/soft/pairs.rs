@@ -7,7 +7,7 @@ use glam::Vec3;
 
 use super::snapshot::Snapshot;
 use crate::collision::response::{PointContact, point_contact};
-use crate::lanes::{self, Real, V3};
+use crate::lanes::{self, Integer, Real, V3};
 use crate::parallel::{Workers, for_each_item};
 use crate::topology::PointGrid;
 
@@ -139,8 +139,8 @@ crate::lane_kernel!(PairSearch<'_> => (), |search| find_pairs::<W>(search));
 struct CellOrder<'a> {
     positions: [&'a [f32]; 3],
     radii: &'a [f32],
-    /// Each point's body as an `f32`.
-    bodies: &'a [f32],
+    /// Each point's body.
+    bodies: &'a [u32],
     /// Each slot's snapshot index.
     points: &'a [u32],
 }
@@ -170,9 +170,10 @@ fn find_pairs<W: Real>(search: PairSearch) {
     // Rows of lanes may run past a run's end by up to `lanes - 1`, into the slack.
     assert!(
         W::LANES <= PointGrid::ROW_SLACK
-            && [xs, ys, zs, columns.radii, columns.bodies]
+            && [xs, ys, zs, columns.radii]
                 .iter()
-                .all(|a| a.len() >= columns.points.len() + W::LANES),
+                .all(|a| a.len() >= columns.points.len() + W::LANES)
+            && columns.bodies.len() >= columns.points.len() + W::LANES,
         "the cell-ordered columns keep a row of lanes of slack"
     );
     // The rows of cells a cell's points search, found once per cell: the own row first.
@@ -185,7 +186,7 @@ fn find_pairs<W: Real>(search: PairSearch) {
         let cell_end = grid.cell_slots(own).end.clamp(slot + 1, slots.end);
         rows_searched_from(grid, &reach, own, &mut rows);
         for slot in slot..cell_end {
-            pairs_of_slot::<W>(snapshot, columns, slot, &rows, &mut found);
+            pairs_of_slot::<W>(columns, slot, &rows, &mut found);
         }
         slot = cell_end;
     }
@@ -242,7 +243,6 @@ fn rows_searched_from(grid: &PointGrid, reach: &Reach, own: [i32; 3], rows: &mut
 /// its own row, the first, only the slots after its own), a row of lanes at a time.
 #[inline(always)]
 fn pairs_of_slot<W: Real>(
-    snapshot: &Snapshot,
     columns: CellOrder,
     slot: usize,
     rows: &[Range<usize>],
@@ -255,9 +255,8 @@ fn pairs_of_slot<W: Real>(
         points,
     } = columns;
     let (p, radius) = (Vec3::new(xs[slot], ys[slot], zs[slot]), radii[slot]);
-    let (pw, rw, pb) = (V3::<W>::splat(p), W::splat(radius), W::splat(bodies[slot]));
+    let (pw, rw, pb) = (V3::<W>::splat(p), W::splat(radius), W::Int::splat(bodies[slot]));
     let own_index = points[slot];
-    let bodies_fit_lanes = snapshot.bodies_fit_lanes;
     for (k, run) in rows.iter().enumerate() {
         let run = if k == 0 {
             run.start.max(slot + 1)..run.end
@@ -270,18 +269,12 @@ fn pairs_of_slot<W: Real>(
             // SAFETY: `start < points.len()`, and every column holds `points.len() + lanes`.
             let (overlaps, qb) = unsafe { overlaps_in_lanes::<W>(pw, rw, columns, start) };
             let taken = (run.end - start).min(W::LANES);
-            let mut touching = W::bits(overlaps) & lanes::first_lanes::<W>(taken);
-            if bodies_fit_lanes {
-                touching &= !W::bits(W::and(qb.le(pb), qb.ge(pb)));
-            }
+            let other_body = W::and_not(overlaps, W::equal(qb, pb));
+            let mut touching = W::bits(other_body) & lanes::first_lanes::<W>(taken);
             while touching != 0 {
                 let lane = touching.trailing_zeros() as usize;
                 touching &= touching - 1;
                 let (other, slot) = (points[start + lane], start + lane);
-                if !bodies_fit_lanes && snapshot.points[other as usize].body == snapshot.points[own_index as usize].body
-                {
-                    continue;
-                }
                 // From the columns just loaded (copies of the point's own position and radius),
                 // not the point itself, which lies elsewhere in memory.
                 let q = Vec3::new(xs[slot], ys[slot], zs[slot]);
@@ -302,7 +295,7 @@ fn pairs_of_slot<W: Real>(
 /// # Safety
 /// `start + W::LANES` is within every column.
 #[inline(always)]
-unsafe fn overlaps_in_lanes<W: Real>(p: V3<W>, radius: W, columns: CellOrder, start: usize) -> (W::Mask, W) {
+unsafe fn overlaps_in_lanes<W: Real>(p: V3<W>, radius: W, columns: CellOrder, start: usize) -> (W::Mask, W::Int) {
     let CellOrder {
         positions: [xs, ys, zs],
         radii,
@@ -316,7 +309,7 @@ unsafe fn overlaps_in_lanes<W: Real>(p: V3<W>, radius: W, columns: CellOrder, st
             W::load_unchecked(ys, start),
             W::load_unchecked(zs, start),
             W::load_unchecked(radii, start),
-            W::load_unchecked(bodies, start),
+            W::Int::load_unchecked(bodies, start),
         )
     };
     let (zero, reach) = (W::splat(0.0), radius + qr);

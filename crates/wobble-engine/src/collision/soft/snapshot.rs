@@ -6,11 +6,7 @@ use glam::Vec3;
 use super::near::NearPoints;
 use super::{ContactBody, ContactPoint};
 use crate::parallel::{Workers, for_each_item, split_front};
-use crate::topology::PointGrid;
-
-/// Body indices below this are exact as `f32`, so that the pair search can tell bodies apart in
-/// lanes.
-const LANE_EXACT_BODIES: u32 = 1 << 24;
+use crate::topology::{Carried, PointGrid};
 
 /// The points that may touch a point of another body, in ascending id order, and their grid.
 #[derive(Clone, Debug, Default)]
@@ -25,18 +21,14 @@ pub(super) struct Snapshot {
     pub(super) grid: PointGrid,
     /// Radius of each point in the grid's cell order, then [`PointGrid::ROW_SLACK`] zeros.
     pub(super) radii_in_cell_order: Vec<f32>,
-    /// Body of each point in the grid's cell order as an `f32` (exact where `bodies_fit_lanes`),
-    /// then [`PointGrid::ROW_SLACK`] zeros.
-    pub(super) bodies_in_cell_order: Vec<f32>,
-    /// Whether every body index is below 2^24, so that its `f32` is exact and the pair search
-    /// can tell bodies apart in lanes (otherwise it asks the points one by one).
-    pub(super) bodies_fit_lanes: bool,
+    /// Body of each point in the grid's cell order, then [`PointGrid::ROW_SLACK`] zeros.
+    pub(super) bodies_in_cell_order: Vec<u32>,
     /// Scratch in snapshot order, which the grid carries into cell order: each point's
-    /// position, cell, radius and body as an `f32`.
+    /// position, cell, radius and body.
     positions: Vec<Vec3>,
     cells: Vec<u32>,
     radii: Vec<f32>,
-    bodies: Vec<f32>,
+    bodies: Vec<u32>,
 }
 
 /// One body's stretch of the snapshot's lists.
@@ -46,7 +38,7 @@ struct Stretch<'a> {
     positions: &'a mut [Vec3],
     cells: &'a mut [u32],
     radii: &'a mut [f32],
-    bodies: &'a mut [f32],
+    bodies: &'a mut [u32],
 }
 
 impl<'a> Stretch<'a> {
@@ -87,7 +79,7 @@ impl Snapshot {
         self.positions.resize(kept, Vec3::ZERO);
         self.cells.resize(kept, 0);
         self.radii.resize(kept, 0.0);
-        self.bodies.resize(kept, 0.0);
+        self.bodies.resize(kept, 0);
         let mut rest = Stretch {
             ids: &mut self.ids,
             points: &mut self.points,
@@ -96,39 +88,33 @@ impl Snapshot {
             radii: &mut self.radii,
             bodies: &mut self.bodies,
         };
-        // Each stretch's largest radius, and whether its bodies fit the lanes, beside it.
+        // Each stretch's largest radius beside it.
         let mut stretches: Vec<_> = near
             .points
             .iter()
             .enumerate()
-            .map(|(k, points)| (k, rest.split_front(points.len()), (0.0f32, true)))
+            .map(|(k, points)| (k, rest.split_front(points.len()), 0.0f32))
             .collect();
         for_each_item(workers, &mut stretches, |_, (k, out, found)| {
             let (body, points) = (&bodies[*k], &near.points[*k]);
-            // Found in locals: the stretches lie side by side, written from different threads.
-            let (mut largest, mut fit) = (0.0f32, true);
+            // Found in a local: the stretches lie side by side, written from different threads.
+            let mut largest = 0.0f32;
             for (n, &i) in points.iter().enumerate() {
                 let point = body.point(i as usize);
                 (out.ids[n], out.points[n], out.positions[n]) = (body.first_id + i, point, point.position);
-                (out.radii[n], out.bodies[n]) = (point.radius, point.body as f32);
+                (out.radii[n], out.bodies[n]) = (point.radius, point.body);
                 largest = largest.max(point.radius);
-                fit &= point.body < LANE_EXACT_BODIES;
             }
             out.cells.copy_from_slice(&near.cells_of_points[*k]);
-            *found = (largest, fit);
+            *found = largest;
         });
-        self.max_radius = stretches.iter().fold(0.0, |largest, (.., found)| largest.max(found.0));
-        self.bodies_fit_lanes = stretches.iter().all(|(.., found)| found.1);
-        self.grid.rebuild_in_cells(
-            near.cells.layout(),
-            &self.positions,
-            &self.cells,
-            [
-                (&self.radii[..], &mut self.radii_in_cell_order),
-                (&self.bodies[..], &mut self.bodies_in_cell_order),
-            ],
-            workers,
-        );
+        self.max_radius = stretches.iter().fold(0.0, |largest, &(.., found)| largest.max(found));
+        let carried = Carried {
+            values: [(&self.radii[..], &mut self.radii_in_cell_order)],
+            indices: [(&self.bodies[..], &mut self.bodies_in_cell_order)],
+        };
+        self.grid
+            .rebuild_in_cells(near.cells.layout(), &self.positions, &self.cells, carried, workers);
     }
 
     /// No points: the snapshot of a step where no two bodies meet.
@@ -139,11 +125,11 @@ impl Snapshot {
         self.cells.clear();
         self.radii.clear();
         self.bodies.clear();
-        (self.max_radius, self.bodies_fit_lanes) = (0.0, true);
+        self.max_radius = 0.0;
         self.grid.rebuild(&[], 1.0);
-        for list in [&mut self.radii_in_cell_order, &mut self.bodies_in_cell_order] {
-            list.clear();
-            list.resize(PointGrid::ROW_SLACK, 0.0);
-        }
+        self.radii_in_cell_order.clear();
+        self.radii_in_cell_order.resize(PointGrid::ROW_SLACK, 0.0);
+        self.bodies_in_cell_order.clear();
+        self.bodies_in_cell_order.resize(PointGrid::ROW_SLACK, 0);
     }
 }

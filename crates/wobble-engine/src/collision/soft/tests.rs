@@ -7,12 +7,12 @@ use super::*;
 use crate::collision::response::PointContact;
 use crate::parallel::{OneThread, TwoThreads, Workers};
 
-/// The snapshot and contacts of `points` (ascending ids), gathered as the ECS gathers them.
+/// The snapshot and contacts of `points` (ascending ids), collected as the ECS gathers them.
 fn rebuilt(points: &[(u32, ContactPoint)], workers: &dyn Workers) -> SoftContacts {
-    let mut gathered = GatheredBodies::default();
-    gathered.gather(points.iter().copied());
+    let mut collected = CollectedBodies::default();
+    collected.collect(points.iter().copied());
     let mut contacts = SoftContacts::default();
-    contacts.rebuild(&gathered.bodies(), workers);
+    contacts.rebuild(&collected.bodies(), workers);
     contacts
 }
 
@@ -161,7 +161,7 @@ proptest! {
         let every = contacts_brute_force(&all);
         for &(id, _) in &all {
             // A point the filters left out touches nothing.
-            let found = in_cells.index_of_global(id).map_or(Vec::new(), |k| ids_of(&in_cells, list_of(&in_cells, k)));
+            let found = in_cells.index_of_id(id).map_or(Vec::new(), |k| ids_of(&in_cells, list_of(&in_cells, k)));
             let expected = every.iter().find(|(other, _)| *other == id).map_or(Vec::new(), |(_, list)| list.clone());
             prop_assert_eq!(found, expected, "point {}", id);
         }
@@ -237,7 +237,7 @@ fn responses_conserve_momentum() {
     let mut total = Vec3::ZERO;
     let mut touched = 0;
     for (id, p) in pts.iter().enumerate() {
-        let Some(i) = contacts.index_of_global(id as u32) else {
+        let Some(i) = contacts.index_of_id(id as u32) else {
             continue;
         };
         let r = contacts.response(i);

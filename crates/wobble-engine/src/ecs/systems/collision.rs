@@ -4,7 +4,7 @@ use std::sync::atomic::Ordering;
 
 use bevy_ecs::prelude::*;
 
-use crate::collision::{ContactPoint, GatheredBodies, collide_point_with_scene};
+use crate::collision::{CollectedBodies, ContactPoint, collide_point_with_scene};
 use crate::ecs::components::{BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, Velocity};
 use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationClock, SimulationConfig, SoftContactsOfStep};
 
@@ -21,11 +21,11 @@ pub fn update_collider_poses(
 }
 
 /// Takes the snapshot soft-soft contacts are solved from: every colliding point, in scene order,
-/// gathered into columns per body; then finds each point's contacts in parallel.
+/// collected into columns per body; then finds each point's contacts in parallel.
 pub fn snapshot_soft_contacts(
     config: Res<SimulationConfig>,
     mut snapshot: ResMut<SoftContactsOfStep>,
-    mut gathered: Local<GatheredBodies>,
+    mut collected: Local<CollectedBodies>,
     points: Query<(
         &BodyMember,
         &Position,
@@ -43,7 +43,7 @@ pub fn snapshot_soft_contacts(
         .filter(|(.., material)| material.collides_with_bodies)
         .map(|(member, pos, vel, collider, mass, material)| {
             (
-                member.global,
+                member.id,
                 ContactPoint {
                     position: pos.0,
                     velocity: vel.0,
@@ -55,9 +55,9 @@ pub fn snapshot_soft_contacts(
             )
         })
         .collect();
-    ordered.sort_unstable_by_key(|(global, _)| *global);
-    gathered.gather(ordered);
-    snapshot.0.rebuild(&gathered.bodies(), &crate::parallel::ComputePool);
+    ordered.sort_unstable_by_key(|(id, _)| *id);
+    collected.collect(ordered);
+    snapshot.0.rebuild(&collected.bodies(), &crate::parallel::ComputePool);
 }
 
 /// Applies each point's soft-soft response, in parallel, from the snapshot.
@@ -76,7 +76,7 @@ pub fn resolve_soft_contacts(
         if !material.collides_with_bodies {
             return;
         }
-        let Some(i) = contacts.index_of_global(member.global) else {
+        let Some(i) = contacts.index_of_id(member.id) else {
             return;
         };
         let response = contacts.response(i);

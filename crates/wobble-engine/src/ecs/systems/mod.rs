@@ -9,7 +9,7 @@ macro_rules! for_each_point {
         if $query.iter().len() >= $crate::ecs::systems::PARALLEL_THRESHOLD {
             $query
                 .par_iter_mut()
-                .batching_strategy($crate::ecs::systems::point_batches())
+                .batching_strategy($crate::ecs::systems::piece_batching())
                 .for_each(|$item| $body);
         } else {
             $query.iter_mut().for_each(|$item| $body);
@@ -24,9 +24,9 @@ pub mod topology;
 
 use bevy_ecs::batching::BatchingStrategy;
 
-pub use crate::parallel::{MIN_POINTS_PER_TASK, PARALLEL_THRESHOLD};
+pub use crate::parallel::{MIN_POINTS_PER_PIECE, PARALLEL_THRESHOLD};
 
 /// The batching every per-point system uses.
-pub fn point_batches() -> BatchingStrategy {
-    BatchingStrategy::new().min_batch_size(MIN_POINTS_PER_TASK)
+pub fn piece_batching() -> BatchingStrategy {
+    BatchingStrategy::new().min_batch_size(MIN_POINTS_PER_PIECE)
 }

@@ -10,7 +10,7 @@ use crate::parallel::OneThread;
 use crate::topology::{Picks, SearchScratch, SpringGraph};
 
 /// Gathers the positions of every dynamic body into its scratch and rebuilds its grid.
-pub fn gather_dynamic_bodies(
+pub fn collect_dynamic_bodies(
     mut topology: ResMut<DynamicTopology>,
     bodies: Query<&SoftBody>,
     positions: Query<&Position>,
@@ -61,19 +61,19 @@ pub fn link_picked_springs(
     bodies: Query<&SoftBody>,
     picks: Query<&NeighbourPicks>,
 ) {
-    let mut rows = Picks::default();
+    let mut lists = Picks::default();
     for body in &bodies {
         let frame = &mut topology.0[body.index as usize];
         if frame.query.is_none() {
             continue;
         }
-        rows.clear();
+        lists.clear();
         for &e in &body.points {
-            rows.push_row(picks.get(e).map_or(&[][..], |p| &p.picked));
+            lists.push_list(picks.get(e).map_or(&[][..], |p| &p.picked));
         }
         let graph = SpringGraph::from_picks(
             &frame.positions,
-            &rows,
+            &lists,
             body.settings.spring_rule(),
             Some(&frame.graph),
             &OneThread,

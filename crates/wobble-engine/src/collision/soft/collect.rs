@@ -1,11 +1,11 @@
-//! Columns gathered from points given one at a time, for the architectures that keep one object
+//! Columns collected from points given one at a time, for the architectures that keep one object
 //! or entity per point: what they hand to [`SoftContacts::rebuild`](super::SoftContacts::rebuild).
 
 use super::{ContactBody, ContactPoint};
 
-/// Per-body columns of the points an architecture gathers one at a time.
+/// Per-body columns of the points an architecture collects one at a time.
 #[derive(Clone, Debug, Default)]
-pub struct GatheredBodies {
+pub struct CollectedBodies {
     /// Per stretch of consecutive ids of one body: its body, first id, friction and where its
     /// points start in the columns.
     stretches: Vec<(u32, u32, f32, usize)>,
@@ -15,10 +15,10 @@ pub struct GatheredBodies {
     inverse_masses: Vec<f32>,
 }
 
-impl GatheredBodies {
+impl CollectedBodies {
     /// Gathers `(id, point)` pairs in ascending id order, a new stretch of columns wherever the
     /// body or the friction changes or an id is not the one after the last.
-    pub fn gather(&mut self, points: impl IntoIterator<Item = (u32, ContactPoint)>) {
+    pub fn collect(&mut self, points: impl IntoIterator<Item = (u32, ContactPoint)>) {
         self.stretches.clear();
         for column in self.positions.iter_mut().chain(&mut self.velocities) {
             column.clear();
@@ -46,7 +46,7 @@ impl GatheredBodies {
         }
     }
 
-    /// The gathered stretches, in id order.
+    /// The collected stretches, in id order.
     pub fn bodies(&self) -> Vec<ContactBody<'_>> {
         let ends = self.stretches.iter().skip(1).map(|s| s.3).chain([self.radii.len()]);
         self.stretches
