@@ -9,6 +9,7 @@ mod batch;
 mod broad_phase;
 mod colliders;
 mod response;
+mod shapes;
 mod soft;
 
 pub use batch::{collide_points_with_scene, misses_box};
@@ -18,6 +19,7 @@ pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,
     soft_contact_response,
 };
+pub use shapes::{Shape, ShapeCollider, collide_point_with_shape, collide_point_with_shape_of};
 pub use soft::{
     CollectedBodies, ContactBody, ContactPoint, SharedCells, SoftContactResponse, SoftContacts, body_bounds,
     body_bounds_and_largest_radius, near_another_body, point_box, points_near, points_near_in_cells,

@@ -145,7 +145,7 @@ fn entry_face<R: Real>(delta: V3<R>, motion: V3<R>, reach: V3<R>) -> (R::Mask, A
 /// Removes the normal part `dvn` of a velocity change from `rel` (relative velocity), then
 /// applies Coulomb friction: the tangential relative speed drops by at most `friction · dvn`.
 #[inline(always)]
-fn cancel_normal_with_friction<R: Real>(rel: V3<R>, normal: V3<R>, dvn: R, friction: R) -> V3<R> {
+pub(crate) fn cancel_normal_with_friction<R: Real>(rel: V3<R>, normal: V3<R>, dvn: R, friction: R) -> V3<R> {
     let rel = rel + normal.scale(dvn);
     let vn = rel.dot(normal);
     let tangential = rel - normal.scale(vn);

@@ -1,0 +1,251 @@
+//! Collider shapes beyond axis-aligned boxes: planes, spheres, capsules and boxes at any
+//! orientation, posed and moving (turning too), and the one contact formula every one of them
+//! shares.
+//!
+//! Each shape is described in its own frame (its centre at the origin, its axes the frame's) by
+//! a signed distance and an outward normal ([`Shape::surface_of`]). A point meets a shape as a
+//! sphere of its radius meets it (the shape rounded by the radius). The contact is speculative,
+//! as the box formula's: the normal velocity relative to the surface is limited so that the step
+//! ends on the surface, so a point that starts outside never ends inside, however thin the shape
+//! or fast the point (the closest feature at the start of the step is the one it would cross).
+
+use glam::{Mat3, Quat, Vec3};
+
+use super::response::{cancel_normal_with_friction, combine_friction};
+use crate::lanes::{self, Real, V3};
+
+/// A collider's shape in its own frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// The half-space below the frame's x-z plane: its surface is `y = 0`, its outward normal +y.
+    Plane,
+    /// A ball of `radius` about the centre.
+    Sphere {
+        /// Metres.
+        radius: f32,
+    },
+    /// The points within `radius` of the segment from `-half_length` to `+half_length` along the
+    /// frame's y axis.
+    Capsule {
+        /// Half the length of the segment, metres.
+        half_length: f32,
+        /// Metres.
+        radius: f32,
+    },
+    /// A box of `half_extents` along the frame's axes.
+    Cuboid {
+        /// Metres.
+        half_extents: Vec3,
+    },
+}
+
+impl Shape {
+    /// The signed distance from the shape's surface to `p` (negative inside) and the outward
+    /// unit normal of the surface nearest `p`, both in the shape's frame, for one point or a row
+    /// of lanes. Where the nearest surface is not unique (a sphere's centre, a point on a
+    /// capsule's axis, a box's diagonal inside) the normal is one of the nearest, the same in
+    /// every lane type.
+    #[inline(always)]
+    pub fn surface_of<R: Real>(&self, p: V3<R>) -> (R, V3<R>) {
+        match *self {
+            Shape::Plane => (p.y, unit(Vec3::Y)),
+            Shape::Sphere { radius } => {
+                let (length, normal) = length_and_direction(p, Vec3::Y);
+                (length - R::splat(radius), normal)
+            }
+            Shape::Capsule { half_length, radius } => {
+                let h = R::splat(half_length);
+                let on_axis = V3::new(R::splat(0.0), lanes::min(lanes::max(p.y, -h), h), R::splat(0.0));
+                let (length, normal) = length_and_direction(p - on_axis, Vec3::X);
+                (length - R::splat(radius), normal)
+            }
+            Shape::Cuboid { half_extents } => cuboid_surface(p, half_extents),
+        }
+    }
+}
+
+/// `v` in every lane.
+#[inline(always)]
+fn unit<R: Real>(v: Vec3) -> V3<R> {
+    V3::splat(v)
+}
+
+/// `|v|` and `v / |v|`, or `fallback` where `v` is zero.
+#[inline(always)]
+fn length_and_direction<R: Real>(v: V3<R>, fallback: Vec3) -> (R, V3<R>) {
+    let length = v.dot(v).sqrt();
+    let zero = length.le(R::splat(0.0));
+    let safe = R::select(zero, R::splat(1.0), length);
+    (length, V3::select(zero, unit(fallback), v.scale(R::splat(1.0) / safe)))
+}
+
+/// 1 where `c >= 0`, else -1 (a function, not a closure: a closure would not inherit a lane
+/// kernel's target features).
+#[inline(always)]
+fn sign_of<R: Real>(c: R) -> R {
+    R::select(c.ge(R::splat(0.0)), R::splat(1.0), R::splat(-1.0))
+}
+
+/// A box's signed distance and normal: outside, the distance to the nearest point of the box;
+/// on or inside it, minus the distance to the nearest face, whose normal it takes (ties to the
+/// lower axis).
+#[inline(always)]
+fn cuboid_surface<R: Real>(p: V3<R>, half_extents: Vec3) -> (R, V3<R>) {
+    let zero = R::splat(0.0);
+    let magnitude = V3::new(p.x.abs(), p.y.abs(), p.z.abs());
+    let beyond = magnitude - V3::splat(half_extents);
+    let signs = V3::new(sign_of(p.x), sign_of(p.y), sign_of(p.z));
+    // Outside: the part of `p` past the box on each axis, with the signs of `p`.
+    let outside = beyond.max(V3::new(zero, zero, zero));
+    let (distance_out, direction) = length_and_direction(
+        V3::new(outside.x * signs.x, outside.y * signs.y, outside.z * signs.z),
+        Vec3::Y,
+    );
+    // Inside: the face nearest, the axis whose `beyond` is largest (closest to zero).
+    let y_over_x = beyond.x.lt(beyond.y);
+    let largest_xy = R::select(y_over_x, beyond.y, beyond.x);
+    let z_largest = largest_xy.lt(beyond.z);
+    let on_y = R::and_not(y_over_x, z_largest);
+    let on_x = R::and_not(R::and_not(lanes::every_lane::<R>(), y_over_x), z_largest);
+    let face = V3::new(
+        R::select(on_x, signs.x, zero),
+        R::select(on_y, signs.y, zero),
+        R::select(z_largest, signs.z, zero),
+    );
+    let distance_in = R::select(z_largest, beyond.z, largest_xy);
+    let within = distance_in.le(zero);
+    (
+        R::select(within, distance_in, distance_out),
+        V3::select(within, face, direction),
+    )
+}
+
+/// A shaped collider at one instant: what the contact formula needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShapeCollider {
+    /// The shape, in the collider's frame.
+    pub shape: Shape,
+    /// Where the frame's origin is, metres.
+    pub position: Vec3,
+    /// The frame's axes in the world, as columns (orthonormal, right-handed).
+    pub axes: Mat3,
+    /// Velocity of the frame's origin, m/s.
+    pub velocity: Vec3,
+    /// Angular velocity about the origin, rad/s (world axes).
+    pub angular_velocity: Vec3,
+    /// Friction coefficient of the surface.
+    pub friction: f32,
+}
+
+impl ShapeCollider {
+    /// A collider of `shape` at `position`, turned by `rotation`, at rest.
+    pub fn at_rest(shape: Shape, position: Vec3, rotation: Quat, friction: f32) -> Self {
+        Self {
+            shape,
+            position,
+            axes: Mat3::from_quat(rotation.normalize()),
+            velocity: Vec3::ZERO,
+            angular_velocity: Vec3::ZERO,
+            friction,
+        }
+    }
+
+    /// The signed distance from the surface to the world point `p` and the surface's outward
+    /// normal there, in world axes.
+    #[inline(always)]
+    pub fn surface_at<R: Real>(&self, p: V3<R>) -> (R, V3<R>) {
+        let local = to_frame(&self.axes, p - V3::splat(self.position));
+        let (distance, normal) = self.shape.surface_of(local);
+        (distance, from_frame(&self.axes, normal))
+    }
+
+    /// The velocity that carries the world point `p` where the collider's material at `p` goes
+    /// over a step of `dt` seconds: `v` plus the chord of its turn, `(Rot(ω dt) - I) (p - origin)
+    /// / dt` (the tangent `ω × (p - origin)` would let a point resting on a turning collider
+    /// drift outwards by `ω² dt² / 2` of its radius every step).
+    #[inline(always)]
+    pub fn material_velocity_at<R: Real>(&self, p: V3<R>, dt: f32) -> V3<R> {
+        let turn = Mat3::from_quat(Quat::from_scaled_axis(self.angular_velocity * dt)) - Mat3::IDENTITY;
+        let chord = from_frame(&(turn * (1.0 / dt)), p - V3::splat(self.position));
+        V3::splat(self.velocity) + chord
+    }
+}
+
+/// `v` (world axes) in the frame of `axes`: its dot product with each axis.
+#[inline(always)]
+fn to_frame<R: Real>(axes: &Mat3, v: V3<R>) -> V3<R> {
+    V3::new(
+        V3::splat(axes.x_axis).dot(v),
+        V3::splat(axes.y_axis).dot(v),
+        V3::splat(axes.z_axis).dot(v),
+    )
+}
+
+/// `v` (in the frame of `axes`) in world axes: the axes weighted by its components.
+#[inline(always)]
+fn from_frame<R: Real>(axes: &Mat3, v: V3<R>) -> V3<R> {
+    V3::splat(axes.x_axis).scale(v.x) + V3::splat(axes.y_axis).scale(v.y) + V3::splat(axes.z_axis).scale(v.z)
+}
+
+/// Collides one mass point (a sphere of `radius` about `position`) with a shaped collider, for a
+/// step of `dt` seconds. Edits the point in place and returns whether they touch.
+///
+/// The response works on the velocity relative to the surface's own velocity where the point
+/// meets it (so a turning collider carries the point round, see
+/// [`ShapeCollider::material_velocity_at`]):
+/// 1. a point inside is pushed out along the normal to the surface, and may not approach it;
+/// 2. otherwise the normal relative velocity is limited so that the step ends on the surface at
+///    the latest (a speculative contact);
+/// 3. friction removes tangential relative velocity in proportion to the normal velocity removed
+///    (Coulomb).
+#[inline]
+pub fn collide_point_with_shape(
+    position: &mut Vec3,
+    velocity: &mut Vec3,
+    radius: f32,
+    friction: f32,
+    collider: &ShapeCollider,
+    dt: f32,
+) -> bool {
+    let (mut p, mut v) = (V3::from(*position), V3::from(*velocity));
+    let touched = collide_point_with_shape_of(&mut p, &mut v, radius, friction, collider, dt);
+    (*position, *velocity) = (p.into(), v.into());
+    touched
+}
+
+/// [`collide_point_with_shape`] on one point or on a row of lanes (one point per lane): the one
+/// formula, with selects, so that every lane keeps its own branch. Lanes that do not touch the
+/// collider are left exactly as they were.
+#[inline(always)]
+pub fn collide_point_with_shape_of<R: Real>(
+    position: &mut V3<R>,
+    velocity: &mut V3<R>,
+    radius: R,
+    friction: f32,
+    collider: &ShapeCollider,
+    dt: f32,
+) -> R::Mask {
+    let zero = R::splat(0.0);
+    let (distance, normal) = collider.surface_at(*position);
+    let gap = distance - radius;
+    // The surface point nearest the point, whose velocity the contact is relative to.
+    let surface_velocity = collider.material_velocity_at(*position - normal.scale(distance), dt);
+    let relative = *velocity - surface_velocity;
+    let vn = relative.dot(normal);
+    let inside = gap.lt(zero);
+    *position = V3::select(inside, *position - normal.scale(gap), *position);
+    // Fastest approach that still ends the step on the surface (none from inside).
+    let allowed = R::select(inside, zero, -gap / R::splat(dt));
+    let limits = vn.lt(allowed);
+    let rel = cancel_normal_with_friction(
+        relative,
+        normal,
+        allowed - vn,
+        R::splat(combine_friction(friction, collider.friction)),
+    );
+    *velocity = V3::select(limits, surface_velocity + rel, *velocity);
+    R::or(inside, limits)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,290 @@
+//! Shapes against analytic and brute-force references, and their contact formula.
+
+use glam::{Quat, Vec3};
+use proptest::prelude::*;
+
+use super::*;
+use crate::integration::{integrate_position, integrate_velocity};
+use crate::lanes::{LaneKernel, run_in_widest_lanes};
+
+const G: f32 = 9.81;
+
+/// The shape's signed distance at `p` and its normal, one point at a time.
+fn surface(shape: &Shape, p: Vec3) -> (f32, Vec3) {
+    let (d, n) = shape.surface_of::<f32>(p.into());
+    (d, n.into())
+}
+
+/// The distance from `p` to the nearest of `samples` surface points, negative where `inside`.
+fn nearest_sample(p: Vec3, samples: &[Vec3], inside: bool) -> f32 {
+    let nearest = samples.iter().map(|&s| (p - s).length()).fold(f32::INFINITY, f32::min);
+    if inside { -nearest } else { nearest }
+}
+
+/// Points spread over a box's faces, `n` by `n` per face.
+fn cuboid_samples(e: Vec3, n: usize) -> Vec<Vec3> {
+    let t = |k: usize| -1.0 + 2.0 * k as f32 / (n - 1) as f32;
+    let mut samples = Vec::new();
+    for axis in 0..3 {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        for side in [-1.0, 1.0] {
+            for i in 0..n {
+                for j in 0..n {
+                    let mut p = Vec3::ZERO;
+                    p[axis] = side * e[axis];
+                    (p[u], p[v]) = (t(i) * e[u], t(j) * e[v]);
+                    samples.push(p);
+                }
+            }
+        }
+    }
+    samples
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// Each shape's signed distance is the distance to the nearest of many points spread over
+    /// its surface (negative inside), and its normal points to where the distance grows at the
+    /// rate of one: a step along it adds the step to the distance, and a step back by the
+    /// distance lands on the surface.
+    #[test]
+    fn signed_distances_and_normals_match_the_surface(
+        p in (-2.0f32..2.0, -2.0f32..2.0, -2.0f32..2.0),
+        size in (0.1f32..1.0, 0.1f32..1.0, 0.1f32..1.0),
+        kind in 0u8..4,
+    ) {
+        let p = Vec3::new(p.0, p.1, p.2);
+        let (shape, reference, resolution) = match kind {
+            0 => (Shape::Plane, p.y, 0.0),
+            1 => (Shape::Sphere { radius: size.0 }, p.length() - size.0, 0.0),
+            2 => {
+                let (h, r) = (size.0, size.1);
+                // The segment sampled every 1/2000 of its length.
+                let along: Vec<Vec3> = (0..=2000).map(|k| Vec3::new(0.0, -h + 2.0 * h * k as f32 / 2000.0, 0.0)).collect();
+                (Shape::Capsule { half_length: h, radius: r }, nearest_sample(p, &along, false) - r, h / 1000.0)
+            }
+            _ => {
+                let e = Vec3::new(size.0, size.1, size.2);
+                let inside = p.abs().cmplt(e).all();
+                let n = 120;
+                let reference = if inside {
+                    // Inside, the nearest face is the nearest plane of the six.
+                    -(e - p.abs()).min_element()
+                } else {
+                    nearest_sample(p, &cuboid_samples(e, n), false)
+                };
+                (Shape::Cuboid { half_extents: e }, reference, 2.0 * e.max_element() / (n - 1) as f32)
+            }
+        };
+        let (d, n) = surface(&shape, p);
+        prop_assert!((d - reference).abs() <= resolution + 1e-4, "{shape:?} at {p}: {d} against {reference}");
+        prop_assert!((n.length() - 1.0).abs() < 1e-5, "unit normal {n}");
+        let on_surface = p - n * d;
+        prop_assert!(surface(&shape, on_surface).0.abs() < 1e-4, "{shape:?}: {on_surface} is {} off", surface(&shape, on_surface).0);
+        if d > 1e-3 {
+            let further = surface(&shape, p + n * 1e-3).0;
+            prop_assert!((further - d - 1e-3).abs() < 1e-5, "{shape:?}: {further} after a step from {d}");
+        }
+    }
+}
+
+/// The contact formula over points in rows of lanes, the rest one at a time.
+struct Collide<'a> {
+    points: &'a mut [(Vec3, Vec3, f32)],
+    collider: &'a ShapeCollider,
+    dt: f32,
+}
+
+crate::lane_kernel!(Collide<'_> => Vec<bool>, |kernel| collide_all::<W>(kernel));
+
+fn collide_all<W: Real>(kernel: Collide<'_>) -> Vec<bool> {
+    let lanes = W::LANES;
+    let mut touched = Vec::new();
+    for row in kernel.points.chunks_mut(lanes) {
+        if row.len() < lanes {
+            for (p, v, r) in row.iter_mut() {
+                touched.push(collide_point_with_shape(p, v, *r, 0.4, kernel.collider, kernel.dt));
+            }
+            continue;
+        }
+        let column = |f: &dyn Fn(&(Vec3, Vec3, f32)) -> f32| row.iter().map(f).collect::<Vec<f32>>();
+        let load = |f: &dyn Fn(&(Vec3, Vec3, f32)) -> f32| W::load(&column(f), 0);
+        let mut p = V3::new(load(&|q| q.0.x), load(&|q| q.0.y), load(&|q| q.0.z));
+        let mut v = V3::new(load(&|q| q.1.x), load(&|q| q.1.y), load(&|q| q.1.z));
+        let radius = load(&|q| q.2);
+        let mask = W::bits(collide_point_with_shape_of(
+            &mut p,
+            &mut v,
+            radius,
+            0.4,
+            kernel.collider,
+            kernel.dt,
+        ));
+        let mut out = vec![0.0; lanes];
+        let mut unload = |value: W| {
+            value.store(&mut out, 0);
+            out.clone()
+        };
+        let (px, py, pz, vx, vy, vz) = (
+            unload(p.x),
+            unload(p.y),
+            unload(p.z),
+            unload(v.x),
+            unload(v.y),
+            unload(v.z),
+        );
+        for (k, point) in row.iter_mut().enumerate() {
+            (point.0, point.1) = (Vec3::new(px[k], py[k], pz[k]), Vec3::new(vx[k], vy[k], vz[k]));
+            touched.push(mask >> k & 1 == 1);
+        }
+    }
+    touched
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// The formula in the widest lanes and in portable lanes gives the bits it gives one point at
+    /// a time, for every shape, turned, moving and spinning.
+    #[test]
+    fn shape_contacts_in_lanes_are_the_contacts_one_at_a_time(
+        raw in prop::collection::vec(((-1.5f32..1.5, -1.5f32..1.5, -1.5f32..1.5), (-5.0f32..5.0, -5.0f32..5.0, -5.0f32..5.0), 0.0f32..0.1), 0..60),
+        kind in 0u8..4,
+        turn in (-3.0f32..3.0, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0),
+        spin in (-30.0f32..30.0, -2.0f32..2.0),
+    ) {
+        let shape = match kind {
+            0 => Shape::Plane,
+            1 => Shape::Sphere { radius: 0.6 },
+            2 => Shape::Capsule { half_length: 0.5, radius: 0.3 },
+            _ => Shape::Cuboid { half_extents: Vec3::new(0.7, 0.1, 0.4) },
+        };
+        let axis = Vec3::new(turn.1, turn.2, turn.3).try_normalize().unwrap_or(Vec3::Y);
+        let collider = ShapeCollider {
+            velocity: Vec3::new(spin.1, 0.0, -spin.1),
+            angular_velocity: axis * spin.0,
+            ..ShapeCollider::at_rest(shape, Vec3::new(0.1, -0.2, 0.05), Quat::from_axis_angle(axis, turn.0), 0.7)
+        };
+        let points: Vec<(Vec3, Vec3, f32)> = raw.iter().map(|&(p, v, r)| (Vec3::new(p.0, p.1, p.2), Vec3::new(v.0, v.1, v.2), r)).collect();
+        let dt = 1.0 / 120.0;
+        let mut one_at_a_time = points.clone();
+        let expected: Vec<bool> = one_at_a_time.iter_mut().map(|(p, v, r)| collide_point_with_shape(p, v, *r, 0.4, &collider, dt)).collect();
+        let bits = |points: &[(Vec3, Vec3, f32)]| points.iter().map(|(p, v, _)| [p.x, p.y, p.z, v.x, v.y, v.z].map(f32::to_bits)).collect::<Vec<_>>();
+        let mut widest = points.clone();
+        let touched = run_in_widest_lanes(Collide { points: &mut widest, collider: &collider, dt });
+        prop_assert_eq!(&touched, &expected);
+        prop_assert_eq!(bits(&widest), bits(&one_at_a_time));
+        let mut portable = points.clone();
+        let touched = Collide { points: &mut portable, collider: &collider, dt }.run::<crate::lanes::Lanes<8>>();
+        prop_assert_eq!(&touched, &expected);
+        prop_assert_eq!(bits(&portable), bits(&one_at_a_time));
+    }
+}
+
+/// Steps one point under gravity against `collider` as the pipeline does (velocity, then the
+/// contact, then position), and returns its positions after every step.
+fn fall(
+    mut p: Vec3,
+    mut v: Vec3,
+    radius: f32,
+    friction: f32,
+    collider: &ShapeCollider,
+    dt: f32,
+    steps: usize,
+) -> Vec<Vec3> {
+    let gravity = Vec3::new(0.0, -G, 0.0);
+    (0..steps)
+        .map(|_| {
+            v = integrate_velocity(v, gravity, 1.0, dt);
+            collide_point_with_shape(&mut p, &mut v, radius, friction, collider, dt);
+            p = integrate_position(p, v, dt);
+            p
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    /// A point falling at 20 m/s onto a 2 mm plate, two steps per 60 Hz frame, never ends a step
+    /// inside it, tilted or not, landing on it or passing its edge.
+    #[test]
+    fn a_fast_point_never_passes_through_a_thin_plate(
+        height in 0.05f32..2.0,
+        offset in (-0.4f32..0.4, -0.4f32..0.4),
+        tilt in -0.3f32..0.3,
+        radius in 0.001f32..0.02,
+    ) {
+        let plate = ShapeCollider::at_rest(
+            Shape::Cuboid { half_extents: Vec3::new(0.5, 0.001, 0.5) },
+            Vec3::ZERO,
+            Quat::from_rotation_z(tilt),
+            1.0,
+        );
+        let start = plate.axes * Vec3::new(offset.0, height, offset.1);
+        let path = fall(start, Vec3::new(0.0, -20.0, 0.0), radius, 1.0, &plate, 1.0 / 120.0, 240);
+        for (step, p) in path.iter().enumerate() {
+            let (d, _) = plate.surface_at::<f32>((*p).into());
+            prop_assert!(d >= radius - 1e-5, "step {step}: {p} is {d} from the plate, radius {radius}");
+        }
+    }
+}
+
+/// A plane tilted by `angle` about z (its downhill direction -x turned by the angle).
+fn slope(angle: f32, friction: f32) -> ShapeCollider {
+    ShapeCollider::at_rest(Shape::Plane, Vec3::ZERO, Quat::from_rotation_z(angle), friction)
+}
+
+#[test]
+fn a_point_on_a_slope_stays_or_slides_as_coulomb_says() {
+    let (dt, steps) = (1.0 / 120.0, 120);
+    let t = dt * steps as f32;
+    for (degrees, mu) in [
+        (10.0f32, 0.3f32),
+        (20.0, 0.3),
+        (30.0, 0.3),
+        (30.0, 0.7),
+        (45.0, 0.5),
+        (60.0, 0.2),
+    ] {
+        let theta = degrees.to_radians();
+        let plane = slope(theta, mu);
+        let radius = 0.01;
+        let start = plane.axes * Vec3::new(0.0, radius, 0.0);
+        let path = fall(start, Vec3::ZERO, radius, mu, &plane, dt, steps);
+        let moved = (*path.last().unwrap() - start).length();
+        if theta.tan() < mu {
+            assert!(moved < 1e-5, "{degrees} degrees, mu {mu}: moved {moved} m");
+        } else {
+            // Semi-implicit Euler: after n steps of a constant acceleration a, x = a dt² n(n+1)/2.
+            let measured = 2.0 * moved / (t * t * (1.0 + 1.0 / steps as f32));
+            let expected = G * (theta.sin() - mu * theta.cos());
+            assert!(
+                (measured / expected - 1.0).abs() < 0.02,
+                "{degrees} degrees, mu {mu}: {measured} m/s² against {expected}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_point_on_a_turntable_turns_with_it_until_friction_gives_way() {
+    let (dt, steps) = (1.0 / 120.0, 240);
+    let (mu, r) = (0.5f32, 0.2f32);
+    for omega in [2.0f32, 4.0, 4.7, 5.2, 7.0, 10.0] {
+        let disc = ShapeCollider {
+            angular_velocity: Vec3::new(0.0, omega, 0.0),
+            ..ShapeCollider::at_rest(Shape::Plane, Vec3::ZERO, Quat::IDENTITY, mu)
+        };
+        // Starts moving with the disc under it.
+        let start = Vec3::new(r, 0.01, 0.0);
+        let v = disc.material_velocity_at::<f32>(start.into(), dt).into();
+        let path = fall(start, v, 0.01, mu, &disc, dt, steps);
+        let from_axis = |p: &Vec3| Vec3::new(p.x, 0.0, p.z).length();
+        let farthest = path.iter().map(from_axis).fold(0.0, f32::max);
+        // The disc can hold it while ω² r ≤ μ g (a little short of it: the step's chord).
+        if omega * omega * r < 0.95 * mu * G {
+            assert!((farthest - r).abs() < 0.01 * r, "ω {omega}: out to {farthest} from {r}");
+        } else if omega * omega * r > 1.05 * mu * G {
+            assert!(farthest > 1.5 * r, "ω {omega}: held at {farthest}");
+        }
+    }
+}
