@@ -153,3 +153,77 @@ fn a_field_of_boxes_takes_the_broad_phase_and_still_agrees() {
     );
     assert_all_architectures_agree("field of boxes", &model, 90);
 }
+
+#[test]
+fn shaped_colliders_moving_and_turning_agree_in_every_architecture() {
+    use glam::{Quat, Vec3};
+    use wobble_engine::collision::{ColliderMotion, SceneShapeCollider, Shape};
+
+    // A small body and a large one (the packed architecture's parallel pieces) fall onto a
+    // tilted plane, a ball, a turning capsule and a swinging, spinning box; one pinned point.
+    let text = "Scene(bodies: [Body(shape: Lattice(counts: (5, 5, 5), spacing: 0.05), position: (0.3, 0.5, 0.0), friction: 0.6, pinned: [7]),
+                               Body(shape: Lattice(counts: (12, 12, 12), spacing: 0.05), position: (-0.3, 0.9, 0.1), stiffness: 40.0)])";
+    let mut model = parse_scene(text, &SceneOrigin::File(PathBuf::from("shapes.ron")))
+        .unwrap()
+        .model;
+    model.shaped_colliders = vec![
+        SceneShapeCollider::fixed(
+            "slope",
+            Shape::Plane,
+            Vec3::new(0.0, -0.2, 0.0),
+            Quat::from_rotation_z(0.3),
+            0.5,
+        ),
+        SceneShapeCollider::fixed(
+            "ball",
+            Shape::Sphere { radius: 0.15 },
+            Vec3::new(0.3, 0.1, 0.0),
+            Quat::IDENTITY,
+            0.8,
+        ),
+        SceneShapeCollider {
+            spin: Vec3::new(0.0, 3.0, 0.0),
+            ..SceneShapeCollider::fixed(
+                "fan",
+                Shape::Capsule {
+                    half_length: 0.3,
+                    radius: 0.05,
+                },
+                Vec3::new(-0.3, 0.2, 0.1),
+                Quat::from_rotation_x(std::f32::consts::FRAC_PI_2),
+                0.4,
+            )
+        },
+        SceneShapeCollider {
+            spin: Vec3::new(1.0, 0.0, 2.0),
+            motion: ColliderMotion::Oscillate {
+                amplitude: Vec3::new(0.1, 0.05, 0.0),
+                period: 0.7,
+            },
+            ..SceneShapeCollider::fixed(
+                "paddle",
+                Shape::Cuboid {
+                    half_extents: Vec3::new(0.2, 0.02, 0.1),
+                },
+                Vec3::new(-0.2, 0.45, 0.0),
+                Quat::from_rotation_y(0.4),
+                0.7,
+            )
+        },
+    ];
+    assert_all_architectures_agree("shaped colliders", &model, 90);
+    // The bodies came to the slope and none passed into it.
+    let (state, _) = run(Arch::Soa, &model, 90);
+    let slope = model.shaped_colliders[0].at_time(0.0);
+    let distances: Vec<f32> = state
+        .bodies
+        .iter()
+        .flat_map(|b| b.positions.iter())
+        .map(|&p| slope.surface_at::<f32>(Vec3::from(p).into()).0)
+        .collect();
+    let lowest = distances.iter().copied().fold(f32::INFINITY, f32::min);
+    assert!(
+        (0.0..0.03).contains(&lowest),
+        "the lowest point is {lowest} m from the slope"
+    );
+}

@@ -10,7 +10,10 @@ use std::rc::Rc;
 use glam::Vec3;
 
 use super::pipeline::Stages;
-use crate::collision::{BoxCollider, CollectedBodies, ContactPoint, SoftContacts, collide_point_with_scene};
+use crate::collision::{
+    BoxCollider, CollectedBodies, ContactPoint, ShapeCollider, SoftContacts, collide_point_with_scene,
+    collide_point_with_shapes,
+};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
@@ -30,6 +33,7 @@ struct BodyObject {
 #[derive(Debug, Default)]
 struct ColliderObjects {
     boxes: RefCell<Vec<BoxCollider>>,
+    shapes: RefCell<Vec<ShapeCollider>>,
 }
 
 /// A spring seen from one end: a reference to the object at the other end.
@@ -106,16 +110,11 @@ impl MassPointBehaviour for MassPoint {
         if self.inverse_mass == 0.0 {
             return 0;
         }
-        let boxes = self.colliders.boxes.borrow();
+        let (boxes, shapes) = (self.colliders.boxes.borrow(), self.colliders.shapes.borrow());
         let friction = self.body.settings.friction;
-        collide_point_with_scene(
-            &mut self.position,
-            &mut self.velocity,
-            self.radius,
-            friction,
-            &boxes,
-            dt,
-        )
+        let (position, velocity) = (&mut self.position, &mut self.velocity);
+        collide_point_with_scene(position, velocity, self.radius, friction, &boxes, dt)
+            + collide_point_with_shapes(position, velocity, self.radius, friction, &shapes, dt)
     }
 
     fn update_position(&mut self, dt: f32) {
@@ -246,7 +245,7 @@ impl Stages for ObjectOriented {
         self.bodies.iter().map(|b| b.points.len()).collect()
     }
 
-    fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {
+    fn collisions(&mut self, boxes: &[BoxCollider], shapes: &[ShapeCollider]) -> u32 {
         let mut contacts = 0;
         if self.config.soft_contacts {
             self.collected.collect(self.objects.iter().filter_map(|o| {
@@ -277,8 +276,11 @@ impl Stages for ObjectOriented {
             let mut shared = self.colliders.boxes.borrow_mut();
             shared.clear();
             shared.extend_from_slice(boxes);
+            let mut shared = self.colliders.shapes.borrow_mut();
+            shared.clear();
+            shared.extend_from_slice(shapes);
         }
-        if !boxes.is_empty() {
+        if !boxes.is_empty() || !shapes.is_empty() {
             for object in &self.objects {
                 let behaviour: &mut dyn MassPointBehaviour = &mut *object.borrow_mut();
                 contacts += behaviour.update_scene_contact(self.config.dt);

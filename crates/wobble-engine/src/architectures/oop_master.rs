@@ -5,7 +5,10 @@
 use glam::Vec3;
 
 use super::pipeline::Stages;
-use crate::collision::{BoxCollider, CollectedBodies, ContactPoint, SoftContacts, collide_point_with_scene};
+use crate::collision::{
+    BoxCollider, CollectedBodies, ContactPoint, ShapeCollider, SoftContacts, collide_point_with_scene,
+    collide_point_with_shapes,
+};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
 use crate::integration::{integrate_position, integrate_velocity};
@@ -160,7 +163,7 @@ impl Stages for MasterScript {
         self.bodies.iter().map(|b| b.len).collect()
     }
 
-    fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {
+    fn collisions(&mut self, boxes: &[BoxCollider], shapes: &[ShapeCollider]) -> u32 {
         let mut contacts = 0;
         if self.config.soft_contacts {
             let bodies = &self.bodies;
@@ -199,14 +202,16 @@ impl Stages for MasterScript {
                 }
             }
         }
-        if !boxes.is_empty() {
+        if !boxes.is_empty() || !shapes.is_empty() {
             let dt = self.config.dt;
             for p in &mut self.points {
                 if p.inverse_mass == 0.0 {
                     continue;
                 }
                 let friction = self.bodies[p.body as usize].settings.friction;
-                contacts += collide_point_with_scene(&mut p.position, &mut p.velocity, p.radius, friction, boxes, dt);
+                let (position, velocity) = (&mut p.position, &mut p.velocity);
+                contacts += collide_point_with_scene(position, velocity, p.radius, friction, boxes, dt)
+                    + collide_point_with_shapes(position, velocity, p.radius, friction, shapes, dt);
             }
         }
         contacts

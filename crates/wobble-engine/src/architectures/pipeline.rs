@@ -4,7 +4,7 @@
 use std::time::Instant;
 
 use super::Architecture;
-use crate::collision::{BoxCollider, SceneCollider};
+use crate::collision::{BoxCollider, SceneCollider, SceneShapeCollider, ShapeCollider};
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError, Stage, StageTimings,
 };
@@ -20,6 +20,8 @@ pub(crate) struct FrameDriver {
     substeps: u32,
     colliders: Vec<SceneCollider>,
     poses: Vec<BoxCollider>,
+    shaped_colliders: Vec<SceneShapeCollider>,
+    shape_poses: Vec<ShapeCollider>,
 }
 
 impl FrameDriver {
@@ -30,6 +32,8 @@ impl FrameDriver {
             substeps: model.substeps,
             colliders: model.colliders.clone(),
             poses: Vec::new(),
+            shaped_colliders: model.shaped_colliders.clone(),
+            shape_poses: Vec::new(),
         }
     }
 
@@ -59,9 +63,12 @@ impl FrameDriver {
             let start = Instant::now();
             stages.set_clock(self.clock);
             self.poses.clear();
+            self.shape_poses.clear();
             if !stages.moves_scene_boxes() {
                 let t = self.clock.time(config.dt) as f32;
                 self.poses.extend(self.colliders.iter().map(|c| c.at_time(t)));
+                self.shape_poses
+                    .extend(self.shaped_colliders.iter().map(|c| c.at_time(t)));
             }
             stages.forces();
             if let Some(pull) = pull {
@@ -69,7 +76,7 @@ impl FrameDriver {
             }
             let forces_done = Instant::now();
             timings.add(Stage::Forces, forces_done - start);
-            contacts = stages.collisions(&self.poses);
+            contacts = stages.collisions(&self.poses, &self.shape_poses);
             let collisions_done = Instant::now();
             timings.add(Stage::Collisions, collisions_done - forces_done);
             stages.integration();
@@ -94,8 +101,8 @@ pub(crate) trait Stages {
     /// Told the simulated time at the start of every step and at the end of every frame, for
     /// stages whose systems read it (the ECS keeps it in a resource); nothing by default.
     fn set_clock(&mut self, _clock: SimulationClock) {}
-    /// Whether the stages pose the scene's boxes themselves (the ECS's systems do); otherwise the
-    /// driver poses them at every step and hands them to [`Self::collisions`].
+    /// Whether the stages pose the scene's colliders themselves (the ECS's systems do); otherwise
+    /// the driver poses them at every step and hands them to [`Self::collisions`].
     fn moves_scene_boxes(&self) -> bool {
         false
     }
@@ -104,8 +111,9 @@ pub(crate) trait Stages {
     fn topology(&mut self);
     /// Spring and external forces, then the velocity update.
     fn forces(&mut self);
-    /// Soft-soft then scene contacts; returns the contacts of the step.
-    fn collisions(&mut self, boxes: &[BoxCollider]) -> u32;
+    /// Soft-soft then scene contacts (each point meets the boxes, then the shapes); returns the
+    /// contacts of the step.
+    fn collisions(&mut self, boxes: &[BoxCollider], shapes: &[ShapeCollider]) -> u32;
     /// Applies a pull to its point's velocity, after the force stage's velocity update.
     fn pull(&mut self, pull: &Pull, dt: f32);
     /// Points per body, in scene order.

@@ -8,10 +8,13 @@ use glam::Vec3;
 use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
 use super::pipeline::Stages;
-use crate::collision::{BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactBody, collide_points_with_scene};
+use crate::collision::{
+    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactBody, ShapeCollider, collide_points_with_scene,
+    collide_points_with_shapes,
+};
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
-use crate::ecs::resources::{ColliderPoses, ContactCounters, SoftContactsOfStep};
+use crate::ecs::resources::{ColliderPoses, ContactCounters, ShapePoses, SoftContactsOfStep};
 use crate::ecs::simulation::StageSchedules;
 use crate::forces::{
     BandedForces, PackedPoints, Pull, SlicedForces, banded_velocities, pulled_velocity, sliced_velocities,
@@ -442,13 +445,14 @@ fn resolve_packed_scene_contacts(
     crew: Res<Crew>,
     mut grid: ResMut<SceneBoxGrid>,
     poses: Res<ColliderPoses>,
+    shape_poses: Res<ShapePoses>,
     counters: Res<ContactCounters>,
     mut bodies: Query<(&PackedBody, &Radii, &Masses, &mut Positions, &mut Velocities)>,
 ) {
-    if poses.0.is_empty() {
+    if poses.0.is_empty() && shape_poses.0.is_empty() {
         return;
     }
-    let (dt, boxes) = (config.dt, &poses.0);
+    let (dt, boxes, shapes) = (config.dt, &poses.0, &shape_poses.0);
     let grid = (boxes.len() >= BROAD_PHASE_FROM_BOXES).then(|| {
         grid.0.update(boxes);
         &grid.0
@@ -460,16 +464,15 @@ fn resolve_packed_scene_contacts(
         let [vx, vy, vz] = velocities.0.real_mut();
         let touched = for_each_piece(&crew, [px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
             let range = first..first + px.len();
-            collide_points_with_scene(
-                [px, py, pz],
-                [vx, vy, vz],
-                &radii.0[range.clone()],
-                &inverse[range],
-                friction,
-                boxes,
-                grid,
-                dt,
-            )
+            let (radii, inverse) = (&radii.0[range.clone()], &inverse[range]);
+            // Every box, then every shape, as each point meets them one at a time.
+            let with_boxes = if boxes.is_empty() {
+                0
+            } else {
+                let (positions, velocities) = ([&mut *px, &mut *py, &mut *pz], [&mut *vx, &mut *vy, &mut *vz]);
+                collide_points_with_scene(positions, velocities, radii, inverse, friction, boxes, grid, dt)
+            };
+            with_boxes + collide_points_with_shapes([px, py, pz], [vx, vy, vz], radii, inverse, friction, shapes, dt)
         });
         counters.scene.fetch_add(touched, std::sync::atomic::Ordering::Relaxed);
     }
@@ -592,6 +595,7 @@ impl PackedEcs {
         world.insert_resource(Crew::new(if splits { threads } else { 1 }));
         world.insert_resource(config);
         world.init_resource::<ColliderPoses>();
+        world.init_resource::<ShapePoses>();
         world.init_resource::<SceneBoxGrid>();
         world.init_resource::<ContactCounters>();
         world.init_resource::<SoftContactsOfStep>();
@@ -663,11 +667,14 @@ impl Stages for PackedEcs {
         self.packed().map(|(_, p, ..)| p.0.len()).collect()
     }
 
-    fn collisions(&mut self, boxes: &[BoxCollider]) -> u32 {
+    fn collisions(&mut self, boxes: &[BoxCollider], shapes: &[ShapeCollider]) -> u32 {
         {
             let mut poses = self.world.resource_mut::<ColliderPoses>();
             poses.0.clear();
             poses.0.extend_from_slice(boxes);
+            let mut shape_poses = self.world.resource_mut::<ShapePoses>();
+            shape_poses.0.clear();
+            shape_poses.0.extend_from_slice(shapes);
         }
         self.world.resource::<ContactCounters>().reset();
         self.schedules.collisions.run(&mut self.world);

@@ -1,6 +1,9 @@
-//! Scene colliders: axis-aligned boxes, static or moving on a scripted path.
+//! Scene colliders: axis-aligned boxes, and shaped colliders that may also turn, static or
+//! moving on a scripted path.
 
-use glam::Vec3;
+use glam::{Mat3, Quat, Vec3};
+
+use super::shapes::{Shape, ShapeCollider};
 
 /// How a scene collider moves. Kinematic colliders follow their path exactly: contacts never
 /// push them back.
@@ -105,6 +108,54 @@ impl SceneCollider {
             center: self.center + offset,
             half_extents: self.half_extents,
             velocity,
+            friction: self.friction,
+        }
+    }
+}
+
+/// A shaped collider of the scene: its shape, its pose at time zero, how it moves and turns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneShapeCollider {
+    /// Name, for messages and tools.
+    pub name: String,
+    /// The shape, in the collider's own frame.
+    pub shape: Shape,
+    /// Where the frame's origin is at time zero.
+    pub position: Vec3,
+    /// The frame's orientation at time zero (a unit quaternion).
+    pub rotation: Quat,
+    /// Constant angular velocity about the frame's origin, rad/s (world axes).
+    pub spin: Vec3,
+    /// Surface friction coefficient.
+    pub friction: f32,
+    /// Scripted motion of the origin.
+    pub motion: ColliderMotion,
+}
+
+impl SceneShapeCollider {
+    /// A static collider of `shape` at `position`, turned by `rotation`.
+    pub fn fixed(name: &str, shape: Shape, position: Vec3, rotation: Quat, friction: f32) -> Self {
+        Self {
+            name: name.to_owned(),
+            shape,
+            position,
+            rotation,
+            spin: Vec3::ZERO,
+            friction,
+            motion: ColliderMotion::Static,
+        }
+    }
+
+    /// The collider at simulated time `t`: moved by its motion, turned by `spin · t`.
+    pub fn at_time(&self, t: f32) -> ShapeCollider {
+        let (offset, velocity) = self.motion.offset_and_velocity(t);
+        let turned = Quat::from_scaled_axis(self.spin * t) * self.rotation;
+        ShapeCollider {
+            shape: self.shape,
+            position: self.position + offset,
+            axes: Mat3::from_quat(turned.normalize()),
+            velocity,
+            angular_velocity: self.spin,
             friction: self.friction,
         }
     }

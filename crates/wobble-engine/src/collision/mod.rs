@@ -2,7 +2,8 @@
 //!
 //! Each mass point carries an axis-aligned box (its radius as half extent), as in the
 //! dissertation's sections 4.2 and 4.5. Points collide with the scene's boxes, static or moving on
-//! a scripted path, and with the points of other bodies. Collisions edit velocity (and push
+//! a scripted path, with its shaped colliders (planes, spheres, capsules, turned boxes; moving and
+//! turning), and with the points of other bodies. Collisions edit velocity (and push
 //! points out of overlap) between the force stage and the position update.
 
 mod batch;
@@ -12,14 +13,16 @@ mod response;
 mod shapes;
 mod soft;
 
-pub use batch::{collide_points_with_scene, misses_box};
+pub use batch::{collide_points_with_scene, collide_points_with_shapes, misses_box};
 pub use broad_phase::{BROAD_PHASE_FROM_BOXES, BoxGrid};
-pub use colliders::{BoxCollider, ColliderMotion, SceneCollider};
+pub use colliders::{BoxCollider, ColliderMotion, SceneCollider, SceneShapeCollider};
 pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,
     soft_contact_response,
 };
-pub use shapes::{Shape, ShapeCollider, collide_point_with_shape, collide_point_with_shape_of};
+pub use shapes::{
+    Shape, ShapeCollider, collide_point_with_shape, collide_point_with_shape_of, collide_point_with_shapes,
+};
 pub use soft::{
     CollectedBodies, ContactBody, ContactPoint, SharedCells, SoftContactResponse, SoftContacts, body_bounds,
     body_bounds_and_largest_radius, near_another_body, point_box, points_near, points_near_in_cells,

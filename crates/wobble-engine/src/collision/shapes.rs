@@ -213,6 +213,23 @@ pub fn collide_point_with_shape(
     touched
 }
 
+/// Collides one mass point with every shaped collider in turn (in scene order) and returns how
+/// many it touches.
+#[inline]
+pub fn collide_point_with_shapes(
+    position: &mut Vec3,
+    velocity: &mut Vec3,
+    radius: f32,
+    friction: f32,
+    shapes: &[ShapeCollider],
+    dt: f32,
+) -> u32 {
+    shapes
+        .iter()
+        .map(|s| collide_point_with_shape(position, velocity, radius, friction, s, dt) as u32)
+        .sum()
+}
+
 /// [`collide_point_with_shape`] on one point or on a row of lanes (one point per lane): the one
 /// formula, with selects, so that every lane keeps its own branch. Lanes that do not touch the
 /// collider are left exactly as they were.

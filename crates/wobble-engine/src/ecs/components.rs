@@ -101,3 +101,7 @@ pub struct SoftBody {
 /// A scene box and how it moves.
 #[derive(Component, Clone, Debug)]
 pub struct SceneBox(pub crate::collision::SceneCollider);
+
+/// A shaped scene collider and how it moves and turns.
+#[derive(Component, Clone, Debug)]
+pub struct SceneShape(pub crate::collision::SceneShapeCollider);

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 
-use crate::collision::{BoxCollider, SoftContacts};
+use crate::collision::{BoxCollider, ShapeCollider, SoftContacts};
 use crate::forces::Pull;
 pub use crate::model::{SimulationClock, SimulationConfig};
 use crate::topology::{NeighbourQuery, PointGrid, SpringGraph};
@@ -13,6 +13,10 @@ use crate::topology::{NeighbourQuery, PointGrid, SpringGraph};
 /// The scene boxes as they stand during the current step.
 #[derive(Resource, Clone, Debug, Default)]
 pub struct ColliderPoses(pub Vec<BoxCollider>);
+
+/// The shaped scene colliders as they stand during the current step, in scene order.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct ShapePoses(pub Vec<ShapeCollider>);
 
 /// Contacts counted during the current step, by the parallel collision systems.
 #[derive(Resource, Debug, Default)]

@@ -11,7 +11,7 @@ use super::components::*;
 use super::resources::*;
 use super::systems::{collision, forces, integration, topology};
 use crate::architectures::pipeline::{FrameDriver, Stages};
-use crate::collision::BoxCollider;
+use crate::collision::{BoxCollider, ShapeCollider};
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, MetricsAccumulator, SceneState, SimulationError,
 };
@@ -117,6 +117,7 @@ impl Simulation {
         world.insert_resource(SimulationConfig::of(model));
         world.insert_resource(SimulationClock::of(model));
         world.init_resource::<ColliderPoses>();
+        world.init_resource::<ShapePoses>();
         world.init_resource::<ContactCounters>();
         world.init_resource::<SoftContactsOfStep>();
         world.init_resource::<ActivePull>();
@@ -248,8 +249,8 @@ impl Stages for EcsStages {
     /// Nothing: the force schedule applies the pull (`apply_pull`, from [`ActivePull`]).
     fn pull(&mut self, _pull: &Pull, _dt: f32) {}
 
-    /// The collision schedule, on the boxes the force schedule posed.
-    fn collisions(&mut self, _boxes: &[BoxCollider]) -> u32 {
+    /// The collision schedule, on the colliders the force schedule posed.
+    fn collisions(&mut self, _boxes: &[BoxCollider], _shapes: &[ShapeCollider]) -> u32 {
         self.schedules.collisions.run(&mut self.world);
         self.world.resource::<ContactCounters>().total()
     }
@@ -481,6 +482,9 @@ fn spawn_scene(world: &mut World, model: &SceneModel) -> (Vec<Entity>, bool) {
     world.insert_resource(dynamic);
     for collider in &model.colliders {
         world.spawn(SceneBox(collider.clone()));
+    }
+    for collider in &model.shaped_colliders {
+        world.spawn(SceneShape(collider.clone()));
     }
     (bodies, has_dynamic)
 }

@@ -150,6 +150,7 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
         substeps: file.substeps.clamp(1, 100_000) as u32,
         bodies,
         colliders,
+        shaped_colliders: Vec::new(),
         start: Default::default(),
     };
     let warnings = stability_warnings(&model);

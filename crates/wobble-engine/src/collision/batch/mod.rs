@@ -12,8 +12,10 @@ use super::response::{collide_point_with_box, collide_point_with_box_of, collide
 use crate::lanes::{self, Real, V3, run_in_widest_lanes};
 
 mod near_piece;
+mod shaped;
 
 use near_piece::NearPiece;
+pub use shaped::collide_points_with_shapes;
 
 /// Whether a point (one per lane) certainly misses `collider` this step: the box formula's own
 /// first test (`path_misses_box` in `collision/response.rs`) on the point's path relative to the

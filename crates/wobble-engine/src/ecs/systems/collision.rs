@@ -4,20 +4,28 @@ use std::sync::atomic::Ordering;
 
 use bevy_ecs::prelude::*;
 
-use crate::collision::{CollectedBodies, ContactPoint, collide_point_with_scene};
-use crate::ecs::components::{BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, Velocity};
-use crate::ecs::resources::{ColliderPoses, ContactCounters, SimulationClock, SimulationConfig, SoftContactsOfStep};
+use crate::collision::{CollectedBodies, ContactPoint, collide_point_with_scene, collide_point_with_shapes};
+use crate::ecs::components::{
+    BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, SceneShape, Velocity,
+};
+use crate::ecs::resources::{
+    ColliderPoses, ContactCounters, ShapePoses, SimulationClock, SimulationConfig, SoftContactsOfStep,
+};
 
-/// Moves the kinematic scene boxes to where their paths put them at the start of this step.
+/// Moves the kinematic scene colliders to where their paths put them at the start of this step.
 pub fn update_collider_poses(
     config: Res<SimulationConfig>,
     clock: Res<SimulationClock>,
     boxes: Query<&SceneBox>,
+    shapes: Query<&SceneShape>,
     mut poses: ResMut<ColliderPoses>,
+    mut shape_poses: ResMut<ShapePoses>,
 ) {
     let t = clock.time(config.dt) as f32;
     poses.0.clear();
     poses.0.extend(boxes.iter().map(|b| b.0.at_time(t)));
+    shape_poses.0.clear();
+    shape_poses.0.extend(shapes.iter().map(|s| s.0.at_time(t)));
 }
 
 /// Takes the snapshot soft-soft contacts are solved from: every colliding point, in scene order,
@@ -88,24 +96,27 @@ pub fn resolve_soft_contacts(
     });
 }
 
-/// Collides every point with every scene box, in parallel.
+/// Collides every point with every scene box, then every shaped collider, in parallel.
 pub fn resolve_scene_contacts(
     config: Res<SimulationConfig>,
     poses: Res<ColliderPoses>,
+    shape_poses: Res<ShapePoses>,
     counters: Res<ContactCounters>,
     mut points: Query<(&PointCollider, &PointMass, &PointMaterial, &mut Position, &mut Velocity)>,
 ) {
-    if poses.0.is_empty() {
+    if poses.0.is_empty() && shape_poses.0.is_empty() {
         return;
     }
     let dt = config.dt;
-    let (poses, counters) = (&poses.0, &*counters);
+    let (poses, shapes, counters) = (&poses.0, &shape_poses.0, &*counters);
     for_each_point!(points, |(collider, mass, material, mut pos, mut vel)| {
         if mass.inverse_mass == 0.0 {
             return;
         }
         let (mut p, mut v) = (pos.0, vel.0);
-        let touching = collide_point_with_scene(&mut p, &mut v, collider.radius, material.friction, poses, dt);
+        let (radius, friction) = (collider.radius, material.friction);
+        let touching = collide_point_with_scene(&mut p, &mut v, radius, friction, poses, dt)
+            + collide_point_with_shapes(&mut p, &mut v, radius, friction, shapes, dt);
         if touching > 0 {
             pos.0 = p;
             vel.0 = v;
