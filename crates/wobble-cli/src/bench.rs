@@ -67,6 +67,7 @@ fn point_scene(experiment: Experiment, side: u32, k: u32) -> SceneFile {
         drag: 0.0,
         frame_time: 1.0 / 60.0,
         substeps: 10,
+        shaped_colliders: Vec::new(),
         bodies: vec![BodyDesc {
             name: Some("body".into()),
             shape: ShapeDesc::Lattice {

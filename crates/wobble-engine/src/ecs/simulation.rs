@@ -480,13 +480,18 @@ fn spawn_scene(world: &mut World, model: &SceneModel) -> (Vec<Entity>, bool) {
     }
     let has_dynamic = dynamic.0.iter().any(|f| f.query.is_some());
     world.insert_resource(dynamic);
+    spawn_colliders(world, model);
+    (bodies, has_dynamic)
+}
+
+/// An entity for each of the scene's boxes and shaped colliders, in scene order.
+fn spawn_colliders(world: &mut World, model: &SceneModel) {
     for collider in &model.colliders {
         world.spawn(SceneBox(collider.clone()));
     }
     for collider in &model.shaped_colliders {
         world.spawn(SceneShape(collider.clone()));
     }
-    (bodies, has_dynamic)
 }
 
 /// The topology, force, collision and integration schedules and their systems.

@@ -3,10 +3,11 @@
 use glam::Vec3;
 
 use super::SceneOrigin;
+use super::colliders::{build_collider, build_shaped_collider};
 use super::error::Problem;
-use super::format::{BodyDesc, ColliderDesc, MotionDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc};
+use super::format::{BodyDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc};
 use super::shapes::{self, ShapePoints};
-use crate::collision::{ColliderMotion, SceneCollider};
+use crate::collision::{SceneCollider, SceneShapeCollider};
 use crate::model::{BodyModel, BodySettings, SceneModel};
 use crate::topology::{
     MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery, RestLength, SearchScratch, Topology, build_springs,
@@ -43,19 +44,24 @@ impl std::fmt::Display for SceneWarning {
 }
 
 /// Collects problems while checking a scene.
-struct Checker {
+pub(super) struct Checker {
     problems: Vec<Problem>,
 }
 
 impl Checker {
-    fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
+    /// How many problems are noted so far (to tell whether an item added any).
+    pub(super) fn problem_count(&self) -> usize {
+        self.problems.len()
+    }
+
+    pub(super) fn fail(&mut self, field: impl Into<String>, message: impl Into<String>) {
         self.problems.push(Problem {
             field: field.into(),
             message: message.into(),
         });
     }
 
-    fn finite(&mut self, field: &str, value: f32) -> bool {
+    pub(super) fn finite(&mut self, field: &str, value: f32) -> bool {
         if value.is_finite() {
             true
         } else {
@@ -64,7 +70,7 @@ impl Checker {
         }
     }
 
-    fn finite_vec(&mut self, field: &str, value: Vec3) -> bool {
+    pub(super) fn finite_vec(&mut self, field: &str, value: Vec3) -> bool {
         if value.is_finite() {
             true
         } else {
@@ -79,7 +85,7 @@ impl Checker {
         }
     }
 
-    fn positive(&mut self, field: &str, value: f32) -> bool {
+    pub(super) fn positive(&mut self, field: &str, value: f32) -> bool {
         if self.finite(field, value) && value <= 0.0 {
             self.fail(field, format!("must be greater than zero, got {value}"));
             return false;
@@ -87,7 +93,7 @@ impl Checker {
         value.is_finite()
     }
 
-    fn non_negative(&mut self, field: &str, value: f32) -> bool {
+    pub(super) fn non_negative(&mut self, field: &str, value: f32) -> bool {
         if self.finite(field, value) && value < 0.0 {
             self.fail(field, format!("must be zero or more, got {value}"));
             return false;
@@ -137,6 +143,12 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
         .enumerate()
         .filter_map(|(i, c)| build_collider(i, c, &mut check))
         .collect();
+    let shaped_colliders: Vec<SceneShapeCollider> = file
+        .shaped_colliders
+        .iter()
+        .enumerate()
+        .filter_map(|(i, c)| build_shaped_collider(i, c, &mut check))
+        .collect();
     if !check.problems.is_empty() {
         return Err(check.problems);
     }
@@ -150,7 +162,7 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
         substeps: file.substeps.clamp(1, 100_000) as u32,
         bodies,
         colliders,
-        shaped_colliders: Vec::new(),
+        shaped_colliders,
         start: Default::default(),
     };
     let warnings = stability_warnings(&model);
@@ -603,85 +615,6 @@ fn typical_spacing(positions: &[Vec3]) -> f32 {
     }
     d.sort_by(f32::total_cmp);
     d[d.len() / 2]
-}
-
-fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Option<SceneCollider> {
-    let label = match &desc.name {
-        Some(name) => format!("colliders[{index}] \"{name}\""),
-        None => format!("colliders[{index}]"),
-    };
-    let before = check.problems.len();
-    check.finite_vec(&format!("{label}.center"), desc.center);
-    if check.finite_vec(&format!("{label}.half_extents"), desc.half_extents) && desc.half_extents.min_element() <= 0.0 {
-        check.fail(
-            format!("{label}.half_extents"),
-            "every half extent must be greater than zero",
-        );
-    }
-    check.non_negative(&format!("{label}.friction"), desc.friction);
-    let motion = match &desc.motion {
-        MotionDesc::Static => ColliderMotion::Static,
-        MotionDesc::Linear { velocity, start, stop } => {
-            check.finite_vec(&format!("{label}.motion.velocity"), *velocity);
-            check.finite(&format!("{label}.motion.start"), *start);
-            if let Some(stop) = stop
-                && check.finite(&format!("{label}.motion.stop"), *stop)
-                && stop < start
-            {
-                check.fail(
-                    format!("{label}.motion.stop"),
-                    format!("must not be before start ({start} s), got {stop} s"),
-                );
-            }
-            ColliderMotion::Linear {
-                velocity: *velocity,
-                start: *start,
-                stop: *stop,
-            }
-        }
-        MotionDesc::Waypoints { points, repeat } => {
-            if points.is_empty() {
-                check.fail(
-                    format!("{label}.motion.points"),
-                    "needs at least one (time, offset) waypoint",
-                );
-            }
-            for (k, (t, p)) in points.iter().enumerate() {
-                check.finite(&format!("{label}.motion.points[{k}].0"), *t);
-                check.finite_vec(&format!("{label}.motion.points[{k}].1"), *p);
-                if k > 0 && *t < points[k - 1].0 {
-                    check.fail(
-                        format!("{label}.motion.points[{k}]"),
-                        "waypoint times must not decrease",
-                    );
-                }
-            }
-            ColliderMotion::Waypoints {
-                points: points.clone(),
-                repeat: *repeat,
-            }
-        }
-        MotionDesc::Oscillate { amplitude, period } => {
-            check.finite_vec(&format!("{label}.motion.amplitude"), *amplitude);
-            if check.positive(&format!("{label}.motion.period"), *period) && *period < 1e-6 {
-                check.fail(
-                    format!("{label}.motion.period"),
-                    format!("must be at least 1e-6 s, got {period}"),
-                );
-            }
-            ColliderMotion::Oscillate {
-                amplitude: *amplitude,
-                period: *period,
-            }
-        }
-    };
-    (check.problems.len() == before).then(|| SceneCollider {
-        name: desc.name.clone().unwrap_or_else(|| format!("collider{index}")),
-        center: desc.center,
-        half_extents: desc.half_extents,
-        friction: desc.friction,
-        motion,
-    })
 }
 
 /// Largest stable step of semi-implicit Euler for `x'' = -ω² x - γ x'`: stable while

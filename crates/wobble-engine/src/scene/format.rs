@@ -56,6 +56,9 @@ pub struct SceneFile {
     /// Scene boxes.
     #[serde(default)]
     pub colliders: Vec<ColliderDesc>,
+    /// Colliders of other shapes, which may turn.
+    #[serde(default)]
+    pub shaped_colliders: Vec<ShapedColliderDesc>,
 }
 
 /// One soft body in a scene file.
@@ -151,6 +154,7 @@ impl SceneFile {
             substeps: default_substeps(),
             bodies: Vec::new(),
             colliders: Vec::new(),
+            shaped_colliders: Vec::new(),
         }
     }
 }
@@ -254,4 +258,57 @@ pub enum MotionDesc {
     },
     /// `amplitude · sin(2π t / period)` about the centre.
     Oscillate { amplitude: Vec3, period: f32 },
+}
+
+/// A collider of any shape, placed, turned, moving and spinning.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "ShapedCollider")]
+pub struct ShapedColliderDesc {
+    /// Name; defaults to `shape<index>`.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The shape, in the collider's own frame.
+    pub shape: ColliderShapeDesc,
+    /// Where the collider's frame is at time zero, metres.
+    #[serde(default)]
+    pub position: Vec3,
+    /// How the frame is turned at time zero.
+    #[serde(default)]
+    pub rotation: RotationDesc,
+    /// Constant angular velocity about the frame's origin, rad/s (world axes).
+    #[serde(default)]
+    pub spin: Vec3,
+    /// Surface friction coefficient.
+    #[serde(default = "default_friction")]
+    pub friction: f32,
+    /// How the frame's origin moves.
+    #[serde(default)]
+    pub motion: MotionDesc,
+}
+
+/// A shaped collider's shape, in the collider's frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ColliderShapeDesc {
+    /// The half-space below the plane of unit `normal` at `offset` metres from the frame's origin
+    /// along it (`normal · p = offset`); solid on the side away from the normal.
+    Plane { normal: Vec3, offset: f32 },
+    /// A ball of `radius` about the frame's origin.
+    Sphere { radius: f32 },
+    /// The points within `radius` of the segment from `-half_length` to `half_length` along the
+    /// frame's y axis.
+    Capsule { half_length: f32, radius: f32 },
+    /// A box of `half_extents` along the frame's axes.
+    Box { half_extents: Vec3 },
+}
+
+/// An orientation.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum RotationDesc {
+    /// Not turned.
+    #[default]
+    None,
+    /// Turned by `degrees` about `axis` (any non-zero length), right-handed.
+    AxisAngle { axis: Vec3, degrees: f32 },
+    /// The unit quaternion `(x, y, z, w)`.
+    Quaternion(f32, f32, f32, f32),
 }

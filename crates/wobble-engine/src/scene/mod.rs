@@ -2,6 +2,7 @@
 //! [`SceneModel`].
 
 mod build;
+mod colliders;
 mod error;
 pub mod format;
 pub mod shapes;

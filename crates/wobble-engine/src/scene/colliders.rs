@@ -1,0 +1,344 @@
+//! Validation and construction of a scene's colliders: boxes and shaped colliders.
+
+use glam::{Quat, Vec3};
+
+use super::build::Checker;
+use super::format::{ColliderDesc, ColliderShapeDesc, MotionDesc, RotationDesc, ShapedColliderDesc};
+use crate::collision::{ColliderMotion, SceneCollider, SceneShapeCollider, Shape};
+
+/// How far from one a unit vector's or quaternion's length may be (a written value's rounding).
+const UNIT_TOLERANCE: f32 = 1e-3;
+
+pub(super) fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Option<SceneCollider> {
+    let label = match &desc.name {
+        Some(name) => format!("colliders[{index}] \"{name}\""),
+        None => format!("colliders[{index}]"),
+    };
+    let before = check.problem_count();
+    check.finite_vec(&format!("{label}.center"), desc.center);
+    if check.finite_vec(&format!("{label}.half_extents"), desc.half_extents) && desc.half_extents.min_element() <= 0.0 {
+        check.fail(
+            format!("{label}.half_extents"),
+            "every half extent must be greater than zero",
+        );
+    }
+    check.non_negative(&format!("{label}.friction"), desc.friction);
+    let motion = build_motion(&label, &desc.motion, check);
+    (check.problem_count() == before).then(|| SceneCollider {
+        name: desc.name.clone().unwrap_or_else(|| format!("collider{index}")),
+        center: desc.center,
+        half_extents: desc.half_extents,
+        friction: desc.friction,
+        motion,
+    })
+}
+
+/// A shaped collider, its problems noted in `check`.
+pub(super) fn build_shaped_collider(
+    index: usize,
+    desc: &ShapedColliderDesc,
+    check: &mut Checker,
+) -> Option<SceneShapeCollider> {
+    let label = match &desc.name {
+        Some(name) => format!("shaped_colliders[{index}] \"{name}\""),
+        None => format!("shaped_colliders[{index}]"),
+    };
+    let before = check.problem_count();
+    check.finite_vec(&format!("{label}.position"), desc.position);
+    check.finite_vec(&format!("{label}.spin"), desc.spin);
+    check.non_negative(&format!("{label}.friction"), desc.friction);
+    let rotation = build_rotation(&format!("{label}.rotation"), &desc.rotation, check);
+    let (shape, frame) = build_shape(&format!("{label}.shape"), &desc.shape, check);
+    let motion = build_motion(&label, &desc.motion, check);
+    (check.problem_count() == before).then(|| {
+        // The shape's own frame (a plane's, set by its normal and offset) within the collider's.
+        let (offset, turn) = frame;
+        SceneShapeCollider {
+            name: desc.name.clone().unwrap_or_else(|| format!("shape{index}")),
+            shape,
+            position: desc.position + rotation * offset,
+            rotation: rotation * turn,
+            spin: desc.spin,
+            friction: desc.friction,
+            motion,
+        }
+    })
+}
+
+/// An orientation as a unit quaternion (identity where it has problems).
+fn build_rotation(field: &str, rotation: &RotationDesc, check: &mut Checker) -> Quat {
+    match *rotation {
+        RotationDesc::None => Quat::IDENTITY,
+        RotationDesc::AxisAngle { axis, degrees } => {
+            let axis_ok = check.finite_vec(&format!("{field}.axis"), axis);
+            let angle_ok = check.finite(&format!("{field}.degrees"), degrees);
+            match axis.try_normalize() {
+                Some(unit) if axis_ok && angle_ok => Quat::from_axis_angle(unit, degrees.to_radians()),
+                _ => {
+                    if axis_ok {
+                        check.fail(
+                            format!("{field}.axis"),
+                            "must not be zero: a rotation turns about some axis",
+                        );
+                    }
+                    Quat::IDENTITY
+                }
+            }
+        }
+        RotationDesc::Quaternion(x, y, z, w) => {
+            let q = Quat::from_xyzw(x, y, z, w);
+            if !q.is_finite() {
+                check.fail(
+                    field.to_owned(),
+                    format!("every component must be a finite number, got {q}"),
+                );
+                return Quat::IDENTITY;
+            }
+            let length = q.length();
+            if (length - 1.0).abs() > UNIT_TOLERANCE {
+                check.fail(
+                    field.to_owned(),
+                    format!(
+                        "is not a rotation: a rotation is a unit quaternion (x, y, z, w), this one has length {length}"
+                    ),
+                );
+                return Quat::IDENTITY;
+            }
+            q.normalize()
+        }
+    }
+}
+
+/// The shape, and where its own frame lies in the collider's (offset and turn; a plane's frame
+/// puts its surface at `y = 0` with +y along the normal).
+fn build_shape(field: &str, shape: &ColliderShapeDesc, check: &mut Checker) -> (Shape, (Vec3, Quat)) {
+    let at_origin = (Vec3::ZERO, Quat::IDENTITY);
+    match *shape {
+        ColliderShapeDesc::Plane { normal, offset } => {
+            let offset_ok = check.finite(&format!("{field}.offset"), offset);
+            if !check.finite_vec(&format!("{field}.normal"), normal) || !offset_ok {
+                return (Shape::Plane, at_origin);
+            }
+            let length = normal.length();
+            if (length - 1.0).abs() > UNIT_TOLERANCE {
+                check.fail(
+                    format!("{field}.normal"),
+                    format!("must be a unit vector (length 1), got {normal} of length {length}"),
+                );
+                return (Shape::Plane, at_origin);
+            }
+            let normal = normal / length;
+            (
+                Shape::Plane,
+                (normal * offset, Quat::from_rotation_arc(Vec3::Y, normal)),
+            )
+        }
+        ColliderShapeDesc::Sphere { radius } => {
+            check.positive(&format!("{field}.radius"), radius);
+            (Shape::Sphere { radius }, at_origin)
+        }
+        ColliderShapeDesc::Capsule { half_length, radius } => {
+            check.non_negative(&format!("{field}.half_length"), half_length);
+            check.positive(&format!("{field}.radius"), radius);
+            (Shape::Capsule { half_length, radius }, at_origin)
+        }
+        ColliderShapeDesc::Box { half_extents } => {
+            if check.finite_vec(&format!("{field}.half_extents"), half_extents) && half_extents.min_element() <= 0.0 {
+                check.fail(
+                    format!("{field}.half_extents"),
+                    "every half extent must be greater than zero",
+                );
+            }
+            (Shape::Cuboid { half_extents }, at_origin)
+        }
+    }
+}
+
+/// The scripted motion of a collider labelled `label`, its problems noted in `check`.
+fn build_motion(label: &str, motion: &MotionDesc, check: &mut Checker) -> ColliderMotion {
+    match motion {
+        MotionDesc::Static => ColliderMotion::Static,
+        MotionDesc::Linear { velocity, start, stop } => {
+            check.finite_vec(&format!("{label}.motion.velocity"), *velocity);
+            check.finite(&format!("{label}.motion.start"), *start);
+            if let Some(stop) = stop
+                && check.finite(&format!("{label}.motion.stop"), *stop)
+                && stop < start
+            {
+                check.fail(
+                    format!("{label}.motion.stop"),
+                    format!("must not be before start ({start} s), got {stop} s"),
+                );
+            }
+            ColliderMotion::Linear {
+                velocity: *velocity,
+                start: *start,
+                stop: *stop,
+            }
+        }
+        MotionDesc::Waypoints { points, repeat } => {
+            if points.is_empty() {
+                check.fail(
+                    format!("{label}.motion.points"),
+                    "needs at least one (time, offset) waypoint",
+                );
+            }
+            for (k, (t, p)) in points.iter().enumerate() {
+                check.finite(&format!("{label}.motion.points[{k}].0"), *t);
+                check.finite_vec(&format!("{label}.motion.points[{k}].1"), *p);
+                if k > 0 && *t < points[k - 1].0 {
+                    check.fail(
+                        format!("{label}.motion.points[{k}]"),
+                        "waypoint times must not decrease",
+                    );
+                }
+            }
+            ColliderMotion::Waypoints {
+                points: points.clone(),
+                repeat: *repeat,
+            }
+        }
+        MotionDesc::Oscillate { amplitude, period } => {
+            check.finite_vec(&format!("{label}.motion.amplitude"), *amplitude);
+            if check.positive(&format!("{label}.motion.period"), *period) && *period < 1e-6 {
+                check.fail(
+                    format!("{label}.motion.period"),
+                    format!("must be at least 1e-6 s, got {period}"),
+                );
+            }
+            ColliderMotion::Oscillate {
+                amplitude: *amplitude,
+                period: *period,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::path::PathBuf;
+
+    use glam::{Quat, Vec3};
+
+    use crate::collision::Shape;
+    use crate::scene::{SceneOrigin, parse_scene};
+
+    fn origin() -> SceneOrigin {
+        SceneOrigin::File(PathBuf::from("shapes.ron"))
+    }
+
+    /// A scene of one small body and `colliders`.
+    fn scene(colliders: &str) -> String {
+        format!(
+            "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))], shaped_colliders: [{colliders}])"
+        )
+    }
+
+    /// The problems of a scene whose only shaped collider is `collider`, as one message.
+    fn problems(collider: &str) -> String {
+        match parse_scene(&scene(collider), &origin()) {
+            Ok(_) => String::new(),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn shaped_colliders_are_read_placed_and_turned() {
+        let text = scene(
+            "ShapedCollider(name: \"floor\", shape: Plane(normal: (0.0, 1.0, 0.0), offset: -0.5)),
+            ShapedCollider(shape: Sphere(radius: 0.25), position: (1.0, 0.5, 0.0), friction: 0.9),
+            ShapedCollider(shape: Capsule(half_length: 0.4, radius: 0.1), rotation: AxisAngle(axis: (0.0, 0.0, 2.0), degrees: 90.0), spin: (0.0, 3.0, 0.0)),
+            ShapedCollider(shape: Box(half_extents: (0.5, 0.1, 0.2)), rotation: Quaternion(0.0, 0.0, 0.0, 1.0), motion: Oscillate(amplitude: (0.1, 0.0, 0.0), period: 2.0))",
+        );
+        let model = parse_scene(&text, &origin()).unwrap().model;
+        let [floor, ball, capsule, block] = &model.shaped_colliders[..] else {
+            panic!("four shaped colliders, got {:?}", model.shaped_colliders);
+        };
+        assert_eq!((floor.name.as_str(), floor.shape), ("floor", Shape::Plane));
+        // The plane's surface is at y = -0.5: a point at y = 0 is 0.5 above it.
+        let (distance, normal) = floor.at_time(0.0).surface_at::<f32>(Vec3::ZERO.into());
+        assert!((distance - 0.5).abs() < 1e-6 && (Vec3::from(normal) - Vec3::Y).length() < 1e-6);
+        assert_eq!(
+            (ball.name.as_str(), ball.position, ball.friction),
+            ("shape1", Vec3::new(1.0, 0.5, 0.0), 0.9)
+        );
+        // A quarter turn about z lays the capsule's axis along -x.
+        assert!((capsule.rotation * Vec3::Y - Vec3::NEG_X).length() < 1e-6);
+        assert_eq!(capsule.spin, Vec3::new(0.0, 3.0, 0.0));
+        assert_eq!(block.rotation, Quat::IDENTITY);
+        assert!(matches!(
+            block.motion,
+            crate::collision::ColliderMotion::Oscillate { .. }
+        ));
+    }
+
+    #[test]
+    fn a_turned_plane_keeps_its_normal_and_offset_in_the_collider_frame() {
+        let text =
+            scene("ShapedCollider(shape: Plane(normal: (0.6, 0.8, 0.0), offset: 0.2), position: (0.0, 1.0, 0.0))");
+        let plane = parse_scene(&text, &origin()).unwrap().model.shaped_colliders[0].at_time(0.0);
+        // Its surface passes through position + normal · offset, facing along the normal.
+        let on_surface = Vec3::new(0.0, 1.0, 0.0) + Vec3::new(0.6, 0.8, 0.0) * 0.2;
+        let (distance, normal) = plane.surface_at::<f32>(on_surface.into());
+        assert!(distance.abs() < 1e-6, "{distance}");
+        assert!((Vec3::from(normal) - Vec3::new(0.6, 0.8, 0.0)).length() < 1e-6);
+    }
+
+    #[test]
+    fn bad_shapes_are_refused_naming_the_field() {
+        for (collider, field, words) in [
+            (
+                "ShapedCollider(shape: Plane(normal: (0.0, 0.0, 0.0), offset: 0.0))",
+                "shaped_colliders[0].shape.normal",
+                "unit vector",
+            ),
+            (
+                "ShapedCollider(shape: Plane(normal: (0.0, 2.0, 0.0), offset: 0.0))",
+                "shaped_colliders[0].shape.normal",
+                "length 2",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 0.0))",
+                "shaped_colliders[0].shape.radius",
+                "greater than zero",
+            ),
+            (
+                "ShapedCollider(shape: Capsule(half_length: -1.0, radius: 0.1))",
+                "shaped_colliders[0].shape.half_length",
+                "zero or more",
+            ),
+            (
+                "ShapedCollider(name: \"slab\", shape: Box(half_extents: (1.0, 0.0, 1.0)))",
+                "shaped_colliders[0] \"slab\".shape.half_extents",
+                "greater than zero",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), rotation: Quaternion(0.0, 0.0, 0.0, 2.0))",
+                "shaped_colliders[0].rotation",
+                "not a rotation",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), rotation: AxisAngle(axis: (0.0, 0.0, 0.0), degrees: 30.0))",
+                "shaped_colliders[0].rotation.axis",
+                "must not be zero",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), spin: (0.0, inf, 0.0))",
+                "shaped_colliders[0].spin",
+                "finite",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), motion: Oscillate(amplitude: (1.0, 0.0, 0.0), period: 0.0))",
+                "shaped_colliders[0].motion.period",
+                "greater than zero",
+            ),
+        ] {
+            let message = problems(collider);
+            assert!(
+                message.contains(field) && message.contains(words),
+                "{collider}: {message}"
+            );
+        }
+        assert_eq!(problems("ShapedCollider(shape: Sphere(radius: 1.0))"), "");
+    }
+}
