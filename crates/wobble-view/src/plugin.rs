@@ -19,6 +19,7 @@ use wobble_engine::scene::{SceneFile, SceneOrigin, build_scene_file};
 
 use crate::scenery::{
     BODY_ROUGHNESS, BOX_COLOUR_SRGB, BOX_ROUGHNESS, body_colour, box_mesh, point_sphere_mesh, point_sphere_radius,
+    shape_mesh, shape_transform,
 };
 use crate::skin::Skin;
 
@@ -390,6 +391,7 @@ pub struct WobbleSimulation {
     /// Why the simulation stopped, if it diverged.
     pub error: Option<SimulationError>,
     colliders: Vec<wobble_engine::collision::SceneCollider>,
+    shaped_colliders: Vec<wobble_engine::collision::SceneShapeCollider>,
 }
 
 impl WobbleSimulation {
@@ -402,6 +404,7 @@ impl WobbleSimulation {
             history: VecDeque::with_capacity(HISTORY_FRAMES),
             error: None,
             colliders: scene.model.colliders.clone(),
+            shaped_colliders: scene.model.shaped_colliders.clone(),
         })
     }
 
@@ -469,6 +472,13 @@ pub struct PointSphere {
 #[derive(Component)]
 pub struct ColliderBox {
     /// The collider's index in the scene.
+    pub collider: usize,
+}
+
+/// A shaped scene collider's mesh, and which shaped collider it draws.
+#[derive(Component, Clone, Copy, Debug)]
+pub struct ColliderShapeVisual {
+    /// The collider's index among the scene's shaped colliders.
     pub collider: usize,
 }
 
@@ -570,6 +580,15 @@ fn start_scene(
             Transform::from_translation(collider.center),
         ));
     }
+    for (c, collider) in scene.model.shaped_colliders.iter().enumerate() {
+        commands.spawn((
+            SceneVisual,
+            ColliderShapeVisual { collider: c },
+            Mesh3d(meshes.add(shape_mesh(&collider.shape))),
+            MeshMaterial3d(box_material.clone()),
+            shape_transform(&collider.at_time(0.0)),
+        ));
+    }
     commands.insert_resource(simulation);
 }
 
@@ -650,14 +669,23 @@ pub struct SyncCost {
     pub last: Duration,
 }
 
-fn sync_colliders(simulation: Res<WobbleSimulation>, mut boxes: Query<(&ColliderBox, &mut Transform)>) {
+fn sync_colliders(
+    simulation: Res<WobbleSimulation>,
+    mut boxes: Query<(&ColliderBox, &mut Transform), Without<ColliderShapeVisual>>,
+    mut shapes: Query<(&ColliderShapeVisual, &mut Transform), Without<ColliderBox>>,
+) {
     if !simulation.is_changed() {
         return;
     }
-    let time = simulation.with(|sim| sim.time());
+    let time = simulation.with(|sim| sim.time()) as f32;
     for (collider, mut transform) in &mut boxes {
         if let Some(c) = simulation.colliders.get(collider.collider) {
-            transform.translation = c.at_time(time as f32).center;
+            transform.translation = c.at_time(time).center;
+        }
+    }
+    for (collider, mut transform) in &mut shapes {
+        if let Some(c) = simulation.shaped_colliders.get(collider.collider) {
+            *transform = shape_transform(&c.at_time(time));
         }
     }
 }

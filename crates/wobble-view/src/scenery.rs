@@ -3,6 +3,7 @@
 //! here, so both renderers draw the same scene.
 
 use bevy::prelude::*;
+use wobble_engine::collision::{Shape, ShapeCollider};
 use wobble_engine::model::{BodyModel, SceneModel};
 
 /// The background colour, sRGB.
@@ -101,6 +102,32 @@ pub(crate) fn point_sphere_mesh(radius: f32) -> Mesh {
 pub(crate) fn box_mesh(half_extents: Vec3) -> Mesh {
     let size = half_extents * 2.0;
     Cuboid::new(size.x, size.y, size.z).into()
+}
+
+/// Half the side of the square that draws a plane collider (a plane has no edge; this is what
+/// a view of a scene shows of it).
+const PLANE_HALF_SIDE: f32 = 10.0;
+
+/// The mesh of a shaped collider, in the collider's own frame.
+pub(crate) fn shape_mesh(shape: &Shape) -> Mesh {
+    match *shape {
+        Shape::Plane => Plane3d::new(Vec3::Y, Vec2::splat(PLANE_HALF_SIDE)).into(),
+        Shape::Sphere { radius } => Sphere::new(radius)
+            .mesh()
+            .ico(4)
+            .unwrap_or_else(|_| Sphere::new(radius).into()),
+        Shape::Capsule { half_length, radius } => Capsule3d { radius, half_length }.into(),
+        Shape::Cuboid { half_extents } => box_mesh(half_extents),
+    }
+}
+
+/// Where a shaped collider's frame stands: its pose as a transform.
+pub(crate) fn shape_transform(pose: &ShapeCollider) -> Transform {
+    Transform {
+        translation: pose.position,
+        rotation: Quat::from_mat3(&pose.axes),
+        scale: Vec3::ONE,
+    }
 }
 
 /// The bounding box (lowest and highest corner) of the points, if there are any.

@@ -244,3 +244,66 @@ fn a_gif_holds_every_frame_in_one_palette_close_to_the_images() {
     }
     assert_eq!(decoded, 3);
 }
+
+/// A body resting on a ball above a slope, a turned box beside it, seen from a still camera; with
+/// the shaped colliders or, for comparison, without them.
+fn shaped_scene(with_colliders: bool) -> WobbleScene {
+    let colliders = "ShapedCollider(shape: Plane(normal: (0.0, 1.0, 0.0), offset: 0.0), rotation: AxisAngle(axis: (0.0, 0.0, 1.0), degrees: 10.0)),
+        ShapedCollider(shape: Sphere(radius: 0.2), position: (0.0, 0.4, 0.0)),
+        ShapedCollider(shape: Box(half_extents: (0.1, 0.3, 0.1)), position: (0.5, 0.3, 0.0), rotation: AxisAngle(axis: (0.0, 1.0, 0.0), degrees: 30.0))";
+    let text = format!(
+        "Scene(bodies: [Body(shape: Lattice(counts: (4, 4, 4), spacing: 0.05), position: (0.0, 0.8, 0.0))], shaped_colliders: [{}])",
+        if with_colliders { colliders } else { "" }
+    );
+    let origin = wobble_engine::scene::SceneOrigin::File("shapes.ron".into());
+    WobbleScene::new(wobble_engine::scene::parse_scene(&text, &origin).unwrap().model)
+}
+
+fn render_shaped(with_colliders: bool, renderer: &Renderer) -> Frames {
+    let options = RenderOptions {
+        frames: 2,
+        step: STEP,
+        width: WIDTH,
+        height: HEIGHT,
+        follow: false,
+    };
+    render_frames(shaped_scene(with_colliders), &options, renderer, |_| {}).expect("render")
+}
+
+#[test]
+fn both_renderers_draw_the_shaped_colliders_alike() {
+    let cpu = render_shaped(true, &Renderer::Cpu(CpuReason::Asked));
+    let bare = render_shaped(false, &Renderer::Cpu(CpuReason::Asked));
+    // The plane covers the lower part of the picture, the ball and the box stand on it.
+    let (drawn, without) = (foreground(&cpu, 0), foreground(&bare, 0));
+    assert!(
+        drawn > without + (WIDTH * HEIGHT / 4) as usize,
+        "{drawn} foreground pixels against {without}"
+    );
+    // The body rests on the ball half a second later, where without it it has fallen lower or
+    // out of the picture.
+    let (resting, falling) = (body_pixels(&cpu, 1), body_pixels(&bare, 1));
+    assert!(!resting.is_empty(), "the body is in the picture");
+    if !falling.is_empty() {
+        let (on_ball, fallen) = (centroid(&resting), centroid(&falling));
+        assert!(
+            on_ball.1 + 20.0 < fallen.1,
+            "the body is at {on_ball:?} on the ball, {fallen:?} without it"
+        );
+    }
+    if !can_render_on_a_gpu() {
+        return;
+    }
+    let gpu = render_shaped(
+        true,
+        &Renderer::choose(RendererChoice::Gpu).expect("a graphics adapter"),
+    );
+    for i in 0..2 {
+        let (a, b) = (&gpu.images[i], &cpu.images[i]);
+        let mean_difference = a.iter().zip(b).map(|(&x, &y)| f64::from(x.abs_diff(y))).sum::<f64>() / a.len() as f64;
+        assert!(
+            mean_difference < 8.0,
+            "frame {i}: the images differ by {mean_difference:.2} levels on average"
+        );
+    }
+}

@@ -14,8 +14,8 @@ mod shade;
 use std::time::Instant;
 
 use bevy::mesh::{Indices, Mesh, VertexAttributeValues};
-use bevy::prelude::{Mat4, Vec2, Vec3};
-use wobble_engine::collision::SceneCollider;
+use bevy::prelude::{Mat3, Mat4, Vec2, Vec3};
+use wobble_engine::collision::{SceneCollider, SceneShapeCollider};
 
 use self::raster::{Corner, NO_TRIANGLE, Projector, SampleBuffer, ScreenTriangle, Sides};
 use self::shade::{Lighting, Material, SrgbEncoder, srgb_to_linear};
@@ -23,7 +23,7 @@ use super::{CameraPose, Canvas, RenderError};
 use crate::plugin::{WobbleScene, WobbleSimulation, skin_mesh};
 use crate::scenery::{
     BACKGROUND_SRGB, BODY_ROUGHNESS, BOX_COLOUR_SRGB, BOX_ROUGHNESS, body_colour_srgb, box_mesh, point_sphere_mesh,
-    point_sphere_radius,
+    point_sphere_radius, shape_mesh,
 };
 use crate::skin::Skin;
 
@@ -76,6 +76,7 @@ pub(super) struct CpuCanvas {
     simulation: WobbleSimulation,
     bodies: Vec<BodyVisual>,
     colliders: Vec<(SceneCollider, Geometry)>,
+    shaped_colliders: Vec<(SceneShapeCollider, Geometry)>,
     materials: Vec<Material>,
     lighting: Lighting,
     /// The clear colour, linear: what uncovered samples show.
@@ -114,11 +115,18 @@ impl CpuCanvas {
             .iter()
             .map(|c| (c.clone(), Geometry::of(&box_mesh(c.half_extents))))
             .collect();
+        let shaped_colliders = scene
+            .model
+            .shaped_colliders
+            .iter()
+            .map(|c| (c.clone(), Geometry::of(&shape_mesh(&c.shape))))
+            .collect();
         let side = SAMPLES_PER_SIDE;
         Ok(Self {
             simulation,
             bodies,
             colliders,
+            shaped_colliders,
             materials,
             lighting: Lighting::scene(),
             background: Vec3::from_array(BACKGROUND_SRGB.map(srgb_to_linear)),
@@ -138,14 +146,15 @@ impl CpuCanvas {
         let state = self.simulation.state();
         let time = self.simulation.with(|sim| sim.time()) as f32;
         let triangles = &mut self.triangles;
-        let mut push = |g: &Geometry, offset: Vec3, sides: Sides, material: usize| {
+        // Each geometry turned by `axes` and moved by `offset` into the world.
+        let mut push = |g: &Geometry, axes: Mat3, offset: Vec3, sides: Sides, material: usize| {
             for t in g.indices.chunks_exact(3) {
                 let corner = |i: u32| {
-                    let world = g.positions[i as usize] + offset;
+                    let world = axes * g.positions[i as usize] + offset;
                     Corner {
                         clip: clip_from_world * world.extend(1.0),
                         world,
-                        normal: g.normals[i as usize],
+                        normal: axes * g.normals[i as usize],
                     }
                 };
                 projector.push(
@@ -159,17 +168,33 @@ impl CpuCanvas {
         for (b, (visual, body)) in self.bodies.iter().zip(&state.bodies).enumerate() {
             let positions: Vec<Vec3> = body.positions.iter().map(|&p| Vec3::from_array(p)).collect();
             match visual {
-                BodyVisual::Skin(skin) => push(&Geometry::of(&skin_mesh(skin, &positions)), Vec3::ZERO, Sides::Both, b),
+                BodyVisual::Skin(skin) => push(
+                    &Geometry::of(&skin_mesh(skin, &positions)),
+                    Mat3::IDENTITY,
+                    Vec3::ZERO,
+                    Sides::Both,
+                    b,
+                ),
                 BodyVisual::Spheres(sphere) => {
                     for &p in &positions {
-                        push(sphere, p, Sides::Both, b);
+                        push(sphere, Mat3::IDENTITY, p, Sides::Both, b);
                     }
                 }
             }
         }
         let box_material = self.materials.len() - 1;
         for (collider, geometry) in &self.colliders {
-            push(geometry, collider.at_time(time).center, Sides::Front, box_material);
+            push(
+                geometry,
+                Mat3::IDENTITY,
+                collider.at_time(time).center,
+                Sides::Front,
+                box_material,
+            );
+        }
+        for (collider, geometry) in &self.shaped_colliders {
+            let pose = collider.at_time(time);
+            push(geometry, pose.axes, pose.position, Sides::Front, box_material);
         }
     }
 
