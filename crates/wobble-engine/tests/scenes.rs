@@ -54,3 +54,38 @@ fn the_rust_constructors_give_the_scene_file_defaults() {
     }));
     assert_eq!(built, parsed);
 }
+
+/// No point of a built-in scene with shaped colliders ever ends a frame inside one of them: its
+/// centre stays at least its radius from each surface (less a rounding allowance), at the
+/// collider's pose at the end of the frame.
+#[test]
+fn no_point_ends_a_frame_inside_a_shaped_collider() {
+    use wobble_engine::architectures::Arch;
+    use wobble_engine::ecs::SimulationOptions;
+
+    for builtin in BUILTIN_SCENES {
+        let model = load_scene(&SceneOrigin::Builtin(builtin)).unwrap().model;
+        if model.shaped_colliders.is_empty() {
+            continue;
+        }
+        let radii: Vec<f32> = model.bodies.iter().flat_map(|b| b.radii.iter().copied()).collect();
+        let mut sim = Arch::Soa.build(&model, SimulationOptions::default());
+        for frame in 1..=180 {
+            sim.step_frame().unwrap_or_else(|e| panic!("{}: {e}", builtin.name));
+            let t = sim.time() as f32;
+            let state = sim.state();
+            let points = state.bodies.iter().flat_map(|b| b.positions.iter());
+            for (i, (&p, &radius)) in points.zip(&radii).enumerate() {
+                for collider in &model.shaped_colliders {
+                    let (distance, _) = collider.at_time(t).surface_at::<f32>(glam::Vec3::from(p).into());
+                    assert!(
+                        distance >= radius - 1e-4,
+                        "{}: point {i} is {distance} m from {} after frame {frame} (radius {radius})",
+                        builtin.name,
+                        collider.name
+                    );
+                }
+            }
+        }
+    }
+}

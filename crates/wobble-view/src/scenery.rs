@@ -158,6 +158,19 @@ pub(crate) fn framing(model: &SceneModel) -> (Vec3, Vec3) {
             hi = hi.max(c.center + c.half_extents);
         }
     }
+    for c in &model.shaped_colliders {
+        // Within a ball about its frame's origin (a plane in none).
+        let reach = match c.shape {
+            Shape::Plane => f32::INFINITY,
+            Shape::Sphere { radius } => radius,
+            Shape::Capsule { half_length, radius } => half_length + radius,
+            Shape::Cuboid { half_extents } => half_extents.length(),
+        };
+        if reach < 4.0 * body_size {
+            lo = lo.min(c.position - Vec3::splat(reach));
+            hi = hi.max(c.position + Vec3::splat(reach));
+        }
+    }
     // Falling bodies end lower: aim a little below the centre.
     let centre = (lo + hi) * 0.5 - Vec3::Y * 0.15 * (hi - lo).y;
     let radius = ((hi - lo).length() * 0.5).max(0.2);

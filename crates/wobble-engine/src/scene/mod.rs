@@ -64,6 +64,11 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         "mesh",
         "a body built from a small OBJ mesh: springs along its triangle edges, plus bending springs"
     ),
+    builtin!("drape", "a cloth dropped over a ball and a capsule"),
+    builtin!(
+        "turntable",
+        "a jelly on a spinning slab, flung off when friction gives way"
+    ),
 ];
 
 /// Assets that built-in scenes refer to, by the path they use.
