@@ -23,20 +23,25 @@ const HEIGHT: u32 = 192;
 /// Scene frames between the two images.
 const STEP: u32 = 30;
 
+/// Two images, before the scene moves and half a second later, from a still camera (so that the
+/// bodies' motion shows on screen).
+const TWO_STILL_FRAMES: RenderOptions = RenderOptions {
+    frames: 2,
+    step: STEP,
+    width: WIDTH,
+    height: HEIGHT,
+    follow: false,
+};
+
 /// `stairs` before it moves and half a second later, from a still camera.
 fn stairs(renderer: &Renderer) -> Frames {
-    let options = RenderOptions {
-        frames: 2,
-        step: STEP,
-        width: WIDTH,
-        height: HEIGHT,
-        // A still camera, so the body's motion shows on screen.
-        follow: false,
-    };
     let mut reported = Vec::new();
-    let frames = render_frames(WobbleScene::builtin("stairs").unwrap(), &options, renderer, |n| {
-        reported.push(n)
-    })
+    let frames = render_frames(
+        WobbleScene::builtin("stairs").unwrap(),
+        &TWO_STILL_FRAMES,
+        renderer,
+        |n| reported.push(n),
+    )
     .expect("render");
     assert_eq!(reported, vec![1, 2]);
     frames
@@ -260,14 +265,7 @@ fn shaped_scene(with_colliders: bool) -> WobbleScene {
 }
 
 fn render_shaped(with_colliders: bool, renderer: &Renderer) -> Frames {
-    let options = RenderOptions {
-        frames: 2,
-        step: STEP,
-        width: WIDTH,
-        height: HEIGHT,
-        follow: false,
-    };
-    render_frames(shaped_scene(with_colliders), &options, renderer, |_| {}).expect("render")
+    render_frames(shaped_scene(with_colliders), &TWO_STILL_FRAMES, renderer, |_| {}).expect("render")
 }
 
 #[test]

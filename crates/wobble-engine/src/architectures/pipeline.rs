@@ -67,8 +67,8 @@ impl FrameDriver {
             if !stages.moves_scene_boxes() {
                 let t = self.clock.time(config.dt) as f32;
                 self.poses.extend(self.colliders.iter().map(|c| c.at_time(t)));
-                self.shape_poses
-                    .extend(self.shaped_colliders.iter().map(|c| c.at_time(t)));
+                let posed = self.shaped_colliders.iter().map(|c| c.at_time(t).for_step(config.dt));
+                self.shape_poses.extend(posed);
             }
             stages.forces();
             if let Some(pull) = pull {

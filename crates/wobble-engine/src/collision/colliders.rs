@@ -146,7 +146,8 @@ impl SceneShapeCollider {
         }
     }
 
-    /// The collider at simulated time `t`: moved by its motion, turned by `spin · t`.
+    /// The collider at simulated time `t`: moved by its motion, turned by `spin · t`, its turn
+    /// over the next step the tangent `spin × r` until [`ShapeCollider::for_step`] sets the step.
     pub fn at_time(&self, t: f32) -> ShapeCollider {
         let (offset, velocity) = self.motion.offset_and_velocity(t);
         let turned = Quat::from_scaled_axis(self.spin * t) * self.rotation;
@@ -156,9 +157,19 @@ impl SceneShapeCollider {
             axes: Mat3::from_quat(turned.normalize()),
             velocity,
             angular_velocity: self.spin,
+            turn: tangent_of(self.spin),
             friction: self.friction,
         }
     }
+}
+
+/// The map `r -> ω × r`.
+fn tangent_of(w: Vec3) -> Mat3 {
+    Mat3::from_cols(
+        Vec3::new(0.0, w.z, -w.y),
+        Vec3::new(-w.z, 0.0, w.x),
+        Vec3::new(w.y, -w.x, 0.0),
+    )
 }
 
 #[cfg(test)]

@@ -133,6 +133,11 @@ pub struct ShapeCollider {
     pub velocity: Vec3,
     /// Angular velocity about the origin, rad/s (world axes).
     pub angular_velocity: Vec3,
+    /// The velocity the turn gives the material at an arm `r` from the origin, as a map of `r`:
+    /// over a step of `dt`, the chord `(Rot(ω dt) − I) / dt` ([`Self::for_step`]), so that a point
+    /// held by friction on a turning collider stays at its radius (the tangent `ω × r` would let
+    /// it drift outwards by `ω² dt² / 2` of its radius every step).
+    pub turn: Mat3,
     /// Friction coefficient of the surface.
     pub friction: f32,
 }
@@ -146,8 +151,27 @@ impl ShapeCollider {
             axes: Mat3::from_quat(rotation.normalize()),
             velocity: Vec3::ZERO,
             angular_velocity: Vec3::ZERO,
+            turn: Mat3::ZERO,
             friction,
         }
+    }
+
+    /// The collider moving at `velocity` and turning at `angular_velocity`, with its turn over
+    /// a step of `dt` seconds.
+    pub fn moving(self, velocity: Vec3, angular_velocity: Vec3, dt: f32) -> Self {
+        Self {
+            velocity,
+            angular_velocity,
+            ..self
+        }
+        .for_step(dt)
+    }
+
+    /// The collider with [`Self::turn`] set for a step of `dt` seconds (found once per step,
+    /// not once per point).
+    pub fn for_step(self, dt: f32) -> Self {
+        let turn = (Mat3::from_quat(Quat::from_scaled_axis(self.angular_velocity * dt)) - Mat3::IDENTITY) * (1.0 / dt);
+        Self { turn, ..self }
     }
 
     /// The signed distance from the surface to the world point `p` and the surface's outward
@@ -160,14 +184,10 @@ impl ShapeCollider {
     }
 
     /// The velocity that carries the world point `p` where the collider's material at `p` goes
-    /// over a step of `dt` seconds: `v` plus the chord of its turn, `(Rot(ω dt) - I) (p - origin)
-    /// / dt` (the tangent `ω × (p - origin)` would let a point resting on a turning collider
-    /// drift outwards by `ω² dt² / 2` of its radius every step).
+    /// over the step: `v` plus [`Self::turn`] of the arm from the origin.
     #[inline(always)]
-    pub fn material_velocity_at<R: Real>(&self, p: V3<R>, dt: f32) -> V3<R> {
-        let turn = Mat3::from_quat(Quat::from_scaled_axis(self.angular_velocity * dt)) - Mat3::IDENTITY;
-        let chord = from_frame(&(turn * (1.0 / dt)), p - V3::splat(self.position));
-        V3::splat(self.velocity) + chord
+    pub fn material_velocity_at<R: Real>(&self, p: V3<R>) -> V3<R> {
+        V3::splat(self.velocity) + from_frame(&self.turn, p - V3::splat(self.position))
     }
 }
 
@@ -246,7 +266,7 @@ pub fn collide_point_with_shape_of<R: Real>(
     let (distance, normal) = collider.surface_at(*position);
     let gap = distance - radius;
     // The surface point nearest the point, whose velocity the contact is relative to.
-    let surface_velocity = collider.material_velocity_at(*position - normal.scale(distance), dt);
+    let surface_velocity = collider.material_velocity_at(*position - normal.scale(distance));
     let relative = *velocity - surface_velocity;
     let vn = relative.dot(normal);
     let inside = gap.lt(zero);

@@ -159,13 +159,10 @@ proptest! {
             _ => Shape::Cuboid { half_extents: Vec3::new(0.7, 0.1, 0.4) },
         };
         let axis = Vec3::new(turn.1, turn.2, turn.3).try_normalize().unwrap_or(Vec3::Y);
-        let collider = ShapeCollider {
-            velocity: Vec3::new(spin.1, 0.0, -spin.1),
-            angular_velocity: axis * spin.0,
-            ..ShapeCollider::at_rest(shape, Vec3::new(0.1, -0.2, 0.05), Quat::from_axis_angle(axis, turn.0), 0.7)
-        };
-        let points: Vec<(Vec3, Vec3, f32)> = raw.iter().map(|&(p, v, r)| (Vec3::new(p.0, p.1, p.2), Vec3::new(v.0, v.1, v.2), r)).collect();
         let dt = 1.0 / 120.0;
+        let collider = ShapeCollider::at_rest(shape, Vec3::new(0.1, -0.2, 0.05), Quat::from_axis_angle(axis, turn.0), 0.7)
+            .moving(Vec3::new(spin.1, 0.0, -spin.1), axis * spin.0, dt);
+        let points: Vec<(Vec3, Vec3, f32)> = raw.iter().map(|&(p, v, r)| (Vec3::new(p.0, p.1, p.2), Vec3::new(v.0, v.1, v.2), r)).collect();
         let mut one_at_a_time = points.clone();
         let expected: Vec<bool> = one_at_a_time.iter_mut().map(|(p, v, r)| collide_point_with_shape(p, v, *r, 0.4, &collider, dt)).collect();
         let bits = |points: &[(Vec3, Vec3, f32)]| points.iter().map(|(p, v, _)| [p.x, p.y, p.z, v.x, v.y, v.z].map(f32::to_bits)).collect::<Vec<_>>();
@@ -270,13 +267,14 @@ fn a_point_on_a_turntable_turns_with_it_until_friction_gives_way() {
     let (dt, steps) = (1.0 / 120.0, 240);
     let (mu, r) = (0.5f32, 0.2f32);
     for omega in [2.0f32, 4.0, 4.7, 5.2, 7.0, 10.0] {
-        let disc = ShapeCollider {
-            angular_velocity: Vec3::new(0.0, omega, 0.0),
-            ..ShapeCollider::at_rest(Shape::Plane, Vec3::ZERO, Quat::IDENTITY, mu)
-        };
+        let disc = ShapeCollider::at_rest(Shape::Plane, Vec3::ZERO, Quat::IDENTITY, mu).moving(
+            Vec3::ZERO,
+            Vec3::new(0.0, omega, 0.0),
+            dt,
+        );
         // Starts moving with the disc under it.
         let start = Vec3::new(r, 0.01, 0.0);
-        let v = disc.material_velocity_at::<f32>(start.into(), dt).into();
+        let v = disc.material_velocity_at::<f32>(start.into()).into();
         let path = fall(start, v, 0.01, mu, &disc, dt, steps);
         let from_axis = |p: &Vec3| Vec3::new(p.x, 0.0, p.z).length();
         let farthest = path.iter().map(from_axis).fold(0.0, f32::max);
