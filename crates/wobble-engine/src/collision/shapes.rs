@@ -48,7 +48,7 @@ impl Shape {
     #[inline(always)]
     pub fn surface_of<R: Real>(&self, p: V3<R>) -> (R, V3<R>) {
         match *self {
-            Shape::Plane => (p.y, unit(Vec3::Y)),
+            Shape::Plane => (p.y, V3::splat(Vec3::Y)),
             Shape::Sphere { radius } => {
                 let (length, normal) = length_and_direction(p, Vec3::Y);
                 (length - R::splat(radius), normal)
@@ -64,19 +64,16 @@ impl Shape {
     }
 }
 
-/// `v` in every lane.
-#[inline(always)]
-fn unit<R: Real>(v: Vec3) -> V3<R> {
-    V3::splat(v)
-}
-
 /// `|v|` and `v / |v|`, or `fallback` where `v` is zero.
 #[inline(always)]
 fn length_and_direction<R: Real>(v: V3<R>, fallback: Vec3) -> (R, V3<R>) {
     let length = v.dot(v).sqrt();
     let zero = length.le(R::splat(0.0));
     let safe = R::select(zero, R::splat(1.0), length);
-    (length, V3::select(zero, unit(fallback), v.scale(R::splat(1.0) / safe)))
+    (
+        length,
+        V3::select(zero, V3::splat(fallback), v.scale(R::splat(1.0) / safe)),
+    )
 }
 
 /// 1 where `c >= 0`, else -1 (a function, not a closure: a closure would not inherit a lane

@@ -31,15 +31,6 @@ impl<R: Real> V3<R> {
     pub fn dot(self, o: Self) -> R {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
-    /// `self × o`.
-    #[inline(always)]
-    pub fn cross(self, o: Self) -> Self {
-        Self::new(
-            self.y * o.z - self.z * o.y,
-            self.z * o.x - self.x * o.z,
-            self.x * o.y - self.y * o.x,
-        )
-    }
     /// Each component times `s`.
     #[inline(always)]
     pub fn scale(self, s: R) -> Self {

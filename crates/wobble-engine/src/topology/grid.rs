@@ -258,11 +258,6 @@ impl PointGrid {
         self.layout.cell_size
     }
 
-    /// The grid's layout.
-    pub fn layout(&self) -> GridLayout {
-        self.layout
-    }
-
     /// Number of cells along each axis (signed, for the offsets of neighbouring cells).
     pub fn dims(&self) -> [i32; 3] {
         self.layout.dims.map(|d| d as i32)
