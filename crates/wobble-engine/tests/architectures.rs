@@ -157,10 +157,11 @@ fn a_field_of_boxes_takes_the_broad_phase_and_still_agrees() {
 #[test]
 fn shaped_colliders_moving_and_turning_agree_in_every_architecture() {
     use glam::{Quat, Vec3};
-    use wobble_engine::collision::{ColliderMotion, SceneShapeCollider, Shape};
+    use wobble_engine::collision::{ColliderMotion, ColliderTurning, SceneShapeCollider, Shape};
 
     // A small body and a large one (the packed architecture's parallel pieces) fall onto a
-    // tilted plane, a ball, a turning capsule and a swinging, spinning box; one pinned point.
+    // tilted plane, a ball turning through waypoints, a capsule spinning up and a moving box
+    // swinging about its axis; one pinned point.
     let text = "Scene(bodies: [Body(shape: Lattice(counts: (5, 5, 5), spacing: 0.05), position: (0.3, 0.5, 0.0), friction: 0.6, pinned: [7]),
                                Body(shape: Lattice(counts: (12, 12, 12), spacing: 0.05), position: (-0.3, 0.9, 0.1), stiffness: 40.0)])";
     let mut model = parse_scene(text, &SceneOrigin::File(PathBuf::from("shapes.ron")))
@@ -174,15 +175,29 @@ fn shaped_colliders_moving_and_turning_agree_in_every_architecture() {
             Quat::from_rotation_z(0.3),
             0.5,
         ),
-        SceneShapeCollider::fixed(
-            "ball",
-            Shape::Sphere { radius: 0.15 },
-            Vec3::new(0.3, 0.1, 0.0),
-            Quat::IDENTITY,
-            0.8,
-        ),
         SceneShapeCollider {
-            spin: Vec3::new(0.0, 3.0, 0.0),
+            turning: ColliderTurning::Waypoints {
+                points: vec![
+                    (0.2, Quat::IDENTITY),
+                    (0.8, Quat::from_rotation_z(-1.5)),
+                    (1.2, Quat::from_rotation_x(0.7)),
+                ],
+                repeat: true,
+            },
+            ..SceneShapeCollider::fixed(
+                "ball",
+                Shape::Sphere { radius: 0.15 },
+                Vec3::new(0.3, 0.1, 0.0),
+                Quat::IDENTITY,
+                0.8,
+            )
+        },
+        SceneShapeCollider {
+            turning: ColliderTurning::Spin {
+                angular_velocity: Vec3::new(0.0, 3.0, 0.0),
+                start: 0.1,
+                ramp: 0.5,
+            },
             ..SceneShapeCollider::fixed(
                 "fan",
                 Shape::Capsule {
@@ -195,7 +210,11 @@ fn shaped_colliders_moving_and_turning_agree_in_every_architecture() {
             )
         },
         SceneShapeCollider {
-            spin: Vec3::new(1.0, 0.0, 2.0),
+            turning: ColliderTurning::Swing {
+                axis: Vec3::new(0.6, 0.0, 0.8),
+                amplitude: 0.9,
+                period: 0.6,
+            },
             motion: ColliderMotion::Oscillate {
                 amplitude: Vec3::new(0.1, 0.05, 0.0),
                 period: 0.7,
@@ -214,7 +233,7 @@ fn shaped_colliders_moving_and_turning_agree_in_every_architecture() {
     assert_all_architectures_agree("shaped colliders", &model, 90);
     // The bodies came to the slope and none passed into it.
     let (state, _) = run(Arch::Soa, &model, 90);
-    let slope = model.shaped_colliders[0].at_time(0.0);
+    let slope = model.shaped_colliders[0].over_step(0.0, model.step_time());
     let distances: Vec<f32> = state
         .bodies
         .iter()
@@ -226,4 +245,64 @@ fn shaped_colliders_moving_and_turning_agree_in_every_architecture() {
         (0.0..0.03).contains(&lowest),
         "the lowest point is {lowest} m from the slope"
     );
+}
+
+#[test]
+fn a_collider_driven_from_outside_every_frame_agrees_in_every_architecture_and_carries_a_body() {
+    use glam::{Quat, Vec3};
+    use wobble_engine::collision::{DriveError, Pose, SceneShapeCollider, Shape};
+
+    // A body rests on a tray; from the API the tray is lifted and turned a little every frame,
+    // as a game would set a kinematic object's transform.
+    let text = "Scene(bodies: [Body(shape: Lattice(counts: (4, 4, 4), spacing: 0.05), position: (0.0, 0.3, 0.0), friction: 0.9)])";
+    let mut model = parse_scene(text, &SceneOrigin::File(PathBuf::from("tray.ron")))
+        .unwrap()
+        .model;
+    let tray = Shape::Cuboid {
+        half_extents: Vec3::new(0.4, 0.02, 0.4),
+    };
+    model.shaped_colliders = vec![SceneShapeCollider::fixed("tray", tray, Vec3::ZERO, Quat::IDENTITY, 0.9)];
+    let pose_at_frame = |frame: usize| {
+        let t = frame as f32 / 60.0;
+        Pose::new(Vec3::new(0.0, 0.3 * t, 0.0), Quat::from_rotation_y(0.8 * t))
+    };
+    let frames = 120;
+    let mut finals = Vec::new();
+    for arch in Arch::ALL {
+        let mut sim = arch.build(&model, SimulationOptions::default());
+        for frame in 1..=frames {
+            sim.drive_shaped_collider(0, pose_at_frame(frame)).unwrap();
+            sim.step_frame().unwrap_or_else(|e| panic!("{arch}: {e}"));
+        }
+        // The collider ends the frames where it was driven.
+        let end = sim.shaped_colliders()[0].pose_at(sim.time() as f32);
+        assert!(
+            (end.position - pose_at_frame(frames).position).length() < 1e-4,
+            "{arch}: {end:?}"
+        );
+        assert_eq!(
+            sim.drive_shaped_collider(1, Pose::IDENTITY),
+            Err(DriveError::NoSuchCollider { index: 1, count: 1 })
+        );
+        let bad = Pose::new(Vec3::new(f32::NAN, 0.0, 0.0), Quat::IDENTITY);
+        assert!(matches!(
+            sim.drive_shaped_collider(0, bad),
+            Err(DriveError::BadPose { .. })
+        ));
+        finals.push((arch, sim.state()));
+    }
+    let (_, reference) = &finals[0];
+    for (arch, state) in &finals {
+        let same = bits(&state.bodies[0].positions).eq(bits(&reference.bodies[0].positions))
+            && bits(&state.bodies[0].velocities).eq(bits(&reference.bodies[0].velocities));
+        assert!(same, "{arch} differs from {}", finals[0].0);
+    }
+    // The body went up with the tray (0.6 m in 2 s) and turned with it.
+    let positions = &reference.bodies[0].positions;
+    let centre = positions.iter().map(|&p| Vec3::from(p)).sum::<Vec3>() / positions.len() as f32;
+    assert!(centre.y > 0.6, "the body's centre is at {centre}");
+    let corner = Vec3::from(positions[0]) - centre;
+    let angle = corner.z.atan2(corner.x) - (-0.025f32).atan2(-0.025);
+    let turned = (-angle).rem_euclid(std::f32::consts::TAU);
+    assert!((turned - 1.6).abs() < 0.1, "turned by {turned} rad, the tray by 1.6");
 }

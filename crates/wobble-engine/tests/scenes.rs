@@ -70,14 +70,16 @@ fn no_point_ends_a_frame_inside_a_shaped_collider() {
         }
         let radii: Vec<f32> = model.bodies.iter().flat_map(|b| b.radii.iter().copied()).collect();
         let mut sim = Arch::Soa.build(&model, SimulationOptions::default());
-        for frame in 1..=180 {
+        for frame in 1..=300 {
             sim.step_frame().unwrap_or_else(|e| panic!("{}: {e}", builtin.name));
             let t = sim.time() as f32;
             let state = sim.state();
             let points = state.bodies.iter().flat_map(|b| b.positions.iter());
             for (i, (&p, &radius)) in points.zip(&radii).enumerate() {
                 for collider in &model.shaped_colliders {
-                    let (distance, _) = collider.at_time(t).surface_at::<f32>(glam::Vec3::from(p).into());
+                    let (distance, _) = collider
+                        .over_step(t, model.step_time())
+                        .surface_at::<f32>(glam::Vec3::from(p).into());
                     assert!(
                         distance >= radius - 1e-4,
                         "{}: point {i} is {distance} m from {} after frame {frame} (radius {radius})",

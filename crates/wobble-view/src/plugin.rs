@@ -586,7 +586,7 @@ fn start_scene(
             ColliderShapeVisual { collider: c },
             Mesh3d(meshes.add(shape_mesh(&collider.shape))),
             MeshMaterial3d(box_material.clone()),
-            shape_transform(&collider.at_time(0.0)),
+            shape_transform(collider.shape_pose_at(0.0)),
         ));
     }
     commands.insert_resource(simulation);
@@ -685,7 +685,7 @@ fn sync_colliders(
     }
     for (collider, mut transform) in &mut shapes {
         if let Some(c) = simulation.shaped_colliders.get(collider.collider) {
-            *transform = shape_transform(&c.at_time(time));
+            *transform = shape_transform(c.shape_pose_at(time));
         }
     }
 }

@@ -3,7 +3,7 @@
 //! here, so both renderers draw the same scene.
 
 use bevy::prelude::*;
-use wobble_engine::collision::{Shape, ShapeCollider};
+use wobble_engine::collision::{Pose, Shape};
 use wobble_engine::model::{BodyModel, SceneModel};
 
 /// The background colour, sRGB.
@@ -122,10 +122,10 @@ pub(crate) fn shape_mesh(shape: &Shape) -> Mesh {
 }
 
 /// Where a shaped collider's frame stands: its pose as a transform.
-pub(crate) fn shape_transform(pose: &ShapeCollider) -> Transform {
+pub(crate) fn shape_transform(pose: Pose) -> Transform {
     Transform {
         translation: pose.position,
-        rotation: Quat::from_mat3(&pose.axes),
+        rotation: pose.rotation,
         scale: Vec3::ONE,
     }
 }

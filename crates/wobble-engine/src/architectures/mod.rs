@@ -20,6 +20,7 @@ use oop_master::MasterScript;
 use pipeline::Driven;
 use soa::PackedEcs;
 
+use crate::collision::{DriveError, Pose, SceneShapeCollider};
 use crate::diagnostics::{FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError};
 use crate::ecs::{Simulation, SimulationOptions};
 use crate::forces::{Pull, PullError};
@@ -37,6 +38,14 @@ pub trait Architecture {
     /// `None` releases it. A pull naming a point that does not exist, or with non-finite or
     /// negative values, is refused and the previous pull stays.
     fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError>;
+    /// Moves the shaped collider `index` (in scene order) from where it is to `target` over the
+    /// next frame, moving linearly and turning by slerp, and holds it there: a kinematic pose
+    /// set from outside, such as a game object's, before every frame. Replaces the collider's
+    /// scripted motion. An index past the end or a pose that is not finite (or whose rotation is
+    /// not a unit quaternion) is refused and nothing changes.
+    fn drive_shaped_collider(&mut self, index: usize, target: Pose) -> Result<(), DriveError>;
+    /// The scene's shaped colliders as they move now (scripted, or driven from outside).
+    fn shaped_colliders(&self) -> &[SceneShapeCollider];
     /// Springs in the scene now.
     fn spring_count(&self) -> usize;
     /// Every spring now, per body, as `[lower, higher]` point indices in the order of the spring lists (for drawing).
@@ -134,6 +143,12 @@ impl Architecture for Simulation {
     }
     fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError> {
         Simulation::set_pull(self, pull)
+    }
+    fn drive_shaped_collider(&mut self, index: usize, target: Pose) -> Result<(), DriveError> {
+        Simulation::drive_shaped_collider(self, index, target)
+    }
+    fn shaped_colliders(&self) -> &[SceneShapeCollider] {
+        Simulation::shaped_colliders(self)
     }
     fn spring_count(&self) -> usize {
         Simulation::spring_count(self)

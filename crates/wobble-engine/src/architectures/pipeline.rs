@@ -4,7 +4,9 @@
 use std::time::Instant;
 
 use super::Architecture;
-use crate::collision::{BoxCollider, SceneCollider, SceneShapeCollider, ShapeCollider};
+use crate::collision::{
+    BoxCollider, DriveError, Pose, SceneCollider, SceneShapeCollider, ShapeCollider, drive_collider,
+};
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError, Stage, StageTimings,
 };
@@ -37,6 +39,19 @@ impl FrameDriver {
         }
     }
 
+    /// Drives shaped collider `index` to `target` over the next frame (see
+    /// [`Architecture::drive_shaped_collider`]).
+    pub fn drive_shaped_collider(&mut self, index: usize, target: Pose) -> Result<(), DriveError> {
+        let frame_time = self.config.dt * self.substeps as f32;
+        let now = self.time() as f32;
+        drive_collider(&mut self.shaped_colliders, index, target, now, frame_time)
+    }
+
+    /// The shaped colliders as they move now.
+    pub fn shaped_colliders(&self) -> &[SceneShapeCollider] {
+        &self.shaped_colliders
+    }
+
     /// Frames completed.
     pub fn frame(&self) -> u64 {
         self.clock.frame
@@ -67,7 +82,7 @@ impl FrameDriver {
             if !stages.moves_scene_boxes() {
                 let t = self.clock.time(config.dt) as f32;
                 self.poses.extend(self.colliders.iter().map(|c| c.at_time(t)));
-                let posed = self.shaped_colliders.iter().map(|c| c.at_time(t).for_step(config.dt));
+                let posed = self.shaped_colliders.iter().map(|c| c.over_step(t, config.dt));
                 self.shape_poses.extend(posed);
             }
             stages.forces();
@@ -175,6 +190,14 @@ impl<S: Stages> Architecture for Driven<S> {
 
     fn metrics(&self) -> FrameMetrics {
         self.stages.metrics()
+    }
+
+    fn drive_shaped_collider(&mut self, index: usize, target: Pose) -> Result<(), DriveError> {
+        self.driver.drive_shaped_collider(index, target)
+    }
+
+    fn shaped_colliders(&self) -> &[SceneShapeCollider] {
+        self.driver.shaped_colliders()
     }
 
     fn spring_count(&self) -> usize {

@@ -15,7 +15,9 @@ mod soft;
 
 pub use batch::{collide_points_with_scene, collide_points_with_shapes, misses_box};
 pub use broad_phase::{BROAD_PHASE_FROM_BOXES, BoxGrid};
-pub use colliders::{BoxCollider, ColliderMotion, SceneCollider, SceneShapeCollider};
+pub use colliders::{
+    BoxCollider, ColliderMotion, ColliderTurning, DriveError, Pose, SceneCollider, SceneShapeCollider, drive_collider,
+};
 pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,
     soft_contact_response,

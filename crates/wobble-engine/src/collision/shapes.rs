@@ -8,9 +8,13 @@
 //! as the box formula's: the normal velocity relative to the surface is limited so that the step
 //! ends on the surface, so a point that starts outside never ends inside, however thin the shape
 //! or fast the point (the closest feature at the start of the step is the one it would cross).
+//! A turning collider's step is solved in its frame where the step ends (the normal turned with
+//! it, the point's velocity relative to the material where it is), so the guarantee holds for a
+//! spinning paddle as for a resting plate.
 
 use glam::{Mat3, Quat, Vec3};
 
+use super::colliders::Pose;
 use super::response::{cancel_normal_with_friction, combine_friction};
 use crate::lanes::{self, Real, V3};
 
@@ -117,23 +121,26 @@ fn cuboid_surface<R: Real>(p: V3<R>, half_extents: Vec3) -> (R, V3<R>) {
     )
 }
 
-/// A shaped collider at one instant: what the contact formula needs.
+/// A shaped collider over one step: what the contact formula needs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShapeCollider {
     /// The shape, in the collider's frame.
     pub shape: Shape,
-    /// Where the frame's origin is, metres.
+    /// Where the frame's origin is at the start of the step, metres.
     pub position: Vec3,
-    /// The frame's axes in the world, as columns (orthonormal, right-handed).
+    /// The frame's axes in the world at the start of the step, as columns (orthonormal,
+    /// right-handed).
     pub axes: Mat3,
-    /// Velocity of the frame's origin, m/s.
+    /// The frame's axes at the end of the step: the contact is solved in the frame where the
+    /// step ends, so a turning surface does not sweep into a point (equal to `axes` when the
+    /// collider does not turn).
+    pub end_axes: Mat3,
+    /// Velocity of the frame's origin over the step (the chord of its path), m/s.
     pub velocity: Vec3,
-    /// Angular velocity about the origin, rad/s (world axes).
-    pub angular_velocity: Vec3,
     /// The velocity the turn gives the material at an arm `r` from the origin, as a map of `r`:
-    /// over a step of `dt`, the chord `(Rot(ω dt) − I) / dt` ([`Self::for_step`]), so that a point
-    /// held by friction on a turning collider stays at its radius (the tangent `ω × r` would let
-    /// it drift outwards by `ω² dt² / 2` of its radius every step).
+    /// the chord `(R − I) / dt` of the step's rotation `R`, so that a point held by friction on
+    /// a turning collider stays at its radius (the tangent `ω × r` would let it drift outwards
+    /// by `ω² dt² / 2` of its radius every step). Zero when the collider does not turn.
     pub turn: Mat3,
     /// Friction coefficient of the surface.
     pub friction: f32,
@@ -142,42 +149,66 @@ pub struct ShapeCollider {
 impl ShapeCollider {
     /// A collider of `shape` at `position`, turned by `rotation`, at rest.
     pub fn at_rest(shape: Shape, position: Vec3, rotation: Quat, friction: f32) -> Self {
+        let axes = Mat3::from_quat(rotation.normalize());
         Self {
             shape,
             position,
-            axes: Mat3::from_quat(rotation.normalize()),
+            axes,
+            end_axes: axes,
             velocity: Vec3::ZERO,
-            angular_velocity: Vec3::ZERO,
             turn: Mat3::ZERO,
             friction,
         }
     }
 
-    /// The collider moving at `velocity` and turning at `angular_velocity`, with its turn over
-    /// a step of `dt` seconds.
-    pub fn moving(self, velocity: Vec3, angular_velocity: Vec3, dt: f32) -> Self {
-        Self {
-            velocity,
-            angular_velocity,
-            ..self
+    /// A collider of `shape` whose frame goes from `start` to `end` over a step of `dt` seconds.
+    pub fn between(shape: Shape, friction: f32, start: Pose, end: Pose, dt: f32) -> Self {
+        let at_start = Self::at_rest(shape, start.position, start.rotation, friction);
+        let velocity = (end.position - start.position) / dt;
+        if start.rotation == end.rotation {
+            return Self { velocity, ..at_start };
         }
-        .for_step(dt)
+        at_start.turned_to(Mat3::from_quat(end.rotation.normalize()), velocity, dt)
     }
 
-    /// The collider with [`Self::turn`] set for a step of `dt` seconds (found once per step,
-    /// not once per point).
-    pub fn for_step(self, dt: f32) -> Self {
-        let turn = (Mat3::from_quat(Quat::from_scaled_axis(self.angular_velocity * dt)) - Mat3::IDENTITY) * (1.0 / dt);
-        Self { turn, ..self }
+    /// The collider moving at `velocity` and turning at `angular_velocity` (world axes) over a
+    /// step of `dt` seconds.
+    pub fn moving(self, velocity: Vec3, angular_velocity: Vec3, dt: f32) -> Self {
+        let step_rotation = Mat3::from_quat(Quat::from_scaled_axis(angular_velocity * dt));
+        self.turned_to(step_rotation * self.axes, velocity, dt)
+    }
+
+    /// The collider with its axes at the end of the step `end_axes` and the turn that takes
+    /// them there.
+    fn turned_to(self, end_axes: Mat3, velocity: Vec3, dt: f32) -> Self {
+        let turn = (end_axes * self.axes.transpose() - Mat3::IDENTITY) * (1.0 / dt);
+        Self {
+            end_axes,
+            velocity,
+            turn,
+            ..self
+        }
     }
 
     /// The signed distance from the surface to the world point `p` and the surface's outward
-    /// normal there, in world axes.
+    /// normal there, in world axes (at the start of the step).
     #[inline(always)]
     pub fn surface_at<R: Real>(&self, p: V3<R>) -> (R, V3<R>) {
+        let (distance, normal, _) = self.surface_over_step(p);
+        (distance, normal)
+    }
+
+    /// [`Self::surface_at`], with the same normal as the frame has turned it by the end of the
+    /// step.
+    #[inline(always)]
+    pub fn surface_over_step<R: Real>(&self, p: V3<R>) -> (R, V3<R>, V3<R>) {
         let local = to_frame(&self.axes, p - V3::splat(self.position));
         let (distance, normal) = self.shape.surface_of(local);
-        (distance, from_frame(&self.axes, normal))
+        (
+            distance,
+            from_frame(&self.axes, normal),
+            from_frame(&self.end_axes, normal),
+        )
     }
 
     /// The velocity that carries the world point `p` where the collider's material at `p` goes
@@ -207,9 +238,9 @@ fn from_frame<R: Real>(axes: &Mat3, v: V3<R>) -> V3<R> {
 /// Collides one mass point (a sphere of `radius` about `position`) with a shaped collider, for a
 /// step of `dt` seconds. Edits the point in place and returns whether they touch.
 ///
-/// The response works on the velocity relative to the surface's own velocity where the point
-/// meets it (so a turning collider carries the point round, see
-/// [`ShapeCollider::material_velocity_at`]):
+/// The response works on the velocity relative to the collider's material where the point is
+/// (so a turning collider carries the point round, see [`ShapeCollider::material_velocity_at`]),
+/// against the normal as the collider has turned it by the end of the step:
 /// 1. a point inside is pushed out along the normal to the surface, and may not approach it;
 /// 2. otherwise the normal relative velocity is limited so that the step ends on the surface at
 ///    the latest (a speculative contact);
@@ -260,20 +291,21 @@ pub fn collide_point_with_shape_of<R: Real>(
     dt: f32,
 ) -> R::Mask {
     let zero = R::splat(0.0);
-    let (distance, normal) = collider.surface_at(*position);
+    let (distance, normal, end_normal) = collider.surface_over_step(*position);
     let gap = distance - radius;
-    // The surface point nearest the point, whose velocity the contact is relative to.
-    let surface_velocity = collider.material_velocity_at(*position - normal.scale(distance));
-    let relative = *velocity - surface_velocity;
-    let vn = relative.dot(normal);
     let inside = gap.lt(zero);
     *position = V3::select(inside, *position - normal.scale(gap), *position);
+    // The step is solved in the collider's frame where it ends: the point's velocity relative
+    // to the material where it is, against the normal as the frame has turned it.
+    let surface_velocity = collider.material_velocity_at(*position);
+    let relative = *velocity - surface_velocity;
+    let vn = relative.dot(end_normal);
     // Fastest approach that still ends the step on the surface (none from inside).
     let allowed = R::select(inside, zero, -gap / R::splat(dt));
     let limits = vn.lt(allowed);
     let rel = cancel_normal_with_friction(
         relative,
-        normal,
+        end_normal,
         allowed - vn,
         R::splat(combine_friction(friction, collider.friction)),
     );

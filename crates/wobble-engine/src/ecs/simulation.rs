@@ -11,7 +11,7 @@ use super::components::*;
 use super::resources::*;
 use super::systems::{collision, forces, integration, topology};
 use crate::architectures::pipeline::{FrameDriver, Stages};
-use crate::collision::{BoxCollider, ShapeCollider};
+use crate::collision::{BoxCollider, DriveError, Pose, SceneShapeCollider, ShapeCollider};
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, MetricsAccumulator, SceneState, SimulationError,
 };
@@ -175,6 +175,25 @@ impl Simulation {
         };
         self.stages.world.resource_mut::<ActivePull>().0 = entity;
         Ok(())
+    }
+
+    /// Drives shaped collider `index` to `target` over the next frame (see
+    /// [`crate::architectures::Architecture::drive_shaped_collider`]): the collider's entity
+    /// takes the driven path.
+    pub fn drive_shaped_collider(&mut self, index: usize, target: Pose) -> Result<(), DriveError> {
+        self.driver.drive_shaped_collider(index, target)?;
+        let driven = self.driver.shaped_colliders()[index].clone();
+        let world = &mut self.stages.world;
+        // The entities in the order the posing system meets them, which is scene order.
+        if let Some(mut shape) = world.query::<&mut SceneShape>().iter_mut(world).nth(index) {
+            shape.0 = driven;
+        }
+        Ok(())
+    }
+
+    /// The shaped colliders as they move now.
+    pub fn shaped_colliders(&self) -> &[SceneShapeCollider] {
+        self.driver.shaped_colliders()
     }
 
     /// Every spring now, per body, as `[lower, higher]` point indices, read from the point

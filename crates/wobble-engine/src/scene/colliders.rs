@@ -3,8 +3,8 @@
 use glam::{Quat, Vec3};
 
 use super::build::Checker;
-use super::format::{ColliderDesc, ColliderShapeDesc, MotionDesc, RotationDesc, ShapedColliderDesc};
-use crate::collision::{ColliderMotion, SceneCollider, SceneShapeCollider, Shape};
+use super::format::{ColliderDesc, ColliderShapeDesc, MotionDesc, RotationDesc, ShapedColliderDesc, TurningDesc};
+use crate::collision::{ColliderMotion, ColliderTurning, Pose, SceneCollider, SceneShapeCollider, Shape};
 
 /// How far from one a unit vector's or quaternion's length may be (a written value's rounding).
 const UNIT_TOLERANCE: f32 = 1e-3;
@@ -45,24 +45,90 @@ pub(super) fn build_shaped_collider(
     };
     let before = check.problem_count();
     check.finite_vec(&format!("{label}.position"), desc.position);
-    check.finite_vec(&format!("{label}.spin"), desc.spin);
     check.non_negative(&format!("{label}.friction"), desc.friction);
     let rotation = build_rotation(&format!("{label}.rotation"), &desc.rotation, check);
     let (shape, frame) = build_shape(&format!("{label}.shape"), &desc.shape, check);
     let motion = build_motion(&label, &desc.motion, check);
-    (check.problem_count() == before).then(|| {
-        // The shape's own frame (a plane's, set by its normal and offset) within the collider's.
-        let (offset, turn) = frame;
-        SceneShapeCollider {
-            name: desc.name.clone().unwrap_or_else(|| format!("shape{index}")),
-            shape,
-            position: desc.position + rotation * offset,
-            rotation: rotation * turn,
-            spin: desc.spin,
-            friction: desc.friction,
-            motion,
-        }
+    let turning = build_turning(&format!("{label}.turning"), &desc.turning, check);
+    (check.problem_count() == before).then(|| SceneShapeCollider {
+        name: desc.name.clone().unwrap_or_else(|| format!("shape{index}")),
+        shape,
+        shape_frame: frame,
+        position: desc.position,
+        rotation,
+        friction: desc.friction,
+        motion,
+        turning,
     })
+}
+
+/// How a shaped collider turns, its problems noted in `check`.
+fn build_turning(field: &str, turning: &TurningDesc, check: &mut Checker) -> ColliderTurning {
+    match turning {
+        TurningDesc::None => ColliderTurning::Fixed,
+        TurningDesc::Spin {
+            angular_velocity,
+            start,
+            ramp,
+        } => {
+            check.finite_vec(&format!("{field}.angular_velocity"), *angular_velocity);
+            check.finite(&format!("{field}.start"), *start);
+            check.non_negative(&format!("{field}.ramp"), *ramp);
+            ColliderTurning::Spin {
+                angular_velocity: *angular_velocity,
+                start: *start,
+                ramp: *ramp,
+            }
+        }
+        TurningDesc::Waypoints { points, repeat } => {
+            if points.is_empty() {
+                check.fail(
+                    format!("{field}.points"),
+                    "needs at least one (time, rotation) waypoint",
+                );
+            }
+            let mut rotations = Vec::with_capacity(points.len());
+            for (k, (t, rotation)) in points.iter().enumerate() {
+                check.finite(&format!("{field}.points[{k}].0"), *t);
+                rotations.push((*t, build_rotation(&format!("{field}.points[{k}].1"), rotation, check)));
+                if k > 0 && *t < points[k - 1].0 {
+                    check.fail(format!("{field}.points[{k}]"), "waypoint times must not decrease");
+                }
+            }
+            ColliderTurning::Waypoints {
+                points: rotations,
+                repeat: *repeat,
+            }
+        }
+        TurningDesc::Swing { axis, degrees, period } => {
+            let axis = unit_axis(&format!("{field}.axis"), *axis, check);
+            check.finite(&format!("{field}.degrees"), *degrees);
+            check_period(&format!("{field}.period"), *period, check);
+            ColliderTurning::Swing {
+                axis,
+                amplitude: degrees.to_radians(),
+                period: *period,
+            }
+        }
+    }
+}
+
+/// `axis` made a unit vector (`Y` where it has problems).
+fn unit_axis(field: &str, axis: Vec3, check: &mut Checker) -> Vec3 {
+    if !check.finite_vec(field, axis) {
+        return Vec3::Y;
+    }
+    axis.try_normalize().unwrap_or_else(|| {
+        check.fail(field.to_owned(), "must not be zero: a rotation turns about some axis");
+        Vec3::Y
+    })
+}
+
+/// A period of a repeated motion: positive and not vanishingly short.
+fn check_period(field: &str, period: f32, check: &mut Checker) {
+    if check.positive(field, period) && period < 1e-6 {
+        check.fail(field.to_owned(), format!("must be at least 1e-6 s, got {period}"));
+    }
 }
 
 /// An orientation as a unit quaternion (identity where it has problems).
@@ -70,20 +136,13 @@ fn build_rotation(field: &str, rotation: &RotationDesc, check: &mut Checker) -> 
     match *rotation {
         RotationDesc::None => Quat::IDENTITY,
         RotationDesc::AxisAngle { axis, degrees } => {
-            let axis_ok = check.finite_vec(&format!("{field}.axis"), axis);
-            let angle_ok = check.finite(&format!("{field}.degrees"), degrees);
-            match axis.try_normalize() {
-                Some(unit) if axis_ok && angle_ok => Quat::from_axis_angle(unit, degrees.to_radians()),
-                _ => {
-                    if axis_ok {
-                        check.fail(
-                            format!("{field}.axis"),
-                            "must not be zero: a rotation turns about some axis",
-                        );
-                    }
-                    Quat::IDENTITY
-                }
+            let before = check.problem_count();
+            let unit = unit_axis(&format!("{field}.axis"), axis, check);
+            check.finite(&format!("{field}.degrees"), degrees);
+            if check.problem_count() > before {
+                return Quat::IDENTITY;
             }
+            Quat::from_axis_angle(unit, degrees.to_radians())
         }
         RotationDesc::Quaternion(x, y, z, w) => {
             let q = Quat::from_xyzw(x, y, z, w);
@@ -111,8 +170,8 @@ fn build_rotation(field: &str, rotation: &RotationDesc, check: &mut Checker) -> 
 
 /// The shape, and where its own frame lies in the collider's (offset and turn; a plane's frame
 /// puts its surface at `y = 0` with +y along the normal).
-fn build_shape(field: &str, shape: &ColliderShapeDesc, check: &mut Checker) -> (Shape, (Vec3, Quat)) {
-    let at_origin = (Vec3::ZERO, Quat::IDENTITY);
+fn build_shape(field: &str, shape: &ColliderShapeDesc, check: &mut Checker) -> (Shape, Pose) {
+    let at_origin = Pose::IDENTITY;
     match *shape {
         ColliderShapeDesc::Plane { normal, offset } => {
             let offset_ok = check.finite(&format!("{field}.offset"), offset);
@@ -130,7 +189,7 @@ fn build_shape(field: &str, shape: &ColliderShapeDesc, check: &mut Checker) -> (
             let normal = normal / length;
             (
                 Shape::Plane,
-                (normal * offset, Quat::from_rotation_arc(Vec3::Y, normal)),
+                Pose::new(normal * offset, Quat::from_rotation_arc(Vec3::Y, normal)),
             )
         }
         ColliderShapeDesc::Sphere { radius } => {
@@ -200,12 +259,7 @@ fn build_motion(label: &str, motion: &MotionDesc, check: &mut Checker) -> Collid
         }
         MotionDesc::Oscillate { amplitude, period } => {
             check.finite_vec(&format!("{label}.motion.amplitude"), *amplitude);
-            if check.positive(&format!("{label}.motion.period"), *period) && *period < 1e-6 {
-                check.fail(
-                    format!("{label}.motion.period"),
-                    format!("must be at least 1e-6 s, got {period}"),
-                );
-            }
+            check_period(&format!("{label}.motion.period"), *period, check);
             ColliderMotion::Oscillate {
                 amplitude: *amplitude,
                 period: *period,
@@ -247,7 +301,7 @@ mod tests {
         let text = scene(
             "ShapedCollider(name: \"floor\", shape: Plane(normal: (0.0, 1.0, 0.0), offset: -0.5)),
             ShapedCollider(shape: Sphere(radius: 0.25), position: (1.0, 0.5, 0.0), friction: 0.9),
-            ShapedCollider(shape: Capsule(half_length: 0.4, radius: 0.1), rotation: AxisAngle(axis: (0.0, 0.0, 2.0), degrees: 90.0), spin: (0.0, 3.0, 0.0)),
+            ShapedCollider(shape: Capsule(half_length: 0.4, radius: 0.1), rotation: AxisAngle(axis: (0.0, 0.0, 2.0), degrees: 90.0), turning: Spin(angular_velocity: (0.0, 3.0, 0.0), ramp: 0.5)),
             ShapedCollider(shape: Box(half_extents: (0.5, 0.1, 0.2)), rotation: Quaternion(0.0, 0.0, 0.0, 1.0), motion: Oscillate(amplitude: (0.1, 0.0, 0.0), period: 2.0))",
         );
         let model = parse_scene(&text, &origin()).unwrap().model;
@@ -256,7 +310,7 @@ mod tests {
         };
         assert_eq!((floor.name.as_str(), floor.shape), ("floor", Shape::Plane));
         // The plane's surface is at y = -0.5: a point at y = 0 is 0.5 above it.
-        let (distance, normal) = floor.at_time(0.0).surface_at::<f32>(Vec3::ZERO.into());
+        let (distance, normal) = floor.over_step(0.0, 0.01).surface_at::<f32>(Vec3::ZERO.into());
         assert!((distance - 0.5).abs() < 1e-6 && (Vec3::from(normal) - Vec3::Y).length() < 1e-6);
         assert_eq!(
             (ball.name.as_str(), ball.position, ball.friction),
@@ -264,7 +318,14 @@ mod tests {
         );
         // A quarter turn about z lays the capsule's axis along -x.
         assert!((capsule.rotation * Vec3::Y - Vec3::NEG_X).length() < 1e-6);
-        assert_eq!(capsule.spin, Vec3::new(0.0, 3.0, 0.0));
+        assert_eq!(
+            capsule.turning,
+            crate::collision::ColliderTurning::Spin {
+                angular_velocity: Vec3::new(0.0, 3.0, 0.0),
+                start: 0.0,
+                ramp: 0.5
+            }
+        );
         assert_eq!(block.rotation, Quat::IDENTITY);
         assert!(matches!(
             block.motion,
@@ -276,7 +337,7 @@ mod tests {
     fn a_turned_plane_keeps_its_normal_and_offset_in_the_collider_frame() {
         let text =
             scene("ShapedCollider(shape: Plane(normal: (0.6, 0.8, 0.0), offset: 0.2), position: (0.0, 1.0, 0.0))");
-        let plane = parse_scene(&text, &origin()).unwrap().model.shaped_colliders[0].at_time(0.0);
+        let plane = parse_scene(&text, &origin()).unwrap().model.shaped_colliders[0].over_step(0.0, 0.01);
         // Its surface passes through position + normal · offset, facing along the normal.
         let on_surface = Vec3::new(0.0, 1.0, 0.0) + Vec3::new(0.6, 0.8, 0.0) * 0.2;
         let (distance, normal) = plane.surface_at::<f32>(on_surface.into());
@@ -323,9 +384,39 @@ mod tests {
                 "must not be zero",
             ),
             (
-                "ShapedCollider(shape: Sphere(radius: 1.0), spin: (0.0, inf, 0.0))",
-                "shaped_colliders[0].spin",
+                "ShapedCollider(shape: Sphere(radius: 1.0), turning: Spin(angular_velocity: (0.0, inf, 0.0)))",
+                "shaped_colliders[0].turning.angular_velocity",
                 "finite",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), turning: Spin(angular_velocity: (0.0, 1.0, 0.0), ramp: -1.0))",
+                "shaped_colliders[0].turning.ramp",
+                "zero or more",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), turning: Waypoints(points: []))",
+                "shaped_colliders[0].turning.points",
+                "at least one",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), turning: Waypoints(points: [(0.0, None), (1.0, Quaternion(0.0, 0.0, 0.5, 0.5))]))",
+                "shaped_colliders[0].turning.points[1].1",
+                "not a rotation",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), turning: Waypoints(points: [(1.0, None), (0.5, None)]))",
+                "shaped_colliders[0].turning.points[1]",
+                "must not decrease",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), turning: Swing(axis: (0.0, 0.0, 0.0), degrees: 20.0, period: 1.0))",
+                "shaped_colliders[0].turning.axis",
+                "must not be zero",
+            ),
+            (
+                "ShapedCollider(shape: Sphere(radius: 1.0), turning: Swing(axis: (0.0, 0.0, 1.0), degrees: 20.0, period: -1.0))",
+                "shaped_colliders[0].turning.period",
+                "greater than zero",
             ),
             (
                 "ShapedCollider(shape: Sphere(radius: 1.0), motion: Oscillate(amplitude: (1.0, 0.0, 0.0), period: 0.0))",

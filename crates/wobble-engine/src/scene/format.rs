@@ -260,7 +260,7 @@ pub enum MotionDesc {
     Oscillate { amplitude: Vec3, period: f32 },
 }
 
-/// A collider of any shape, placed, turned, moving and spinning.
+/// A collider of any shape, placed, turned, moving and turning.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename = "ShapedCollider")]
 pub struct ShapedColliderDesc {
@@ -275,9 +275,9 @@ pub struct ShapedColliderDesc {
     /// How the frame is turned at time zero.
     #[serde(default)]
     pub rotation: RotationDesc,
-    /// Constant angular velocity about the frame's origin, rad/s (world axes).
+    /// How the frame turns about its origin.
     #[serde(default)]
-    pub spin: Vec3,
+    pub turning: TurningDesc,
     /// Surface friction coefficient.
     #[serde(default = "default_friction")]
     pub friction: f32,
@@ -311,4 +311,29 @@ pub enum RotationDesc {
     AxisAngle { axis: Vec3, degrees: f32 },
     /// The unit quaternion `(x, y, z, w)`.
     Quaternion(f32, f32, f32, f32),
+}
+
+/// How a shaped collider's frame turns about its origin, after its `rotation` at time zero.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum TurningDesc {
+    /// It does not.
+    #[default]
+    None,
+    /// At `angular_velocity` rad/s (world axes) from `start` seconds, reached from rest over
+    /// `ramp` seconds.
+    Spin {
+        angular_velocity: Vec3,
+        #[serde(default)]
+        start: f32,
+        #[serde(default)]
+        ramp: f32,
+    },
+    /// Through `(time, rotation)` waypoints, by slerp.
+    Waypoints {
+        points: Vec<(f32, RotationDesc)>,
+        #[serde(default)]
+        repeat: bool,
+    },
+    /// `degrees · sin(2π t / period)` about `axis` (world axes).
+    Swing { axis: Vec3, degrees: f32, period: f32 },
 }

@@ -4,6 +4,7 @@ use glam::{Quat, Vec3};
 use proptest::prelude::*;
 
 use super::*;
+use crate::collision::colliders::{ColliderTurning, SceneShapeCollider};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::lanes::{LaneKernel, run_in_widest_lanes};
 
@@ -285,4 +286,108 @@ fn a_point_on_a_turntable_turns_with_it_until_friction_gives_way() {
             assert!(farthest > 1.5 * r, "ω {omega}: held at {farthest}");
         }
     }
+}
+
+/// Steps one point under `gravity` against a scene collider as the pipeline does, the collider
+/// posed over each step (the point's friction the collider's), and returns the point's distance from the collider's surface at the end
+/// of every step (where the collider then is).
+fn ride(
+    mut p: Vec3,
+    mut v: Vec3,
+    radius: f32,
+    collider: &SceneShapeCollider,
+    gravity: Vec3,
+    dt: f32,
+    steps: usize,
+) -> Vec<(Vec3, f32)> {
+    (0..steps)
+        .map(|step| {
+            let t = step as f32 * dt;
+            v = integrate_velocity(v, gravity, 1.0, dt);
+            collide_point_with_shape(
+                &mut p,
+                &mut v,
+                radius,
+                collider.friction,
+                &collider.over_step(t, dt),
+                dt,
+            );
+            p = integrate_position(p, v, dt);
+            let (d, _) = collider.over_step(t + dt, dt).surface_at::<f32>(p.into());
+            (p, d)
+        })
+        .collect()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    /// A paddle 2 cm thick spinning at 30 rad/s never ends a step with a point inside it: not one
+    /// it sweeps into at rest, nor one thrown at it at 20 m/s (the contact is solved in the
+    /// paddle's frame at the end of each step; a straight step against the turning surface would
+    /// end up to ω² r dt² / 2 inside).
+    #[test]
+    fn a_spinning_paddle_never_sweeps_a_point_inside(
+        start in (-0.35f32..0.35, -0.35f32..0.35, -0.08f32..0.08),
+        speed in 0.0f32..20.0,
+        heading in (-1.0f32..1.0, -1.0f32..1.0),
+        radius in 0.002f32..0.02,
+        omega in prop::sample::select(vec![-30.0f32, 12.0, 30.0]),
+    ) {
+        let paddle = SceneShapeCollider {
+            turning: ColliderTurning::Spin { angular_velocity: Vec3::new(0.0, 0.0, omega), start: 0.0, ramp: 0.0 },
+            ..SceneShapeCollider::fixed(
+                "paddle",
+                Shape::Cuboid { half_extents: Vec3::new(0.3, 0.01, 0.1) },
+                Vec3::ZERO,
+                Quat::IDENTITY,
+                0.5,
+            )
+        };
+        let p = Vec3::new(start.0, start.1, start.2);
+        let dt = 1.0 / 120.0;
+        // Starts outside the paddle (points the paddle starts inside are pushed out, not swept).
+        prop_assume!(paddle.over_step(0.0, dt).surface_at::<f32>(p.into()).0 > radius);
+        let v = Vec3::new(heading.0, heading.1, 0.0).normalize_or_zero() * speed;
+        for (step, (p, d)) in ride(p, v, radius, &paddle, Vec3::ZERO, dt, 240).iter().enumerate() {
+            prop_assert!(d >= &(radius - 1e-5), "step {step}: {p} is {d} from the paddle, radius {radius}");
+        }
+    }
+}
+
+#[test]
+fn a_point_on_a_swinging_see_saw_stays_where_it_rests_on_it() {
+    // A plank rocking ±10° about its centre every 2 s; a point resting 0.3 m out, held by
+    // friction (tan 10° = 0.18 < μ = 0.8), rides it: in the plank's frame it stays put.
+    let plank = SceneShapeCollider {
+        turning: ColliderTurning::Swing {
+            axis: Vec3::Z,
+            amplitude: 10f32.to_radians(),
+            period: 2.0,
+        },
+        ..SceneShapeCollider::fixed(
+            "see-saw",
+            Shape::Cuboid {
+                half_extents: Vec3::new(0.5, 0.02, 0.2),
+            },
+            Vec3::ZERO,
+            Quat::IDENTITY,
+            0.8,
+        )
+    };
+    let (dt, radius) = (1.0 / 600.0, 0.01);
+    let rest = Vec3::new(0.3, 0.02 + radius, 0.0);
+    let gravity = Vec3::new(0.0, -G, 0.0);
+    let path = ride(rest, Vec3::ZERO, radius, &plank, gravity, dt, 2400);
+    for (step, (p, d)) in path.iter().enumerate() {
+        let pose = plank.pose_at((step + 1) as f32 * dt);
+        let on_plank = pose.rotation.inverse() * (*p - pose.position);
+        assert!(
+            (on_plank - rest).length() < 2e-3 && *d > radius - 1e-5,
+            "step {step}: at {on_plank} on the plank, {d} from it"
+        );
+    }
+    // It did turn: the point went up and down with the plank's end by ±5 cm.
+    let heights = path.iter().map(|(p, _)| p.y);
+    let (low, high) = heights.fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), y| (l.min(y), h.max(y)));
+    assert!(high - low > 0.09, "{low}..{high}");
 }

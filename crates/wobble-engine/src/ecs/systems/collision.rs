@@ -25,9 +25,7 @@ pub fn update_collider_poses(
     poses.0.clear();
     poses.0.extend(boxes.iter().map(|b| b.0.at_time(t)));
     shape_poses.0.clear();
-    shape_poses
-        .0
-        .extend(shapes.iter().map(|s| s.0.at_time(t).for_step(config.dt)));
+    shape_poses.0.extend(shapes.iter().map(|s| s.0.over_step(t, config.dt)));
 }
 
 /// Takes the snapshot soft-soft contacts are solved from: every colliding point, in scene order,

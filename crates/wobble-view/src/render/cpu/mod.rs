@@ -193,8 +193,14 @@ impl CpuCanvas {
             );
         }
         for (collider, geometry) in &self.shaped_colliders {
-            let pose = collider.at_time(time);
-            push(geometry, pose.axes, pose.position, Sides::Front, box_material);
+            let pose = collider.shape_pose_at(time);
+            push(
+                geometry,
+                Mat3::from_quat(pose.rotation),
+                pose.position,
+                Sides::Front,
+                box_material,
+            );
         }
     }
 
