@@ -10,12 +10,16 @@ use bevy::gizmos::config::GizmoConfigStore;
 use bevy::mesh::{Indices, PrimitiveTopology, VertexAttributeValues};
 use bevy::prelude::*;
 use wobble_engine::architectures::{Arch, Architecture};
-use wobble_engine::diagnostics::{BodyState, FrameReport, SceneState, SimulationError};
+use wobble_engine::collision::{DriveError, Pose};
+use wobble_engine::diagnostics::{FrameReport, SceneState, SimulationError};
 use wobble_engine::ecs::SimulationOptions;
 use wobble_engine::forces::{Pull, PullError};
 use wobble_engine::model::SceneModel;
-use wobble_engine::scene::format::{BodyDesc, ColliderDesc, ShapeDesc, SpringsDesc};
-use wobble_engine::scene::{SceneFile, SceneOrigin, build_scene_file};
+
+mod components;
+
+pub use components::{ShapedCollider, SimulatedBody, SimulatedCollider, SoftBody, WobbleWorld};
+use components::{adopt_components, drive_colliders};
 
 use crate::scenery::{
     BODY_ROUGHNESS, BOX_COLOUR_SRGB, BOX_ROUGHNESS, body_colour, box_mesh, point_sphere_mesh, point_sphere_radius,
@@ -24,8 +28,9 @@ use crate::scenery::{
 use crate::skin::Skin;
 
 /// Adds a Wobble scene to the app: steps it in [`FixedUpdate`] at the scene's frame rate (one
-/// fixed step is one scene frame of `substeps` steps) and keeps a mesh per body and a box per
-/// scene collider in step with it.
+/// fixed step is one scene frame of `substeps` steps) and keeps a mesh per body and one per
+/// scene collider in step with it. [`ShapedCollider`] entities are driven to their transforms
+/// before each step.
 ///
 /// The simulation's own entities (for `ecs` and `soa`, bevy_ecs 0.19 entities and systems, the
 /// same version as the app's) live in a world of their own inside the [`WobbleSimulation`]
@@ -55,12 +60,17 @@ impl Plugin for WobblePlugin {
             .add_systems(
                 PreUpdate,
                 (
-                    adopt_soft_bodies,
+                    adopt_components,
                     start_scene.run_if(resource_exists_and_changed::<WobbleScene>),
                 )
                     .chain(),
             )
-            .add_systems(FixedUpdate, step_scene.run_if(resource_exists::<WobbleSimulation>))
+            .add_systems(
+                FixedUpdate,
+                (drive_colliders, step_scene)
+                    .chain()
+                    .run_if(resource_exists::<WobbleSimulation>),
+            )
             .add_systems(
                 Update,
                 (
@@ -173,200 +183,6 @@ fn draw_springs(
     drawn.0 = count;
 }
 
-/// Scene-wide settings for bodies spawned as [`SoftBody`] components.
-#[derive(Resource, Clone, Debug)]
-pub struct WobbleWorld {
-    /// Gravitational acceleration, m/s².
-    pub gravity: Vec3,
-    /// Linear drag rate, 1/s.
-    pub drag: f32,
-    /// Simulated time of one frame (one fixed step of the app), seconds.
-    pub frame_time: f32,
-    /// Integration steps per frame.
-    pub substeps: u32,
-    /// The scene's boxes (a ground, walls, moving plates).
-    pub colliders: Vec<ColliderDesc>,
-    /// The architecture that simulates the bodies.
-    pub arch: Arch,
-}
-
-impl Default for WobbleWorld {
-    fn default() -> Self {
-        let defaults = SceneFile::empty();
-        Self {
-            gravity: defaults.gravity,
-            drag: defaults.drag,
-            frame_time: defaults.frame_time,
-            substeps: defaults.substeps as u32,
-            colliders: Vec::new(),
-            arch: Arch::default(),
-        }
-    }
-}
-
-impl WobbleWorld {
-    /// The default settings with a static ground box whose top is at `y = 0`.
-    pub fn with_ground() -> Self {
-        let mut ground = ColliderDesc::new(Vec3::new(0.0, -0.5, 0.0), Vec3::new(10.0, 0.5, 10.0));
-        ground.name = Some("ground".into());
-        Self {
-            colliders: vec![ground],
-            ..default()
-        }
-    }
-}
-
-/// A soft body as a component: spawn an entity with one and the plugin adds the body to the
-/// simulation (the bodies already running go on from where they are). Use either these with
-/// [`WobbleWorld`], or a whole [`WobbleScene`]; the plugin draws the body itself.
-///
-/// ```no_run
-/// use bevy::prelude::*;
-/// use wobble_view::SoftBody;
-///
-/// fn spawn(mut commands: Commands) {
-///     commands.spawn(SoftBody::lattice((8, 8, 8), 0.05).at(Vec3::new(0.0, 1.0, 0.0)).stiffness(600.0));
-/// }
-/// ```
-#[derive(Component, Clone, Debug, PartialEq)]
-pub struct SoftBody(pub BodyDesc);
-
-impl SoftBody {
-    /// A filled box lattice of `counts` points, `spacing` metres apart, with springs to every
-    /// neighbour within 1.75 spacings (edges and diagonals), built once.
-    pub fn lattice(counts: (u32, u32, u32), spacing: f32) -> Self {
-        let mut desc = BodyDesc::new(ShapeDesc::Lattice { counts, spacing });
-        desc.springs = Some(SpringsDesc::FixedRadius { radius: spacing * 1.75 });
-        Self(desc)
-    }
-
-    /// A horizontal sheet of `counts` points, `spacing` apart, with springs along its triangle
-    /// edges and bending springs across them.
-    pub fn cloth(counts: (u32, u32), spacing: f32) -> Self {
-        let mut desc = BodyDesc::new(ShapeDesc::Cloth { counts, spacing });
-        desc.springs = Some(SpringsDesc::MeshBending);
-        Self(desc)
-    }
-
-    /// Centred at `position`, metres.
-    pub fn at(mut self, position: Vec3) -> Self {
-        self.0.position = position;
-        self
-    }
-
-    /// Spring stiffness, N/m.
-    pub fn stiffness(mut self, stiffness: f32) -> Self {
-        self.0.stiffness = stiffness;
-        self
-    }
-
-    /// Spring damping, N·s/m.
-    pub fn damping(mut self, damping: f32) -> Self {
-        self.0.damping = damping;
-        self
-    }
-
-    /// Mass of each point, kg.
-    pub fn point_mass(mut self, mass: f32) -> Self {
-        self.0.mass = mass;
-        self
-    }
-
-    /// How the springs are built.
-    pub fn springs(mut self, springs: SpringsDesc) -> Self {
-        self.0.springs = Some(springs);
-        self
-    }
-}
-
-/// Which body of the running scene a [`SoftBody`] entity became.
-#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
-pub struct SimulatedBody {
-    /// The body's index in the scene (in [`WobbleSimulation::state`], pulls, etc.).
-    pub index: usize,
-}
-
-/// Rebuilds the scene when [`SoftBody`] entities come or go, or [`WobbleWorld`] changes; bodies
-/// that were already running carry their state over.
-fn adopt_soft_bodies(
-    mut commands: Commands,
-    settings: Res<WobbleWorld>,
-    bodies: Query<(Entity, &SoftBody)>,
-    added: Query<(), Added<SoftBody>>,
-    mut removed: RemovedComponents<SoftBody>,
-    simulation: Option<Res<WobbleSimulation>>,
-    mut adopted: Local<Vec<Entity>>,
-) {
-    let gone = removed.read().count() > 0;
-    let settings_changed = settings.is_changed() && !bodies.is_empty();
-    if added.is_empty() && !gone && !settings_changed {
-        return;
-    }
-    // Bodies keep their order; new ones go last.
-    let mut order: Vec<Entity> = adopted.iter().copied().filter(|&e| bodies.contains(e)).collect();
-    let mut fresh: Vec<Entity> = bodies.iter().map(|(e, _)| e).filter(|e| !order.contains(e)).collect();
-    fresh.sort();
-    order.extend(fresh);
-    let mut file = SceneFile::empty();
-    file.name = Some("soft bodies".into());
-    file.gravity = settings.gravity;
-    file.drag = settings.drag;
-    file.frame_time = settings.frame_time;
-    file.substeps = i64::from(settings.substeps);
-    file.colliders = settings.colliders.clone();
-    file.bodies = order
-        .iter()
-        .filter_map(|&e| bodies.get(e).ok())
-        .map(|(_, b)| b.0.clone())
-        .collect();
-    let origin = SceneOrigin::File("soft-bodies.ron".into());
-    let mut model = match build_scene_file(&file, &origin) {
-        Ok(loaded) => {
-            for warning in &loaded.warnings {
-                warn!("{warning}");
-            }
-            loaded.model
-        }
-        Err(e) => {
-            error!("the soft bodies cannot be simulated: {e}");
-            return;
-        }
-    };
-    if let Some(simulation) = simulation.filter(|_| !adopted.is_empty()) {
-        let running = simulation.state();
-        let mut state = SceneState {
-            frame: running.frame,
-            time: running.time,
-            bodies: Vec::new(),
-        };
-        for (i, entity) in order.iter().enumerate() {
-            let carried = adopted
-                .iter()
-                .position(|e| e == entity)
-                .and_then(|j| running.bodies.get(j));
-            state.bodies.push(carried.cloned().unwrap_or_else(|| {
-                let body = &model.bodies[i];
-                BodyState {
-                    name: body.name.clone(),
-                    positions: body.positions.iter().map(|p| p.to_array()).collect(),
-                    velocities: body.velocities.iter().map(|v| v.to_array()).collect(),
-                }
-            }));
-        }
-        if let Err(e) = model.resume_from(&state) {
-            warn!("the running bodies start over: {e}");
-        }
-    }
-    for (index, &entity) in order.iter().enumerate() {
-        commands.entity(entity).insert(SimulatedBody { index });
-    }
-    *adopted = order;
-    commands.insert_resource(WobbleScene {
-        model,
-        arch: settings.arch,
-    });
-}
-
 /// Run controls: pause and single steps.
 #[derive(Resource, Default, Debug)]
 pub struct WobbleControls {
@@ -391,7 +207,6 @@ pub struct WobbleSimulation {
     /// Why the simulation stopped, if it diverged.
     pub error: Option<SimulationError>,
     colliders: Vec<wobble_engine::collision::SceneCollider>,
-    shaped_colliders: Vec<wobble_engine::collision::SceneShapeCollider>,
 }
 
 impl WobbleSimulation {
@@ -404,7 +219,6 @@ impl WobbleSimulation {
             history: VecDeque::with_capacity(HISTORY_FRAMES),
             error: None,
             colliders: scene.model.colliders.clone(),
-            shaped_colliders: scene.model.shaped_colliders.clone(),
         })
     }
 
@@ -434,6 +248,13 @@ impl WobbleSimulation {
     pub fn set_pull(&mut self, pull: Option<Pull>) -> Result<(), PullError> {
         let sim = self.simulation.get_mut().unwrap_or_else(|e| e.into_inner());
         sim.set_pull(pull)
+    }
+
+    /// Moves shaped collider `index` to `target` over the next frame and holds it there (see
+    /// [`Architecture::drive_shaped_collider`]; [`ShapedCollider`] entities are driven so).
+    pub fn drive_shaped_collider(&mut self, index: usize, target: Pose) -> Result<(), DriveError> {
+        let sim = self.simulation.get_mut().unwrap_or_else(|e| e.into_inner());
+        sim.drive_shaped_collider(index, target)
     }
 
     /// Every point's position and velocity now.
@@ -683,9 +504,11 @@ fn sync_colliders(
             transform.translation = c.at_time(time).center;
         }
     }
+    let poses: Vec<Pose> =
+        simulation.with(|sim| sim.shaped_colliders().iter().map(|c| c.shape_pose_at(time)).collect());
     for (collider, mut transform) in &mut shapes {
-        if let Some(c) = simulation.shaped_colliders.get(collider.collider) {
-            *transform = shape_transform(c.shape_pose_at(time));
+        if let Some(&pose) = poses.get(collider.collider) {
+            *transform = shape_transform(pose);
         }
     }
 }

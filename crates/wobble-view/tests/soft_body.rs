@@ -1,9 +1,14 @@
-//! Spawning soft bodies as components: the plugin builds the scene from them, and a body spawned
-//! later joins the running scene without restarting the others.
+//! Spawning soft bodies and colliders as components: the plugin builds the scene from them, a
+//! body spawned later joins the running scene without restarting the others, and a collider
+//! follows its entity's transform.
 
 use bevy::asset::AssetPlugin;
 use bevy::prelude::*;
-use wobble_view::{SimulatedBody, SoftBody, WobblePlugin, WobbleScene, WobbleSimulation, WobbleWorld};
+use wobble_engine::scene::format::{ColliderShapeDesc, ShapedColliderDesc};
+use wobble_view::{
+    ColliderShapeVisual, ShapedCollider, SimulatedBody, SimulatedCollider, SoftBody, WobblePlugin, WobbleScene,
+    WobbleSimulation, WobbleWorld,
+};
 
 fn app() -> App {
     let mut app = App::new();
@@ -87,4 +92,71 @@ fn a_body_that_cannot_be_built_is_reported_and_nothing_runs() {
         .spawn(SoftBody::lattice((4, 4, 4), 0.05).stiffness(-3.0));
     app.update();
     assert!(!app.world().contains_resource::<WobbleSimulation>());
+}
+
+#[test]
+fn a_collider_entity_follows_its_transform_and_carries_a_body() {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin))
+        .init_asset::<Mesh>()
+        .init_asset::<StandardMaterial>()
+        .add_plugins(WobblePlugin)
+        .insert_resource(WobbleWorld {
+            // A floor a metre down, from the settings; the entity's collider comes after it.
+            shaped_colliders: vec![ShapedColliderDesc::new(ColliderShapeDesc::Plane {
+                normal: Vec3::Y,
+                offset: -1.0,
+            })],
+            ..default()
+        });
+    app.world_mut().spawn(
+        SoftBody::lattice((4, 4, 4), 0.05)
+            .at(Vec3::new(0.0, 0.3, 0.0))
+            .stiffness(300.0),
+    );
+    let tray = app
+        .world_mut()
+        .spawn((
+            ShapedCollider::cuboid(Vec3::new(0.4, 0.02, 0.4)).friction(0.9),
+            Transform::default(),
+        ))
+        .id();
+    app.update();
+    assert_eq!(
+        app.world().get::<SimulatedCollider>(tray),
+        Some(&SimulatedCollider { index: 1 })
+    );
+    let frame_time = app.world().resource::<WobbleScene>().model.frame_time;
+    // Lift the tray 0.3 m/s and turn it 0.5 rad/s, a frame at a time, as a game would.
+    let frames = 120;
+    for frame in 1..=frames {
+        let t = frame as f32 * frame_time;
+        let mut transform = app.world_mut().get_mut::<Transform>(tray).unwrap();
+        *transform = Transform::from_xyz(0.0, 0.3 * t, 0.0).with_rotation(Quat::from_rotation_y(0.5 * t));
+        app.world_mut().run_schedule(FixedUpdate);
+    }
+    let simulation = simulation(&app);
+    let time = simulation.state().time as f32;
+    let pose = simulation.with(|sim| sim.shaped_colliders()[1].pose_at(time));
+    let end = frames as f32 * frame_time;
+    assert!((pose.position.y - 0.3 * end).abs() < 1e-4, "{pose:?}");
+    assert!(
+        pose.rotation.angle_between(Quat::from_rotation_y(0.5 * end)) < 1e-3,
+        "{pose:?}"
+    );
+    let state = simulation.state();
+    let positions = &state.bodies[0].positions;
+    let lowest = positions.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min);
+    // On the tray, not fallen through it: its top is at 0.3 t + 0.02.
+    assert!(
+        (lowest - (0.3 * end + 0.02)).abs() < 0.03,
+        "lowest point at {lowest} after {end} s"
+    );
+    // The plugin draws it where the simulation has it.
+    app.update();
+    let mut visuals = app.world_mut().query::<(&ColliderShapeVisual, &Transform)>();
+    let drawn: Vec<(usize, Transform)> = visuals.iter(app.world()).map(|(v, t)| (v.collider, *t)).collect();
+    assert_eq!(drawn.len(), 2);
+    let (_, tray_drawn) = drawn.iter().find(|(c, _)| *c == 1).unwrap();
+    assert!((tray_drawn.translation.y - 0.3 * end).abs() < 0.02, "{tray_drawn:?}");
 }

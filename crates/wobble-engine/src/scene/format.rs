@@ -21,8 +21,11 @@ fn default_stiffness() -> f32 {
 fn default_damping() -> f32 {
     0.1
 }
+/// A collider's friction coefficient where the scene gives none.
+pub const DEFAULT_FRICTION: f32 = 0.5;
+
 fn default_friction() -> f32 {
-    0.5
+    DEFAULT_FRICTION
 }
 fn default_true() -> bool {
     true
@@ -284,6 +287,21 @@ pub struct ShapedColliderDesc {
     /// How the frame's origin moves.
     #[serde(default)]
     pub motion: MotionDesc,
+}
+
+impl ShapedColliderDesc {
+    /// A static collider of `shape` at the origin, not turned, default friction.
+    pub fn new(shape: ColliderShapeDesc) -> Self {
+        Self {
+            name: None,
+            shape,
+            position: Vec3::ZERO,
+            rotation: RotationDesc::None,
+            turning: TurningDesc::None,
+            friction: default_friction(),
+            motion: MotionDesc::Static,
+        }
+    }
 }
 
 /// A shaped collider's shape, in the collider's frame.

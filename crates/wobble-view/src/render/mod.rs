@@ -1,6 +1,6 @@
 //! Drawing a scene offscreen, frame by frame, to RGBA images, a GIF or PNGs. Two renderers draw
 //! the same scene from the same camera: the GPU one is the plugin's own Bevy scene on any wgpu
-//! adapter (Mesa's lavapipe included); the CPU one ([`cpu`]) rasterises the same skins, spheres
+//! adapter (Mesa's lavapipe included); the CPU one (`cpu`) rasterises the same skins, spheres
 //! and boxes with a z-buffer and the same lights where there is no adapter at all.
 
 mod cpu;

@@ -18,7 +18,7 @@ const PALETTE_SAMPLE_PIXELS: usize = 1 << 18;
 
 /// Writes the frames as an animated GIF, `delay_cs` hundredths of a second apart, looping. The
 /// palette is chosen once for all frames from pixels spread over every frame (see
-/// [`gif_palette`]), and each pixel is mapped to its nearest colour there, so nothing flickers
+/// `gif_palette`), and each pixel is mapped to its nearest colour there, so nothing flickers
 /// between frames.
 pub fn write_gif(frames: &Frames, path: &Path, delay_cs: u16) -> Result<(), RenderError> {
     let (file, encode) = (create(path)?, encode_error(path));

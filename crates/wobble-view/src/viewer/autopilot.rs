@@ -3,7 +3,7 @@
 //! and the same commands the panel sends), checks that each did what it should, and exits. The
 //! viewer's test runs it under Xvfb; `wobble view --autopilot` runs it anywhere with a display.
 //!
-//! The checks run one after another on each scene, in the order of [`CHECKS`]; each is a function
+//! The checks run one after another on each scene, in the order of `CHECKS`; each is a function
 //! called once a frame until it passes or fails.
 
 use std::sync::{Arc, Mutex};

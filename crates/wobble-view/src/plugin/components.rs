@@ -1,0 +1,366 @@
+//! Bodies and colliders as components: [`SoftBody`] and [`ShapedCollider`] entities, with the
+//! scene-wide [`WobbleWorld`], make the scene the plugin simulates; a collider entity's
+//! `Transform` drives its collider every frame.
+
+use bevy::ecs::system::SystemParam;
+use bevy::prelude::*;
+use wobble_engine::architectures::Arch;
+use wobble_engine::collision::{Pose, Shape};
+use wobble_engine::diagnostics::{BodyState, SceneState};
+use wobble_engine::model::SceneModel;
+use wobble_engine::scene::format::{
+    BodyDesc, ColliderDesc, ColliderShapeDesc, DEFAULT_FRICTION, RotationDesc, ShapeDesc, ShapedColliderDesc,
+    SpringsDesc,
+};
+use wobble_engine::scene::{SceneFile, SceneOrigin, build_scene_file};
+
+use super::{WobbleScene, WobbleSimulation};
+
+/// Scene-wide settings for bodies spawned as [`SoftBody`] components.
+#[derive(Resource, Clone, Debug)]
+pub struct WobbleWorld {
+    /// Gravitational acceleration, m/s².
+    pub gravity: Vec3,
+    /// Linear drag rate, 1/s.
+    pub drag: f32,
+    /// Simulated time of one frame (one fixed step of the app), seconds.
+    pub frame_time: f32,
+    /// Integration steps per frame.
+    pub substeps: u32,
+    /// The scene's boxes (a ground, walls, moving plates).
+    pub colliders: Vec<ColliderDesc>,
+    /// The scene's colliders of other shapes, as a scene file gives them (scripted motion and
+    /// turning); [`ShapedCollider`] entities join them, after them.
+    pub shaped_colliders: Vec<ShapedColliderDesc>,
+    /// The architecture that simulates the bodies.
+    pub arch: Arch,
+}
+
+impl Default for WobbleWorld {
+    fn default() -> Self {
+        let defaults = SceneFile::empty();
+        Self {
+            gravity: defaults.gravity,
+            drag: defaults.drag,
+            frame_time: defaults.frame_time,
+            substeps: defaults.substeps as u32,
+            colliders: Vec::new(),
+            shaped_colliders: Vec::new(),
+            arch: Arch::default(),
+        }
+    }
+}
+
+impl WobbleWorld {
+    /// The default settings with a static ground box whose top is at `y = 0`.
+    pub fn with_ground() -> Self {
+        let mut ground = ColliderDesc::new(Vec3::new(0.0, -0.5, 0.0), Vec3::new(10.0, 0.5, 10.0));
+        ground.name = Some("ground".into());
+        Self {
+            colliders: vec![ground],
+            ..default()
+        }
+    }
+}
+
+/// A soft body as a component: spawn an entity with one and the plugin adds the body to the
+/// simulation (the bodies already running go on from where they are). Use either these (and
+/// [`ShapedCollider`]s) with [`WobbleWorld`], or a whole [`WobbleScene`]; the plugin draws the
+/// body itself.
+///
+/// ```no_run
+/// use bevy::prelude::*;
+/// use wobble_view::SoftBody;
+///
+/// fn spawn(mut commands: Commands) {
+///     commands.spawn(SoftBody::lattice((8, 8, 8), 0.05).at(Vec3::new(0.0, 1.0, 0.0)).stiffness(600.0));
+/// }
+/// ```
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct SoftBody(pub BodyDesc);
+
+impl SoftBody {
+    /// A filled box lattice of `counts` points, `spacing` metres apart, with springs to every
+    /// neighbour within 1.75 spacings (edges and diagonals), built once.
+    pub fn lattice(counts: (u32, u32, u32), spacing: f32) -> Self {
+        let mut desc = BodyDesc::new(ShapeDesc::Lattice { counts, spacing });
+        desc.springs = Some(SpringsDesc::FixedRadius { radius: spacing * 1.75 });
+        Self(desc)
+    }
+
+    /// A horizontal sheet of `counts` points, `spacing` apart, with springs along its triangle
+    /// edges and bending springs across them.
+    pub fn cloth(counts: (u32, u32), spacing: f32) -> Self {
+        let mut desc = BodyDesc::new(ShapeDesc::Cloth { counts, spacing });
+        desc.springs = Some(SpringsDesc::MeshBending);
+        Self(desc)
+    }
+
+    /// Centred at `position`, metres.
+    pub fn at(mut self, position: Vec3) -> Self {
+        self.0.position = position;
+        self
+    }
+
+    /// Spring stiffness, N/m.
+    pub fn stiffness(mut self, stiffness: f32) -> Self {
+        self.0.stiffness = stiffness;
+        self
+    }
+
+    /// Spring damping, N·s/m.
+    pub fn damping(mut self, damping: f32) -> Self {
+        self.0.damping = damping;
+        self
+    }
+
+    /// Mass of each point, kg.
+    pub fn point_mass(mut self, mass: f32) -> Self {
+        self.0.mass = mass;
+        self
+    }
+
+    /// How the springs are built.
+    pub fn springs(mut self, springs: SpringsDesc) -> Self {
+        self.0.springs = Some(springs);
+        self
+    }
+}
+
+/// Which body of the running scene a [`SoftBody`] entity became.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SimulatedBody {
+    /// The body's index in the scene (in [`WobbleSimulation::state`], pulls, etc.).
+    pub index: usize,
+}
+
+/// A kinematic collider of any shape as a component: spawn it with a `Transform` and the plugin
+/// adds it to the scene (after [`WobbleWorld::shaped_colliders`]); move or turn the entity and the
+/// collider follows, driven to the entity's transform over the next scene frame, carrying what
+/// rests on it (contacts never push it back). The transform is read as world space (an entity
+/// without a parent); its scale is not applied: size the shape instead. The plugin draws it.
+///
+/// ```no_run
+/// use bevy::prelude::*;
+/// use wobble_view::ShapedCollider;
+///
+/// fn spawn(mut commands: Commands) {
+///     commands.spawn((ShapedCollider::plane(), Transform::default()));
+///     commands.spawn((ShapedCollider::capsule(0.4, 0.05).friction(0.8), Transform::from_xyz(0.0, 0.5, 0.0)));
+/// }
+/// ```
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[require(Transform)]
+pub struct ShapedCollider {
+    /// The shape, in the entity's frame.
+    pub shape: Shape,
+    /// Surface friction coefficient (at least zero).
+    pub friction: f32,
+}
+
+impl ShapedCollider {
+    /// The half-space below the entity's x-z plane (a ground, a wall): solid on the side away
+    /// from its local +y.
+    pub fn plane() -> Self {
+        Self::of(Shape::Plane)
+    }
+
+    /// A ball of `radius` metres about the entity's origin.
+    pub fn sphere(radius: f32) -> Self {
+        Self::of(Shape::Sphere { radius })
+    }
+
+    /// The points within `radius` of the segment from `-half_length` to `half_length` along the
+    /// entity's local y axis, metres.
+    pub fn capsule(half_length: f32, radius: f32) -> Self {
+        Self::of(Shape::Capsule { half_length, radius })
+    }
+
+    /// A box of `half_extents` metres along the entity's axes.
+    pub fn cuboid(half_extents: Vec3) -> Self {
+        Self::of(Shape::Cuboid { half_extents })
+    }
+
+    /// With this friction coefficient.
+    pub fn friction(mut self, friction: f32) -> Self {
+        self.friction = friction;
+        self
+    }
+
+    fn of(shape: Shape) -> Self {
+        Self {
+            shape,
+            friction: DEFAULT_FRICTION,
+        }
+    }
+
+    /// The collider as a scene file gives one, placed at `transform`.
+    fn desc(&self, name: String, transform: &Transform) -> ShapedColliderDesc {
+        let shape = match self.shape {
+            Shape::Plane => ColliderShapeDesc::Plane {
+                normal: Vec3::Y,
+                offset: 0.0,
+            },
+            Shape::Sphere { radius } => ColliderShapeDesc::Sphere { radius },
+            Shape::Capsule { half_length, radius } => ColliderShapeDesc::Capsule { half_length, radius },
+            Shape::Cuboid { half_extents } => ColliderShapeDesc::Box { half_extents },
+        };
+        let q = transform.rotation;
+        ShapedColliderDesc {
+            name: Some(name),
+            position: transform.translation,
+            rotation: RotationDesc::Quaternion(q.x, q.y, q.z, q.w),
+            friction: self.friction,
+            ..ShapedColliderDesc::new(shape)
+        }
+    }
+}
+
+/// Which shaped collider of the running scene a [`ShapedCollider`] entity became.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SimulatedCollider {
+    /// The collider's index among the scene's shaped colliders.
+    pub index: usize,
+}
+
+/// The entities adopted into the running scene, in scene order.
+#[derive(Default)]
+pub(super) struct Adopted {
+    bodies: Vec<Entity>,
+    colliders: Vec<Entity>,
+}
+
+/// `known` entities still present, then the new ones (by entity order).
+fn in_scene_order(known: &[Entity], present: impl Iterator<Item = Entity>) -> Vec<Entity> {
+    let present: Vec<Entity> = present.collect();
+    let mut order: Vec<Entity> = known.iter().copied().filter(|e| present.contains(e)).collect();
+    let mut fresh: Vec<Entity> = present.into_iter().filter(|e| !order.contains(e)).collect();
+    fresh.sort();
+    order.extend(fresh);
+    order
+}
+
+/// A body or collider entity new since the last look.
+type JustSpawned = Or<(Added<SoftBody>, Added<ShapedCollider>)>;
+
+/// The body and collider entities, and which came or went since the last look.
+#[derive(SystemParam)]
+pub(super) struct SpawnedComponents<'w, 's> {
+    bodies: Query<'w, 's, (Entity, &'static SoftBody)>,
+    colliders: Query<'w, 's, (Entity, &'static ShapedCollider, &'static Transform)>,
+    added: Query<'w, 's, (), JustSpawned>,
+    removed_bodies: RemovedComponents<'w, 's, SoftBody>,
+    removed_colliders: RemovedComponents<'w, 's, ShapedCollider>,
+}
+
+/// Rebuilds the scene when [`SoftBody`] or [`ShapedCollider`] entities come or go, or
+/// [`WobbleWorld`] changes; bodies that were already running carry their state over.
+pub(super) fn adopt_components(
+    mut commands: Commands,
+    settings: Res<WobbleWorld>,
+    mut spawned: SpawnedComponents,
+    simulation: Option<Res<WobbleSimulation>>,
+    mut adopted: Local<Adopted>,
+) {
+    let gone = spawned.removed_bodies.read().count() + spawned.removed_colliders.read().count() > 0;
+    let (bodies, colliders) = (&spawned.bodies, &spawned.colliders);
+    let settings_changed = settings.is_changed() && !bodies.is_empty();
+    if spawned.added.is_empty() && !gone && !settings_changed {
+        return;
+    }
+    let body_order = in_scene_order(&adopted.bodies, bodies.iter().map(|(e, _)| e));
+    let collider_order = in_scene_order(&adopted.colliders, colliders.iter().map(|(e, ..)| e));
+    let mut file = SceneFile::empty();
+    file.name = Some("soft bodies".into());
+    file.gravity = settings.gravity;
+    file.drag = settings.drag;
+    file.frame_time = settings.frame_time;
+    file.substeps = i64::from(settings.substeps);
+    file.colliders = settings.colliders.clone();
+    file.bodies = body_order
+        .iter()
+        .filter_map(|&e| bodies.get(e).ok())
+        .map(|(_, b)| b.0.clone())
+        .collect();
+    file.shaped_colliders = settings.shaped_colliders.clone();
+    let first_entity_collider = file.shaped_colliders.len();
+    for (k, &entity) in collider_order.iter().enumerate() {
+        if let Ok((_, collider, transform)) = colliders.get(entity) {
+            let name = format!("entity collider {k} ({entity})");
+            file.shaped_colliders.push(collider.desc(name, transform));
+        }
+    }
+    let origin = SceneOrigin::File("soft-bodies.ron".into());
+    let mut model = match build_scene_file(&file, &origin) {
+        Ok(loaded) => {
+            for warning in &loaded.warnings {
+                warn!("{warning}");
+            }
+            loaded.model
+        }
+        Err(e) => {
+            error!("the soft bodies cannot be simulated: {e}");
+            return;
+        }
+    };
+    if let Some(simulation) = simulation.filter(|_| !adopted.bodies.is_empty()) {
+        carry_running_bodies(&mut model, &simulation, &adopted.bodies, &body_order);
+    }
+    for (index, &entity) in body_order.iter().enumerate() {
+        commands.entity(entity).insert(SimulatedBody { index });
+    }
+    for (k, &entity) in collider_order.iter().enumerate() {
+        let index = first_entity_collider + k;
+        commands.entity(entity).insert(SimulatedCollider { index });
+    }
+    *adopted = Adopted {
+        bodies: body_order,
+        colliders: collider_order,
+    };
+    commands.insert_resource(WobbleScene {
+        model,
+        arch: settings.arch,
+    });
+}
+
+/// Starts `model` where the running simulation's bodies are (those of `adopted` still in
+/// `order`), new bodies from their initial state.
+fn carry_running_bodies(model: &mut SceneModel, simulation: &WobbleSimulation, adopted: &[Entity], order: &[Entity]) {
+    let running = simulation.state();
+    let mut state = SceneState {
+        frame: running.frame,
+        time: running.time,
+        bodies: Vec::new(),
+    };
+    for (i, entity) in order.iter().enumerate() {
+        let carried = adopted
+            .iter()
+            .position(|e| e == entity)
+            .and_then(|j| running.bodies.get(j));
+        state.bodies.push(carried.cloned().unwrap_or_else(|| {
+            let body = &model.bodies[i];
+            BodyState {
+                name: body.name.clone(),
+                positions: body.positions.iter().map(|p| p.to_array()).collect(),
+                velocities: body.velocities.iter().map(|v| v.to_array()).collect(),
+            }
+        }));
+    }
+    if let Err(e) = model.resume_from(&state) {
+        warn!("the running bodies start over: {e}");
+    }
+}
+
+/// Drives each adopted collider whose entity moved or turned to the entity's transform over the
+/// next scene frame (run in the fixed schedule before the frame is stepped).
+pub(super) fn drive_colliders(
+    mut simulation: ResMut<WobbleSimulation>,
+    colliders: Query<(&SimulatedCollider, &Transform), Changed<Transform>>,
+) {
+    for (collider, transform) in &colliders {
+        let target = Pose::new(transform.translation, transform.rotation);
+        if let Err(e) = simulation.drive_shaped_collider(collider.index, target) {
+            warn!("the collider of an entity cannot follow it: {e}");
+        }
+    }
+}
