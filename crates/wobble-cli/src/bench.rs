@@ -86,6 +86,7 @@ fn point_scene(experiment: Experiment, side: u32, k: u32) -> SceneFile {
             friction: 0.5,
             pinned: Vec::new(),
             pinned_region: None,
+            attached_to: None,
             collide_with_bodies: true,
         }],
         colliders: vec![ColliderDesc {

@@ -1,5 +1,6 @@
 //! `wobble bench collisions`: the collision workload (soft bodies in stacks dropped onto a field
-//! of static boxes, touching each other), one size or a scaling curve over the point count.
+//! of static boxes, or of shaped colliders, touching each other), one size or a scaling curve
+//! over the point count.
 
 use std::fmt::Write as _;
 
@@ -8,7 +9,9 @@ use serde::Serialize;
 use wobble_engine::architectures::Arch;
 use wobble_engine::diagnostics::Stage;
 use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
-use wobble_engine::scene::{COLLISION_WORKLOAD_BODY, SceneOrigin, build_scene_file, collision_workload};
+use wobble_engine::scene::{
+    COLLISION_WORKLOAD_BODY, SceneOrigin, build_scene_file, collision_workload, collision_workload_with_shapes,
+};
 
 use crate::CliError;
 use crate::measure::{frames_of_steps, json_line, time_frames};
@@ -19,9 +22,13 @@ pub struct CollisionsArgs {
     /// Mass points in all, rounded to whole bodies of 12,500.
     #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u32).range(1..=4_000_000))]
     pub points: u32,
-    /// Static boxes (pillars) besides the ground.
+    /// Static pillars besides the ground.
     #[arg(long, default_value_t = 1_000, value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
     pub boxes: u32,
+    /// Make the pillars shaped colliders (by turns a box at any orientation, a ball and a lying
+    /// capsule) and the ground a plane, instead of axis-aligned boxes.
+    #[arg(long)]
+    pub shapes: bool,
     /// Worker threads (default: every core).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
     pub threads: Option<u64>,
@@ -52,6 +59,8 @@ pub struct CollisionRun {
     pub bodies: u64,
     /// Scene boxes, the ground included.
     pub boxes: u64,
+    /// Shaped colliders, the ground included.
+    pub shapes: u64,
     /// Springs.
     pub springs: u64,
     /// Timed steps.
@@ -75,12 +84,20 @@ pub struct CollisionRun {
 /// Measures the workload with `points` points.
 fn measure(args: &CollisionsArgs, points: u32) -> Result<CollisionRun, CliError> {
     let threads = init_thread_pool(args.threads.map(|t| t as usize));
-    let file = collision_workload(points, args.boxes)
-        .ok_or_else(|| CliError::Bench("the built-in lattice scene is missing".into()))?;
+    let file = if args.shapes {
+        collision_workload_with_shapes(points, args.boxes)
+    } else {
+        collision_workload(points, args.boxes)
+    }
+    .ok_or_else(|| CliError::Bench("the built-in lattice scene is missing".into()))?;
     let origin = SceneOrigin::builtin("lattice").ok_or_else(|| CliError::Bench("no built-in lattice scene".into()))?;
     let model = build_scene_file(&file, &origin)?.model;
     let (warmup, frames) = frames_of_steps(args.steps, args.warmup, model.substeps)?;
-    let (bodies, boxes) = (model.bodies.len() as u64, model.colliders.len() as u64);
+    let (bodies, boxes, shapes) = (
+        model.bodies.len() as u64,
+        model.colliders.len() as u64,
+        model.shaped_colliders.len() as u64,
+    );
     let mut sim = args.arch.build(&model, SimulationOptions::default());
     let timed = time_frames(sim.as_mut(), warmup, frames)?;
     let metrics = sim.metrics();
@@ -90,6 +107,7 @@ fn measure(args: &CollisionsArgs, points: u32) -> Result<CollisionRun, CliError>
         points: sim.point_count() as u64,
         bodies,
         boxes,
+        shapes,
         springs: sim.spring_count() as u64,
         steps: args.steps,
         threads: threads as u64,
@@ -130,9 +148,9 @@ fn table(runs: &[CollisionRun], arch: Arch) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "| points | bodies | boxes | springs | threads | ms/step ({arch}) | collisions ms/step | x previous size | contacts/step | forces ms/step | physics |"
+        "| points | bodies | boxes | shapes | springs | threads | ms/step ({arch}) | collisions ms/step | x previous size | contacts/step | forces ms/step | physics |"
     );
-    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (k, run) in runs.iter().enumerate() {
         let ratio = k
             .checked_sub(1)
@@ -145,10 +163,11 @@ fn table(runs: &[CollisionRun], arch: Arch) -> String {
             .map_or(0.0, |(_, ms)| *ms);
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {:.0} | {:.3} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {:.0} | {:.3} | {} |",
             run.points,
             run.bodies,
             run.boxes,
+            run.shapes,
             run.springs,
             run.threads,
             run.ms_per_step,

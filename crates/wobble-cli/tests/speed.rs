@@ -163,6 +163,34 @@ fn bench_collisions_measures_bodies_among_boxes_and_checks_them() {
 }
 
 #[test]
+fn bench_collisions_with_shapes_measures_bodies_among_shaped_colliders() {
+    // The same bodies over 100 turned boxes, balls and capsules on a ground plane.
+    let out = wobble(&[
+        "bench",
+        "collisions",
+        "--shapes",
+        "--points",
+        "25000",
+        "--boxes",
+        "100",
+        "--steps",
+        "300",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let run: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    assert_eq!(run["boxes"], 0, "{text}");
+    assert_eq!(run["shapes"], 101, "100 pillars and the ground plane");
+    assert_eq!(run["physics_ok"], true, "{text}");
+    assert!(run["contacts_per_step"].as_f64().unwrap() > 500.0, "{text}");
+    // Nothing sank into the ground: the lowest point is at least its radius above it.
+    assert!(run["min_y"].as_f64().unwrap() > 0.019, "{text}");
+}
+
+#[test]
 fn bench_collisions_refuses_steps_that_are_not_whole_frames() {
     let out = wobble(&["bench", "collisions", "--points", "12500", "--steps", "15"]);
     assert!(!out.status.success());

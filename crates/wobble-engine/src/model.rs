@@ -8,7 +8,7 @@
 use bevy_ecs::prelude::Resource;
 use glam::Vec3;
 
-use crate::collision::{SceneCollider, SceneShapeCollider};
+use crate::collision::{Attachment, SceneCollider, SceneShapeCollider};
 use crate::diagnostics::SceneState;
 use crate::topology::{RestLength, SpringGraph, SpringRule, Topology};
 
@@ -96,6 +96,8 @@ pub struct SceneModel {
     pub colliders: Vec<SceneCollider>,
     /// The scene's shaped colliders; a point meets them after the boxes, in this order.
     pub shaped_colliders: Vec<SceneShapeCollider>,
+    /// Pinned points that move with a collider, in body and point order.
+    pub attachments: Vec<Attachment>,
     /// Where the clock starts: zero for a new scene, later for one resumed from a state.
     pub start: SceneStart,
 }

@@ -306,3 +306,60 @@ fn a_collider_driven_from_outside_every_frame_agrees_in_every_architecture_and_c
     let turned = (-angle).rem_euclid(std::f32::consts::TAU);
     assert!((turned - 1.6).abs() < 0.1, "turned by {turned} rad, the tray by 1.6");
 }
+
+#[test]
+fn points_attached_to_turning_colliders_agree_in_every_architecture_and_stay_in_place() {
+    use glam::Vec3;
+
+    // A cloth hung from a swinging, turning bar by its pinned edge, and a lattice whose top
+    // layer is fixed to a box that slides away; both bodies fall under gravity otherwise.
+    let text = r#"Scene(
+        bodies: [
+            Body(shape: Cloth(counts: (8, 6), spacing: 0.05), position: (0.0, 1.0, 0.0),
+                 pinned_region: Region(min: (-1.0, 0.9, -0.13), max: (1.0, 1.1, -0.12)), attached_to: "bar"),
+            Body(shape: Lattice(counts: (4, 4, 4), spacing: 0.05), position: (1.0, 0.5, 0.0),
+                 pinned_region: Region(min: (0.0, 0.57, -1.0), max: (2.0, 0.6, 1.0)), attached_to: "slider"),
+        ],
+        colliders: [Collider(name: "slider", center: (1.0, 0.7, 0.0), half_extents: (0.2, 0.05, 0.2),
+                             motion: Linear(velocity: (0.3, 0.1, 0.0)))],
+        shaped_colliders: [
+            ShapedCollider(name: "bar", shape: Capsule(half_length: 0.3, radius: 0.01), position: (0.0, 1.02, -0.125),
+                           rotation: AxisAngle(axis: (0.0, 0.0, 1.0), degrees: 90.0),
+                           turning: Spin(angular_velocity: (0.0, 2.0, 0.0), ramp: 0.5),
+                           motion: Oscillate(amplitude: (0.0, 0.1, 0.0), period: 1.5)),
+        ],
+    )"#;
+    let model = parse_scene(text, &SceneOrigin::File(PathBuf::from("attached.ron")))
+        .unwrap()
+        .model;
+    assert_eq!(
+        model.attachments.len(),
+        8 + 16,
+        "the cloth's edge and the lattice's top layer"
+    );
+    assert_all_architectures_agree("attached points", &model, 120);
+    // Every attached point is where its place on the collider is, at the end of each frame.
+    let mut sim = Arch::Soa.build(&model, SimulationOptions::default());
+    for frame in 1..=120 {
+        sim.step_frame().unwrap();
+        let (state, t) = (sim.state(), sim.time() as f32);
+        for a in &model.attachments {
+            let want = a.position_at(&model.colliders, &model.shaped_colliders, t).unwrap();
+            let got = Vec3::from(state.bodies[a.body].positions[a.point]);
+            assert!(
+                (got - want).length() < 1e-4,
+                "frame {frame}: body {} point {} at {got}, its place at {want}",
+                a.body,
+                a.point
+            );
+        }
+    }
+    // The cloth hangs from the bar: its free edge is below the pinned one.
+    let state = sim.state();
+    let lowest = state.bodies[0]
+        .positions
+        .iter()
+        .map(|p| p[1])
+        .fold(f32::INFINITY, f32::min);
+    assert!(lowest < 0.95, "the cloth's lowest point is at {lowest}");
+}

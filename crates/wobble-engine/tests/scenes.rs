@@ -57,7 +57,8 @@ fn the_rust_constructors_give_the_scene_file_defaults() {
 
 /// No point of a built-in scene with shaped colliders ever ends a frame inside one of them: its
 /// centre stays at least its radius from each surface (less a rounding allowance), at the
-/// collider's pose at the end of the frame.
+/// collider's pose at the end of the frame. Pinned points (held in space, or attached to a
+/// collider) go where their pins take them and are left out.
 #[test]
 fn no_point_ends_a_frame_inside_a_shaped_collider() {
     use wobble_engine::architectures::Arch;
@@ -69,6 +70,7 @@ fn no_point_ends_a_frame_inside_a_shaped_collider() {
             continue;
         }
         let radii: Vec<f32> = model.bodies.iter().flat_map(|b| b.radii.iter().copied()).collect();
+        let pinned: Vec<bool> = model.bodies.iter().flat_map(|b| b.pinned.iter().copied()).collect();
         let mut sim = Arch::Soa.build(&model, SimulationOptions::default());
         for frame in 1..=300 {
             sim.step_frame().unwrap_or_else(|e| panic!("{}: {e}", builtin.name));
@@ -76,6 +78,9 @@ fn no_point_ends_a_frame_inside_a_shaped_collider() {
             let state = sim.state();
             let points = state.bodies.iter().flat_map(|b| b.positions.iter());
             for (i, (&p, &radius)) in points.zip(&radii).enumerate() {
+                if pinned[i] {
+                    continue;
+                }
                 for collider in &model.shaped_colliders {
                     let (distance, _) = collider
                         .over_step(t, model.step_time())

@@ -155,6 +155,13 @@ impl Stages for MasterScript {
         p.velocity = pulled_velocity(p.position, p.velocity, p.inverse_mass, pull, dt);
     }
 
+    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3) -> Vec3) {
+        if let Some(body) = self.bodies.get(body).filter(|b| point < b.len) {
+            let p = &mut self.points[body.first + point];
+            p.velocity = velocity_of(p.position, p.velocity);
+        }
+    }
+
     fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
         self.bodies.iter().map(|b| b.springs.graph.pairs()).collect()
     }

@@ -4,8 +4,10 @@
 use std::time::Instant;
 
 use super::Architecture;
+use glam::Vec3;
+
 use crate::collision::{
-    BoxCollider, DriveError, Pose, SceneCollider, SceneShapeCollider, ShapeCollider, drive_collider,
+    Attachment, BoxCollider, DriveError, Pose, SceneCollider, SceneShapeCollider, ShapeCollider, drive_collider,
 };
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError, Stage, StageTimings,
@@ -24,6 +26,7 @@ pub(crate) struct FrameDriver {
     poses: Vec<BoxCollider>,
     shaped_colliders: Vec<SceneShapeCollider>,
     shape_poses: Vec<ShapeCollider>,
+    attachments: Vec<Attachment>,
 }
 
 impl FrameDriver {
@@ -36,6 +39,7 @@ impl FrameDriver {
             poses: Vec::new(),
             shaped_colliders: model.shaped_colliders.clone(),
             shape_poses: Vec::new(),
+            attachments: model.attachments.clone(),
         }
     }
 
@@ -50,6 +54,20 @@ impl FrameDriver {
     /// The shaped colliders as they move now.
     pub fn shaped_colliders(&self) -> &[SceneShapeCollider] {
         &self.shaped_colliders
+    }
+
+    /// Gives every attached point the velocity that takes it, over this step, to where its
+    /// collider's motion carries its place.
+    fn drive_attached_points(&self, stages: &mut impl Stages) {
+        let dt = self.config.dt;
+        let end = self.clock.time(dt) as f32 + dt;
+        for attachment in &self.attachments {
+            if let Some(target) = attachment.position_at(&self.colliders, &self.shaped_colliders, end) {
+                stages.drive_point(attachment.body, attachment.point, |position, _| {
+                    (target - position) / dt
+                });
+            }
+        }
     }
 
     /// Frames completed.
@@ -89,6 +107,7 @@ impl FrameDriver {
             if let Some(pull) = pull {
                 stages.pull(pull, config.dt);
             }
+            self.drive_attached_points(stages);
             let forces_done = Instant::now();
             timings.add(Stage::Forces, forces_done - start);
             contacts = stages.collisions(&self.poses, &self.shape_poses);
@@ -131,6 +150,10 @@ pub(crate) trait Stages {
     fn collisions(&mut self, boxes: &[BoxCollider], shapes: &[ShapeCollider]) -> u32;
     /// Applies a pull to its point's velocity, after the force stage's velocity update.
     fn pull(&mut self, pull: &Pull, dt: f32);
+    /// Sets the velocity of point `point` of body `body` to `velocity_of(position, velocity)`
+    /// (nothing if there is no such point): how kinematic points are moved, after the force
+    /// stage's velocity update.
+    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3) -> Vec3);
     /// Points per body, in scene order.
     fn body_sizes(&self) -> Vec<usize>;
     /// The position update.

@@ -9,7 +9,7 @@ use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
 use super::pipeline::Stages;
 use crate::collision::{
-    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactBody, ShapeCollider, collide_points_with_scene,
+    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactBody, ShapeCollider, ShapeGrid, collide_points_with_scene,
     collide_points_with_shapes,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
@@ -435,15 +435,18 @@ fn resolve_packed_contacts(
     counters.soft.fetch_add(touched.into_inner(), Ordering::Relaxed);
 }
 
-/// The broad phase over the scene's boxes (kept between steps: rebuilt only when a static box
-/// changes).
+/// The broad phases over the scene's boxes and over its shaped colliders (kept between steps:
+/// each rebuilt only when one of its static colliders changes).
 #[derive(Resource, Debug, Default)]
-pub(crate) struct SceneBoxGrid(pub BoxGrid);
+pub(crate) struct SceneGrids {
+    boxes: BoxGrid,
+    shapes: ShapeGrid,
+}
 
 fn resolve_packed_scene_contacts(
     config: Res<SimulationConfig>,
     crew: Res<Crew>,
-    mut grid: ResMut<SceneBoxGrid>,
+    mut grids: ResMut<SceneGrids>,
     poses: Res<ColliderPoses>,
     shape_poses: Res<ShapePoses>,
     counters: Res<ContactCounters>,
@@ -453,9 +456,17 @@ fn resolve_packed_scene_contacts(
         return;
     }
     let (dt, boxes, shapes) = (config.dt, &poses.0, &shape_poses.0);
+    let SceneGrids {
+        boxes: box_grid,
+        shapes: shape_grid,
+    } = &mut *grids;
     let grid = (boxes.len() >= BROAD_PHASE_FROM_BOXES).then(|| {
-        grid.0.update(boxes);
-        &grid.0
+        box_grid.update(boxes);
+        &*box_grid
+    });
+    let shape_grid = (shapes.len() >= BROAD_PHASE_FROM_BOXES).then(|| {
+        shape_grid.update(shapes);
+        &*shape_grid
     });
     for (body, radii, masses, mut positions, mut velocities) in &mut bodies {
         let friction = body.settings.friction;
@@ -472,7 +483,9 @@ fn resolve_packed_scene_contacts(
                 let (positions, velocities) = ([&mut *px, &mut *py, &mut *pz], [&mut *vx, &mut *vy, &mut *vz]);
                 collide_points_with_scene(positions, velocities, radii, inverse, friction, boxes, grid, dt)
             };
-            with_boxes + collide_points_with_shapes([px, py, pz], [vx, vy, vz], radii, inverse, friction, shapes, dt)
+            let (positions, velocities) = ([px, py, pz], [vx, vy, vz]);
+            with_boxes
+                + collide_points_with_shapes(positions, velocities, radii, inverse, friction, shapes, shape_grid, dt)
         });
         counters.scene.fetch_add(touched, std::sync::atomic::Ordering::Relaxed);
     }
@@ -596,7 +609,7 @@ impl PackedEcs {
         world.insert_resource(config);
         world.init_resource::<ColliderPoses>();
         world.init_resource::<ShapePoses>();
-        world.init_resource::<SceneBoxGrid>();
+        world.init_resource::<SceneGrids>();
         world.init_resource::<ContactCounters>();
         world.init_resource::<SoftContactsOfStep>();
         let bodies = spawn_packed_bodies(&mut world, model);
@@ -656,6 +669,24 @@ impl Stages for PackedEcs {
             velocities
                 .0
                 .set(pull.point, pulled_velocity(x, v, inverse_mass, pull, dt));
+        }
+    }
+
+    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3) -> Vec3) {
+        let Some(&entity) = self.bodies.get(body) else {
+            return;
+        };
+        let Some(position) = self
+            .world
+            .get::<Positions>(entity)
+            .filter(|p| point < p.0.len())
+            .map(|p| p.0.get(point))
+        else {
+            return;
+        };
+        if let Some(mut velocities) = self.world.get_mut::<Velocities>(entity) {
+            let v = velocities.0.get(point);
+            velocities.0.set(point, velocity_of(position, v));
         }
     }
 

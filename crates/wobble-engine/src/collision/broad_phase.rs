@@ -1,106 +1,189 @@
-//! Broad phase of the scene contacts: a uniform grid over the scene's static boxes, so that a row
-//! of points tests only the boxes near it instead of every box (the dissertation's all-pairs
-//! AABB test, which its conclusion names as a bottleneck).
+//! Broad phase of the scene contacts: a uniform grid over the scene's static colliders (boxes,
+//! and shaped colliders apart), so that a row of points tests only the colliders near it instead
+//! of every one (the dissertation's all-pairs AABB test, which its conclusion names as a
+//! bottleneck).
 //!
-//! The grid is exact, not approximate: a static box can change a point only if the box overlaps
-//! the point's box swept along this step's path (the rejection that
-//! [`collide_point_with_box`](super::collide_point_with_box) makes first), so leaving out every
-//! box that misses a row's swept bounds changes no result. Moving boxes, and boxes too large
-//! for the grid's cells (a ground plane), are candidates of every row.
+//! The grid is exact, not approximate: a collider can change a point only if the collider's
+//! reach overlaps the point's box swept along this step's path (the rejection that
+//! [`collide_point_with_box`](super::collide_point_with_box) and
+//! [`collide_point_with_shape`](super::collide_point_with_shape) make first), so leaving out
+//! every collider that misses a row's swept bounds changes no result. Moving colliders, and
+//! colliders too large for the grid's cells (a ground), are candidates of every row.
+
+use std::marker::PhantomData;
 
 use glam::Vec3;
 
 use crate::topology::GridLayout;
 
 use super::colliders::BoxCollider;
+use super::shapes::ShapeCollider;
 
-/// Scenes with fewer boxes than this test every box in lanes, which is cheaper than asking a grid.
+/// Scenes with fewer colliders of a kind than this test every one of them in lanes, which is
+/// cheaper than asking a grid.
 pub const BROAD_PHASE_FROM_BOXES: usize = 16;
 
-/// Boxes per cell the grid aims at, through its cell size.
+/// Colliders per cell the grid aims at, through its cell size.
 const MAX_CELLS_PER_BOX: usize = 8;
-/// A static box spanning more cells than this on some axis is a candidate of every row.
+/// A static collider spanning more cells than this on some axis is a candidate of every row.
 const MAX_SPAN_IN_CELLS: f32 = 4.0;
 
-/// The scene's boxes binned into a uniform grid; rebuilt when the static boxes change.
-#[derive(Clone, Debug, Default)]
-pub struct BoxGrid {
-    /// The static boxes the grid was built for, with their indices (to know when to rebuild).
-    built_for: Vec<(usize, Vec3, Vec3)>,
-    box_count: usize,
-    /// The cells over the gridded boxes' bounds (none where no box is gridded).
-    layout: Option<GridLayout>,
-    /// The far corner of the gridded boxes' bounds.
-    region_end: Vec3,
-    /// Per cell, where its boxes start in `cell_boxes` (one more entry than cells).
-    cell_start: Vec<u32>,
-    /// Box indices by cell, ascending within a cell.
-    cell_boxes: Vec<u32>,
-    /// Candidates of every row: moving and large boxes, ascending.
-    everywhere: Vec<u32>,
-    /// Per box, the bounds a row's swept bounds must overlap for the box to be able to touch
-    /// one of its points: the widened bounds of a static box, everything for a moving one.
-    reach: Vec<(Vec3, Vec3)>,
+/// A collider a [`ColliderGrid`] can bin.
+pub trait Gridded {
+    /// The bounds a point's swept bounds must overlap for the collider to be able to touch the
+    /// point this step, widened for the rounding of the contact's arithmetic (not finite or
+    /// inside out: anywhere).
+    fn reach(&self) -> (Vec3, Vec3);
+    /// Whether the collider stays where it is from step to step: only such colliders are kept in
+    /// cells, the others are candidates of every row.
+    fn is_static(&self) -> bool;
 }
 
-impl BoxGrid {
-    /// Brings the grid up to date with `boxes` (a scene's boxes at this step, in scene order).
-    /// Costs a comparison when only moving boxes moved.
-    pub fn update(&mut self, boxes: &[BoxCollider]) {
-        // Same static boxes at the same indices: the grid stands (moving boxes are not in it).
-        let unchanged = self.box_count == boxes.len() && self.built_for.iter().copied().eq(static_boxes(boxes));
+impl Gridded for BoxCollider {
+    /// The box's bounds, widened by a little more than the rounding of the box-relative
+    /// arithmetic of [`collide_point_with_box`](super::collide_point_with_box) at the box's
+    /// distance from the origin (the rows' bounds are widened likewise at theirs).
+    fn reach(&self) -> (Vec3, Vec3) {
+        let margin = 1e-4 * (1.0 + self.center.abs().max_element() + self.half_extents.max_element());
+        (
+            self.center - self.half_extents - Vec3::splat(margin),
+            self.center + self.half_extents + Vec3::splat(margin),
+        )
+    }
+
+    fn is_static(&self) -> bool {
+        self.velocity == Vec3::ZERO
+    }
+}
+
+impl Gridded for ShapeCollider {
+    /// [`ShapeCollider::reach`], which the contact formula itself tests.
+    fn reach(&self) -> (Vec3, Vec3) {
+        self.reach
+    }
+
+    fn is_static(&self) -> bool {
+        self.velocity == Vec3::ZERO && self.end_axes == self.axes
+    }
+}
+
+/// The scene's boxes in a grid.
+pub type BoxGrid = ColliderGrid<BoxCollider>;
+/// The scene's shaped colliders in a grid.
+pub type ShapeGrid = ColliderGrid<ShapeCollider>;
+
+/// The scene's colliders of one kind binned into a uniform grid; rebuilt when the static ones
+/// change.
+#[derive(Clone, Debug)]
+pub struct ColliderGrid<T> {
+    /// The static colliders the grid was built for, with their indices and reaches (to know
+    /// when to rebuild).
+    built_for: Vec<(usize, Vec3, Vec3)>,
+    collider_count: usize,
+    /// The cells over the gridded colliders' reach (none where no collider is gridded).
+    layout: Option<GridLayout>,
+    /// The far corner of the gridded colliders' reach.
+    region_end: Vec3,
+    /// Per cell, where its colliders start in `cell_colliders` (one more entry than cells).
+    cell_start: Vec<u32>,
+    /// Collider indices by cell, ascending within a cell.
+    cell_colliders: Vec<u32>,
+    /// Candidates of every row: moving and large colliders, ascending.
+    everywhere: Vec<u32>,
+    /// Per collider, the bounds a row's swept bounds must overlap for the collider to be able
+    /// to touch one of its points: a static collider's reach, everything for a moving one.
+    reach: Vec<(Vec3, Vec3)>,
+    kind: PhantomData<fn(&T)>,
+}
+
+impl<T> Default for ColliderGrid<T> {
+    fn default() -> Self {
+        Self {
+            built_for: Vec::new(),
+            collider_count: 0,
+            layout: None,
+            region_end: Vec3::ZERO,
+            cell_start: Vec::new(),
+            cell_colliders: Vec::new(),
+            everywhere: Vec::new(),
+            reach: Vec::new(),
+            kind: PhantomData,
+        }
+    }
+}
+
+/// The static colliders of `colliders` with their indices and reaches: what a grid is built for.
+fn static_colliders<T: Gridded>(colliders: &[T]) -> impl Iterator<Item = (usize, Vec3, Vec3)> + '_ {
+    colliders
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.is_static())
+        .map(|(i, c)| {
+            let (lo, hi) = c.reach();
+            (i, lo, hi)
+        })
+}
+
+/// Whether `lo..=hi` is finite bounds, not inside out.
+fn bounded(lo: Vec3, hi: Vec3) -> bool {
+    lo.is_finite() && hi.is_finite() && lo.cmple(hi).all()
+}
+
+impl<T: Gridded> ColliderGrid<T> {
+    /// Brings the grid up to date with `colliders` (a scene's colliders of this kind at this
+    /// step, in scene order). Costs a comparison when only moving colliders moved.
+    pub fn update(&mut self, colliders: &[T]) {
+        // Same static colliders at the same indices: the grid stands (moving ones are not in it).
+        let unchanged =
+            self.collider_count == colliders.len() && self.built_for.iter().copied().eq(static_colliders(colliders));
         if !unchanged {
-            self.rebuild(boxes);
+            self.rebuild(colliders);
         }
     }
 
-    fn rebuild(&mut self, boxes: &[BoxCollider]) {
-        let fixed = |b: &BoxCollider| b.velocity == Vec3::ZERO;
-        self.box_count = boxes.len();
+    fn rebuild(&mut self, colliders: &[T]) {
+        self.collider_count = colliders.len();
         self.built_for.clear();
-        self.built_for.extend(static_boxes(boxes));
+        self.built_for.extend(static_colliders(colliders));
         self.everywhere.clear();
         self.reach.clear();
         self.cell_start.clear();
-        self.cell_boxes.clear();
+        self.cell_colliders.clear();
 
-        // Cell size: the median static box's largest size, so a typical box spans a cell or two.
-        let mut sizes: Vec<f32> = boxes
+        // Cell size: the median static collider's largest size, so a typical one spans a cell
+        // or two.
+        let mut sizes: Vec<f32> = self
+            .built_for
             .iter()
-            .filter(|b| fixed(b))
-            .map(|b| 2.0 * b.half_extents.max_element())
-            .filter(|s| s.is_finite() && *s > 0.0)
+            .filter(|&&(_, lo, hi)| bounded(lo, hi))
+            .map(|&(_, lo, hi)| (hi - lo).max_element())
+            .filter(|s| *s > 0.0)
             .collect();
         sizes.sort_unstable_by(f32::total_cmp);
         let median = sizes.get(sizes.len() / 2).copied().unwrap_or(1.0);
-        let in_grid = |b: &BoxCollider| {
-            fixed(b)
-                && b.center.is_finite()
-                && b.half_extents.is_finite()
-                && b.half_extents.cmpge(Vec3::ZERO).all()
-                && 2.0 * b.half_extents.max_element() <= MAX_SPAN_IN_CELLS * median
+        let in_grid = |c: &T| {
+            let (lo, hi) = c.reach();
+            c.is_static() && bounded(lo, hi) && (hi - lo).max_element() <= MAX_SPAN_IN_CELLS * median
         };
         let (mut lo, mut hi) = (Vec3::INFINITY, Vec3::NEG_INFINITY);
-        for (i, b) in boxes.iter().enumerate() {
-            if in_grid(b) {
-                let (blo, bhi) = widened_bounds(b);
-                lo = lo.min(blo);
-                hi = hi.max(bhi);
-                self.reach.push((blo, bhi));
+        for (i, c) in colliders.iter().enumerate() {
+            let (clo, chi) = c.reach();
+            if in_grid(c) {
+                lo = lo.min(clo);
+                hi = hi.max(chi);
             } else {
                 self.everywhere.push(i as u32);
-                // A static box too large for the cells still reaches only its own bounds; a
-                // moving one, anywhere its motion takes it.
-                let (blo, bhi) = widened_bounds(b);
-                let bounded = fixed(b) && b.half_extents.cmpge(Vec3::ZERO).all() && blo.is_finite() && bhi.is_finite();
-                self.reach.push(if bounded {
-                    (blo, bhi)
-                } else {
-                    (Vec3::NEG_INFINITY, Vec3::INFINITY)
-                });
             }
+            // A static collider too large for the cells (or unbounded on some side, as a
+            // ground plane) still reaches only its own bounds; a moving one, anywhere its
+            // motion takes it.
+            self.reach.push(if c.is_static() && clo.cmple(chi).all() {
+                (clo, chi)
+            } else {
+                (Vec3::NEG_INFINITY, Vec3::INFINITY)
+            });
         }
-        let gridded = boxes.len() - self.everywhere.len();
+        let gridded = colliders.len() - self.everywhere.len();
         if gridded == 0 {
             self.layout = None;
             return;
@@ -110,42 +193,42 @@ impl BoxGrid {
         let layout = GridLayout::fit(lo, extent, cell, MAX_CELLS_PER_BOX * gridded + 64, 1.25);
         (self.layout, self.region_end) = (Some(layout), hi);
 
-        // Counting sort of (cell, box) pairs, boxes ascending within a cell.
+        // Counting sort of (cell, collider) pairs, colliders ascending within a cell.
         let cells = layout.cell_count();
         let starts = &mut self.cell_start;
         starts.resize(cells + 1, 0);
-        for b in boxes.iter().filter(|b| in_grid(b)) {
-            let (lo, hi) = widened_bounds(b);
-            for_each_cell_in(layout, lo, hi, |c| starts[c + 1] += 1);
+        for c in colliders.iter().filter(|c| in_grid(c)) {
+            let (lo, hi) = c.reach();
+            for_each_cell_in(layout, lo, hi, |cell| starts[cell + 1] += 1);
         }
         for c in 0..cells {
             starts[c + 1] += starts[c];
         }
-        self.cell_boxes.resize(starts[cells] as usize, 0);
+        self.cell_colliders.resize(starts[cells] as usize, 0);
         let mut next = starts.clone();
-        for (i, b) in boxes.iter().enumerate().filter(|(_, b)| in_grid(b)) {
-            let (lo, hi) = widened_bounds(b);
-            for_each_cell_in(layout, lo, hi, |c| {
-                self.cell_boxes[next[c] as usize] = i as u32;
-                next[c] += 1;
+        for (i, c) in colliders.iter().enumerate().filter(|(_, c)| in_grid(c)) {
+            let (lo, hi) = c.reach();
+            for_each_cell_in(layout, lo, hi, |cell| {
+                self.cell_colliders[next[cell] as usize] = i as u32;
+                next[cell] += 1;
             });
         }
     }
 
-    /// Writes into `out`, ascending and without repeats, every box that may touch a point whose
-    /// box swept along this step's path lies within `lo..=hi`: the boxes of the grid cells that
-    /// range overlaps, and the boxes that are candidates everywhere.
+    /// Writes into `out`, ascending and without repeats, every collider that may touch a point
+    /// whose box swept along this step's path lies within `lo..=hi`: the colliders of the grid
+    /// cells that range overlaps, and the colliders that are candidates everywhere.
     pub fn candidates(&self, lo: Vec3, hi: Vec3, out: &mut Vec<u32>) {
         out.clear();
         out.extend_from_slice(&self.everywhere);
-        // Most rows of most scenes are nowhere near the gridded boxes: nothing to sort then.
+        // Most rows of most scenes are nowhere near the gridded colliders: nothing to sort then.
         if let Some(layout) = self.layout
             && lo.cmple(self.region_end).all()
             && hi.cmpge(layout.origin).all()
         {
             for_each_cell_in(layout, lo, hi, |c| {
                 let range = self.cell_start[c] as usize..self.cell_start[c + 1] as usize;
-                out.extend_from_slice(&self.cell_boxes[range]);
+                out.extend_from_slice(&self.cell_colliders[range]);
             });
             if out.len() > self.everywhere.len() {
                 out.sort_unstable();
@@ -155,10 +238,10 @@ impl BoxGrid {
     }
 
     /// The bounds that a row's swept bounds (as [`Self::candidates`] takes them) must overlap
-    /// for box `index` to be able to touch one of its points: a static box's own, widened for
-    /// the rounding, or every point for a moving box (or one not finite, or inside out). Of the
+    /// for collider `index` to be able to touch one of its points: a static collider's reach,
+    /// or every point for a moving one (or one whose reach is NaN, or inside out). Of the
     /// candidates of some bounds, those whose reach overlaps narrower bounds within them are
-    /// candidates of the narrower bounds. Everything for a box the grid was not built with.
+    /// candidates of the narrower bounds. Everything for a collider the grid was not built with.
     pub fn reach_of(&self, index: u32) -> (Vec3, Vec3) {
         self.reach
             .get(index as usize)
@@ -166,30 +249,10 @@ impl BoxGrid {
             .unwrap_or((Vec3::NEG_INFINITY, Vec3::INFINITY))
     }
 
-    /// Boxes the grid holds in cells (the others are candidates everywhere).
-    pub fn gridded_boxes(&self) -> usize {
-        self.box_count - self.everywhere.len()
+    /// Colliders the grid holds in cells (the others are candidates everywhere).
+    pub fn gridded_colliders(&self) -> usize {
+        self.collider_count - self.everywhere.len()
     }
-}
-
-/// The static boxes of `boxes` with their indices: what a grid is built for.
-fn static_boxes(boxes: &[BoxCollider]) -> impl Iterator<Item = (usize, Vec3, Vec3)> + '_ {
-    boxes
-        .iter()
-        .enumerate()
-        .filter(|(_, b)| b.velocity == Vec3::ZERO)
-        .map(|(i, b)| (i, b.center, b.half_extents))
-}
-
-/// A box's bounds widened by a little more than the rounding of the box-relative arithmetic of
-/// [`collide_point_with_box`](super::collide_point_with_box) at the box's distance from the
-/// origin (the rows' bounds are widened likewise at theirs).
-fn widened_bounds(b: &BoxCollider) -> (Vec3, Vec3) {
-    let margin = 1e-4 * (1.0 + b.center.abs().max_element() + b.half_extents.max_element());
-    (
-        b.center - b.half_extents - Vec3::splat(margin),
-        b.center + b.half_extents + Vec3::splat(margin),
-    )
 }
 
 /// Calls `visit` with the index of every cell of the grid that `lo..=hi` overlaps (clamped to
@@ -318,7 +381,7 @@ mod tests {
             .collect();
         let mut grid = BoxGrid::default();
         grid.update(&boxes);
-        assert_eq!(grid.gridded_boxes(), 1000);
+        assert_eq!(grid.gridded_colliders(), 1000);
         let mut out = Vec::new();
         grid.candidates(Vec3::new(1.15, 0.0, 1.15), Vec3::new(1.25, 0.3, 1.25), &mut out);
         assert!(out.len() <= 4, "{out:?}");

@@ -314,6 +314,63 @@ impl SceneShapeCollider {
     }
 }
 
+/// One of the scene's colliders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ColliderId {
+    /// A box, by its index among the scene's boxes.
+    Box(usize),
+    /// A shaped collider, by its index among the scene's shaped colliders.
+    Shape(usize),
+}
+
+/// A pinned point that moves and turns with a collider, fixed at `offset` in the collider's
+/// frame (a box's frame is its centre, unturned).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Attachment {
+    /// The body's index in the scene.
+    pub body: usize,
+    /// The point's index in the body.
+    pub point: usize,
+    /// The collider it moves with.
+    pub collider: ColliderId,
+    /// Where it is in the collider's frame.
+    pub offset: Vec3,
+}
+
+impl Attachment {
+    /// The attachment of the point at `position` (world) to `collider`, from where the collider
+    /// is at time zero.
+    pub fn at_start(
+        (body, point): (usize, usize),
+        position: Vec3,
+        collider: ColliderId,
+        boxes: &[SceneCollider],
+        shapes: &[SceneShapeCollider],
+    ) -> Option<Self> {
+        let frame = Self::frame_of(collider, boxes, shapes, 0.0)?;
+        Some(Self {
+            body,
+            point,
+            collider,
+            offset: frame.rotation.inverse() * (position - frame.position),
+        })
+    }
+
+    /// Where the point is at simulated time `t`, as its collider has moved (`None` if the scene
+    /// has no such collider).
+    pub fn position_at(&self, boxes: &[SceneCollider], shapes: &[SceneShapeCollider], t: f32) -> Option<Vec3> {
+        let frame = Self::frame_of(self.collider, boxes, shapes, t)?;
+        Some(frame.position + frame.rotation * self.offset)
+    }
+
+    fn frame_of(collider: ColliderId, boxes: &[SceneCollider], shapes: &[SceneShapeCollider], t: f32) -> Option<Pose> {
+        match collider {
+            ColliderId::Box(i) => boxes.get(i).map(|b| Pose::new(b.at_time(t).center, Quat::IDENTITY)),
+            ColliderId::Shape(i) => shapes.get(i).map(|s| s.pose_at(t)),
+        }
+    }
+}
+
 /// A pose for a shaped collider that cannot be applied.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum DriveError {

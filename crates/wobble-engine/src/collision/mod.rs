@@ -14,9 +14,10 @@ mod shapes;
 mod soft;
 
 pub use batch::{collide_points_with_scene, collide_points_with_shapes, misses_box};
-pub use broad_phase::{BROAD_PHASE_FROM_BOXES, BoxGrid};
+pub use broad_phase::{BROAD_PHASE_FROM_BOXES, BoxGrid, ColliderGrid, Gridded, ShapeGrid};
 pub use colliders::{
-    BoxCollider, ColliderMotion, ColliderTurning, DriveError, Pose, SceneCollider, SceneShapeCollider, drive_collider,
+    Attachment, BoxCollider, ColliderId, ColliderMotion, ColliderTurning, DriveError, Pose, SceneCollider,
+    SceneShapeCollider, drive_collider,
 };
 pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,

@@ -68,6 +68,19 @@ impl Shape {
     }
 }
 
+impl Shape {
+    /// Half the size of the box about the frame's origin that holds the shape, in its frame;
+    /// `None` for a plane, which has no bounds.
+    pub fn half_bounds(&self) -> Option<Vec3> {
+        match *self {
+            Shape::Plane => None,
+            Shape::Sphere { radius } => Some(Vec3::splat(radius)),
+            Shape::Capsule { half_length, radius } => Some(Vec3::new(radius, half_length + radius, radius)),
+            Shape::Cuboid { half_extents } => Some(half_extents),
+        }
+    }
+}
+
 /// `|v|` and `v / |v|`, or `fallback` where `v` is zero.
 #[inline(always)]
 fn length_and_direction<R: Real>(v: V3<R>, fallback: Vec3) -> (R, V3<R>) {
@@ -144,6 +157,11 @@ pub struct ShapeCollider {
     pub turn: Mat3,
     /// Friction coefficient of the surface.
     pub friction: f32,
+    /// World bounds (lowest and highest corner) that hold the shape at every instant of the
+    /// step, widened for rounding; for a plane, everything, or the side of it along the world
+    /// axis its normal lies on. A point whose box swept along the step
+    /// misses them is left alone, so the broad phase may leave the collider out for it.
+    pub reach: (Vec3, Vec3),
 }
 
 impl ShapeCollider {
@@ -158,7 +176,9 @@ impl ShapeCollider {
             velocity: Vec3::ZERO,
             turn: Mat3::ZERO,
             friction,
+            reach: (Vec3::ZERO, Vec3::ZERO),
         }
+        .with_reach(0.0)
     }
 
     /// A collider of `shape` whose frame goes from `start` to `end` over a step of `dt` seconds.
@@ -166,7 +186,7 @@ impl ShapeCollider {
         let at_start = Self::at_rest(shape, start.position, start.rotation, friction);
         let velocity = (end.position - start.position) / dt;
         if start.rotation == end.rotation {
-            return Self { velocity, ..at_start };
+            return Self { velocity, ..at_start }.with_reach(dt);
         }
         at_start.turned_to(Mat3::from_quat(end.rotation.normalize()), velocity, dt)
     }
@@ -188,6 +208,50 @@ impl ShapeCollider {
             turn,
             ..self
         }
+        .with_reach(dt)
+    }
+
+    /// The collider with [`Self::reach`] set for a step of `dt` seconds: its bounds where the
+    /// step starts and where it ends; for a turning collider, the ball about its origin that
+    /// holds it in every orientation, at both ends.
+    fn with_reach(self, dt: f32) -> Self {
+        let end = self.position + self.velocity * dt;
+        let Some(half) = self.shape.half_bounds() else {
+            return Self {
+                reach: self.half_space_reach(end),
+                ..self
+            };
+        };
+        let half = if self.end_axes == self.axes {
+            let a = &self.axes;
+            a.x_axis.abs() * half.x + a.y_axis.abs() * half.y + a.z_axis.abs() * half.z
+        } else {
+            Vec3::splat(half.length())
+        };
+        let (lo, hi) = (self.position.min(end) - half, self.position.max(end) + half);
+        let margin = 1e-4 * (1.0 + lo.abs().max(hi.abs()).max_element());
+        Self {
+            reach: (lo - Vec3::splat(margin), hi + Vec3::splat(margin)),
+            ..self
+        }
+    }
+
+    /// The reach of a plane whose origin goes to `end` over the step: bounded on the one side
+    /// along a world axis where its normal lies along that axis and it does not turn (a
+    /// ground, a wall), everything otherwise.
+    fn half_space_reach(&self, end: Vec3) -> (Vec3, Vec3) {
+        let (mut lo, mut hi) = (Vec3::NEG_INFINITY, Vec3::INFINITY);
+        let normal = self.axes.y_axis;
+        let axis = (0..3).find(|&k| normal[(k + 1) % 3] == 0.0 && normal[(k + 2) % 3] == 0.0);
+        if let Some(k) = axis.filter(|_| self.end_axes == self.axes) {
+            let margin = 1e-4 * (1.0 + self.position.abs().max(end.abs()).max_element());
+            if normal[k] > 0.0 {
+                hi[k] = self.position[k].max(end[k]) + margin;
+            } else {
+                lo[k] = self.position[k].min(end[k]) - margin;
+            }
+        }
+        (lo, hi)
     }
 
     /// The signed distance from the surface to the world point `p` and the surface's outward
@@ -217,6 +281,48 @@ impl ShapeCollider {
     pub fn material_velocity_at<R: Real>(&self, p: V3<R>) -> V3<R> {
         V3::splat(self.velocity) + from_frame(&self.turn, p - V3::splat(self.position))
     }
+}
+
+/// The lanes whose point (a ball of `radius` about `position`) swept along `velocity · dt`
+/// has bounds that meet `reach` (lowest and highest corner).
+#[inline(always)]
+fn swept_box_meets<R: Real>(position: V3<R>, velocity: V3<R>, radius: R, reach: (Vec3, Vec3), dt: f32) -> R::Mask {
+    let end = position + velocity.scale(R::splat(dt));
+    let (lo, hi) = reach;
+    R::and(
+        R::and(
+            axis_meets(position.x, end.x, radius, lo.x, hi.x),
+            axis_meets(position.y, end.y, radius, lo.y, hi.y),
+        ),
+        axis_meets(position.z, end.z, radius, lo.z, hi.z),
+    )
+}
+
+/// The lanes whose path from `start` to `end` (in the shape's frame), widened by `radius`, has
+/// bounds that meet the shape's own bounds (a plane's: the side below it).
+#[inline(always)]
+fn path_meets_shape<R: Real>(start: V3<R>, end: V3<R>, radius: R, shape: &Shape) -> R::Mask {
+    let (lo, hi) = match shape.half_bounds() {
+        Some(half) => (-half, half),
+        None => (Vec3::NEG_INFINITY, Vec3::new(f32::INFINITY, 0.0, f32::INFINITY)),
+    };
+    R::and(
+        R::and(
+            axis_meets(start.x, end.x, radius, lo.x, hi.x),
+            axis_meets(start.y, end.y, radius, lo.y, hi.y),
+        ),
+        axis_meets(start.z, end.z, radius, lo.z, hi.z),
+    )
+}
+
+/// Whether `start..end` widened by `radius` meets `lo..=hi` on one axis (a function, not a
+/// closure, to inherit the lane kernel's target features).
+#[inline(always)]
+fn axis_meets<R: Real>(start: R, end: R, radius: R, lo: f32, hi: f32) -> R::Mask {
+    R::and(
+        (lanes::min(start, end) - radius).le(R::splat(hi)),
+        (lanes::max(start, end) + radius).ge(R::splat(lo)),
+    )
 }
 
 /// `v` (world axes) in the frame of `axes`: its dot product with each axis.
@@ -291,18 +397,50 @@ pub fn collide_point_with_shape_of<R: Real>(
     dt: f32,
 ) -> R::Mask {
     let zero = R::splat(0.0);
-    let (distance, normal, end_normal) = collider.surface_over_step(*position);
+    let near = swept_box_meets(*position, *velocity, radius, collider.reach, dt);
+    if R::bits(near) == 0 {
+        return near;
+    }
+    // The point's path relative to the collider, in the collider's frame: from where it is to
+    // where its velocity takes it, in the frame where the step ends. A path whose box misses
+    // the shape's own bounds leaves the point alone.
+    let arm = *position - V3::splat(collider.position);
+    let local = to_frame(&collider.axes, arm);
+    let travel = (*velocity - V3::splat(collider.velocity)).scale(R::splat(dt));
+    let local_end = to_frame(&collider.end_axes, arm + travel);
+    let near = R::and(near, path_meets_shape(local, local_end, radius, &collider.shape));
+    if R::bits(near) == 0 {
+        return near;
+    }
+    // A collider that does not turn: the normal stays, and its material all moves with its
+    // origin (the same bits as turning by nothing).
+    let turns = collider.end_axes != collider.axes;
+    let (distance, local_normal) = collider.shape.surface_of(local);
+    let normal = from_frame(&collider.axes, local_normal);
+    let end_normal = if turns {
+        from_frame(&collider.end_axes, local_normal)
+    } else {
+        normal
+    };
     let gap = distance - radius;
-    let inside = gap.lt(zero);
+    let inside = R::and(near, gap.lt(zero));
     *position = V3::select(inside, *position - normal.scale(gap), *position);
     // The step is solved in the collider's frame where it ends: the point's velocity relative
     // to the material where it is, against the normal as the frame has turned it.
-    let surface_velocity = collider.material_velocity_at(*position);
+    let surface_velocity = if turns {
+        collider.material_velocity_at(*position)
+    } else {
+        V3::splat(collider.velocity)
+    };
     let relative = *velocity - surface_velocity;
     let vn = relative.dot(end_normal);
     // Fastest approach that still ends the step on the surface (none from inside).
     let allowed = R::select(inside, zero, -gap / R::splat(dt));
-    let limits = vn.lt(allowed);
+    let limits = R::and(near, vn.lt(allowed));
+    let touched = R::or(inside, limits);
+    if R::bits(limits) == 0 {
+        return touched;
+    }
     let rel = cancel_normal_with_friction(
         relative,
         end_normal,
@@ -310,7 +448,7 @@ pub fn collide_point_with_shape_of<R: Real>(
         R::splat(combine_friction(friction, collider.friction)),
     );
     *velocity = V3::select(limits, surface_velocity + rel, *velocity);
-    R::or(inside, limits)
+    touched
 }
 
 #[cfg(test)]

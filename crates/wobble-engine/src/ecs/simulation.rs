@@ -268,6 +268,19 @@ impl Stages for EcsStages {
     /// Nothing: the force schedule applies the pull (`apply_pull`, from [`ActivePull`]).
     fn pull(&mut self, _pull: &Pull, _dt: f32) {}
 
+    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3) -> Vec3) {
+        let entity = self
+            .bodies
+            .get(body)
+            .and_then(|&b| self.world.get::<SoftBody>(b)?.points.get(point).copied());
+        let Some(position) = entity.and_then(|e| self.world.get::<Position>(e)).map(|p| p.0) else {
+            return;
+        };
+        if let Some(mut velocity) = entity.and_then(|e| self.world.get_mut::<Velocity>(e)) {
+            velocity.0 = velocity_of(position, velocity.0);
+        }
+    }
+
     /// The collision schedule, on the colliders the force schedule posed.
     fn collisions(&mut self, _boxes: &[BoxCollider], _shapes: &[ShapeCollider]) -> u32 {
         self.schedules.collisions.run(&mut self.world);

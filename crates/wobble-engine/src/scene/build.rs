@@ -3,7 +3,7 @@
 use glam::Vec3;
 
 use super::SceneOrigin;
-use super::colliders::{build_collider, build_shaped_collider};
+use super::colliders::{build_attachments, build_collider, build_shaped_collider};
 use super::error::Problem;
 use super::format::{BodyDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc};
 use super::shapes::{self, ShapePoints};
@@ -149,6 +149,7 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
         .enumerate()
         .filter_map(|(i, c)| build_shaped_collider(i, c, &mut check))
         .collect();
+    let attachments = build_attachments(file, &bodies, &colliders, &shaped_colliders, &mut check);
     if !check.problems.is_empty() {
         return Err(check.problems);
     }
@@ -163,13 +164,14 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
         bodies,
         colliders,
         shaped_colliders,
+        attachments,
         start: Default::default(),
     };
     let warnings = stability_warnings(&model);
     Ok((model, warnings))
 }
 
-fn body_label(index: usize, desc: &BodyDesc) -> String {
+pub(super) fn body_label(index: usize, desc: &BodyDesc) -> String {
     match &desc.name {
         Some(name) => format!("bodies[{index}] \"{name}\""),
         None => format!("bodies[{index}]"),

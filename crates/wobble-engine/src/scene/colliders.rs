@@ -2,9 +2,14 @@
 
 use glam::{Quat, Vec3};
 
-use super::build::Checker;
-use super::format::{ColliderDesc, ColliderShapeDesc, MotionDesc, RotationDesc, ShapedColliderDesc, TurningDesc};
-use crate::collision::{ColliderMotion, ColliderTurning, Pose, SceneCollider, SceneShapeCollider, Shape};
+use super::build::{Checker, body_label};
+use super::format::{
+    ColliderDesc, ColliderShapeDesc, MotionDesc, RotationDesc, SceneFile, ShapedColliderDesc, TurningDesc,
+};
+use crate::collision::{
+    Attachment, ColliderId, ColliderMotion, ColliderTurning, Pose, SceneCollider, SceneShapeCollider, Shape,
+};
+use crate::model::BodyModel;
 
 /// How far from one a unit vector's or quaternion's length may be (a written value's rounding).
 const UNIT_TOLERANCE: f32 = 1e-3;
@@ -129,6 +134,82 @@ fn check_period(field: &str, period: f32, check: &mut Checker) {
     if check.positive(field, period) && period < 1e-6 {
         check.fail(field.to_owned(), format!("must be at least 1e-6 s, got {period}"));
     }
+}
+
+/// The pinned points of each body with an `attached_to`, fixed to the collider of that name
+/// where it is at time zero; a problem for a name no collider has (or two have), and for a body
+/// with no pinned point to attach.
+pub(super) fn build_attachments(
+    file: &SceneFile,
+    bodies: &[BodyModel],
+    boxes: &[SceneCollider],
+    shapes: &[SceneShapeCollider],
+    check: &mut Checker,
+) -> Vec<Attachment> {
+    let mut attachments = Vec::new();
+    for (index, desc) in file.bodies.iter().enumerate() {
+        let Some(name) = &desc.attached_to else { continue };
+        let field = format!("{}.attached_to", body_label(index, desc));
+        let named = boxes
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| &b.name == name)
+            .map(|(i, _)| ColliderId::Box(i))
+            .chain(
+                shapes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| &s.name == name)
+                    .map(|(i, _)| ColliderId::Shape(i)),
+            )
+            .collect::<Vec<_>>();
+        let collider = match named[..] {
+            [collider] => collider,
+            [] => {
+                let known: Vec<&str> = boxes
+                    .iter()
+                    .map(|b| b.name.as_str())
+                    .chain(shapes.iter().map(|s| s.name.as_str()))
+                    .collect();
+                check.fail(
+                    field,
+                    format!("no collider is named \"{name}\"; the scene's colliders are {known:?}"),
+                );
+                continue;
+            }
+            _ => {
+                check.fail(
+                    field,
+                    format!(
+                        "{} colliders are named \"{name}\"; give the one to attach to a name of its own",
+                        named.len()
+                    ),
+                );
+                continue;
+            }
+        };
+        // Bodies that failed to build have already said so.
+        let Some(body) = bodies.get(index).filter(|_| bodies.len() == file.bodies.len()) else {
+            continue;
+        };
+        let pinned: Vec<usize> = (0..body.point_count()).filter(|&i| body.pinned[i]).collect();
+        if pinned.is_empty() {
+            check.fail(
+                field,
+                "the body has no pinned points to attach: pin some with `pinned` or `pinned_region`",
+            );
+        }
+        for point in pinned {
+            attachments.extend(Attachment::at_start(
+                (index, point),
+                body.positions[point],
+                collider,
+                boxes,
+                shapes,
+            ));
+        }
+    }
+    attachments
 }
 
 /// An orientation as a unit quaternion (identity where it has problems).
@@ -431,5 +512,43 @@ mod tests {
             );
         }
         assert_eq!(problems("ShapedCollider(shape: Sphere(radius: 1.0))"), "");
+    }
+
+    #[test]
+    fn an_attachment_names_one_collider_and_pinned_points() {
+        let scene = |body: &str| {
+            format!(
+                "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1), {body})],
+                       colliders: [Collider(name: \"hook\", center: (0.0, 1.0, 0.0), half_extents: (0.1, 0.1, 0.1))],
+                       shaped_colliders: [ShapedCollider(name: \"pole\", shape: Sphere(radius: 0.1)),
+                                          ShapedCollider(name: \"twin\", shape: Sphere(radius: 0.1)),
+                                          ShapedCollider(name: \"twin\", shape: Sphere(radius: 0.2))])"
+            )
+        };
+        let problems = |body: &str| match parse_scene(&scene(body), &origin()) {
+            Ok(_) => String::new(),
+            Err(e) => e.to_string(),
+        };
+        let model = parse_scene(&scene("pinned: [0, 3], attached_to: \"pole\""), &origin())
+            .unwrap()
+            .model;
+        let attached: Vec<(usize, usize)> = model.attachments.iter().map(|a| (a.body, a.point)).collect();
+        assert_eq!(attached, [(0, 0), (0, 3)]);
+        assert_eq!(model.attachments[0].collider, crate::collision::ColliderId::Shape(0));
+        let boxed = parse_scene(&scene("pinned: [1], attached_to: \"hook\""), &origin())
+            .unwrap()
+            .model;
+        assert_eq!(boxed.attachments[0].collider, crate::collision::ColliderId::Box(0));
+        for (body, words) in [
+            ("pinned: [0], attached_to: \"mast\"", "no collider is named \"mast\""),
+            ("pinned: [0], attached_to: \"twin\"", "2 colliders are named \"twin\""),
+            ("attached_to: \"pole\"", "no pinned points to attach"),
+        ] {
+            let message = problems(body);
+            assert!(
+                message.contains("bodies[0].attached_to") && message.contains(words),
+                "{body}: {message}"
+            );
+        }
     }
 }

@@ -106,6 +106,10 @@ pub struct BodyDesc {
     /// Pins every point inside this box as well.
     #[serde(default)]
     pub pinned_region: Option<RegionDesc>,
+    /// Moves and turns the pinned points with the collider (a box or a shaped collider) of this
+    /// name, as if fixed to it, instead of holding them in space.
+    #[serde(default)]
+    pub attached_to: Option<String>,
     /// Whether the body's points collide with other bodies' points.
     #[serde(default = "default_true")]
     pub collide_with_bodies: bool,
@@ -128,6 +132,7 @@ impl BodyDesc {
             friction: default_friction(),
             pinned: Vec::new(),
             pinned_region: None,
+            attached_to: None,
             collide_with_bodies: default_true(),
         }
     }

@@ -67,7 +67,11 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
     builtin!("drape", "a cloth dropped over a ball and a capsule"),
     builtin!(
         "turntable",
-        "a jelly on a spinning slab, flung off when friction gives way"
+        "a jelly on a turntable that speeds up, flung off when friction gives way"
+    ),
+    builtin!(
+        "carousel",
+        "a banner hung from a turning arm by its attached top edge, swung out as the arm speeds up"
     ),
 ];
 
@@ -233,17 +237,10 @@ pub fn collision_workload(points: u32, boxes: u32) -> Option<SceneFile> {
     let spacing = 0.05;
     let body_points = nx * ny * nz;
     let bodies = (points as f64 / body_points as f64).round().max(1.0) as u32;
-    let side = (boxes as f64).sqrt().ceil().max(1.0) as u32;
-    let pitch = 0.4;
-    let field = side as f32 * pitch;
-    // Pillar heights from a fixed hash of the index: the same field on every run.
-    let height = |i: u32| 0.05 + 0.15 * ((i.wrapping_mul(2_654_435_761) >> 16) % 1000) as f32 / 1000.0;
-    for i in 0..boxes {
-        let (x, z) = ((i % side) as f32 * pitch, (i / side) as f32 * pitch);
-        let h = height(i);
+    for (i, site, h) in pillar_sites(boxes) {
         file.colliders.push(format::ColliderDesc {
             name: Some(format!("pillar{i}")),
-            center: Vec3::new(x - 0.5 * field, h, z - 0.5 * field),
+            center: Vec3::new(site.x, h, site.y),
             half_extents: Vec3::new(0.1, h, 0.1),
             friction: 0.5,
             motion: format::MotionDesc::Static,
@@ -274,5 +271,79 @@ pub fn collision_workload(points: u32, boxes: u32) -> Option<SceneFile> {
         file.bodies.push(body);
     }
     file.name = Some(format!("collisions-{bodies}x{body_points}-{boxes}"));
+    Some(file)
+}
+
+/// `count` places 0.4 m apart on a square centred on the origin, `(index, (x, z), height)`, each
+/// with a height of 0.05-0.2 m from a fixed hash of its index: the same field on every run.
+fn pillar_sites(count: u32) -> impl Iterator<Item = (u32, glam::Vec2, f32)> {
+    let side = (count as f64).sqrt().ceil().max(1.0) as u32;
+    let pitch = 0.4;
+    let field = side as f32 * pitch;
+    (0..count).map(move |i| {
+        let (x, z) = ((i % side) as f32 * pitch, (i / side) as f32 * pitch);
+        let height = 0.05 + 0.15 * hash_thousandths(i) as f32 / 1000.0;
+        (i, glam::Vec2::new(x - 0.5 * field, z - 0.5 * field), height)
+    })
+}
+
+/// A whole number in `0..1000` from a fixed hash of `i`.
+fn hash_thousandths(i: u32) -> u32 {
+    (i.wrapping_mul(2_654_435_761) >> 16) % 1000
+}
+
+/// The collision workload ([`collision_workload`]) among shaped colliders instead of boxes: a
+/// ground plane (frictionless, as the workload's ground box) and `shapes` pillars on the same sites, by turns a box turned about an axis of
+/// its own (any orientation), a ball and a capsule lying at an angle of its own.
+pub fn collision_workload_with_shapes(points: u32, shapes: u32) -> Option<SceneFile> {
+    use format::{ColliderShapeDesc, RotationDesc, ShapedColliderDesc};
+
+    let mut file = collision_workload(points, 0)?;
+    file.colliders.clear();
+    let mut ground = ShapedColliderDesc::new(ColliderShapeDesc::Plane {
+        normal: Vec3::Y,
+        offset: 0.0,
+    });
+    ground.name = Some("ground".into());
+    ground.friction = 0.0;
+    file.shaped_colliders.push(ground);
+    for (i, site, h) in pillar_sites(shapes) {
+        let fraction = |k: u32| hash_thousandths(i.wrapping_add(k)) as f32 / 1000.0;
+        let (u, w) = (fraction(7), fraction(13));
+        let (shape, height, rotation) = match i % 3 {
+            0 => (
+                ColliderShapeDesc::Box {
+                    half_extents: Vec3::new(0.1, h, 0.1),
+                },
+                h,
+                RotationDesc::AxisAngle {
+                    axis: Vec3::new(u - 0.5, 1.0, w - 0.5),
+                    degrees: 90.0 * u,
+                },
+            ),
+            1 => {
+                let radius = 0.1 + 0.05 * u;
+                (ColliderShapeDesc::Sphere { radius }, 0.8 * radius, RotationDesc::None)
+            }
+            _ => (
+                ColliderShapeDesc::Capsule {
+                    half_length: 0.12,
+                    radius: 0.06,
+                },
+                0.06,
+                RotationDesc::AxisAngle {
+                    axis: Vec3::new(w - 0.5, 0.0, 1.0),
+                    degrees: 90.0,
+                },
+            ),
+        };
+        file.shaped_colliders.push(ShapedColliderDesc {
+            name: Some(format!("pillar{i}")),
+            position: Vec3::new(site.x, height, site.y),
+            rotation,
+            ..ShapedColliderDesc::new(shape)
+        });
+    }
+    file.name = file.name.map(|name| format!("{name}-{shapes}-shapes"));
     Some(file)
 }

@@ -112,7 +112,7 @@ fn collide_point_after_move(
     loop {
         let after = moved_by + 1;
         match swept_bounds::<f32>((*position).into(), (*velocity).into(), radius, dt) {
-            Some((lo, hi)) if piece.holds(lo, hi) => piece.boxes_near::<f32>(lo, hi, relisted),
+            Some((lo, hi)) if piece.holds(lo, hi) => piece.colliders_near::<f32>(lo, hi, relisted),
             Some((lo, hi)) => grid.candidates(lo, hi, relisted),
             None => {
                 return touched + collide_point_with_scene(position, velocity, radius, friction, &boxes[after..], dt);
@@ -158,7 +158,7 @@ fn collide_point_with_list(
 }
 
 /// One body's points (or a piece of them).
-struct Points<'a> {
+pub(super) struct Points<'a> {
     positions: [&'a mut [f32]; 3],
     velocities: [&'a mut [f32]; 3],
     radii: &'a [f32],
@@ -313,7 +313,7 @@ fn collide_in_lanes<W: Real>(contacts: SceneContacts) -> u32 {
         _ => None,
     };
     // No box reaches any point of the piece: nothing to do.
-    if grid.is_some() && all_finite && piece.boxes.is_empty() {
+    if grid.is_some() && all_finite && piece.colliders.is_empty() {
         return 0;
     }
     let scene = grid.map(|grid| PieceScene {
@@ -374,7 +374,7 @@ fn plan_row<'a, W: Real>(
     if let Some(scene) = scene
         && let Some((lo, hi)) = swept_bounds(position, velocity, radius, dt)
     {
-        scene.piece.boxes_near::<W>(lo, hi, listed);
+        scene.piece.colliders_near::<W>(lo, hi, listed);
         if listed.is_empty() {
             return RowPlan::Untouched;
         }
@@ -488,7 +488,7 @@ fn collide_last_point(
         match (scene, swept_bounds::<f32>((*p).into(), (*v).into(), radius, dt)) {
             (Some(scene), Some((lo, hi))) => {
                 if scene.piece.holds(lo, hi) {
-                    scene.piece.boxes_near::<f32>(lo, hi, listed);
+                    scene.piece.colliders_near::<f32>(lo, hi, listed);
                 } else {
                     scene.grid.candidates(lo, hi, listed);
                 }
@@ -634,7 +634,7 @@ fn collide_row_with_scene<W: Real>(
 /// its velocity takes it, grown by its radius), widened a little for the rounding of the
 /// box-relative arithmetic in [`collide_point_with_box`]. `None` if a lane is not finite.
 #[inline(always)]
-fn swept_bounds<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: f32) -> Option<(Vec3, Vec3)> {
+pub(super) fn swept_bounds<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: f32) -> Option<(Vec3, Vec3)> {
     let end = position + velocity.scale(W::splat(dt));
     // Plain inlined functions rather than closures, which would not inherit the target features.
     let x = axis_bounds(position.x, end.x, radius);
@@ -844,7 +844,7 @@ mod tests {
                 .collect();
             let mut grid = BoxGrid::default();
             grid.update(&boxes);
-            prop_assert!(grid.gridded_boxes() > 0);
+            prop_assert!(grid.gridded_colliders() > 0);
             // A long step, so that paths cross several boxes.
             let (friction, dt) = (0.4, 1.0 / 60.0);
             let expected = one_point_at_a_time(&points, &boxes, friction, dt);

@@ -1,37 +1,38 @@
-//! The boxes near a piece of a body's points, asked of the broad phase once per piece.
+//! The colliders near a piece of a body's points, asked of the broad phase once per piece.
 
 use glam::Vec3;
 
-use crate::collision::broad_phase::BoxGrid;
+use crate::collision::broad_phase::{ColliderGrid, Gridded};
 use crate::lanes::{Real, V3};
 
-/// The boxes near a piece of a body's points: the broad phase asked once for the bounds of all
-/// its rows, with each candidate's reach ([`BoxGrid::reach_of`]) in columns, so that each row,
-/// and each point a box has moved, picks its own boxes from them instead of asking the grid.
+/// The colliders (boxes, or shaped colliders) near a piece of a body's points: the broad phase
+/// asked once for the bounds of all its rows, with each candidate's reach
+/// ([`ColliderGrid::reach_of`]) in columns, so that each row, and each point a collider has
+/// moved, picks its own colliders from them instead of asking the grid.
 #[derive(Debug, Default)]
 pub(super) struct NearPiece {
     /// The piece's bounds: the rows' swept bounds lie within.
     pub(super) lo: Vec3,
     pub(super) hi: Vec3,
     /// The grid's candidates for those bounds, ascending.
-    pub(super) boxes: Vec<u32>,
+    pub(super) colliders: Vec<u32>,
     /// Their reach: the lowest x, y and z, then the highest, with a row of lanes of slack that
     /// no bounds overlap.
     pub(super) reach: [Vec<f32>; 6],
 }
 
 impl NearPiece {
-    /// Asks `grid` for the boxes near `lo..=hi` and keeps those whose reach overlaps them, with
+    /// Asks `grid` for the colliders near `lo..=hi` and keeps those whose reach overlaps them, with
     /// a slack of `lanes` in the columns.
-    pub(super) fn fill(&mut self, grid: &BoxGrid, lo: Vec3, hi: Vec3, lanes: usize) {
+    pub(super) fn fill<T: Gridded>(&mut self, grid: &ColliderGrid<T>, lo: Vec3, hi: Vec3, lanes: usize) {
         (self.lo, self.hi) = (lo, hi);
-        grid.candidates(lo, hi, &mut self.boxes);
+        grid.candidates(lo, hi, &mut self.colliders);
         self.reach.iter_mut().for_each(Vec::clear);
-        self.boxes.retain(|&b| {
+        self.colliders.retain(|&b| {
             let (low, high) = grid.reach_of(b);
             low.cmple(hi).all() && high.cmpge(lo).all()
         });
-        for &b in &self.boxes {
+        for &b in &self.colliders {
             let (low, high) = grid.reach_of(b);
             for axis in 0..3 {
                 self.reach[axis].push(low[axis]);
@@ -51,18 +52,18 @@ impl NearPiece {
         lo.cmpge(self.lo).all() && hi.cmple(self.hi).all()
     }
 
-    /// Writes into `out`, ascending, the piece's boxes whose reach overlaps `lo..=hi`: for
-    /// bounds the piece [`holds`](Self::holds), every box that `BoxGrid::candidates` would find
-    /// that may touch a point there, a row of lanes of boxes at a time.
+    /// Writes into `out`, ascending, the piece's colliders whose reach overlaps `lo..=hi`: for
+    /// bounds the piece [`holds`](Self::holds), every box that `ColliderGrid::candidates` would find
+    /// that may touch a point there, a row of lanes of colliders at a time.
     #[inline(always)]
-    pub(super) fn boxes_near<W: Real>(&self, lo: Vec3, hi: Vec3, out: &mut Vec<u32>) {
+    pub(super) fn colliders_near<W: Real>(&self, lo: Vec3, hi: Vec3, out: &mut Vec<u32>) {
         out.clear();
         let [lx, ly, lz, hx, hy, hz] = &self.reach;
         let (row_lo, row_hi) = (
             V3::new(W::splat(lo.x), W::splat(lo.y), W::splat(lo.z)),
             V3::new(W::splat(hi.x), W::splat(hi.y), W::splat(hi.z)),
         );
-        for start in (0..self.boxes.len()).step_by(W::LANES) {
+        for start in (0..self.colliders.len()).step_by(W::LANES) {
             // The slack's lanes overlap nothing.
             let (reach_lo, reach_hi) = (
                 V3::new(W::load(lx, start), W::load(ly, start), W::load(lz, start)),
@@ -77,7 +78,7 @@ impl NearPiece {
             );
             let mut near = W::bits(overlaps);
             while near != 0 {
-                out.push(self.boxes[start + near.trailing_zeros() as usize]);
+                out.push(self.colliders[start + near.trailing_zeros() as usize]);
                 near &= near - 1;
             }
         }
