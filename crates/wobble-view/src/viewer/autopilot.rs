@@ -272,7 +272,11 @@ fn grab_spot(world: &mut World) -> Option<(Vec2, usize, usize, Vec3)> {
         .collect();
     let centre_x = on_screen.iter().map(|s| s.x).sum::<f32>() / on_screen.len().max(1) as f32;
     let top = on_screen.iter().map(|s| s.y).fold(f32::INFINITY, f32::min);
-    let aim = Vec2::new(centre_x, top);
+    // The top of the body, or for a body that hangs from pins, the point farthest from them
+    // (one next to a pin cannot follow a long drag).
+    let aim = farthest_from_pins(&model, &state.bodies.first()?.positions)
+        .and_then(|p| camera.world_to_viewport(&transform, p).ok())
+        .unwrap_or(Vec2::new(centre_x, top));
     let mut candidates: Vec<(f32, Vec2)> = on_screen.iter().map(|&s| (s.distance(aim), s)).collect();
     candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
     let bodies = || {
@@ -287,6 +291,23 @@ fn grab_spot(world: &mut World) -> Option<(Vec2, usize, usize, Vec3)> {
         let pinned = model.bodies.get(b).and_then(|body| body.pinned.get(i)).copied()?;
         (!pinned).then_some((cursor, b, i, p))
     })
+}
+
+/// Where the first body's point farthest from its nearest pinned point is, if it has pins.
+fn farthest_from_pins(model: &SceneModel, positions: &[[f32; 3]]) -> Option<Vec3> {
+    let pinned = &model.bodies.first()?.pinned;
+    let pins: Vec<Vec3> = positions
+        .iter()
+        .zip(pinned)
+        .filter(|(_, pinned)| **pinned)
+        .map(|(p, _)| Vec3::from_array(*p))
+        .collect();
+    let nearest_pin = |p: Vec3| pins.iter().map(|q| q.distance(p)).fold(f32::INFINITY, f32::min);
+    positions
+        .iter()
+        .map(|p| Vec3::from_array(*p))
+        .filter(|_| !pins.is_empty())
+        .max_by(|a, b| nearest_pin(*a).total_cmp(&nearest_pin(*b)))
 }
 
 /// Optional point spheres (those over skins) shown, and all of them.
