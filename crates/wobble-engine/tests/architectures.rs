@@ -363,3 +363,95 @@ fn points_attached_to_turning_colliders_agree_in_every_architecture_and_stay_in_
         .fold(f32::INFINITY, f32::min);
     assert!(lowest < 0.95, "the cloth's lowest point is at {lowest}");
 }
+
+#[test]
+fn pushes_change_momentum_by_their_impulse_in_every_architecture() {
+    use glam::Vec3;
+    use wobble_engine::forces::{PointSet, Push, PushError, PushKind};
+
+    // Two bodies floating free (no gravity, no colliders), and a third held by a pinned point.
+    let text = "Scene(gravity: (0.0, 0.0, 0.0),
+                      bodies: [Body(shape: Lattice(counts: (4, 4, 4), spacing: 0.05)),
+                               Body(shape: Lattice(counts: (3, 3, 3), spacing: 0.05), position: (1.0, 0.0, 0.0)),
+                               Body(shape: Lattice(counts: (3, 3, 3), spacing: 0.05), position: (-1.0, 0.0, 0.0), pinned: [4])])";
+    let model = parse_scene(text, &SceneOrigin::File(PathBuf::from("pushes.ron")))
+        .unwrap()
+        .model;
+    let frame_time = model.frame_time;
+    let pushes = [
+        Push {
+            points: PointSet::Body(1),
+            kind: PushKind::Impulse(Vec3::new(0.2, 0.0, -0.1)),
+        },
+        Push {
+            points: PointSet::Point { body: 0, point: 63 },
+            kind: PushKind::Force(Vec3::new(0.0, 3.0, 0.0)),
+        },
+        Push {
+            points: PointSet::Region {
+                body: 0,
+                min: Vec3::splat(-1.0),
+                max: Vec3::new(1.0, 1.0, 0.0),
+            },
+            kind: PushKind::Impulse(Vec3::new(0.0, 0.0, 0.05)),
+        },
+    ];
+    let mut finals = Vec::new();
+    for arch in Arch::ALL {
+        let mut sim = arch.build(&model, SimulationOptions::default());
+        let mut expected = Vec3::ZERO;
+        for (k, push) in pushes.iter().enumerate() {
+            sim.push(*push).unwrap();
+            sim.step_frame().unwrap();
+            expected += match push.kind {
+                PushKind::Impulse(j) => j,
+                PushKind::Force(f) => f * frame_time,
+            };
+            // The springs act within each body: the momentum is what the pushes gave.
+            let momentum = sim.metrics().momentum;
+            assert!(
+                (momentum - expected).length() < 2e-3 * expected.length().max(0.1),
+                "{arch}, push {k}: momentum {momentum}, pushes gave {expected}"
+            );
+        }
+        assert!(matches!(
+            sim.push(Push {
+                points: PointSet::Point { body: 1, point: 27 },
+                kind: PushKind::Impulse(Vec3::X),
+            }),
+            Err(PushError::NoSuchPoint { body: 1, point: 27, .. })
+        ));
+        assert!(matches!(
+            sim.push(Push {
+                points: PointSet::Body(0),
+                kind: PushKind::Force(Vec3::new(f32::NAN, 0.0, 0.0)),
+            }),
+            Err(PushError::NotFinite(_))
+        ));
+        // A pinned point takes no part in a push on its body; the others move.
+        let held = sim.state().bodies[2].clone();
+        sim.push(Push {
+            points: PointSet::Body(2),
+            kind: PushKind::Impulse(Vec3::new(0.0, 0.1, 0.0)),
+        })
+        .unwrap();
+        for _ in 0..20 {
+            sim.step_frame().unwrap();
+        }
+        let state = sim.state();
+        assert_eq!(
+            state.bodies[2].positions[4], held.positions[4],
+            "{arch}: the pinned point moved"
+        );
+        assert!(state.bodies[2].positions[0][1] > held.positions[0][1] + 1e-3, "{arch}");
+        finals.push((arch, state));
+    }
+    let (_, reference) = &finals[0];
+    for (arch, state) in &finals {
+        for (b, body) in state.bodies.iter().enumerate() {
+            let same = bits(&body.positions).eq(bits(&reference.bodies[b].positions))
+                && bits(&body.velocities).eq(bits(&reference.bodies[b].velocities));
+            assert!(same, "{arch}: body {b} differs from {}", finals[0].0);
+        }
+    }
+}

@@ -13,7 +13,7 @@ use wobble_engine::architectures::{Arch, Architecture};
 use wobble_engine::collision::{DriveError, Pose};
 use wobble_engine::diagnostics::{FrameReport, SceneState, SimulationError};
 use wobble_engine::ecs::SimulationOptions;
-use wobble_engine::forces::{Pull, PullError};
+use wobble_engine::forces::{Pull, PullError, Push, PushError};
 use wobble_engine::model::SceneModel;
 
 mod components;
@@ -255,6 +255,13 @@ impl WobbleSimulation {
     pub fn drive_shaped_collider(&mut self, index: usize, target: Pose) -> Result<(), DriveError> {
         let sim = self.simulation.get_mut().unwrap_or_else(|e| e.into_inner());
         sim.drive_shaped_collider(index, target)
+    }
+
+    /// Pushes points over the next frame: an impulse or a force on a point, a region or a body
+    /// (see [`Architecture::push`]).
+    pub fn push(&mut self, push: Push) -> Result<(), PushError> {
+        let sim = self.simulation.get_mut().unwrap_or_else(|e| e.into_inner());
+        sim.push(push)
     }
 
     /// Every point's position and velocity now.

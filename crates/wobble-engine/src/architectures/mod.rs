@@ -23,7 +23,7 @@ use soa::PackedEcs;
 use crate::collision::{DriveError, Pose, SceneShapeCollider};
 use crate::diagnostics::{FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError};
 use crate::ecs::{Simulation, SimulationOptions};
-use crate::forces::{Pull, PullError};
+use crate::forces::{Pull, PullError, Push, PushError};
 use crate::model::SceneModel;
 
 /// A running simulation of a scene, whatever its data layout.
@@ -46,6 +46,12 @@ pub trait Architecture {
     fn drive_shaped_collider(&mut self, index: usize, target: Pose) -> Result<(), DriveError>;
     /// The scene's shaped colliders as they move now (scripted, or driven from outside).
     fn shaped_colliders(&self) -> &[SceneShapeCollider];
+    /// Pushes points from outside over the next frame: an impulse at its first step, or a
+    /// force through all its steps, on a point, a region of a body or a whole body, shared by
+    /// the unpinned points in proportion to their mass (each gains the same velocity, and the
+    /// points' momentum changes by the impulse). A push naming a point that does not exist or
+    /// with values that are not finite is refused and nothing changes.
+    fn push(&mut self, push: Push) -> Result<(), PushError>;
     /// Springs in the scene now.
     fn spring_count(&self) -> usize;
     /// Every spring now, per body, as `[lower, higher]` point indices in the order of the spring lists (for drawing).
@@ -149,6 +155,9 @@ impl Architecture for Simulation {
     }
     fn shaped_colliders(&self) -> &[SceneShapeCollider] {
         Simulation::shaped_colliders(self)
+    }
+    fn push(&mut self, push: Push) -> Result<(), PushError> {
+        Simulation::push(self, push)
     }
     fn spring_count(&self) -> usize {
         Simulation::spring_count(self)

@@ -237,10 +237,10 @@ impl Stages for ObjectOriented {
         }
     }
 
-    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3) -> Vec3) {
+    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3, f32) -> Vec3) {
         if let Some(object) = self.bodies.get(body).and_then(|b| b.points.get(point)) {
             let mut p = object.borrow_mut();
-            p.velocity = velocity_of(p.position, p.velocity);
+            p.velocity = velocity_of(p.position, p.velocity, p.inverse_mass);
         }
     }
 

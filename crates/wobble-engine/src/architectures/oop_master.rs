@@ -155,10 +155,10 @@ impl Stages for MasterScript {
         p.velocity = pulled_velocity(p.position, p.velocity, p.inverse_mass, pull, dt);
     }
 
-    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3) -> Vec3) {
+    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3, f32) -> Vec3) {
         if let Some(body) = self.bodies.get(body).filter(|b| point < b.len) {
             let p = &mut self.points[body.first + point];
-            p.velocity = velocity_of(p.position, p.velocity);
+            p.velocity = velocity_of(p.position, p.velocity, p.inverse_mass);
         }
     }
 

@@ -12,7 +12,7 @@ use crate::collision::{
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError, Stage, StageTimings,
 };
-use crate::forces::{Pull, PullError};
+use crate::forces::{Pull, PullError, Push, PushError};
 use crate::model::{SceneModel, SimulationClock, SimulationConfig};
 
 /// What the driver keeps between frames: the scene's settings, the simulated time, the steps per
@@ -27,6 +27,8 @@ pub(crate) struct FrameDriver {
     shaped_colliders: Vec<SceneShapeCollider>,
     shape_poses: Vec<ShapeCollider>,
     attachments: Vec<Attachment>,
+    /// Pushes for the next frame.
+    pushes: Vec<Push>,
 }
 
 impl FrameDriver {
@@ -40,6 +42,7 @@ impl FrameDriver {
             shaped_colliders: model.shaped_colliders.clone(),
             shape_poses: Vec::new(),
             attachments: model.attachments.clone(),
+            pushes: Vec::new(),
         }
     }
 
@@ -56,6 +59,48 @@ impl FrameDriver {
         &self.shaped_colliders
     }
 
+    /// Queues `push` for the next frame, if it names points of the scene and is finite.
+    pub fn push(&mut self, push: Push, body_sizes: &[usize]) -> Result<(), PushError> {
+        push.validate(body_sizes)?;
+        self.pushes.push(push);
+        Ok(())
+    }
+
+    /// Gives the points of every push the velocity it adds this step: the same to each of its
+    /// unpinned points, so that their momentum changes by the push's (`first_step`: the frame's
+    /// first step, when impulses act).
+    fn apply_pushes(&self, stages: &mut impl Stages, first_step: bool) {
+        if self.pushes.is_empty() {
+            return;
+        }
+        let sizes = stages.body_sizes();
+        for push in &self.pushes {
+            let (body, set) = (push.points.body(), push.points);
+            let points = set.candidates(sizes.get(body).copied().unwrap_or(0));
+            let mut mass = 0.0;
+            for i in points.clone() {
+                stages.drive_point(body, i, |x, v, inverse_mass| {
+                    if inverse_mass > 0.0 && set.holds(x) {
+                        mass += 1.0 / inverse_mass;
+                    }
+                    v
+                });
+            }
+            let Some(change) = push.velocity_change(mass, self.config.dt, first_step) else {
+                continue;
+            };
+            for i in points {
+                stages.drive_point(body, i, |x, v, inverse_mass| {
+                    if inverse_mass > 0.0 && set.holds(x) {
+                        v + change
+                    } else {
+                        v
+                    }
+                });
+            }
+        }
+    }
+
     /// Gives every attached point the velocity that takes it, over this step, to where its
     /// collider's motion carries its place.
     fn drive_attached_points(&self, stages: &mut impl Stages) {
@@ -63,7 +108,7 @@ impl FrameDriver {
         let end = self.clock.time(dt) as f32 + dt;
         for attachment in &self.attachments {
             if let Some(target) = attachment.position_at(&self.colliders, &self.shaped_colliders, end) {
-                stages.drive_point(attachment.body, attachment.point, |position, _| {
+                stages.drive_point(attachment.body, attachment.point, |position, _, _| {
                     (target - position) / dt
                 });
             }
@@ -92,7 +137,7 @@ impl FrameDriver {
             timings.add(Stage::Topology, start.elapsed());
         }
         let mut contacts = 0;
-        for _ in 0..self.substeps {
+        for step in 0..self.substeps {
             let start = Instant::now();
             stages.set_clock(self.clock);
             self.poses.clear();
@@ -107,6 +152,7 @@ impl FrameDriver {
             if let Some(pull) = pull {
                 stages.pull(pull, config.dt);
             }
+            self.apply_pushes(stages, step == 0);
             self.drive_attached_points(stages);
             let forces_done = Instant::now();
             timings.add(Stage::Forces, forces_done - start);
@@ -118,6 +164,7 @@ impl FrameDriver {
             self.clock.step += 1;
         }
         self.clock.frame += 1;
+        self.pushes.clear();
         stages.set_clock(self.clock);
         stages.check_finite(self.clock.frame)?;
         Ok(FrameReport {
@@ -150,10 +197,10 @@ pub(crate) trait Stages {
     fn collisions(&mut self, boxes: &[BoxCollider], shapes: &[ShapeCollider]) -> u32;
     /// Applies a pull to its point's velocity, after the force stage's velocity update.
     fn pull(&mut self, pull: &Pull, dt: f32);
-    /// Sets the velocity of point `point` of body `body` to `velocity_of(position, velocity)`
-    /// (nothing if there is no such point): how kinematic points are moved, after the force
-    /// stage's velocity update.
-    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3) -> Vec3);
+    /// Sets the velocity of point `point` of body `body` to
+    /// `velocity_of(position, velocity, inverse mass)` (nothing if there is no such point): how
+    /// kinematic and pushed points are moved, after the force stage's velocity update.
+    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3, f32) -> Vec3);
     /// Points per body, in scene order.
     fn body_sizes(&self) -> Vec<usize>;
     /// The position update.
@@ -217,6 +264,10 @@ impl<S: Stages> Architecture for Driven<S> {
 
     fn drive_shaped_collider(&mut self, index: usize, target: Pose) -> Result<(), DriveError> {
         self.driver.drive_shaped_collider(index, target)
+    }
+
+    fn push(&mut self, push: Push) -> Result<(), PushError> {
+        self.driver.push(push, &self.stages.body_sizes())
     }
 
     fn shaped_colliders(&self) -> &[SceneShapeCollider] {

@@ -672,21 +672,21 @@ impl Stages for PackedEcs {
         }
     }
 
-    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3) -> Vec3) {
+    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3, f32) -> Vec3) {
         let Some(&entity) = self.bodies.get(body) else {
             return;
         };
-        let Some(position) = self
-            .world
-            .get::<Positions>(entity)
-            .filter(|p| point < p.0.len())
-            .map(|p| p.0.get(point))
-        else {
+        let w = &self.world;
+        let (Some(positions), Some(masses)) = (w.get::<Positions>(entity), w.get::<Masses>(entity)) else {
             return;
         };
+        if point >= positions.0.len() {
+            return;
+        }
+        let (position, inverse_mass) = (positions.0.get(point), masses.inverse[masses.padding + point]);
         if let Some(mut velocities) = self.world.get_mut::<Velocities>(entity) {
             let v = velocities.0.get(point);
-            velocities.0.set(point, velocity_of(position, v));
+            velocities.0.set(point, velocity_of(position, v, inverse_mass));
         }
     }
 

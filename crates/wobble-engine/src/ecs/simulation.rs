@@ -15,7 +15,7 @@ use crate::collision::{BoxCollider, DriveError, Pose, SceneShapeCollider, ShapeC
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, MetricsAccumulator, SceneState, SimulationError,
 };
-use crate::forces::{Pull, PullError};
+use crate::forces::{Pull, PullError, Push, PushError};
 use crate::model::SceneModel;
 
 /// Schedule of the topology stage, run once per frame.
@@ -196,6 +196,12 @@ impl Simulation {
         self.driver.shaped_colliders()
     }
 
+    /// Pushes points from outside over the next frame (see
+    /// [`crate::architectures::Architecture::push`]).
+    pub fn push(&mut self, push: Push) -> Result<(), PushError> {
+        self.driver.push(push, &self.stages.body_sizes())
+    }
+
     /// Every spring now, per body, as `[lower, higher]` point indices, read from the point
     /// entities' spring lists.
     pub fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
@@ -268,16 +274,21 @@ impl Stages for EcsStages {
     /// Nothing: the force schedule applies the pull (`apply_pull`, from [`ActivePull`]).
     fn pull(&mut self, _pull: &Pull, _dt: f32) {}
 
-    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3) -> Vec3) {
+    fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3, f32) -> Vec3) {
         let entity = self
             .bodies
             .get(body)
             .and_then(|&b| self.world.get::<SoftBody>(b)?.points.get(point).copied());
-        let Some(position) = entity.and_then(|e| self.world.get::<Position>(e)).map(|p| p.0) else {
+        let Some(entity) = entity else {
             return;
         };
-        if let Some(mut velocity) = entity.and_then(|e| self.world.get_mut::<Velocity>(e)) {
-            velocity.0 = velocity_of(position, velocity.0);
+        let (Some(position), Some(mass)) = (self.world.get::<Position>(entity), self.world.get::<PointMass>(entity))
+        else {
+            return;
+        };
+        let (position, inverse_mass) = (position.0, mass.inverse_mass);
+        if let Some(mut velocity) = self.world.get_mut::<Velocity>(entity) {
+            velocity.0 = velocity_of(position, velocity.0, inverse_mass);
         }
     }
 

@@ -5,9 +5,12 @@
 //! architecture alone.
 
 mod banded;
+mod pushes;
 mod sliced;
 
 use glam::Vec3;
+
+pub use pushes::{PointSet, Push, PushError, PushKind};
 
 use crate::lanes::{Real, V3};
 pub(crate) use banded::{BandedForces, banded_velocities};
