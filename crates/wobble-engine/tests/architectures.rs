@@ -367,7 +367,7 @@ fn points_attached_to_turning_colliders_agree_in_every_architecture_and_stay_in_
 #[test]
 fn pushes_change_momentum_by_their_impulse_in_every_architecture() {
     use glam::Vec3;
-    use wobble_engine::forces::{PointSet, Push, PushError, PushKind};
+    use wobble_engine::forces::{NoSuchPoint, PointSet, Push, PushError, PushKind};
 
     // Two bodies floating free (no gravity, no colliders), and a third held by a pinned point.
     let text = "Scene(gravity: (0.0, 0.0, 0.0),
@@ -419,7 +419,7 @@ fn pushes_change_momentum_by_their_impulse_in_every_architecture() {
                 points: PointSet::Point { body: 1, point: 27 },
                 kind: PushKind::Impulse(Vec3::X),
             }),
-            Err(PushError::NoSuchPoint { body: 1, point: 27, .. })
+            Err(PushError::NoSuchPoint(NoSuchPoint { body: 1, point: 27, .. }))
         ));
         assert!(matches!(
             sim.push(Push {

@@ -82,12 +82,12 @@ fn a_bad_pull_is_refused_and_the_previous_one_stays() {
             ..good
         };
         assert!(
-            matches!(sim.set_pull(Some(too_far)), Err(PullError::NoSuchPoint { .. })),
+            matches!(sim.set_pull(Some(too_far)), Err(PullError::NoSuchPoint(_))),
             "{arch}"
         );
         let no_body = Pull { body: 7, ..good };
         assert!(
-            matches!(sim.set_pull(Some(no_body)), Err(PullError::NoSuchPoint { .. })),
+            matches!(sim.set_pull(Some(no_body)), Err(PullError::NoSuchPoint(_))),
             "{arch}"
         );
         let nan = Pull {

@@ -95,6 +95,51 @@ fn a_body_that_cannot_be_built_is_reported_and_nothing_runs() {
 }
 
 #[test]
+fn a_body_attached_to_a_collider_entity_hangs_from_it_as_it_moves() {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin))
+        .init_asset::<Mesh>()
+        .init_asset::<StandardMaterial>()
+        .add_plugins(WobblePlugin);
+    // A cloth's first row of points hung from a hook that the app moves sideways.
+    app.world_mut().spawn(
+        SoftBody::cloth((5, 5), 0.05)
+            .at(Vec3::new(0.0, 1.0, 0.0))
+            .pinned(0..5)
+            .attached_to("hook"),
+    );
+    let hook = app
+        .world_mut()
+        .spawn((
+            ShapedCollider::sphere(0.01).named("hook"),
+            Transform::from_xyz(0.0, 1.0, 0.0),
+        ))
+        .id();
+    app.update();
+    let start = simulation(&app).state().bodies[0].positions[0];
+    for frame in 1..=30 {
+        let mut transform = app.world_mut().get_mut::<Transform>(hook).unwrap();
+        transform.translation.x = 0.01 * frame as f32;
+        app.world_mut().run_schedule(FixedUpdate);
+    }
+    let state = simulation(&app).state();
+    let moved = state.bodies[0].positions[0][0] - start[0];
+    assert!(
+        (moved - 0.3).abs() < 1e-3,
+        "the attached point moved {moved} m with the hook's 0.3 m"
+    );
+    let lowest = state.bodies[0]
+        .positions
+        .iter()
+        .map(|p| p[1])
+        .fold(f32::INFINITY, f32::min);
+    assert!(
+        lowest < 0.95,
+        "the free rows hang below the hook: lowest point at {lowest}"
+    );
+}
+
+#[test]
 fn a_collider_entity_follows_its_transform_and_carries_a_body() {
     let mut app = App::new();
     app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin))

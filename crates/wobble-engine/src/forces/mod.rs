@@ -172,21 +172,43 @@ pub struct Pull {
     pub damping: f32,
 }
 
+/// A body or point the scene does not have.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("there is no point {point} in body {body}: the scene has {bodies} bodies and that body {points} points")]
+pub struct NoSuchPoint {
+    /// Body asked for.
+    pub body: usize,
+    /// Point asked for.
+    pub point: usize,
+    /// Bodies in the scene.
+    pub bodies: usize,
+    /// Points of that body (0 if it does not exist).
+    pub points: usize,
+}
+
+impl NoSuchPoint {
+    /// Checks that body `body` of a scene with these body sizes (points per body, in scene
+    /// order) has a point `point`.
+    pub fn check(body_sizes: &[usize], body: usize, point: usize) -> Result<(), NoSuchPoint> {
+        let points = body_sizes.get(body).copied().unwrap_or(0);
+        if point >= points {
+            return Err(NoSuchPoint {
+                body,
+                point,
+                bodies: body_sizes.len(),
+                points,
+            });
+        }
+        Ok(())
+    }
+}
+
 /// A pull that cannot be applied.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PullError {
     /// The body or point does not exist.
-    #[error("there is no point {point} in body {body}: the scene has {bodies} bodies and that body {points} points")]
-    NoSuchPoint {
-        /// Body asked for.
-        body: usize,
-        /// Point asked for.
-        point: usize,
-        /// Bodies in the scene.
-        bodies: usize,
-        /// Points of that body (0 if it does not exist).
-        points: usize,
-    },
+    #[error(transparent)]
+    NoSuchPoint(#[from] NoSuchPoint),
     /// Target, stiffness or damping is not a finite value, or stiffness or damping is negative.
     #[error(
         "a pull needs a finite target and finite, non-negative stiffness and damping (got target {target}, stiffness {stiffness}, damping {damping})"
@@ -216,15 +238,7 @@ impl Pull {
                 damping: self.damping,
             });
         }
-        let points = body_sizes.get(self.body).copied().unwrap_or(0);
-        if self.point >= points {
-            return Err(PullError::NoSuchPoint {
-                body: self.body,
-                point: self.point,
-                bodies: body_sizes.len(),
-                points,
-            });
-        }
+        NoSuchPoint::check(body_sizes, self.body, self.point)?;
         Ok(())
     }
 }
@@ -341,7 +355,7 @@ mod tests {
                 ..pull_to(Vec3::ONE, 1.0, 0.0)
             }
             .validate(&[3]),
-            Err(PullError::NoSuchPoint { points: 3, .. })
+            Err(PullError::NoSuchPoint(NoSuchPoint { points: 3, .. }))
         ));
         assert!(matches!(
             Pull {
@@ -349,11 +363,11 @@ mod tests {
                 ..pull_to(Vec3::ONE, 1.0, 0.0)
             }
             .validate(&[3]),
-            Err(PullError::NoSuchPoint {
+            Err(PullError::NoSuchPoint(NoSuchPoint {
                 points: 0,
                 bodies: 1,
                 ..
-            })
+            }))
         ));
         assert!(matches!(
             pull_to(Vec3::NAN, 1.0, 0.0).validate(&[3]),

@@ -7,6 +7,8 @@
 
 use glam::Vec3;
 
+use super::NoSuchPoint;
+
 /// The points a push acts on.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum PointSet {
@@ -77,18 +79,9 @@ pub struct Push {
 /// A push that cannot be applied.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PushError {
-    /// The body or point does not exist.
-    #[error("there is no point {point} in body {body}: the scene has {bodies} bodies and that body {points} points")]
-    NoSuchPoint {
-        /// Body asked for.
-        body: usize,
-        /// Point asked for (0 for a whole body or a region).
-        point: usize,
-        /// Bodies in the scene.
-        bodies: usize,
-        /// Points of that body (0 if it does not exist).
-        points: usize,
-    },
+    /// The body or point does not exist (point 0 stands for a whole body or a region).
+    #[error(transparent)]
+    NoSuchPoint(#[from] NoSuchPoint),
     /// The impulse, the force or the region's corners are not finite.
     #[error("a push needs a finite impulse or force and a finite region, got {0:?}")]
     NotFinite(Push),
@@ -105,20 +98,11 @@ impl Push {
         if !amount.is_finite() || !region_ok {
             return Err(PushError::NotFinite(*self));
         }
-        let body = self.points.body();
-        let points = body_sizes.get(body).copied().unwrap_or(0);
         let point = match self.points {
             PointSet::Point { point, .. } => point,
             _ => 0,
         };
-        if point >= points {
-            return Err(PushError::NoSuchPoint {
-                body,
-                point,
-                bodies: body_sizes.len(),
-                points,
-            });
-        }
+        NoSuchPoint::check(body_sizes, self.points.body(), point)?;
         Ok(())
     }
 

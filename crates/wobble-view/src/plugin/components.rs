@@ -125,6 +125,22 @@ impl SoftBody {
         self.0.springs = Some(springs);
         self
     }
+
+    /// Pins these points (indices into the body's points) in space, or to the collider given by
+    /// [`Self::attached_to`].
+    pub fn pinned(mut self, points: impl IntoIterator<Item = u32>) -> Self {
+        self.0.pinned = points.into_iter().collect();
+        self
+    }
+
+    /// Moves and turns the pinned points with the collider of this name (a box of
+    /// [`WobbleWorld::colliders`], a shaped collider of [`WobbleWorld::shaped_colliders`], or a
+    /// [`ShapedCollider`] entity given that name with [`ShapedCollider::named`]), as if fixed
+    /// to it.
+    pub fn attached_to(mut self, collider: &str) -> Self {
+        self.0.attached_to = Some(collider.to_owned());
+        self
+    }
 }
 
 /// Which body of the running scene a [`SoftBody`] entity became.
@@ -149,13 +165,16 @@ pub struct SimulatedBody {
 ///     commands.spawn((ShapedCollider::capsule(0.4, 0.05).friction(0.8), Transform::from_xyz(0.0, 0.5, 0.0)));
 /// }
 /// ```
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[derive(Component, Clone, Debug, PartialEq)]
 #[require(Transform)]
 pub struct ShapedCollider {
     /// The shape, in the entity's frame.
     pub shape: Shape,
     /// Surface friction coefficient (at least zero).
     pub friction: f32,
+    /// The collider's name in the scene (for [`SoftBody::attached_to`] and messages); by
+    /// default `entity collider <k> (<entity>)`.
+    pub name: Option<String>,
 }
 
 impl ShapedCollider {
@@ -187,10 +206,17 @@ impl ShapedCollider {
         self
     }
 
+    /// With this name in the scene.
+    pub fn named(mut self, name: &str) -> Self {
+        self.name = Some(name.to_owned());
+        self
+    }
+
     fn of(shape: Shape) -> Self {
         Self {
             shape,
             friction: DEFAULT_FRICTION,
+            name: None,
         }
     }
 
@@ -286,7 +312,10 @@ pub(super) fn adopt_components(
     let first_entity_collider = file.shaped_colliders.len();
     for (k, &entity) in collider_order.iter().enumerate() {
         if let Ok((_, collider, transform)) = colliders.get(entity) {
-            let name = format!("entity collider {k} ({entity})");
+            let name = collider
+                .name
+                .clone()
+                .unwrap_or_else(|| format!("entity collider {k} ({entity})"));
             file.shaped_colliders.push(collider.desc(name, transform));
         }
     }
