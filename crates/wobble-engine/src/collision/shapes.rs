@@ -167,6 +167,11 @@ pub struct ShapeCollider {
 impl ShapeCollider {
     /// A collider of `shape` at `position`, turned by `rotation`, at rest.
     pub fn at_rest(shape: Shape, position: Vec3, rotation: Quat, friction: f32) -> Self {
+        Self::posed(shape, position, rotation, friction).with_reach(0.0)
+    }
+
+    /// A collider at rest whose reach is still to be set.
+    fn posed(shape: Shape, position: Vec3, rotation: Quat, friction: f32) -> Self {
         let axes = Mat3::from_quat(rotation.normalize());
         Self {
             shape,
@@ -178,12 +183,11 @@ impl ShapeCollider {
             friction,
             reach: (Vec3::ZERO, Vec3::ZERO),
         }
-        .with_reach(0.0)
     }
 
     /// A collider of `shape` whose frame goes from `start` to `end` over a step of `dt` seconds.
     pub fn between(shape: Shape, friction: f32, start: Pose, end: Pose, dt: f32) -> Self {
-        let at_start = Self::at_rest(shape, start.position, start.rotation, friction);
+        let at_start = Self::posed(shape, start.position, start.rotation, friction);
         let velocity = (end.position - start.position) / dt;
         if start.rotation == end.rotation {
             return Self { velocity, ..at_start }.with_reach(dt);
@@ -287,25 +291,24 @@ impl ShapeCollider {
 /// has bounds that meet `reach` (lowest and highest corner).
 #[inline(always)]
 fn swept_box_meets<R: Real>(position: V3<R>, velocity: V3<R>, radius: R, reach: (Vec3, Vec3), dt: f32) -> R::Mask {
-    let end = position + velocity.scale(R::splat(dt));
-    let (lo, hi) = reach;
-    R::and(
-        R::and(
-            axis_meets(position.x, end.x, radius, lo.x, hi.x),
-            axis_meets(position.y, end.y, radius, lo.y, hi.y),
-        ),
-        axis_meets(position.z, end.z, radius, lo.z, hi.z),
-    )
+    path_meets_box(position, position + velocity.scale(R::splat(dt)), radius, reach)
 }
 
 /// The lanes whose path from `start` to `end` (in the shape's frame), widened by `radius`, has
 /// bounds that meet the shape's own bounds (a plane's: the side below it).
 #[inline(always)]
 fn path_meets_shape<R: Real>(start: V3<R>, end: V3<R>, radius: R, shape: &Shape) -> R::Mask {
-    let (lo, hi) = match shape.half_bounds() {
+    let bounds = match shape.half_bounds() {
         Some(half) => (-half, half),
         None => (Vec3::NEG_INFINITY, Vec3::new(f32::INFINITY, 0.0, f32::INFINITY)),
     };
+    path_meets_box(start, end, radius, bounds)
+}
+
+/// The lanes whose path from `start` to `end`, widened by `radius`, has bounds that meet
+/// `lo..=hi` on every axis.
+#[inline(always)]
+fn path_meets_box<R: Real>(start: V3<R>, end: V3<R>, radius: R, (lo, hi): (Vec3, Vec3)) -> R::Mask {
     R::and(
         R::and(
             axis_meets(start.x, end.x, radius, lo.x, hi.x),
