@@ -1,5 +1,5 @@
 //! `wobble bench collisions`: the collision workload (soft bodies in stacks dropped onto a field
-//! of static boxes, or of shaped colliders, touching each other), one size or a scaling curve
+//! of static boxes, of shaped colliders or onto a triangle mesh, touching each other), one size or a scaling curve
 //! over the point count.
 
 use std::fmt::Write as _;
@@ -7,10 +7,12 @@ use std::fmt::Write as _;
 use clap::Args;
 use serde::Serialize;
 use wobble_engine::architectures::Arch;
+use wobble_engine::collision::Shape;
 use wobble_engine::diagnostics::Stage;
 use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{
-    COLLISION_WORKLOAD_BODY, SceneOrigin, build_scene_file, collision_workload, collision_workload_with_shapes,
+    COLLISION_WORKLOAD_BODY, SceneOrigin, build_scene_file, collision_workload, collision_workload_on_mesh,
+    collision_workload_with_shapes,
 };
 
 use crate::CliError;
@@ -27,8 +29,15 @@ pub struct CollisionsArgs {
     pub boxes: u32,
     /// Make the pillars shaped colliders (by turns a box at any orientation, a ball and a lying
     /// capsule) and the ground a plane, instead of axis-aligned boxes.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "mesh")]
     pub shapes: bool,
+    /// Drop the bodies onto rolling ground made of `--triangles` triangles (a heightfield, met
+    /// as a triangle mesh) instead of among pillars.
+    #[arg(long)]
+    pub mesh: bool,
+    /// Triangles of the `--mesh` ground, about.
+    #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u32).range(2..=4_000_000))]
+    pub triangles: u32,
     /// Worker threads (default: every core).
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
     pub threads: Option<u64>,
@@ -61,6 +70,8 @@ pub struct CollisionRun {
     pub boxes: u64,
     /// Shaped colliders, the ground included.
     pub shapes: u64,
+    /// Triangles of the mesh colliders.
+    pub triangles: u64,
     /// Springs.
     pub springs: u64,
     /// Timed steps.
@@ -86,6 +97,8 @@ fn measure(args: &CollisionsArgs, points: u32) -> Result<CollisionRun, CliError>
     let threads = init_thread_pool(args.threads.map(|t| t as usize));
     let file = if args.shapes {
         collision_workload_with_shapes(points, args.boxes)
+    } else if args.mesh {
+        collision_workload_on_mesh(points, args.triangles)
     } else {
         collision_workload(points, args.boxes)
     }
@@ -98,6 +111,14 @@ fn measure(args: &CollisionsArgs, points: u32) -> Result<CollisionRun, CliError>
         model.colliders.len() as u64,
         model.shaped_colliders.len() as u64,
     );
+    let triangles = model
+        .shaped_colliders
+        .iter()
+        .map(|c| match &c.shape {
+            Shape::Mesh(mesh) => mesh.triangles().len() as u64,
+            _ => 0,
+        })
+        .sum();
     let mut sim = args.arch.build(&model, SimulationOptions::default());
     let timed = time_frames(sim.as_mut(), warmup, frames)?;
     let metrics = sim.metrics();
@@ -108,6 +129,7 @@ fn measure(args: &CollisionsArgs, points: u32) -> Result<CollisionRun, CliError>
         bodies,
         boxes,
         shapes,
+        triangles,
         springs: sim.spring_count() as u64,
         steps: args.steps,
         threads: threads as u64,
@@ -148,9 +170,9 @@ fn table(runs: &[CollisionRun], arch: Arch) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "| points | bodies | boxes | shapes | springs | threads | ms/step ({arch}) | collisions ms/step | x previous size | contacts/step | forces ms/step | physics |"
+        "| points | bodies | boxes | shapes | triangles | springs | threads | ms/step ({arch}) | collisions ms/step | x previous size | contacts/step | forces ms/step | physics |"
     );
-    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(out, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (k, run) in runs.iter().enumerate() {
         let ratio = k
             .checked_sub(1)
@@ -163,11 +185,12 @@ fn table(runs: &[CollisionRun], arch: Arch) -> String {
             .map_or(0.0, |(_, ms)| *ms);
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {:.0} | {:.3} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {} | {:.0} | {:.3} | {} |",
             run.points,
             run.bodies,
             run.boxes,
             run.shapes,
+            run.triangles,
             run.springs,
             run.threads,
             run.ms_per_step,

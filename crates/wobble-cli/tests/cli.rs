@@ -577,3 +577,49 @@ fn replot_of_a_missing_or_damaged_csv_is_reported() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert_mentions(&stderr(&o), &["measurements.csv:2", "`fast` is not a number"]);
 }
+
+#[test]
+fn bad_meshes_and_heightfields_are_rejected_naming_the_field() {
+    let scene = |shape: &str| {
+        format!(
+            "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))], shaped_colliders: [ShapedCollider(shape: {shape})])"
+        )
+    };
+    // Corners on a line: no normal.
+    assert_mentions(
+        &rejected(&scene(
+            "Mesh(vertices: [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (2.0, 0.0, 0.0)], triangles: [(0, 1, 2)])",
+        )),
+        &["shaped_colliders[0].shape.triangles[0]", "degenerate"],
+    );
+    assert_mentions(
+        &rejected(&scene("Mesh(vertices: [(0.0, 0.0, 0.0)], triangles: [(0, 1, 2)])")),
+        &["shaped_colliders[0].shape.triangles[0]", "vertex 1", "1 vertices"],
+    );
+    assert_mentions(
+        &rejected(&scene("Mesh()")),
+        &["shaped_colliders[0].shape.triangles", "no triangles"],
+    );
+    assert_mentions(
+        &rejected(&scene(
+            "Mesh(vertices: [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0)], triangles: [(0, 2, 1)], sides: Both(thickness: -0.1))",
+        )),
+        &["shaped_colliders[0].shape.sides.thickness"],
+    );
+    assert_mentions(
+        &rejected(&scene(
+            "Heightfield(heights: [0.0, 0.1], columns: 2, spacing: (0.1, 0.1))",
+        )),
+        &["shaped_colliders[0].shape.heights", "no cells"],
+    );
+    assert_mentions(
+        &rejected(&scene(
+            "Heightfield(heights: [0.0, 0.1, 0.2, 0.3], columns: 2, spacing: (0.0, 0.1))",
+        )),
+        &["shaped_colliders[0].shape.spacing.0"],
+    );
+    assert_mentions(
+        &rejected(&scene("Mesh(path: \"no_such.obj\")")),
+        &["shaped_colliders[0].shape.path", "no_such.obj", "cannot read OBJ"],
+    );
+}

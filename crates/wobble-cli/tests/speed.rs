@@ -191,6 +191,35 @@ fn bench_collisions_with_shapes_measures_bodies_among_shaped_colliders() {
 }
 
 #[test]
+fn bench_collisions_on_a_mesh_measures_bodies_resting_on_triangles() {
+    // The same bodies dropped onto rolling ground of about 5,000 triangles.
+    let out = wobble(&[
+        "bench",
+        "collisions",
+        "--mesh",
+        "--triangles",
+        "5000",
+        "--points",
+        "12500",
+        "--steps",
+        "600",
+        "--threads",
+        "1",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    let run: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    assert_eq!(run["shapes"], 1, "{text}");
+    assert_eq!(run["triangles"], 5000, "50 x 50 cells, two triangles each: {text}");
+    assert_eq!(run["physics_ok"], true, "{text}");
+    // The bottom layer (625 points) lands about a third of the way in and rests on the ground,
+    // none of it below the lowest ground (3 cm down) by more than its radius.
+    assert!(run["contacts_per_step"].as_f64().unwrap() > 200.0, "{text}");
+    assert!(run["min_y"].as_f64().unwrap() > -0.011, "{text}");
+}
+
+#[test]
 fn bench_collisions_refuses_steps_that_are_not_whole_frames() {
     let out = wobble(&["bench", "collisions", "--points", "12500", "--steps", "15"]);
     assert!(!out.status.success());

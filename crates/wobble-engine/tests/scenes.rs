@@ -96,3 +96,37 @@ fn no_point_ends_a_frame_inside_a_shaped_collider() {
         }
     }
 }
+
+/// The ramp's jelly slides down the board and comes to rest in the bowl (a triangle mesh),
+/// neither stuck on the board nor through the bowl's floor.
+#[test]
+fn the_ramp_jelly_slides_into_the_bowl_and_rests_there() {
+    use wobble_engine::architectures::Arch;
+    use wobble_engine::ecs::SimulationOptions;
+
+    let origin = SceneOrigin::builtin("ramp").unwrap();
+    let model = load_scene(&origin).unwrap().model;
+    let mut sim = Arch::Soa.build(&model, SimulationOptions::default());
+    for _ in 0..240 {
+        sim.step_frame().unwrap();
+    }
+    let state = sim.state();
+    let points = &state.bodies[0].positions;
+    let centre = points
+        .iter()
+        .fold(glam::Vec3::ZERO, |sum, &p| sum + glam::Vec3::from(p))
+        / points.len() as f32;
+    let lowest = points.iter().map(|p| p[1]).fold(f32::INFINITY, f32::min);
+    // The bowl: its lowest point at (0.8, 0.005, 0), its rim 0.49 m round and 0.26 m up.
+    let across = glam::Vec2::new(centre.x - 0.8, centre.z).length();
+    assert!(across < 0.3, "the jelly is {across} m from the bowl's axis: {centre}");
+    assert!(
+        centre.y < 0.2 && lowest > 0.01,
+        "centre {centre}, lowest point {lowest}"
+    );
+    assert!(
+        sim.metrics().max_speed < 0.05,
+        "still moving at {}",
+        sim.metrics().max_speed
+    );
+}

@@ -3,7 +3,7 @@
 //! here, so both renderers draw the same scene.
 
 use bevy::prelude::*;
-use wobble_engine::collision::{Pose, Shape};
+use wobble_engine::collision::{Pose, Shape, TriangleMesh};
 use wobble_engine::model::{BodyModel, SceneModel};
 
 /// The background colour, sRGB.
@@ -118,7 +118,30 @@ pub(crate) fn shape_mesh(shape: &Shape) -> Mesh {
             .unwrap_or_else(|_| Sphere::new(radius).into()),
         Shape::Capsule { half_length, radius } => Capsule3d { radius, half_length }.into(),
         Shape::Cuboid { half_extents } => box_mesh(half_extents),
+        Shape::Mesh(ref mesh) => triangle_mesh(mesh),
     }
+}
+
+/// The mesh of a triangle-mesh collider: each triangle on its own, flat-shaded, both sides.
+fn triangle_mesh(mesh: &TriangleMesh) -> Mesh {
+    let triangles = mesh.triangles();
+    let mut positions = Vec::with_capacity(6 * triangles.len());
+    let mut normals = Vec::with_capacity(6 * triangles.len());
+    for t in triangles {
+        for (corners, normal) in [([t.a, t.b, t.c], t.normal), ([t.a, t.c, t.b], -t.normal)] {
+            for corner in corners {
+                positions.push(corner.to_array());
+                normals.push(normal.to_array());
+            }
+        }
+    }
+    Mesh::new(
+        bevy::mesh::PrimitiveTopology::TriangleList,
+        bevy::asset::RenderAssetUsages::default(),
+    )
+    .with_inserted_indices(bevy::mesh::Indices::U32((0..positions.len() as u32).collect()))
+    .with_inserted_attribute(Mesh::ATTRIBUTE_POSITION, positions)
+    .with_inserted_attribute(Mesh::ATTRIBUTE_NORMAL, normals)
 }
 
 /// Where a shaped collider's frame stands: its pose as a transform.
@@ -144,13 +167,18 @@ pub(crate) fn bodies_centre(points: impl Iterator<Item = Vec3>) -> Option<Vec3> 
     bounds(points).map(|(lo, hi)| (lo + hi) * 0.5)
 }
 
+/// The largest shaped collider (the radius of the ball about its origin that holds it, metres)
+/// that the camera keeps in the shot.
+const MOST_FRAMED: f32 = 3.0;
+
 /// Where the camera stands and what it looks at: the bodies' starting bounds seen from the front,
 /// a little above, far enough to keep them and their path in view.
 pub(crate) fn framing(model: &SceneModel) -> (Vec3, Vec3) {
     let Some((mut lo, mut hi)) = bounds(model.bodies.iter().flat_map(|b| b.positions.iter().copied())) else {
         return (Vec3::new(0.0, 1.5, 4.0), Vec3::ZERO);
     };
-    // Colliders of a size with the bodies (steps, plates) are in the shot; a ground plane is not.
+    // Colliders of a size with the bodies (steps, plates, a ramp, a patch of terrain) are in the
+    // shot; a ground plane is not.
     let body_size = (hi - lo).max_element().max(0.1);
     for c in &model.colliders {
         if c.half_extents.max_element() < 4.0 * body_size {
@@ -165,8 +193,12 @@ pub(crate) fn framing(model: &SceneModel) -> (Vec3, Vec3) {
             Shape::Sphere { radius } => radius,
             Shape::Capsule { half_length, radius } => half_length + radius,
             Shape::Cuboid { half_extents } => half_extents.length(),
+            Shape::Mesh(ref mesh) => {
+                let (lo, hi) = mesh.bounds();
+                lo.abs().max(hi.abs()).length()
+            }
         };
-        if reach < 4.0 * body_size {
+        if reach < (8.0 * body_size).min(MOST_FRAMED) {
             lo = lo.min(c.position - Vec3::splat(reach));
             hi = hi.max(c.position + Vec3::splat(reach));
         }

@@ -281,7 +281,7 @@ impl SceneShapeCollider {
     /// The collider over the step from `t` to `t + dt`: what the contact formula needs.
     pub fn over_step(&self, t: f32, dt: f32) -> ShapeCollider {
         ShapeCollider::between(
-            self.shape,
+            self.shape.clone(),
             self.friction,
             self.shape_pose_at(t),
             self.shape_pose_at(t + dt),

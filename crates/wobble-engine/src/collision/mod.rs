@@ -2,13 +2,14 @@
 //!
 //! Each mass point carries an axis-aligned box (its radius as half extent), as in the
 //! dissertation's sections 4.2 and 4.5. Points collide with the scene's boxes, static or moving on
-//! a scripted path, with its shaped colliders (planes, spheres, capsules, turned boxes; moving and
-//! turning), and with the points of other bodies. Collisions edit velocity (and push
+//! a scripted path, with its shaped colliders (planes, spheres, capsules, turned boxes, triangle
+//! meshes and heightfields; moving and turning), and with the points of other bodies. Collisions edit velocity (and push
 //! points out of overlap) between the force stage and the position update.
 
 mod batch;
 mod broad_phase;
 mod colliders;
+mod meshes;
 mod response;
 mod shapes;
 mod soft;
@@ -19,6 +20,7 @@ pub use colliders::{
     Attachment, BoxCollider, ColliderId, ColliderMotion, ColliderTurning, DriveError, Pose, SceneCollider,
     SceneShapeCollider, drive_collider,
 };
+pub use meshes::{MeshError, MeshSides, Triangle, TriangleMesh, TriangleTree};
 pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,
     soft_contact_response,

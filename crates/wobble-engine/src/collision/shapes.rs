@@ -12,14 +12,17 @@
 //! it, the point's velocity relative to the material where it is), so the guarantee holds for a
 //! spinning paddle as for a resting plate.
 
+use std::sync::Arc;
+
 use glam::{Mat3, Quat, Vec3};
 
 use super::colliders::Pose;
+use super::meshes::{TriangleMesh, collide_with_mesh_of};
 use super::response::{cancel_normal_with_friction, combine_friction};
 use crate::lanes::{self, Real, V3};
 
 /// A collider's shape in its own frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
     /// The half-space below the frame's x-z plane: its surface is `y = 0`, its outward normal +y.
     Plane,
@@ -41,6 +44,8 @@ pub enum Shape {
         /// Metres.
         half_extents: Vec3,
     },
+    /// A triangle mesh (which may be a heightfield's), shared by every collider that uses it.
+    Mesh(Arc<TriangleMesh>),
 }
 
 impl Shape {
@@ -53,6 +58,7 @@ impl Shape {
     pub fn surface_of<R: Real>(&self, p: V3<R>) -> (R, V3<R>) {
         match *self {
             Shape::Plane => (p.y, V3::splat(Vec3::Y)),
+            Shape::Mesh(ref mesh) => mesh.surface_of(p),
             Shape::Sphere { radius } => {
                 let (length, normal) = length_and_direction(p, Vec3::Y);
                 (length - R::splat(radius), normal)
@@ -69,15 +75,17 @@ impl Shape {
 }
 
 impl Shape {
-    /// Half the size of the box about the frame's origin that holds the shape, in its frame;
-    /// `None` for a plane, which has no bounds.
-    pub fn half_bounds(&self) -> Option<Vec3> {
-        match *self {
-            Shape::Plane => None,
-            Shape::Sphere { radius } => Some(Vec3::splat(radius)),
-            Shape::Capsule { half_length, radius } => Some(Vec3::new(radius, half_length + radius, radius)),
-            Shape::Cuboid { half_extents } => Some(half_extents),
-        }
+    /// The lowest and highest corner of the box that holds the shape, in its frame; `None` for
+    /// a plane, which has no bounds.
+    pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
+        let half = match *self {
+            Shape::Plane => return None,
+            Shape::Mesh(ref mesh) => return Some(mesh.bounds()),
+            Shape::Sphere { radius } => Vec3::splat(radius),
+            Shape::Capsule { half_length, radius } => Vec3::new(radius, half_length + radius, radius),
+            Shape::Cuboid { half_extents } => half_extents,
+        };
+        Some((-half, half))
     }
 }
 
@@ -135,7 +143,7 @@ fn cuboid_surface<R: Real>(p: V3<R>, half_extents: Vec3) -> (R, V3<R>) {
 }
 
 /// A shaped collider over one step: what the contact formula needs.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ShapeCollider {
     /// The shape, in the collider's frame.
     pub shape: Shape,
@@ -198,8 +206,8 @@ impl ShapeCollider {
     /// The collider moving at `velocity` and turning at `angular_velocity` (world axes) over a
     /// step of `dt` seconds.
     pub fn moving(self, velocity: Vec3, angular_velocity: Vec3, dt: f32) -> Self {
-        let step_rotation = Mat3::from_quat(Quat::from_scaled_axis(angular_velocity * dt));
-        self.turned_to(step_rotation * self.axes, velocity, dt)
+        let end_axes = Mat3::from_quat(Quat::from_scaled_axis(angular_velocity * dt)) * self.axes;
+        self.turned_to(end_axes, velocity, dt)
     }
 
     /// The collider with its axes at the end of the step `end_axes` and the turn that takes
@@ -220,19 +228,24 @@ impl ShapeCollider {
     /// holds it in every orientation, at both ends.
     fn with_reach(self, dt: f32) -> Self {
         let end = self.position + self.velocity * dt;
-        let Some(half) = self.shape.half_bounds() else {
+        let Some((low, high)) = self.shape.bounds() else {
             return Self {
                 reach: self.half_space_reach(end),
                 ..self
             };
         };
-        let half = if self.end_axes == self.axes {
+        let (centre, half) = ((low + high) * 0.5, (high - low) * 0.5);
+        let (offset, half) = if self.end_axes == self.axes {
             let a = &self.axes;
-            a.x_axis.abs() * half.x + a.y_axis.abs() * half.y + a.z_axis.abs() * half.z
+            (
+                *a * centre,
+                a.x_axis.abs() * half.x + a.y_axis.abs() * half.y + a.z_axis.abs() * half.z,
+            )
         } else {
-            Vec3::splat(half.length())
+            (Vec3::ZERO, Vec3::splat(low.abs().max(high.abs()).length()))
         };
-        let (lo, hi) = (self.position.min(end) - half, self.position.max(end) + half);
+        let (start, end) = (self.position + offset, end + offset);
+        let (lo, hi) = (start.min(end) - half, start.max(end) + half);
         let margin = 1e-4 * (1.0 + lo.abs().max(hi.abs()).max_element());
         Self {
             reach: (lo - Vec3::splat(margin), hi + Vec3::splat(margin)),
@@ -298,8 +311,8 @@ fn swept_box_meets<R: Real>(position: V3<R>, velocity: V3<R>, radius: R, reach: 
 /// bounds that meet the shape's own bounds (a plane's: the side below it).
 #[inline(always)]
 fn path_meets_shape<R: Real>(start: V3<R>, end: V3<R>, radius: R, shape: &Shape) -> R::Mask {
-    let bounds = match shape.half_bounds() {
-        Some(half) => (-half, half),
+    let bounds = match shape.bounds() {
+        Some(bounds) => bounds,
         None => (Vec3::NEG_INFINITY, Vec3::new(f32::INFINITY, 0.0, f32::INFINITY)),
     };
     path_meets_box(start, end, radius, bounds)
@@ -308,7 +321,7 @@ fn path_meets_shape<R: Real>(start: V3<R>, end: V3<R>, radius: R, shape: &Shape)
 /// The lanes whose path from `start` to `end`, widened by `radius`, has bounds that meet
 /// `lo..=hi` on every axis.
 #[inline(always)]
-fn path_meets_box<R: Real>(start: V3<R>, end: V3<R>, radius: R, (lo, hi): (Vec3, Vec3)) -> R::Mask {
+pub(super) fn path_meets_box<R: Real>(start: V3<R>, end: V3<R>, radius: R, (lo, hi): (Vec3, Vec3)) -> R::Mask {
     R::and(
         R::and(
             axis_meets(start.x, end.x, radius, lo.x, hi.x),
@@ -399,26 +412,61 @@ pub fn collide_point_with_shape_of<R: Real>(
     collider: &ShapeCollider,
     dt: f32,
 ) -> R::Mask {
-    let zero = R::splat(0.0);
     let near = swept_box_meets(*position, *velocity, radius, collider.reach, dt);
     if R::bits(near) == 0 {
         return near;
     }
-    // The point's path relative to the collider, in the collider's frame: from where it is to
-    // where its velocity takes it, in the frame where the step ends. A path whose box misses
-    // the shape's own bounds leaves the point alone.
-    let arm = *position - V3::splat(collider.position);
-    let local = to_frame(&collider.axes, arm);
-    let travel = (*velocity - V3::splat(collider.velocity)).scale(R::splat(dt));
-    let local_end = to_frame(&collider.end_axes, arm + travel);
+    if let Shape::Mesh(mesh) = &collider.shape {
+        return collide_with_mesh_of(position, velocity, radius, friction, collider, mesh, near, dt);
+    }
+    // A path whose box misses the shape's own bounds leaves the point alone.
+    let (local, local_end) = path_in_frame(*position, *velocity, collider, dt);
     let near = R::and(near, path_meets_shape(local, local_end, radius, &collider.shape));
     if R::bits(near) == 0 {
         return near;
     }
+    let surface = collider.shape.surface_of(local);
+    respond_to_surface(position, velocity, radius, friction, collider, near, surface, dt)
+}
+
+/// The point's path over the step relative to the collider, in the collider's frame: from
+/// where it is (in the frame where the step starts) to where its velocity takes it (in the frame
+/// where the step ends).
+#[inline(always)]
+pub(super) fn path_in_frame<R: Real>(
+    position: V3<R>,
+    velocity: V3<R>,
+    collider: &ShapeCollider,
+    dt: f32,
+) -> (V3<R>, V3<R>) {
+    let arm = position - V3::splat(collider.position);
+    let travel = (velocity - V3::splat(collider.velocity)).scale(R::splat(dt));
+    (
+        to_frame(&collider.axes, arm),
+        to_frame(&collider.end_axes, arm + travel),
+    )
+}
+
+/// The contact of the `near` lanes with one surface of the collider, given the signed distance
+/// from it and its outward normal where the point is, in the collider's frame at the start of
+/// the step: the push out, the speculative limit and the friction of
+/// [`collide_point_with_shape`]. Returns the lanes that touch.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(super) fn respond_to_surface<R: Real>(
+    position: &mut V3<R>,
+    velocity: &mut V3<R>,
+    radius: R,
+    friction: f32,
+    collider: &ShapeCollider,
+    near: R::Mask,
+    (distance, local_normal): (R, V3<R>),
+    dt: f32,
+) -> R::Mask {
+    let zero = R::splat(0.0);
     // A collider that does not turn: the normal stays, and its material all moves with its
     // origin (the same bits as turning by nothing).
     let turns = collider.end_axes != collider.axes;
-    let (distance, local_normal) = collider.shape.surface_of(local);
     let normal = from_frame(&collider.axes, local_normal);
     let end_normal = if turns {
         from_frame(&collider.end_axes, local_normal)

@@ -147,7 +147,7 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
         .shaped_colliders
         .iter()
         .enumerate()
-        .filter_map(|(i, c)| build_shaped_collider(i, c, &mut check))
+        .filter_map(|(i, c)| build_shaped_collider(i, c, origin, &mut check))
         .collect();
     let attachments = build_attachments(file, &bodies, &colliders, &shaped_colliders, &mut check);
     if !check.problems.is_empty() {

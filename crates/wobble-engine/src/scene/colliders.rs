@@ -1,13 +1,19 @@
 //! Validation and construction of a scene's colliders: boxes and shaped colliders.
 
+use std::sync::Arc;
+
 use glam::{Quat, Vec3};
 
+use super::SceneOrigin;
 use super::build::{Checker, body_label};
 use super::format::{
-    ColliderDesc, ColliderShapeDesc, MotionDesc, RotationDesc, SceneFile, ShapedColliderDesc, TurningDesc,
+    ColliderDesc, ColliderShapeDesc, MeshSidesDesc, MotionDesc, RotationDesc, SceneFile, ShapedColliderDesc,
+    TurningDesc,
 };
+use super::shapes::obj_triangles;
 use crate::collision::{
-    Attachment, ColliderId, ColliderMotion, ColliderTurning, Pose, SceneCollider, SceneShapeCollider, Shape,
+    Attachment, ColliderId, ColliderMotion, ColliderTurning, MeshError, MeshSides, Pose, SceneCollider,
+    SceneShapeCollider, Shape, TriangleMesh,
 };
 use crate::model::BodyModel;
 
@@ -42,6 +48,7 @@ pub(super) fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Chec
 pub(super) fn build_shaped_collider(
     index: usize,
     desc: &ShapedColliderDesc,
+    origin: &SceneOrigin,
     check: &mut Checker,
 ) -> Option<SceneShapeCollider> {
     let label = match &desc.name {
@@ -52,7 +59,7 @@ pub(super) fn build_shaped_collider(
     check.finite_vec(&format!("{label}.position"), desc.position);
     check.non_negative(&format!("{label}.friction"), desc.friction);
     let rotation = build_rotation(&format!("{label}.rotation"), &desc.rotation, check);
-    let (shape, frame) = build_shape(&format!("{label}.shape"), &desc.shape, check);
+    let (shape, frame) = build_shape(&format!("{label}.shape"), &desc.shape, origin, check);
     let motion = build_motion(&label, &desc.motion, check);
     let turning = build_turning(&format!("{label}.turning"), &desc.turning, check);
     (check.problem_count() == before).then(|| SceneShapeCollider {
@@ -251,9 +258,13 @@ fn build_rotation(field: &str, rotation: &RotationDesc, check: &mut Checker) -> 
 
 /// The shape, and where its own frame lies in the collider's (offset and turn; a plane's frame
 /// puts its surface at `y = 0` with +y along the normal).
-fn build_shape(field: &str, shape: &ColliderShapeDesc, check: &mut Checker) -> (Shape, Pose) {
+fn build_shape(field: &str, shape: &ColliderShapeDesc, origin: &SceneOrigin, check: &mut Checker) -> (Shape, Pose) {
     let at_origin = Pose::IDENTITY;
     match *shape {
+        ColliderShapeDesc::Mesh { .. } | ColliderShapeDesc::Heightfield { .. } => (
+            build_mesh_shape(field, shape, origin, check).unwrap_or(Shape::Plane),
+            at_origin,
+        ),
         ColliderShapeDesc::Plane { normal, offset } => {
             let offset_ok = check.finite(&format!("{field}.offset"), offset);
             if !check.finite_vec(&format!("{field}.normal"), normal) || !offset_ok {
@@ -290,6 +301,123 @@ fn build_shape(field: &str, shape: &ColliderShapeDesc, check: &mut Checker) -> (
                 );
             }
             (Shape::Cuboid { half_extents }, at_origin)
+        }
+    }
+}
+
+/// A triangle mesh or heightfield shape, its problems noted in `check`.
+fn build_mesh_shape(
+    field: &str,
+    shape: &ColliderShapeDesc,
+    origin: &SceneOrigin,
+    check: &mut Checker,
+) -> Option<Shape> {
+    match *shape {
+        ColliderShapeDesc::Mesh {
+            ref path,
+            scale,
+            ref vertices,
+            ref triangles,
+            ref sides,
+        } => {
+            let sides = build_sides(&format!("{field}.sides"), sides, check);
+            let mesh = match path {
+                Some(path) => obj_collider_mesh(field, path, scale, (vertices, triangles), origin, check),
+                None => Some((vertices.clone(), triangles.iter().map(|&(a, b, c)| [a, b, c]).collect())),
+            };
+            mesh.and_then(|(vertices, triangles)| {
+                mesh_or_problem(field, TriangleMesh::new(&vertices, &triangles, sides?), check)
+            })
+        }
+        ColliderShapeDesc::Heightfield {
+            ref heights,
+            columns,
+            spacing,
+            ref sides,
+        } => {
+            let sides = build_sides(&format!("{field}.sides"), sides, check);
+            let rows = heights.len().checked_div(columns as usize).unwrap_or(0);
+            let spacing_ok = check.positive(&format!("{field}.spacing.0"), spacing.0)
+                & check.positive(&format!("{field}.spacing.1"), spacing.1);
+            if let Some(k) = heights.iter().position(|h| !h.is_finite()) {
+                check.fail(format!("{field}.heights[{k}]"), "is not a finite number");
+            } else if columns < 2 || rows < 2 || heights.len() != rows * columns as usize {
+                check.fail(
+                    format!("{field}.heights"),
+                    format!(
+                        "needs at least 2 rows of `columns` ({columns}) heights, a whole number of rows \
+                         (it has {} heights): a heightfield with no cells has no surface",
+                        heights.len()
+                    ),
+                );
+            } else if let (Some(sides), true) = (sides, spacing_ok) {
+                let mesh = TriangleMesh::heightfield(heights, columns as usize, spacing, sides);
+                return mesh_or_problem(field, mesh, check);
+            }
+            None
+        }
+        _ => None,
+    }
+}
+
+/// Which sides of a mesh meet points, its problems noted in `check`.
+fn build_sides(field: &str, sides: &MeshSidesDesc, check: &mut Checker) -> Option<MeshSides> {
+    match *sides {
+        MeshSidesDesc::Front => Some(MeshSides::Front),
+        MeshSidesDesc::Both { thickness } => check
+            .non_negative(&format!("{field}.thickness"), thickness)
+            .then_some(MeshSides::Both { thickness }),
+    }
+}
+
+/// A mesh's vertices and triangles from the OBJ file at `path`; giving `vertices` or
+/// `triangles` as well is a problem.
+fn obj_collider_mesh(
+    field: &str,
+    path: &str,
+    scale: f32,
+    (vertices, triangles): (&[Vec3], &[(u32, u32, u32)]),
+    origin: &SceneOrigin,
+    check: &mut Checker,
+) -> Option<(Vec<Vec3>, Vec<[u32; 3]>)> {
+    if !vertices.is_empty() || !triangles.is_empty() {
+        check.fail(
+            format!("{field}.path"),
+            "give either an OBJ `path` or `vertices` and `triangles`, not both",
+        );
+        return None;
+    }
+    if !check.positive(&format!("{field}.scale"), scale) {
+        return None;
+    }
+    let read = origin
+        .read_asset(path)
+        .map_err(|reason| format!("cannot read OBJ file `{path}`: {reason}"))
+        .and_then(|text| obj_triangles(&text, scale).map_err(|reason| format!("`{path}`: {reason}")));
+    match read {
+        Ok(shape) => Some((shape.positions, shape.triangles)),
+        Err(reason) => {
+            check.fail(format!("{field}.path"), reason);
+            None
+        }
+    }
+}
+
+/// The mesh as a shape, or its problem noted in `check` against `field`.
+fn mesh_or_problem(field: &str, mesh: Result<TriangleMesh, MeshError>, check: &mut Checker) -> Option<Shape> {
+    match mesh {
+        Ok(mesh) => Some(Shape::Mesh(Arc::new(mesh))),
+        Err(error) => {
+            let at = match error {
+                MeshError::NotFinite { vertex } => format!("{field}.vertices[{vertex}]"),
+                MeshError::NoSuchVertex { triangle, .. } | MeshError::Degenerate { triangle } => {
+                    format!("{field}.triangles[{triangle}]")
+                }
+                MeshError::BadThickness { .. } => format!("{field}.sides.thickness"),
+                MeshError::NoTriangles => format!("{field}.triangles"),
+            };
+            check.fail(at, error.to_string());
+            None
         }
     }
 }
@@ -389,7 +517,7 @@ mod tests {
         let [floor, ball, capsule, block] = &model.shaped_colliders[..] else {
             panic!("four shaped colliders, got {:?}", model.shaped_colliders);
         };
-        assert_eq!((floor.name.as_str(), floor.shape), ("floor", Shape::Plane));
+        assert_eq!((floor.name.as_str(), floor.shape.clone()), ("floor", Shape::Plane));
         // The plane's surface is at y = -0.5: a point at y = 0 is 0.5 above it.
         let (distance, normal) = floor.over_step(0.0, 0.01).surface_at::<f32>(Vec3::ZERO.into());
         assert!((distance - 0.5).abs() < 1e-6 && (Vec3::from(normal) - Vec3::Y).length() < 1e-6);

@@ -322,6 +322,45 @@ pub enum ColliderShapeDesc {
     Capsule { half_length: f32, radius: f32 },
     /// A box of `half_extents` along the frame's axes.
     Box { half_extents: Vec3 },
+    /// A triangle mesh in the frame's coordinates: read from an OBJ file at `path` (relative to
+    /// the scene file; its vertices as written, times `scale`), or given as `vertices` and
+    /// `triangles` (corner indices, counter-clockwise seen from the front).
+    Mesh {
+        #[serde(default)]
+        path: Option<String>,
+        #[serde(default = "default_scale")]
+        scale: f32,
+        #[serde(default)]
+        vertices: Vec<Vec3>,
+        #[serde(default)]
+        triangles: Vec<(u32, u32, u32)>,
+        #[serde(default)]
+        sides: MeshSidesDesc,
+    },
+    /// A grid of `heights` (metres; row after row of `columns` along x, the rows along z),
+    /// `spacing` metres apart along x and z, centred on the frame's origin; its surface faces +y.
+    Heightfield {
+        heights: Vec<f32>,
+        columns: u32,
+        spacing: (f32, f32),
+        #[serde(default)]
+        sides: MeshSidesDesc,
+    },
+}
+
+/// Which sides of a mesh's triangles meet points.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum MeshSidesDesc {
+    /// Both sides, each triangle a slab `thickness` metres thick.
+    Both { thickness: f32 },
+    /// Only the front (the side counter-clockwise corners are seen from).
+    Front,
+}
+
+impl Default for MeshSidesDesc {
+    fn default() -> Self {
+        MeshSidesDesc::Both { thickness: 0.0 }
+    }
 }
 
 /// An orientation.

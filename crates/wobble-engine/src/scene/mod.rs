@@ -73,10 +73,18 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         "carousel",
         "a banner hung from a turning arm by its attached top edge, swung out as the arm speeds up"
     ),
+    builtin!(
+        "ramp",
+        "a jelly sliding down a tilted board into a bowl made of triangles"
+    ),
+    builtin!("terrain", "three bodies dropped on rolling ground, a heightfield"),
 ];
 
 /// Assets that built-in scenes refer to, by the path they use.
-const BUILTIN_ASSETS: &[(&str, &str)] = &[("meshes/blob.obj", include_str!("../../../../scenes/meshes/blob.obj"))];
+const BUILTIN_ASSETS: &[(&str, &str)] = &[
+    ("meshes/blob.obj", include_str!("../../../../scenes/meshes/blob.obj")),
+    ("meshes/bowl.obj", include_str!("../../../../scenes/meshes/bowl.obj")),
+];
 
 /// The name of the scene run when none is given.
 pub const DEFAULT_SCENE: &str = "stairs";
@@ -273,6 +281,40 @@ pub fn collision_workload(points: u32, boxes: u32) -> Option<SceneFile> {
     file.name = Some(format!("collisions-{bodies}x{body_points}-{boxes}"));
     Some(file)
 }
+
+/// The collision workload's bodies dropped onto rolling ground of about `triangles` triangles
+/// instead of pillars: a heightfield 4 m square (waves 3 cm high, so every point of a bottom
+/// layer rests on a different slope), met as a two-sided surface 2 mm thick.
+pub fn collision_workload_on_mesh(points: u32, triangles: u32) -> Option<SceneFile> {
+    use format::{ColliderShapeDesc, MeshSidesDesc, ShapedColliderDesc};
+
+    let mut file = collision_workload(points, 0)?;
+    file.colliders.clear();
+    // Two triangles a cell, `cells` cells a side.
+    let cells = ((triangles as f64 / 2.0).sqrt().round() as u32).max(1);
+    let columns = cells + 1;
+    let spacing = MESH_WORKLOAD_SIDE / cells as f32;
+    let heights = (0..columns * columns)
+        .map(|i| {
+            let (x, z) = ((i % columns) as f32 * spacing, (i / columns) as f32 * spacing);
+            0.015 * ((7.0 * x).sin() + (5.0 * z + 1.0).cos())
+        })
+        .collect();
+    let mut ground = ShapedColliderDesc::new(ColliderShapeDesc::Heightfield {
+        heights,
+        columns,
+        spacing: (spacing, spacing),
+        sides: MeshSidesDesc::Both { thickness: 0.002 },
+    });
+    ground.name = Some("ground".into());
+    ground.friction = 0.0;
+    file.shaped_colliders.push(ground);
+    file.name = file.name.map(|name| format!("{name}-{}-triangles", 2 * cells * cells));
+    Some(file)
+}
+
+/// The side of the mesh workload's ground, metres.
+const MESH_WORKLOAD_SIDE: f32 = 4.0;
 
 /// `count` places 0.4 m apart on a square centred on the origin, `(index, (x, z), height)`, each
 /// with a height of 0.05-0.2 m from a fixed hash of its index: the same field on every run.

@@ -156,6 +156,24 @@ pub fn cloth(counts: (u32, u32), spacing: f32) -> ShapePoints {
 /// triangles (polygons as fans), scaled and centred on the vertices' bounding box. Other
 /// statements (normals, texture coordinates, groups, materials) are ignored. Errors name the line.
 pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
+    let mut shape = obj_triangles(text, scale)?;
+    let (lo, hi) = shape.positions.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), &p| (lo.min(p), hi.max(p)),
+    );
+    if !shape.positions.is_empty() {
+        let centre = lo * 0.5 + hi * 0.5;
+        for p in &mut shape.positions {
+            *p -= centre;
+        }
+    }
+    shape.surface = shape.triangles.clone();
+    Ok(shape)
+}
+
+/// The vertices (as written, scaled) and triangles of an OBJ file's text, as [`obj_mesh`] reads
+/// them; no surface.
+pub fn obj_triangles(text: &str, scale: f32) -> Result<ShapePoints, String> {
     let mut shape = ShapePoints::default();
     // Per face: its line and, per corner, (resolved 1-based index, index as written).
     let mut faces: Vec<(usize, Vec<(i64, i64)>)> = Vec::new();
@@ -186,17 +204,6 @@ pub fn obj_mesh(text: &str, scale: f32) -> Result<ShapePoints, String> {
             shape.triangles.push([idx[0], idx[k], idx[k + 1]]);
         }
     }
-    let (lo, hi) = shape.positions.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), &p| (lo.min(p), hi.max(p)),
-    );
-    if !shape.positions.is_empty() {
-        let centre = lo * 0.5 + hi * 0.5;
-        for p in &mut shape.positions {
-            *p -= centre;
-        }
-    }
-    shape.surface = shape.triangles.clone();
     Ok(shape)
 }
 

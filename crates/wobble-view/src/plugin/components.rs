@@ -2,15 +2,17 @@
 //! scene-wide [`WobbleWorld`], make the scene the plugin simulates; a collider entity's
 //! `Transform` drives its collider every frame.
 
+use std::sync::Arc;
+
 use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 use wobble_engine::architectures::Arch;
-use wobble_engine::collision::{Pose, Shape};
+use wobble_engine::collision::{MeshError, MeshSides, Pose, Shape, TriangleMesh};
 use wobble_engine::diagnostics::{BodyState, SceneState};
 use wobble_engine::model::SceneModel;
 use wobble_engine::scene::format::{
-    BodyDesc, ColliderDesc, ColliderShapeDesc, DEFAULT_FRICTION, RotationDesc, ShapeDesc, ShapedColliderDesc,
-    SpringsDesc,
+    BodyDesc, ColliderDesc, ColliderShapeDesc, DEFAULT_FRICTION, MeshSidesDesc, RotationDesc, ShapeDesc,
+    ShapedColliderDesc, SpringsDesc,
 };
 use wobble_engine::scene::{SceneFile, SceneOrigin, build_scene_file};
 
@@ -200,6 +202,24 @@ impl ShapedCollider {
         Self::of(Shape::Cuboid { half_extents })
     }
 
+    /// A triangle mesh in the entity's frame: `triangles` index `vertices`, counter-clockwise
+    /// seen from the front; met on `sides`. Errors name what is wrong (no triangles, a
+    /// degenerate one, an index past the vertices).
+    pub fn mesh(vertices: &[Vec3], triangles: &[[u32; 3]], sides: MeshSides) -> Result<Self, MeshError> {
+        TriangleMesh::new(vertices, triangles, sides).map(|mesh| Self::of(Shape::Mesh(Arc::new(mesh))))
+    }
+
+    /// A heightfield in the entity's frame: `heights` row after row of `columns` along x, rows
+    /// along z, `spacing` metres apart, centred on the entity's origin, facing its +y.
+    pub fn heightfield(
+        heights: &[f32],
+        columns: usize,
+        spacing: (f32, f32),
+        sides: MeshSides,
+    ) -> Result<Self, MeshError> {
+        TriangleMesh::heightfield(heights, columns, spacing, sides).map(|mesh| Self::of(Shape::Mesh(Arc::new(mesh))))
+    }
+
     /// With this friction coefficient.
     pub fn friction(mut self, friction: f32) -> Self {
         self.friction = friction;
@@ -230,6 +250,19 @@ impl ShapedCollider {
             Shape::Sphere { radius } => ColliderShapeDesc::Sphere { radius },
             Shape::Capsule { half_length, radius } => ColliderShapeDesc::Capsule { half_length, radius },
             Shape::Cuboid { half_extents } => ColliderShapeDesc::Box { half_extents },
+            Shape::Mesh(ref mesh) => {
+                let (vertices, triangles) = mesh.vertices_and_triangles();
+                ColliderShapeDesc::Mesh {
+                    path: None,
+                    scale: 1.0,
+                    vertices,
+                    triangles: triangles.into_iter().map(|[a, b, c]| (a, b, c)).collect(),
+                    sides: match mesh.sides() {
+                        MeshSides::Both { thickness } => MeshSidesDesc::Both { thickness },
+                        MeshSides::Front => MeshSidesDesc::Front,
+                    },
+                }
+            }
         };
         let q = transform.rotation;
         ShapedColliderDesc {

@@ -413,7 +413,7 @@ mod tests {
             Quat::IDENTITY,
             0.5,
         );
-        let shapes = [plate, block];
+        let shapes = [plate, block.clone()];
         let n = W::LANES;
         let mut px: Vec<f32> = (0..n).map(|i| -0.004 + 0.001 * i as f32).collect();
         let (mut py, mut pz) = (vec![0.075; n], vec![0.0; n]);

@@ -1,0 +1,272 @@
+//! Triangle meshes as colliders: the triangles, their tree, and how a point meets them.
+//!
+//! A mesh is met triangle by triangle, each as a convex piece of its own (a two-sided
+//! triangle is the triangle thickened by half its mesh's thickness on each side; a one-sided
+//! one meets only points in front of it), in the order its tree stores them. The tree gives a
+//! row of points only the triangles near its path; every other triangle leaves the row alone by
+//! the formula itself (the path's box misses the triangle's), so the result is the same as
+//! going through every triangle.
+
+mod contact;
+mod tree;
+mod triangle;
+
+use glam::Vec3;
+use thiserror::Error;
+
+pub(crate) use contact::collide_with_mesh_of;
+pub use tree::TriangleTree;
+pub use triangle::Triangle;
+
+use crate::lanes::{self, Real, V3};
+
+/// Which sides of a mesh's triangles meet points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MeshSides {
+    /// Both: each triangle is a slab `thickness` metres thick (zero: the triangle itself), so
+    /// an open surface such as a bowl, a floor or a terrain is solid from either side.
+    Both {
+        /// Metres, zero or more.
+        thickness: f32,
+    },
+    /// Only the side the normals point to (corners counter-clockwise seen from there): for a
+    /// closed mesh, whose inside is never reached from outside. A point behind a triangle
+    /// passes it.
+    Front,
+}
+
+/// What is wrong with a mesh given as vertices and triangles.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum MeshError {
+    /// It has no triangles.
+    #[error("the mesh has no triangles")]
+    NoTriangles,
+    /// A vertex is not finite.
+    #[error("vertex {vertex} is not a finite point")]
+    NotFinite {
+        /// Its index.
+        vertex: usize,
+    },
+    /// A triangle names a vertex that is not there.
+    #[error("triangle {triangle} names vertex {index}, but the mesh has {vertices} vertices")]
+    NoSuchVertex {
+        /// The triangle's index.
+        triangle: usize,
+        /// The vertex index it names.
+        index: u32,
+        /// How many vertices there are.
+        vertices: usize,
+    },
+    /// A triangle has no area (its corners on a line or at one place).
+    #[error("triangle {triangle} is degenerate: its corners lie on a line (remove it or fix its vertices)")]
+    Degenerate {
+        /// The triangle's index.
+        triangle: usize,
+    },
+    /// The thickness is negative or not finite.
+    #[error("the thickness {thickness} must be a finite number, zero or more")]
+    BadThickness {
+        /// The thickness given.
+        thickness: f32,
+    },
+}
+
+/// A mesh collider's shape: its triangles in tree order, the tree over them, and its sides.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TriangleMesh {
+    triangles: Vec<Triangle>,
+    /// Each stored triangle's index among the triangles given.
+    given_index: Vec<u32>,
+    tree: TriangleTree,
+    sides: MeshSides,
+    /// The box about the frame's origin that holds the mesh with its thickness.
+    bounds: (Vec3, Vec3),
+}
+
+impl TriangleMesh {
+    /// The mesh of `triangles` (indices into `vertices`, counter-clockwise seen from the front)
+    /// met on `sides`.
+    pub fn new(vertices: &[Vec3], triangles: &[[u32; 3]], sides: MeshSides) -> Result<Self, MeshError> {
+        if let MeshSides::Both { thickness } = sides
+            && !(thickness.is_finite() && thickness >= 0.0)
+        {
+            return Err(MeshError::BadThickness { thickness });
+        }
+        if triangles.is_empty() {
+            return Err(MeshError::NoTriangles);
+        }
+        if let Some(vertex) = vertices.iter().position(|v| !v.is_finite()) {
+            return Err(MeshError::NotFinite { vertex });
+        }
+        let mut built = Vec::with_capacity(triangles.len());
+        for (triangle, corners) in triangles.iter().enumerate() {
+            let corner = |k: usize| {
+                vertices
+                    .get(corners[k] as usize)
+                    .copied()
+                    .ok_or(MeshError::NoSuchVertex {
+                        triangle,
+                        index: corners[k],
+                        vertices: vertices.len(),
+                    })
+            };
+            let (a, b, c) = (corner(0)?, corner(1)?, corner(2)?);
+            built.push(Triangle::new(a, b, c).ok_or(MeshError::Degenerate { triangle })?);
+        }
+        let half = Vec3::splat(sides.half_thickness());
+        let boxes: Vec<(Vec3, Vec3)> = built
+            .iter()
+            .map(|t| {
+                let (lo, hi) = t.bounds();
+                (lo - half, hi + half)
+            })
+            .collect();
+        let (tree, order) = TriangleTree::build(&boxes);
+        let bounds = tree.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
+        Ok(Self {
+            triangles: order.iter().map(|&i| built[i as usize]).collect(),
+            given_index: order,
+            tree,
+            sides,
+            bounds,
+        })
+    }
+
+    /// The mesh over a grid of `heights` (row by row along x, `columns` a row, rows along z),
+    /// `spacing` metres apart, centred on the frame's origin: two triangles a cell, facing +y.
+    pub fn heightfield(
+        heights: &[f32],
+        columns: usize,
+        spacing: (f32, f32),
+        sides: MeshSides,
+    ) -> Result<Self, MeshError> {
+        let rows = heights.len().checked_div(columns).unwrap_or(0);
+        if columns < 2 || rows < 2 {
+            return Err(MeshError::NoTriangles);
+        }
+        let centre = Vec3::new((columns - 1) as f32 * spacing.0, 0.0, (rows - 1) as f32 * spacing.1) * 0.5;
+        let vertices: Vec<Vec3> = (0..rows * columns)
+            .map(|i| {
+                let (x, z) = ((i % columns) as f32, (i / columns) as f32);
+                Vec3::new(x * spacing.0, heights[i], z * spacing.1) - centre
+            })
+            .collect();
+        let mut triangles = Vec::with_capacity(2 * (rows - 1) * (columns - 1));
+        for z in 0..rows - 1 {
+            for x in 0..columns - 1 {
+                let corner = |dx: usize, dz: usize| ((z + dz) * columns + x + dx) as u32;
+                triangles.push([corner(0, 0), corner(0, 1), corner(1, 0)]);
+                triangles.push([corner(1, 0), corner(0, 1), corner(1, 1)]);
+            }
+        }
+        Self::new(&vertices, &triangles, sides)
+    }
+
+    /// The triangles, in the tree's order.
+    pub fn triangles(&self) -> &[Triangle] {
+        &self.triangles
+    }
+
+    /// Index among the triangles given of the stored triangle `t`.
+    pub fn given_index(&self, t: usize) -> usize {
+        self.given_index[t] as usize
+    }
+
+    /// The triangles in the order they were given, each with three corners of its own: a mesh
+    /// built from them is this one.
+    pub fn vertices_and_triangles(&self) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+        let mut given = vec![0; self.triangles.len()];
+        for (stored, &index) in self.given_index.iter().enumerate() {
+            given[index as usize] = stored;
+        }
+        let vertices = given
+            .iter()
+            .flat_map(|&t| {
+                let t = &self.triangles[t];
+                [t.a, t.b, t.c]
+            })
+            .collect();
+        let triangles = (0..given.len() as u32).map(|k| [3 * k, 3 * k + 1, 3 * k + 2]).collect();
+        (vertices, triangles)
+    }
+
+    /// The sides that meet points.
+    pub fn sides(&self) -> MeshSides {
+        self.sides
+    }
+
+    /// The lowest and highest corner of the box about the frame's origin that holds the mesh
+    /// with its thickness.
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.bounds
+    }
+
+    /// The tree over the triangles.
+    pub fn tree(&self) -> &TriangleTree {
+        &self.tree
+    }
+
+    /// The distance from the mesh's surface to `p` (in the mesh's frame; negative inside a
+    /// two-sided mesh's thickness) and the outward normal there, through every triangle: the
+    /// nearest one's. Points behind a one-sided triangle are not inside it: they are as far as
+    /// from its front.
+    pub fn surface_of<R: Real>(&self, p: V3<R>) -> (R, V3<R>) {
+        let mut nearest = (R::splat(f32::INFINITY), V3::splat(Vec3::Y));
+        for triangle in &self.triangles {
+            let (distance, normal) = self.triangle_surface(triangle, p);
+            let nearer = distance.lt(nearest.0);
+            nearest = (
+                R::select(nearer, distance, nearest.0),
+                V3::select(nearer, normal, nearest.1),
+            );
+        }
+        nearest
+    }
+
+    /// The distance from `triangle`'s surface to `p` and the outward normal, as its mesh's
+    /// sides make it.
+    #[inline(always)]
+    fn triangle_surface<R: Real>(&self, triangle: &Triangle, p: V3<R>) -> (R, V3<R>) {
+        let offset = p - triangle.closest_point(p);
+        let length = offset.dot(offset).sqrt();
+        let zero = R::splat(0.0);
+        // On the triangle the normal is the face's, on the side the point is.
+        let side = R::select(triangle.height_of(p).lt(zero), R::splat(-1.0), R::splat(1.0));
+        let on = length.le(zero);
+        let safe = R::select(on, R::splat(1.0), length);
+        let normal = V3::select(
+            on,
+            V3::splat(triangle.normal).scale(side),
+            offset.scale(R::splat(1.0) / safe),
+        );
+        (length - R::splat(self.sides.half_thickness()), normal)
+    }
+}
+
+impl MeshSides {
+    /// Half the thickness of a two-sided mesh; zero for a one-sided one.
+    pub fn half_thickness(self) -> f32 {
+        match self {
+            MeshSides::Both { thickness } => 0.5 * thickness,
+            MeshSides::Front => 0.0,
+        }
+    }
+}
+
+/// The lanes in front of `triangle` (on or in front of its plane).
+#[inline(always)]
+fn in_front<R: Real>(triangle: &Triangle, p: V3<R>) -> R::Mask {
+    triangle.height_of(p).ge(R::splat(0.0))
+}
+
+/// Every lane, or those in front of `triangle` for a one-sided mesh.
+#[inline(always)]
+fn facing<R: Real>(sides: MeshSides, triangle: &Triangle, p: V3<R>) -> R::Mask {
+    match sides {
+        MeshSides::Both { .. } => lanes::every_lane::<R>(),
+        MeshSides::Front => in_front(triangle, p),
+    }
+}
+
+#[cfg(test)]
+mod tests;

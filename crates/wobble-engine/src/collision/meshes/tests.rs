@@ -1,0 +1,197 @@
+use std::sync::Arc;
+
+use glam::{Quat, Vec3};
+use proptest::prelude::*;
+
+use super::*;
+use crate::collision::{Shape, ShapeCollider, collide_point_with_shape, collide_point_with_shape_of};
+
+/// A wavy floor of `columns × columns` vertices, 5 cm apart.
+fn wavy_floor(columns: usize, sides: MeshSides) -> TriangleMesh {
+    let heights: Vec<f32> = (0..columns * columns)
+        .map(|i| {
+            let (x, z) = ((i % columns) as f32, (i / columns) as f32);
+            0.03 * (0.7 * x).sin() * (0.5 * z).cos()
+        })
+        .collect();
+    TriangleMesh::heightfield(&heights, columns, (0.05, 0.05), sides).unwrap()
+}
+
+#[test]
+fn bad_meshes_are_refused_naming_what_is_wrong() {
+    let v = [Vec3::ZERO, Vec3::X, Vec3::Z, Vec3::X * 2.0];
+    let both = MeshSides::Both { thickness: 0.0 };
+    assert_eq!(TriangleMesh::new(&v, &[], both), Err(MeshError::NoTriangles));
+    assert_eq!(
+        TriangleMesh::new(&v, &[[0, 1, 3]], both),
+        Err(MeshError::Degenerate { triangle: 0 })
+    );
+    assert_eq!(
+        TriangleMesh::new(&v, &[[0, 2, 1], [0, 1, 9]], both),
+        Err(MeshError::NoSuchVertex {
+            triangle: 1,
+            index: 9,
+            vertices: 4
+        })
+    );
+    let nan = [Vec3::ZERO, Vec3::X, Vec3::splat(f32::NAN)];
+    assert_eq!(
+        TriangleMesh::new(&nan, &[[0, 1, 2]], both),
+        Err(MeshError::NotFinite { vertex: 2 })
+    );
+    assert_eq!(
+        TriangleMesh::new(&v, &[[0, 2, 1]], MeshSides::Both { thickness: -1.0 }),
+        Err(MeshError::BadThickness { thickness: -1.0 })
+    );
+    assert_eq!(
+        TriangleMesh::heightfield(&[0.0, 1.0], 2, (1.0, 1.0), both),
+        Err(MeshError::NoTriangles)
+    );
+    assert!(
+        MeshError::Degenerate { triangle: 3 }.to_string().contains("triangle 3"),
+        "the message names the triangle"
+    );
+}
+
+#[test]
+fn a_heightfield_faces_up_and_keeps_its_heights() {
+    let mesh = wavy_floor(9, MeshSides::Front);
+    assert_eq!(mesh.triangles().len(), 2 * 8 * 8);
+    assert!(mesh.triangles().iter().all(|t| t.normal.y > 0.5));
+    // The middle vertex is at the origin's x and z, at its height.
+    let middle = 0.03 * (0.7f32 * 4.0).sin() * (0.5f32 * 4.0).cos();
+    let (d, _) = mesh.surface_of::<f32>(Vec3::new(0.0, middle, 0.0).into());
+    assert!(d.abs() < 1e-6, "{d}");
+    assert!((height_at(&mesh, 0.0, 0.0).unwrap() - middle).abs() < 1e-6);
+    assert_eq!(height_at(&mesh, 0.3, 0.0), None, "outside the grid");
+}
+
+/// The height of the mesh's surface straight above or below `(x, z)`: the plane of the triangle
+/// whose footprint holds it.
+fn height_at(mesh: &TriangleMesh, x: f32, z: f32) -> Option<f32> {
+    let flat = |v: Vec3| glam::Vec2::new(v.x, v.z);
+    let q = glam::Vec2::new(x, z);
+    mesh.triangles().iter().find_map(|t| {
+        let (a, b, c) = (flat(t.a), flat(t.b), flat(t.c));
+        let area = (b - a).perp_dot(c - a);
+        let (u, v) = ((q - a).perp_dot(c - a) / area, (b - a).perp_dot(q - a) / area);
+        (u >= 0.0 && v >= 0.0 && u + v <= 1.0).then_some(t.a.y + u * (t.b.y - t.a.y) + v * (t.c.y - t.a.y))
+    })
+}
+
+/// A 2 mm-thick floor of many triangles, dropped on at 20 m/s with 2 substeps of a 60 Hz frame:
+/// no point ends a step below its top or passes through.
+#[test]
+fn a_fast_point_never_passes_a_thin_mesh_floor() {
+    let mesh = Arc::new(wavy_floor(21, MeshSides::Both { thickness: 0.002 }));
+    let floor = ShapeCollider::at_rest(Shape::Mesh(mesh.clone()), Vec3::ZERO, Quat::IDENTITY, 0.3);
+    let dt = 1.0 / 120.0;
+    for i in 0..400 {
+        let radius = 0.002 + 0.001 * (i % 5) as f32;
+        let mut p = Vec3::new(-0.45 + 0.00225 * i as f32, 0.2, 0.3 - 0.0015 * i as f32);
+        let mut v = Vec3::new(0.3 * ((i % 7) as f32 - 3.0), -20.0, 0.5 * ((i % 3) as f32 - 1.0));
+        for _ in 0..30 {
+            collide_point_with_shape(&mut p, &mut v, radius, 0.3, &floor, dt);
+            p += v * dt;
+            v.y -= 9.81 * dt;
+            let (distance, _) = mesh.surface_of::<f32>(p.into());
+            assert!(distance >= radius - 1e-4, "point {i} is {distance} m from the floor");
+            if let Some(height) = height_at(&mesh, p.x, p.z) {
+                assert!(p.y > height, "point {i} went through, to {p} under {height}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_one_sided_mesh_stops_points_in_front_and_lets_points_behind_pass() {
+    let mesh = Arc::new(wavy_floor(5, MeshSides::Front));
+    let floor = ShapeCollider::at_rest(Shape::Mesh(mesh), Vec3::ZERO, Quat::IDENTITY, 0.0);
+    let dt = 0.01;
+    let (mut p, mut v) = (Vec3::new(0.01, 0.1, 0.0), Vec3::new(0.0, -20.0, 0.0));
+    assert!(collide_point_with_shape(&mut p, &mut v, 0.005, 0.0, &floor, dt));
+    assert!((p + v * dt).y > 0.0);
+    let (mut p, mut v) = (Vec3::new(0.01, -0.1, 0.0), Vec3::new(0.0, 20.0, 0.0));
+    assert!(!collide_point_with_shape(&mut p, &mut v, 0.005, 0.0, &floor, dt));
+    assert_eq!(v, Vec3::new(0.0, 20.0, 0.0));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    /// Rows of lanes through a moving, turning mesh give every point the bits it gets alone,
+    /// and the same as going through every triangle without the tree, for rows spread out
+    /// (the walk's box is large) and clustered, slow and fast (so that lanes leave the walk's
+    /// box and go on alone).
+    #[test]
+    fn rows_through_a_mesh_are_points_through_every_triangle(
+        raw in prop::collection::vec(((-0.5f32..0.5, -0.05f32..0.15, -0.5f32..0.5), (-20.0f32..20.0, -20.0f32..20.0, -20.0f32..20.0), 0.002f32..0.02), 8),
+        spread in prop::bool::ANY,
+        turning in prop::bool::ANY,
+        sides in prop::bool::ANY,
+    ) {
+        type W = crate::lanes::Lanes<8>;
+        let dt = 1.0 / 240.0;
+        let sides = if sides { MeshSides::Front } else { MeshSides::Both { thickness: 0.004 } };
+        let mesh = Arc::new(wavy_floor(17, sides));
+        let at_rest = ShapeCollider::at_rest(Shape::Mesh(mesh.clone()), Vec3::new(0.0, 0.01, 0.0), Quat::from_rotation_x(0.2), 0.4);
+        let collider = if turning { at_rest.moving(Vec3::new(0.3, 0.5, 0.0), Vec3::new(0.0, 3.0, 1.0), dt) } else { at_rest };
+        let anchor = Vec3::from(raw[0].0);
+        let points: Vec<(Vec3, Vec3, f32)> = raw
+            .iter()
+            .map(|&(p, v, r)| {
+                let p = Vec3::from(p);
+                (if spread { p } else { anchor + 0.03 * p }, Vec3::from(v), r)
+            })
+            .collect();
+        // Alone, and through every triangle as a mesh of its own (no tree to skip any).
+        let mut alone = Vec::new();
+        for &(p, v, r) in &points {
+            let (mut p, mut v) = (p, v);
+            let hit = collide_point_with_shape(&mut p, &mut v, r, 0.3, &collider, dt);
+            alone.push((p, v, hit));
+        }
+        let column = |f: &dyn Fn(&(Vec3, Vec3, f32)) -> f32| {
+            let values: Vec<f32> = points.iter().map(f).collect();
+            W::load(&values, 0)
+        };
+        let mut p = V3::new(column(&|q| q.0.x), column(&|q| q.0.y), column(&|q| q.0.z));
+        let mut v = V3::new(column(&|q| q.1.x), column(&|q| q.1.y), column(&|q| q.1.z));
+        let hit = collide_point_with_shape_of::<W>(&mut p, &mut v, column(&|q| q.2), 0.3, &collider, dt);
+        let mut out = [[0.0f32; 8]; 6];
+        for (k, value) in [p.x, p.y, p.z, v.x, v.y, v.z].into_iter().enumerate() {
+            value.store(&mut out[k], 0);
+        }
+        for (i, &(ap, av, ahit)) in alone.iter().enumerate() {
+            let row_p = Vec3::new(out[0][i], out[1][i], out[2][i]);
+            let row_v = Vec3::new(out[3][i], out[4][i], out[5][i]);
+            prop_assert_eq!(row_p.to_array().map(f32::to_bits), ap.to_array().map(f32::to_bits), "position of {}", i);
+            prop_assert_eq!(row_v.to_array().map(f32::to_bits), av.to_array().map(f32::to_bits), "velocity of {}", i);
+            prop_assert_eq!(W::bits(hit) >> i & 1 == 1, ahit);
+        }
+        // The same point through every triangle one by one, as one-triangle meshes in the
+        // tree's order, pass after pass while two or more triangles move it (at most three),
+        // ends where the mesh leaves it.
+        let pieces: Vec<ShapeCollider> = mesh
+            .triangles()
+            .iter()
+            .map(|t| {
+                let single = TriangleMesh::new(&[t.a, t.b, t.c], &[[0, 1, 2]], mesh.sides()).unwrap();
+                ShapeCollider { shape: Shape::Mesh(Arc::new(single)), ..collider.clone() }
+            })
+            .collect();
+        for (i, &(p0, v0, r)) in points.iter().enumerate() {
+            let (mut p, mut v) = (p0, v0);
+            for _pass in 0..3 {
+                let moves = pieces
+                    .iter()
+                    .filter(|piece| collide_point_with_shape(&mut p, &mut v, r, 0.3, piece, dt))
+                    .count();
+                if moves < 2 {
+                    break;
+                }
+            }
+            prop_assert_eq!(p.to_array().map(f32::to_bits), alone[i].0.to_array().map(f32::to_bits), "point {} through every triangle", i);
+            prop_assert_eq!(v.to_array().map(f32::to_bits), alone[i].1.to_array().map(f32::to_bits));
+        }
+    }
+}
