@@ -331,6 +331,27 @@ pub(super) fn path_meets_box<R: Real>(start: V3<R>, end: V3<R>, radius: R, (lo, 
     )
 }
 
+/// The lanes whose path widened by `radius` lies within `bounds` (NaN lanes do not).
+#[inline(always)]
+pub(crate) fn path_within<R: Real>(start: V3<R>, end: V3<R>, radius: R, (lo, hi): (Vec3, Vec3)) -> R::Mask {
+    R::and(
+        R::and(
+            axis_within(start.x, end.x, radius, lo.x, hi.x),
+            axis_within(start.y, end.y, radius, lo.y, hi.y),
+        ),
+        axis_within(start.z, end.z, radius, lo.z, hi.z),
+    )
+}
+
+/// Whether `a..b` widened by `radius` lies within `lo..=hi`.
+#[inline(always)]
+fn axis_within<R: Real>(a: R, b: R, radius: R, lo: f32, hi: f32) -> R::Mask {
+    R::and(
+        (lanes::min(a, b) - radius).ge(R::splat(lo)),
+        (lanes::max(a, b) + radius).le(R::splat(hi)),
+    )
+}
+
 /// Whether `start..end` widened by `radius` meets `lo..=hi` on one axis (a function, not a
 /// closure, to inherit the lane kernel's target features).
 #[inline(always)]

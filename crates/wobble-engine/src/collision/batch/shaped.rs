@@ -10,7 +10,7 @@ use super::near_piece::NearPiece;
 use super::{Points, Row, Scratch, piece_swept_bounds, swept_bounds};
 use crate::collision::broad_phase::ShapeGrid;
 use crate::collision::shapes::{
-    ShapeCollider, collide_point_with_shape, collide_point_with_shape_of, collide_point_with_shapes,
+    ShapeCollider, collide_point_with_shape, collide_point_with_shape_of, collide_point_with_shapes, path_within,
 };
 use crate::lanes::{self, Real, V3, run_in_widest_lanes};
 
@@ -265,32 +265,7 @@ fn point_through_shapes_near(
 /// left out for those bounds leaves it alone (its reach misses the point's swept box).
 #[inline(always)]
 fn swept_box_within<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, bounds: (Vec3, Vec3), dt: f32) -> W::Mask {
-    let end = position + velocity.scale(W::splat(dt));
-    let (lo, hi) = bounds;
-    let lowest = V3::new(
-        lanes::min(position.x, end.x),
-        lanes::min(position.y, end.y),
-        lanes::min(position.z, end.z),
-    ) - V3::new(radius, radius, radius);
-    let highest = V3::new(
-        lanes::max(position.x, end.x),
-        lanes::max(position.y, end.y),
-        lanes::max(position.z, end.z),
-    ) + V3::new(radius, radius, radius);
-    // Within on every axis (NaN lanes are not).
-    W::and(
-        W::and(
-            axis_within(lowest.x, highest.x, lo.x, hi.x),
-            axis_within(lowest.y, highest.y, lo.y, hi.y),
-        ),
-        axis_within(lowest.z, highest.z, lo.z, hi.z),
-    )
-}
-
-/// Whether `low..=high` lies within `lo..=hi` on one axis.
-#[inline(always)]
-fn axis_within<W: Real>(low: W, high: W, lo: f32, hi: f32) -> W::Mask {
-    W::and(low.ge(W::splat(lo)), high.le(W::splat(hi)))
+    path_within(position, position + velocity.scale(W::splat(dt)), radius, bounds)
 }
 
 #[cfg(test)]

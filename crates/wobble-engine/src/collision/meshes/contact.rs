@@ -4,7 +4,7 @@
 use glam::Vec3;
 
 use super::{Triangle, TriangleMesh, facing};
-use crate::collision::shapes::{ShapeCollider, path_in_frame, path_meets_box, respond_to_surface};
+use crate::collision::shapes::{ShapeCollider, path_in_frame, path_meets_box, path_within, respond_to_surface};
 use crate::lanes::{self, Real, V3};
 
 /// The most lanes a row has.
@@ -264,27 +264,6 @@ fn lowest<R: Real>(a: R, b: R, radius: R, active: R::Mask) -> f32 {
 #[inline(always)]
 fn highest<R: Real>(a: R, b: R, radius: R, active: R::Mask) -> f32 {
     R::select(active, lanes::max(a, b) + radius, R::splat(f32::NEG_INFINITY)).max_lane()
-}
-
-/// The lanes whose path widened by `radius` lies within `bounds` (NaN lanes do not).
-#[inline(always)]
-fn path_within<R: Real>(start: V3<R>, end: V3<R>, radius: R, (lo, hi): (Vec3, Vec3)) -> R::Mask {
-    R::and(
-        R::and(
-            axis_within(start.x, end.x, radius, lo.x, hi.x),
-            axis_within(start.y, end.y, radius, lo.y, hi.y),
-        ),
-        axis_within(start.z, end.z, radius, lo.z, hi.z),
-    )
-}
-
-/// Whether `a..b` widened by `radius` lies within `lo..=hi`.
-#[inline(always)]
-fn axis_within<R: Real>(a: R, b: R, radius: R, lo: f32, hi: f32) -> R::Mask {
-    R::and(
-        (lanes::min(a, b) - radius).ge(R::splat(lo)),
-        (lanes::max(a, b) + radius).le(R::splat(hi)),
-    )
 }
 
 /// Lane `lane` of `v`.
