@@ -579,7 +579,7 @@ fn replot_of_a_missing_or_damaged_csv_is_reported() {
 }
 
 #[test]
-fn bad_meshes_and_heightfields_are_rejected_naming_the_field() {
+fn bad_meshes_heightfields_and_restitutions_are_rejected_naming_the_field() {
     let scene = |shape: &str| {
         format!(
             "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))], shaped_colliders: [ShapedCollider(shape: {shape})])"
@@ -617,6 +617,12 @@ fn bad_meshes_and_heightfields_are_rejected_naming_the_field() {
             "Heightfield(heights: [0.0, 0.1, 0.2, 0.3], columns: 2, spacing: (0.0, 0.1))",
         )),
         &["shaped_colliders[0].shape.spacing.0"],
+    );
+    assert_mentions(
+        &rejected(
+            "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))], shaped_colliders: [ShapedCollider(shape: Sphere(radius: 0.1), restitution: 1.5)])",
+        ),
+        &["shaped_colliders[0].restitution", "between 0 and 1"],
     );
     assert_mentions(
         &rejected(&scene("Mesh(path: \"no_such.obj\")")),

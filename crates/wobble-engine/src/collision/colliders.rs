@@ -245,6 +245,8 @@ pub struct SceneShapeCollider {
     pub rotation: Quat,
     /// Surface friction coefficient.
     pub friction: f32,
+    /// Coefficient of restitution, 0 to 1.
+    pub restitution: f32,
     /// Scripted motion of the frame's origin.
     pub motion: ColliderMotion,
     /// Scripted turning of the frame about its origin.
@@ -261,6 +263,7 @@ impl SceneShapeCollider {
             position,
             rotation,
             friction,
+            restitution: 0.0,
             motion: ColliderMotion::Static,
             turning: ColliderTurning::Fixed,
         }
@@ -287,6 +290,7 @@ impl SceneShapeCollider {
             self.shape_pose_at(t + dt),
             dt,
         )
+        .with_restitution(self.restitution)
     }
 
     /// Drives the collider's frame from where it is at `now` to `target` over the next

@@ -26,7 +26,8 @@ pub use response::{
     soft_contact_response,
 };
 pub use shapes::{
-    Shape, ShapeCollider, collide_point_with_shape, collide_point_with_shape_of, collide_point_with_shapes,
+    BOUNCE_THRESHOLD, Shape, ShapeCollider, collide_point_with_shape, collide_point_with_shape_of,
+    collide_point_with_shapes,
 };
 pub use soft::{
     CollectedBodies, ContactBody, ContactPoint, SharedCells, SoftContactResponse, SoftContacts, body_bounds,

@@ -21,6 +21,10 @@ use super::meshes::{TriangleMesh, collide_with_mesh_of};
 use super::response::{cancel_normal_with_friction, combine_friction};
 use crate::lanes::{self, Real, V3};
 
+/// The normal speed (m/s) below which a surface does not bounce a point back, whatever its
+/// restitution: slower contacts come to rest instead of jittering.
+pub const BOUNCE_THRESHOLD: f32 = 0.5;
+
 /// A collider's shape in its own frame.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Shape {
@@ -165,6 +169,10 @@ pub struct ShapeCollider {
     pub turn: Mat3,
     /// Friction coefficient of the surface.
     pub friction: f32,
+    /// Coefficient of restitution of the surface (0: no bounce, 1: an elastic one); a point
+    /// that meets it faster than [`BOUNCE_THRESHOLD`] leaves at this fraction of its normal
+    /// speed.
+    pub restitution: f32,
     /// World bounds (lowest and highest corner) that hold the shape at every instant of the
     /// step, widened for rounding; for a plane, everything, or the side of it along the world
     /// axis its normal lies on. A point whose box swept along the step
@@ -178,6 +186,11 @@ impl ShapeCollider {
         Self::posed(shape, position, rotation, friction).with_reach(0.0)
     }
 
+    /// The collider with this coefficient of restitution.
+    pub fn with_restitution(self, restitution: f32) -> Self {
+        Self { restitution, ..self }
+    }
+
     /// A collider at rest whose reach is still to be set.
     fn posed(shape: Shape, position: Vec3, rotation: Quat, friction: f32) -> Self {
         let axes = Mat3::from_quat(rotation.normalize());
@@ -189,6 +202,7 @@ impl ShapeCollider {
             velocity: Vec3::ZERO,
             turn: Mat3::ZERO,
             friction,
+            restitution: 0.0,
             reach: (Vec3::ZERO, Vec3::ZERO),
         }
     }
@@ -513,10 +527,17 @@ pub(super) fn respond_to_surface<R: Real>(
     if R::bits(limits) == 0 {
         return touched;
     }
+    // A bouncy surface sends a fast point back at a fraction of its approach speed instead.
+    let target = if collider.restitution > 0.0 {
+        let bounces = vn.lt(R::splat(-BOUNCE_THRESHOLD));
+        R::select(bounces, vn * R::splat(-collider.restitution), allowed)
+    } else {
+        allowed
+    };
     let rel = cancel_normal_with_friction(
         relative,
         end_normal,
-        allowed - vn,
+        target - vn,
         R::splat(combine_friction(friction, collider.friction)),
     );
     *velocity = V3::select(limits, surface_velocity + rel, *velocity);

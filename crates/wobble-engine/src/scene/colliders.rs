@@ -58,6 +58,12 @@ pub(super) fn build_shaped_collider(
     let before = check.problem_count();
     check.finite_vec(&format!("{label}.position"), desc.position);
     check.non_negative(&format!("{label}.friction"), desc.friction);
+    if !(0.0..=1.0).contains(&desc.restitution) {
+        check.fail(
+            format!("{label}.restitution"),
+            format!("must be between 0 and 1, got {}", desc.restitution),
+        );
+    }
     let rotation = build_rotation(&format!("{label}.rotation"), &desc.rotation, check);
     let (shape, frame) = build_shape(&format!("{label}.shape"), &desc.shape, origin, check);
     let motion = build_motion(&label, &desc.motion, check);
@@ -69,6 +75,7 @@ pub(super) fn build_shaped_collider(
         position: desc.position,
         rotation,
         friction: desc.friction,
+        restitution: desc.restitution,
         motion,
         turning,
     })

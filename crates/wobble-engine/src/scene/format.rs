@@ -289,6 +289,9 @@ pub struct ShapedColliderDesc {
     /// Surface friction coefficient.
     #[serde(default = "default_friction")]
     pub friction: f32,
+    /// Coefficient of restitution, 0 (no bounce) to 1.
+    #[serde(default)]
+    pub restitution: f32,
     /// How the frame's origin moves.
     #[serde(default)]
     pub motion: MotionDesc,
@@ -304,6 +307,7 @@ impl ShapedColliderDesc {
             rotation: RotationDesc::None,
             turning: TurningDesc::None,
             friction: default_friction(),
+            restitution: 0.0,
             motion: MotionDesc::Static,
         }
     }

@@ -174,6 +174,8 @@ pub struct ShapedCollider {
     pub shape: Shape,
     /// Surface friction coefficient (at least zero).
     pub friction: f32,
+    /// Coefficient of restitution, 0 (no bounce, the default) to 1.
+    pub restitution: f32,
     /// The collider's name in the scene (for [`SoftBody::attached_to`] and messages); by
     /// default `entity collider <k> (<entity>)`.
     pub name: Option<String>,
@@ -226,6 +228,14 @@ impl ShapedCollider {
         self
     }
 
+    /// With this coefficient of restitution (0 to 1): points that meet it faster than
+    /// [`wobble_engine::collision::BOUNCE_THRESHOLD`] bounce back at this fraction of their
+    /// normal speed.
+    pub fn restitution(mut self, restitution: f32) -> Self {
+        self.restitution = restitution;
+        self
+    }
+
     /// With this name in the scene.
     pub fn named(mut self, name: &str) -> Self {
         self.name = Some(name.to_owned());
@@ -236,6 +246,7 @@ impl ShapedCollider {
         Self {
             shape,
             friction: DEFAULT_FRICTION,
+            restitution: 0.0,
             name: None,
         }
     }
@@ -270,6 +281,7 @@ impl ShapedCollider {
             position: transform.translation,
             rotation: RotationDesc::Quaternion(q.x, q.y, q.z, q.w),
             friction: self.friction,
+            restitution: self.restitution,
             ..ShapedColliderDesc::new(shape)
         }
     }

@@ -391,3 +391,58 @@ fn a_point_on_a_swinging_see_saw_stays_where_it_rests_on_it() {
     let (low, high) = heights.fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), y| (l.min(y), h.max(y)));
     assert!(high - low > 0.09, "{low}..{high}");
 }
+
+/// A point dropped on a bouncy floor rises back to `e²` of the height it fell from (within 3%
+/// and 2 mm), bounce after bounce, and comes to rest once it meets the floor slower than the bounce threshold; a
+/// floor without restitution stops it at once.
+#[test]
+fn a_ball_bounces_to_e_squared_of_its_height_and_then_rests() {
+    let dt = 1.0 / 600.0;
+    let g = 9.81;
+    for e in [0.3f32, 0.6, 0.9] {
+        let floor = ShapeCollider::at_rest(Shape::Plane, Vec3::ZERO, Quat::IDENTITY, 0.0).with_restitution(e);
+        let (radius, height) = (0.01, 1.0);
+        let (mut p, mut v) = (Vec3::new(0.0, radius + height, 0.0), Vec3::ZERO);
+        let mut peaks = Vec::new();
+        let mut rising = false;
+        for _ in 0..(20.0 / dt) as usize {
+            v.y -= g * dt;
+            collide_point_with_shape(&mut p, &mut v, radius, 0.0, &floor, dt);
+            p += v * dt;
+            if rising && v.y <= 0.0 {
+                peaks.push(p.y - radius);
+            }
+            rising = v.y > 0.0;
+            assert!(p.y >= radius - 1e-5, "e = {e}: the point went into the floor, at {p}");
+        }
+        assert!(peaks.len() >= 2, "e = {e}: peaks {peaks:?}");
+        // Bounces of 5 cm and more: below that the few millimetres a speculative contact turns
+        // the point back early (its approach over one step) are more than 3% of the height.
+        let mut dropped_from = height;
+        for (k, &peak) in peaks.iter().take(2).enumerate() {
+            let expected = e * e * dropped_from;
+            dropped_from = peak;
+            if expected < 0.05 {
+                break;
+            }
+            assert!(
+                (peak - expected).abs() < 0.03 * expected + 2e-3,
+                "e = {e}: bounce {k} rose to {peak}, expected {expected}"
+            );
+        }
+        // At the end it rests on the floor.
+        assert!(
+            v.y.abs() < 0.05 && p.y - radius < 0.02,
+            "e = {e}: still bouncing at {p}, {v}"
+        );
+    }
+    // No restitution: it stays down after the first contact.
+    let floor = ShapeCollider::at_rest(Shape::Plane, Vec3::ZERO, Quat::IDENTITY, 0.0);
+    let (mut p, mut v) = (Vec3::new(0.0, 0.5, 0.0), Vec3::ZERO);
+    for _ in 0..1200 {
+        v.y -= g * dt;
+        collide_point_with_shape(&mut p, &mut v, 0.01, 0.0, &floor, dt);
+        p += v * dt;
+    }
+    assert!(p.y < 0.0101 && v.y.abs() < 1e-3, "{p} {v}");
+}
