@@ -283,8 +283,9 @@ pub fn collision_workload(points: u32, boxes: u32) -> Option<SceneFile> {
 }
 
 /// The collision workload's bodies dropped onto rolling ground of about `triangles` triangles
-/// instead of pillars: a heightfield 4 m square (waves 3 cm high, so every point of a bottom
-/// layer rests on a different slope), met as a two-sided surface 2 mm thick.
+/// instead of pillars: a heightfield 6 m square, wide enough for the scaling curve's 16 bodies
+/// (waves 3 cm high, so every point of a bottom layer rests on a different slope), met as a
+/// two-sided surface 2 mm thick.
 pub fn collision_workload_on_mesh(points: u32, triangles: u32) -> Option<SceneFile> {
     use format::{ColliderShapeDesc, MeshSidesDesc, ShapedColliderDesc};
 
@@ -314,7 +315,7 @@ pub fn collision_workload_on_mesh(points: u32, triangles: u32) -> Option<SceneFi
 }
 
 /// The side of the mesh workload's ground, metres.
-const MESH_WORKLOAD_SIDE: f32 = 4.0;
+const MESH_WORKLOAD_SIDE: f32 = 6.0;
 
 /// `count` places 0.4 m apart on a square centred on the origin, `(index, (x, z), height)`, each
 /// with a height of 0.05-0.2 m from a fixed hash of its index: the same field on every run.
