@@ -343,20 +343,10 @@ fn build_mesh_shape(
             ref sides,
         } => {
             let sides = build_sides(&format!("{field}.sides"), sides, check);
-            let rows = heights.len().checked_div(columns as usize).unwrap_or(0);
             let spacing_ok = check.positive(&format!("{field}.spacing.0"), spacing.0)
                 & check.positive(&format!("{field}.spacing.1"), spacing.1);
             if let Some(k) = heights.iter().position(|h| !h.is_finite()) {
                 check.fail(format!("{field}.heights[{k}]"), "is not a finite number");
-            } else if columns < 2 || rows < 2 || heights.len() != rows * columns as usize {
-                check.fail(
-                    format!("{field}.heights"),
-                    format!(
-                        "needs at least 2 rows of `columns` ({columns}) heights, a whole number of rows \
-                         (it has {} heights): a heightfield with no cells has no surface",
-                        heights.len()
-                    ),
-                );
             } else if let (Some(sides), true) = (sides, spacing_ok) {
                 let mesh = TriangleMesh::heightfield(heights, columns as usize, spacing, sides);
                 return mesh_or_problem(field, mesh, check);
@@ -422,6 +412,7 @@ fn mesh_or_problem(field: &str, mesh: Result<TriangleMesh, MeshError>, check: &m
                 }
                 MeshError::BadThickness { .. } => format!("{field}.sides.thickness"),
                 MeshError::NoTriangles => format!("{field}.triangles"),
+                MeshError::NotWholeRows { .. } => format!("{field}.heights"),
             };
             check.fail(at, error.to_string());
             None

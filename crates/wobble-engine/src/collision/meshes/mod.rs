@@ -63,6 +63,16 @@ pub enum MeshError {
         /// The triangle's index.
         triangle: usize,
     },
+    /// A heightfield's heights do not fill whole rows of at least two cells' corners.
+    #[error(
+        "a heightfield needs at least 2 rows of `columns` ({columns}) heights, a whole number of rows (it has {heights} heights): a heightfield with no cells has no surface"
+    )]
+    NotWholeRows {
+        /// Heights given.
+        heights: usize,
+        /// Heights a row.
+        columns: usize,
+    },
     /// The thickness is negative or not finite.
     #[error("the thickness {thickness} must be a finite number, zero or more")]
     BadThickness {
@@ -141,8 +151,11 @@ impl TriangleMesh {
         sides: MeshSides,
     ) -> Result<Self, MeshError> {
         let rows = heights.len().checked_div(columns).unwrap_or(0);
-        if columns < 2 || rows < 2 {
-            return Err(MeshError::NoTriangles);
+        if columns < 2 || rows < 2 || rows * columns != heights.len() {
+            return Err(MeshError::NotWholeRows {
+                heights: heights.len(),
+                columns,
+            });
         }
         let centre = Vec3::new((columns - 1) as f32 * spacing.0, 0.0, (rows - 1) as f32 * spacing.1) * 0.5;
         let vertices: Vec<Vec3> = (0..rows * columns)

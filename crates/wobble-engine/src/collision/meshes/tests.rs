@@ -45,7 +45,12 @@ fn bad_meshes_are_refused_naming_what_is_wrong() {
     );
     assert_eq!(
         TriangleMesh::heightfield(&[0.0, 1.0], 2, (1.0, 1.0), both),
-        Err(MeshError::NoTriangles)
+        Err(MeshError::NotWholeRows { heights: 2, columns: 2 })
+    );
+    // Five heights in rows of two: the fifth would be lost.
+    assert_eq!(
+        TriangleMesh::heightfield(&[0.0; 5], 2, (1.0, 1.0), both),
+        Err(MeshError::NotWholeRows { heights: 5, columns: 2 })
     );
     assert!(
         MeshError::Degenerate { triangle: 3 }.to_string().contains("triangle 3"),
