@@ -18,9 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use wobble_engine::architectures::Arch;
 use wobble_engine::diagnostics::Stage;
 use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
-use wobble_engine::scene::format::{
-    BodyDesc, ColliderDesc, MotionDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc,
-};
+use wobble_engine::scene::format::{BodyDesc, ColliderDesc, MotionDesc, SceneFile, ShapeDesc, SpringsDesc};
 use wobble_engine::scene::{SceneOrigin, build_scene};
 
 use crate::CliError;
@@ -63,31 +61,18 @@ fn point_scene(experiment: Experiment, side: u32, k: u32) -> SceneFile {
     };
     SceneFile {
         name: Some(format!("{}-{side}-{k}", experiment.name())),
-        gravity: glam::Vec3::new(0.0, -9.81, 0.0),
-        drag: 0.0,
-        frame_time: 1.0 / 60.0,
         substeps: 10,
-        shaped_colliders: Vec::new(),
         bodies: vec![BodyDesc {
             name: Some("body".into()),
-            shape: ShapeDesc::Lattice {
-                counts: (side, side, side),
-                spacing,
-            },
             position: glam::Vec3::new(0.0, 0.1 + 0.5 * spacing * side as f32, 0.0),
-            velocity: glam::Vec3::ZERO,
-            mass: 0.01,
-            radius: None,
             // The same total stiffness per point whatever K, so every sweep point is stable.
             stiffness: 960.0 / k as f32,
             damping: 0.05,
             springs: Some(springs),
-            rest_length: RestLengthDesc::Initial,
-            friction: 0.5,
-            pinned: Vec::new(),
-            pinned_region: None,
-            attached_to: None,
-            collide_with_bodies: true,
+            ..BodyDesc::new(ShapeDesc::Lattice {
+                counts: (side, side, side),
+                spacing,
+            })
         }],
         colliders: vec![ColliderDesc {
             name: Some("ground".into()),
@@ -96,6 +81,7 @@ fn point_scene(experiment: Experiment, side: u32, k: u32) -> SceneFile {
             friction: 0.5,
             motion: MotionDesc::Static,
         }],
+        ..SceneFile::empty()
     }
 }
 

@@ -446,6 +446,43 @@ fn bad_obj_files_are_reported_with_their_line() {
 }
 
 #[test]
+fn a_hull_from_an_obj_file_holds_a_body_up() {
+    let dir = tempfile::tempdir().unwrap();
+    // A tetrahedron with a flat top at y = 0 and its apex below, and a point inside it that the
+    // hull drops; faces are ignored.
+    std::fs::write(
+        dir.path().join("rock.obj"),
+        "v -1 0 -1\nv 1 0 -1\nv 0 0 1\nv 0 -1 0\nv 0 -0.2 -0.2\nf 1 2 3\n",
+    )
+    .unwrap();
+    let path = write_scene(
+        dir.path(),
+        "rock.ron",
+        "Scene(bodies: [Body(shape: Lattice(counts: (3, 3, 3), spacing: 0.05), position: (0.0, 0.3, -0.1))], \
+         shaped_colliders: [ShapedCollider(shape: Hull(path: \"rock.obj\", scale: 0.5))])",
+    );
+    let state = dir.path().join("state.json");
+    let o = wobble(&[
+        "run",
+        path.to_str().unwrap(),
+        "--frames",
+        "120",
+        "--state-out",
+        state.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // The rock's top is at y = 0: the body rests on it, neither in it nor fallen off it.
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap();
+    let lowest = json["bodies"][0]["positions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p[1].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert!(lowest > 0.0 && lowest < 0.05, "the body's lowest point is at {lowest}");
+}
+
+#[test]
 fn every_architecture_runs_from_the_command_line_with_the_same_result() {
     let dir = tempfile::tempdir().unwrap();
     let mut states = Vec::new();
@@ -579,7 +616,7 @@ fn replot_of_a_missing_or_damaged_csv_is_reported() {
 }
 
 #[test]
-fn bad_meshes_heightfields_and_restitutions_are_rejected_naming_the_field() {
+fn bad_meshes_hulls_heightfields_and_restitutions_are_rejected_naming_the_field() {
     let scene = |shape: &str| {
         format!(
             "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))], shaped_colliders: [ShapedCollider(shape: {shape})])"
@@ -623,6 +660,20 @@ fn bad_meshes_heightfields_and_restitutions_are_rejected_naming_the_field() {
             "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))], shaped_colliders: [ShapedCollider(shape: Sphere(radius: 0.1), restitution: 1.5)])",
         ),
         &["shaped_colliders[0].restitution", "between 0 and 1"],
+    );
+    assert_mentions(
+        &rejected(&scene("Hull(points: [])")),
+        &["shaped_colliders[0].shape.points", "at least 4 points"],
+    );
+    assert_mentions(
+        &rejected(&scene(
+            "Hull(points: [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 0.0, 1.0), (1.0, 0.0, 1.0), (0.5, 0.0, 0.3)])",
+        )),
+        &["shaped_colliders[0].shape.points", "flat"],
+    );
+    assert_mentions(
+        &rejected(&scene("Hull(path: \"no_such.obj\")")),
+        &["shaped_colliders[0].shape.path", "no_such.obj"],
     );
     assert_mentions(
         &rejected(&scene("Mesh(path: \"no_such.obj\")")),

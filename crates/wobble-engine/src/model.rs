@@ -10,6 +10,7 @@ use glam::Vec3;
 
 use crate::collision::{Attachment, SceneCollider, SceneShapeCollider};
 use crate::diagnostics::SceneState;
+use crate::forces::{AirCoefficients, Wind};
 use crate::topology::{RestLength, SpringGraph, SpringRule, Topology};
 
 /// Shared settings of one soft body.
@@ -27,6 +28,8 @@ pub struct BodySettings {
     pub rest_length: RestLength,
     /// Whether this body's points collide with other bodies' points.
     pub collides_with_bodies: bool,
+    /// How its triangles catch the air, where the scene has a wind.
+    pub air: AirCoefficients,
 }
 
 impl BodySettings {
@@ -98,6 +101,9 @@ pub struct SceneModel {
     pub shaped_colliders: Vec<SceneShapeCollider>,
     /// Pinned points that move with a collider, in body and point order.
     pub attachments: Vec<Attachment>,
+    /// The air the bodies move through: without it, no aerodynamic force acts (only the linear
+    /// `drag`).
+    pub wind: Option<Wind>,
     /// Where the clock starts: zero for a new scene, later for one resumed from a state.
     pub start: SceneStart,
 }

@@ -13,7 +13,7 @@ use wobble_engine::architectures::{Arch, Architecture};
 use wobble_engine::collision::{DriveError, Pose};
 use wobble_engine::diagnostics::{FrameReport, SceneState, SimulationError};
 use wobble_engine::ecs::SimulationOptions;
-use wobble_engine::forces::{Pull, PullError, Push, PushError};
+use wobble_engine::forces::{Pull, PullError, Push, PushError, Wind, WindError};
 use wobble_engine::model::SceneModel;
 
 mod components;
@@ -262,6 +262,14 @@ impl WobbleSimulation {
     pub fn push(&mut self, push: Push) -> Result<(), PushError> {
         let sim = self.simulation.get_mut().unwrap_or_else(|e| e.into_inner());
         sim.push(push)
+    }
+
+    /// Sets the air the bodies move through from the next step on: a steady or gusting wind
+    /// whose drag and lift act on every cloth and mesh body's triangles (`None`: no air; see
+    /// [`Architecture::set_wind`]).
+    pub fn set_wind(&mut self, wind: Option<Wind>) -> Result<(), WindError> {
+        let sim = self.simulation.get_mut().unwrap_or_else(|e| e.into_inner());
+        sim.set_wind(wind)
     }
 
     /// Every point's position and velocity now.

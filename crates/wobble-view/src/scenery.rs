@@ -3,7 +3,7 @@
 //! here, so both renderers draw the same scene.
 
 use bevy::prelude::*;
-use wobble_engine::collision::{Pose, Shape, TriangleMesh};
+use wobble_engine::collision::{Pose, Shape, Triangle};
 use wobble_engine::model::{BodyModel, SceneModel};
 
 /// The background colour, sRGB.
@@ -118,13 +118,14 @@ pub(crate) fn shape_mesh(shape: &Shape) -> Mesh {
             .unwrap_or_else(|_| Sphere::new(radius).into()),
         Shape::Capsule { half_length, radius } => Capsule3d { radius, half_length }.into(),
         Shape::Cuboid { half_extents } => box_mesh(half_extents),
-        Shape::Mesh(ref mesh) => triangle_mesh(mesh),
+        Shape::Mesh(ref mesh) => triangle_mesh(mesh.triangles()),
+        Shape::Hull(ref hull) => triangle_mesh(hull.triangles()),
     }
 }
 
-/// The mesh of a triangle-mesh collider: each triangle on its own, flat-shaded, both sides.
-fn triangle_mesh(mesh: &TriangleMesh) -> Mesh {
-    let triangles = mesh.triangles();
+/// The mesh of a triangle-mesh or hull collider: each triangle on its own, flat-shaded, both
+/// sides.
+fn triangle_mesh(triangles: &[Triangle]) -> Mesh {
     let mut positions = Vec::with_capacity(6 * triangles.len());
     let mut normals = Vec::with_capacity(6 * triangles.len());
     for t in triangles {
@@ -193,8 +194,8 @@ pub(crate) fn framing(model: &SceneModel) -> (Vec3, Vec3) {
             Shape::Sphere { radius } => radius,
             Shape::Capsule { half_length, radius } => half_length + radius,
             Shape::Cuboid { half_extents } => half_extents.length(),
-            Shape::Mesh(ref mesh) => {
-                let (lo, hi) = mesh.bounds();
+            Shape::Mesh(_) | Shape::Hull(_) => {
+                let (lo, hi) = c.shape.bounds().unwrap_or_default();
                 lo.abs().max(hi.abs()).length()
             }
         };

@@ -23,7 +23,7 @@ use soa::PackedEcs;
 use crate::collision::{DriveError, Pose, SceneShapeCollider};
 use crate::diagnostics::{FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError};
 use crate::ecs::{Simulation, SimulationOptions};
-use crate::forces::{Pull, PullError, Push, PushError};
+use crate::forces::{Pull, PullError, Push, PushError, Wind, WindError};
 use crate::model::SceneModel;
 
 /// A running simulation of a scene, whatever its data layout.
@@ -52,6 +52,10 @@ pub trait Architecture {
     /// points' momentum changes by the impulse). A push naming a point that does not exist or
     /// with values that are not finite is refused and nothing changes.
     fn push(&mut self, push: Push) -> Result<(), PushError>;
+    /// Sets the air the bodies move through from the next step on (`None`: none, and no
+    /// aerodynamic force): its drag and lift act on every body's triangles. A wind with values
+    /// out of range is refused and nothing changes.
+    fn set_wind(&mut self, wind: Option<Wind>) -> Result<(), WindError>;
     /// Springs in the scene now.
     fn spring_count(&self) -> usize;
     /// Every spring now, per body, as `[lower, higher]` point indices in the order of the spring lists (for drawing).
@@ -158,6 +162,9 @@ impl Architecture for Simulation {
     }
     fn push(&mut self, push: Push) -> Result<(), PushError> {
         Simulation::push(self, push)
+    }
+    fn set_wind(&mut self, wind: Option<Wind>) -> Result<(), WindError> {
+        Simulation::set_wind(self, wind)
     }
     fn spring_count(&self) -> usize {
         Simulation::spring_count(self)

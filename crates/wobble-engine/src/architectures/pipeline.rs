@@ -7,12 +7,15 @@ use super::Architecture;
 use glam::Vec3;
 
 use crate::collision::{
-    Attachment, BoxCollider, DriveError, Pose, SceneCollider, SceneShapeCollider, ShapeCollider, drive_collider,
+    Attachment, AttachmentHold, BoxCollider, DriveError, Pose, SceneCollider, SceneShapeCollider, ShapeCollider,
+    drive_collider,
 };
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError, Stage, StageTimings,
 };
-use crate::forces::{Pull, PullError, Push, PushError};
+use crate::forces::{
+    AirCoefficients, Pull, PullError, Push, PushError, Wind, WindError, add_air_velocity_changes, pulled_velocity,
+};
 use crate::model::{SceneModel, SimulationClock, SimulationConfig};
 
 /// What the driver keeps between frames: the scene's settings, the simulated time, the steps per
@@ -29,6 +32,38 @@ pub(crate) struct FrameDriver {
     attachments: Vec<Attachment>,
     /// Pushes for the next frame.
     pushes: Vec<Push>,
+    /// The air, if the scene has any.
+    wind: Option<Wind>,
+    /// The bodies whose triangles catch it.
+    air_surfaces: Vec<AirSurface>,
+    air_scratch: AirScratch,
+}
+
+/// A body's triangles as the air meets them.
+#[derive(Clone, Debug)]
+struct AirSurface {
+    body: usize,
+    point_count: usize,
+    triangles: Vec<[u32; 3]>,
+    air: AirCoefficients,
+    /// The velocity the air adds to each point this step.
+    changes: Vec<Vec3>,
+}
+
+/// One body's points as the air's force reads them.
+#[derive(Clone, Debug, Default)]
+struct AirScratch {
+    positions: Vec<Vec3>,
+    velocities: Vec<Vec3>,
+    inverse_masses: Vec<f32>,
+}
+
+impl AirScratch {
+    fn clear(&mut self) {
+        self.positions.clear();
+        self.velocities.clear();
+        self.inverse_masses.clear();
+    }
 }
 
 impl FrameDriver {
@@ -43,6 +78,21 @@ impl FrameDriver {
             shape_poses: Vec::new(),
             attachments: model.attachments.clone(),
             pushes: Vec::new(),
+            wind: model.wind,
+            air_surfaces: model
+                .bodies
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| !b.triangles.is_empty())
+                .map(|(body, b)| AirSurface {
+                    body,
+                    point_count: b.point_count(),
+                    triangles: b.triangles.clone(),
+                    air: b.settings.air,
+                    changes: Vec::new(),
+                })
+                .collect(),
+            air_scratch: AirScratch::default(),
         }
     }
 
@@ -101,17 +151,86 @@ impl FrameDriver {
         }
     }
 
-    /// Gives every attached point the velocity that takes it, over this step, to where its
-    /// collider's motion carries its place.
+    /// Gives every rigidly attached point the velocity that takes it, over this step, to where
+    /// its collider's motion carries its place; pulls every point held by a spring towards it.
     fn drive_attached_points(&self, stages: &mut impl Stages) {
         let dt = self.config.dt;
         let end = self.clock.time(dt) as f32 + dt;
         for attachment in &self.attachments {
-            if let Some(target) = attachment.position_at(&self.colliders, &self.shaped_colliders, end) {
-                stages.drive_point(attachment.body, attachment.point, |position, _, _| {
-                    (target - position) / dt
-                });
+            let Some(target) = attachment.position_at(&self.colliders, &self.shaped_colliders, end) else {
+                continue;
+            };
+            let (body, point) = (attachment.body, attachment.point);
+            match attachment.hold {
+                AttachmentHold::Rigid => stages.drive_point(body, point, |position, _, _| (target - position) / dt),
+                AttachmentHold::Spring { stiffness, damping } => {
+                    let pull = Pull {
+                        body,
+                        point,
+                        target,
+                        stiffness,
+                        damping,
+                    };
+                    stages.drive_point(body, point, |position, velocity, inverse_mass| {
+                        pulled_velocity(position, velocity, inverse_mass, &pull, dt)
+                    });
+                }
             }
+        }
+    }
+
+    /// Sets the air the bodies move through (none: no aerodynamic force).
+    pub fn set_wind(&mut self, wind: Option<Wind>) -> Result<(), WindError> {
+        if let Some(wind) = &wind {
+            wind.validate()?;
+        }
+        self.wind = wind;
+        Ok(())
+    }
+
+    /// Finds the velocity the air's drag and lift add to the points of every body with
+    /// triangles over this step, from the points as the step starts (as every other force) and
+    /// the wind as it blows then.
+    fn measure_air(&mut self, stages: &mut impl Stages) {
+        let Some(wind) = self.wind else {
+            return;
+        };
+        let dt = self.config.dt;
+        let air = wind.velocity_at(self.clock.time(dt) as f32);
+        let scratch = &mut self.air_scratch;
+        for surface in &mut self.air_surfaces {
+            scratch.clear();
+            stages.drive_body(surface.body, |_, position, velocity, inverse_mass| {
+                scratch.positions.push(position);
+                scratch.velocities.push(velocity);
+                scratch.inverse_masses.push(inverse_mass);
+                velocity
+            });
+            surface.changes.clear();
+            surface.changes.resize(scratch.positions.len(), Vec3::ZERO);
+            if scratch.positions.len() != surface.point_count {
+                continue;
+            }
+            let points = (
+                &scratch.positions[..],
+                &scratch.velocities[..],
+                &scratch.inverse_masses[..],
+            );
+            let changes = &mut surface.changes;
+            add_air_velocity_changes(&surface.triangles, points, air, wind.density, surface.air, dt, changes);
+        }
+    }
+
+    /// Adds the velocity [`Self::measure_air`] found, after the force stage's velocity update.
+    fn apply_air(&self, stages: &mut impl Stages) {
+        if self.wind.is_none() {
+            return;
+        }
+        for surface in &self.air_surfaces {
+            let changes = &surface.changes;
+            stages.drive_body(surface.body, |i, _, velocity, _| {
+                velocity + changes.get(i).copied().unwrap_or(Vec3::ZERO)
+            });
         }
     }
 
@@ -148,7 +267,9 @@ impl FrameDriver {
                 let posed = self.shaped_colliders.iter().map(|c| c.over_step(t, config.dt));
                 self.shape_poses.extend(posed);
             }
+            self.measure_air(stages);
             stages.forces();
+            self.apply_air(stages);
             if let Some(pull) = pull {
                 stages.pull(pull, config.dt);
             }
@@ -201,6 +322,14 @@ pub(crate) trait Stages {
     /// `velocity_of(position, velocity, inverse mass)` (nothing if there is no such point): how
     /// kinematic and pushed points are moved, after the force stage's velocity update.
     fn drive_point(&mut self, body: usize, point: usize, velocity_of: impl FnOnce(Vec3, Vec3, f32) -> Vec3);
+    /// Sets the velocity of every point `i` of body `body`, in point order, to
+    /// `velocity_of(i, position, velocity, inverse mass)` (nothing if there is no such body).
+    fn drive_body(&mut self, body: usize, mut velocity_of: impl FnMut(usize, Vec3, Vec3, f32) -> Vec3) {
+        let size = self.body_sizes().get(body).copied().unwrap_or(0);
+        for i in 0..size {
+            self.drive_point(body, i, |x, v, inverse_mass| velocity_of(i, x, v, inverse_mass));
+        }
+    }
     /// Points per body, in scene order.
     fn body_sizes(&self) -> Vec<usize>;
     /// The position update.
@@ -268,6 +397,10 @@ impl<S: Stages> Architecture for Driven<S> {
 
     fn push(&mut self, push: Push) -> Result<(), PushError> {
         self.driver.push(push, &self.stages.body_sizes())
+    }
+
+    fn set_wind(&mut self, wind: Option<Wind>) -> Result<(), WindError> {
+        self.driver.set_wind(wind)
     }
 
     fn shaped_colliders(&self) -> &[SceneShapeCollider] {

@@ -690,6 +690,21 @@ impl Stages for PackedEcs {
         }
     }
 
+    fn drive_body(&mut self, body: usize, mut velocity_of: impl FnMut(usize, Vec3, Vec3, f32) -> Vec3) {
+        let Some(&entity) = self.bodies.get(body) else {
+            return;
+        };
+        let mut query = self.world.query::<(&Positions, &Masses, &mut Velocities)>();
+        let Ok((positions, masses, mut velocities)) = query.get_mut(&mut self.world, entity) else {
+            return;
+        };
+        for i in 0..positions.0.len() {
+            let inverse_mass = masses.inverse[masses.padding + i];
+            let v = velocity_of(i, positions.0.get(i), velocities.0.get(i), inverse_mass);
+            velocities.0.set(i, v);
+        }
+    }
+
     fn spring_pairs(&self) -> Vec<Vec<[u32; 2]>> {
         self.packed().map(|(.., rows)| rows.0.pairs()).collect()
     }

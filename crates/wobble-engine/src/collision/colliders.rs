@@ -327,8 +327,8 @@ pub enum ColliderId {
     Shape(usize),
 }
 
-/// A pinned point that moves and turns with a collider, fixed at `offset` in the collider's
-/// frame (a box's frame is its centre, unturned).
+/// A point that moves and turns with a collider, held at `offset` in the collider's frame (a
+/// box's frame is its centre, unturned).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Attachment {
     /// The body's index in the scene.
@@ -339,6 +339,24 @@ pub struct Attachment {
     pub collider: ColliderId,
     /// Where it is in the collider's frame.
     pub offset: Vec3,
+    /// How it holds to that place.
+    pub hold: AttachmentHold,
+}
+
+/// How an attached point holds to its place on the collider.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum AttachmentHold {
+    /// Exactly: a pinned point, given at every step the velocity that takes it to its place.
+    #[default]
+    Rigid,
+    /// Through a spring of zero rest length to its place (the grab's implicit spring,
+    /// [`crate::forces::Pull`]): a point with mass that the collider drags along, one-way.
+    Spring {
+        /// N/m.
+        stiffness: f32,
+        /// N·s/m, on the point's velocity.
+        damping: f32,
+    },
 }
 
 impl Attachment {
@@ -357,6 +375,7 @@ impl Attachment {
             point,
             collider,
             offset: frame.rotation.inverse() * (position - frame.position),
+            hold: AttachmentHold::Rigid,
         })
     }
 

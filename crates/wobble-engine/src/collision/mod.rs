@@ -2,13 +2,14 @@
 //!
 //! Each mass point carries an axis-aligned box (its radius as half extent), as in the
 //! dissertation's sections 4.2 and 4.5. Points collide with the scene's boxes, static or moving on
-//! a scripted path, with its shaped colliders (planes, spheres, capsules, turned boxes, triangle
-//! meshes and heightfields; moving and turning), and with the points of other bodies. Collisions edit velocity (and push
+//! a scripted path, with its shaped colliders (planes, spheres, capsules, turned boxes, convex
+//! hulls, triangle meshes and heightfields; moving and turning), and with the points of other bodies. Collisions edit velocity (and push
 //! points out of overlap) between the force stage and the position update.
 
 mod batch;
 mod broad_phase;
 mod colliders;
+mod hulls;
 mod meshes;
 mod response;
 mod shapes;
@@ -17,9 +18,10 @@ mod soft;
 pub use batch::{collide_points_with_scene, collide_points_with_shapes, misses_box};
 pub use broad_phase::{BROAD_PHASE_FROM_BOXES, BoxGrid, ColliderGrid, Gridded, ShapeGrid};
 pub use colliders::{
-    Attachment, BoxCollider, ColliderId, ColliderMotion, ColliderTurning, DriveError, Pose, SceneCollider,
-    SceneShapeCollider, drive_collider,
+    Attachment, AttachmentHold, BoxCollider, ColliderId, ColliderMotion, ColliderTurning, DriveError, Pose,
+    SceneCollider, SceneShapeCollider, drive_collider,
 };
+pub use hulls::{ConvexHull, HullError};
 pub use meshes::{MeshError, MeshSides, Triangle, TriangleMesh, TriangleTree};
 pub use response::{
     PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,

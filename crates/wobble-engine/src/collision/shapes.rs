@@ -1,6 +1,6 @@
-//! Collider shapes beyond axis-aligned boxes: planes, spheres, capsules and boxes at any
-//! orientation, posed and moving (turning too), and the one contact formula every one of them
-//! shares.
+//! Collider shapes beyond axis-aligned boxes: planes, spheres, capsules, boxes at any
+//! orientation, convex hulls and triangle meshes, posed and moving (turning too), and the one
+//! contact formula every one of them shares.
 //!
 //! Each shape is described in its own frame (its centre at the origin, its axes the frame's) by
 //! a signed distance and an outward normal ([`Shape::surface_of`]). A point meets a shape as a
@@ -17,6 +17,7 @@ use std::sync::Arc;
 use glam::{Mat3, Quat, Vec3};
 
 use super::colliders::Pose;
+use super::hulls::ConvexHull;
 use super::meshes::{TriangleMesh, collide_with_mesh_of};
 use super::response::{cancel_normal_with_friction, combine_friction};
 use crate::lanes::{self, Real, V3};
@@ -48,6 +49,8 @@ pub enum Shape {
         /// Metres.
         half_extents: Vec3,
     },
+    /// A convex hull, shared by every collider that uses it.
+    Hull(Arc<ConvexHull>),
     /// A triangle mesh (which may be a heightfield's), shared by every collider that uses it.
     Mesh(Arc<TriangleMesh>),
 }
@@ -63,6 +66,7 @@ impl Shape {
         match *self {
             Shape::Plane => (p.y, V3::splat(Vec3::Y)),
             Shape::Mesh(ref mesh) => mesh.surface_of(p),
+            Shape::Hull(ref hull) => hull.surface_of(p),
             Shape::Sphere { radius } => {
                 let (length, normal) = length_and_direction(p, Vec3::Y);
                 (length - R::splat(radius), normal)
@@ -85,6 +89,7 @@ impl Shape {
         let half = match *self {
             Shape::Plane => return None,
             Shape::Mesh(ref mesh) => return Some(mesh.bounds()),
+            Shape::Hull(ref hull) => return Some(hull.bounds()),
             Shape::Sphere { radius } => Vec3::splat(radius),
             Shape::Capsule { half_length, radius } => Vec3::new(radius, half_length + radius, radius),
             Shape::Cuboid { half_extents } => half_extents,

@@ -15,7 +15,7 @@ use crate::collision::{BoxCollider, DriveError, Pose, SceneShapeCollider, ShapeC
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, MetricsAccumulator, SceneState, SimulationError,
 };
-use crate::forces::{Pull, PullError, Push, PushError};
+use crate::forces::{Pull, PullError, Push, PushError, Wind, WindError};
 use crate::model::SceneModel;
 
 /// Schedule of the topology stage, run once per frame.
@@ -200,6 +200,11 @@ impl Simulation {
     /// [`crate::architectures::Architecture::push`]).
     pub fn push(&mut self, push: Push) -> Result<(), PushError> {
         self.driver.push(push, &self.stages.body_sizes())
+    }
+
+    /// Sets the air (see [`crate::architectures::Architecture::set_wind`]).
+    pub fn set_wind(&mut self, wind: Option<Wind>) -> Result<(), WindError> {
+        self.driver.set_wind(wind)
     }
 
     /// Every spring now, per body, as `[lower, higher]` point indices, read from the point

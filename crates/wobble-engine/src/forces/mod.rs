@@ -1,16 +1,19 @@
 //! Stage 2 of the pipeline: forces.
 //!
-//! The spring law of the dissertation's Figure 4-1 and the external forces (gravity, linear drag).
+//! The spring law of the dissertation's Figure 4-1 and the external forces (gravity, linear drag,
+//! pushes from outside, the wind's drag and lift on cloth).
 //! Every architecture calls these functions, so that a difference in speed is a difference of
 //! architecture alone.
 
 mod banded;
 mod pushes;
 mod sliced;
+mod wind;
 
 use glam::Vec3;
 
 pub use pushes::{PointSet, Push, PushError, PushKind};
+pub use wind::{AIR_DENSITY, AirCoefficients, Wind, WindError, add_air_velocity_changes, triangle_air_force};
 
 use crate::lanes::{Real, V3};
 pub(crate) use banded::{BandedForces, banded_velocities};

@@ -3,11 +3,12 @@
 use glam::Vec3;
 
 use super::SceneOrigin;
-use super::colliders::{build_attachments, build_collider, build_shaped_collider};
+use super::colliders::{build_attachments, build_collider, build_rotation, build_shaped_collider};
 use super::error::Problem;
-use super::format::{BodyDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc};
+use super::format::{AttachmentDesc, BodyDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc, WindDesc};
 use super::shapes::{self, ShapePoints};
 use crate::collision::{SceneCollider, SceneShapeCollider};
+use crate::forces::{AirCoefficients, Wind};
 use crate::model::{BodyModel, BodySettings, SceneModel};
 use crate::topology::{
     MAX_RADIUS_NEIGHBOURS, MAX_RADIUS_REACH, NeighbourQuery, RestLength, SearchScratch, Topology, build_springs,
@@ -149,7 +150,8 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
         .enumerate()
         .filter_map(|(i, c)| build_shaped_collider(i, c, origin, &mut check))
         .collect();
-    let attachments = build_attachments(file, &bodies, &colliders, &shaped_colliders, &mut check);
+    let attachments = build_attachments(file, &mut bodies, &colliders, &shaped_colliders, &mut check);
+    let wind = file.wind.as_ref().and_then(|w| build_wind(w, &mut check));
     if !check.problems.is_empty() {
         return Err(check.problems);
     }
@@ -165,6 +167,7 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
         colliders,
         shaped_colliders,
         attachments,
+        wind,
         start: Default::default(),
     };
     let warnings = stability_warnings(&model);
@@ -304,10 +307,41 @@ fn check_body_numbers(label: &str, desc: &BodyDesc, check: &mut Checker) {
     if let RestLengthDesc::Constant(r) = desc.rest_length {
         check.non_negative(&format!("{label}.rest_length"), r);
     }
+    check.non_negative(&format!("{label}.air.drag"), desc.air.drag);
+    check.non_negative(&format!("{label}.air.lift"), desc.air.lift);
+    if let AttachmentDesc::Spring { stiffness, damping } = desc.attachment {
+        check.positive(&format!("{label}.attachment.stiffness"), stiffness);
+        check.non_negative(&format!("{label}.attachment.damping"), damping);
+    }
+}
+
+/// The scene's wind, its problems noted in `check`.
+fn build_wind(desc: &WindDesc, check: &mut Checker) -> Option<Wind> {
+    let ok = check.finite_vec("wind.velocity", desc.velocity)
+        & check.finite("wind.sway", desc.sway)
+        & check.positive("wind.period", desc.period)
+        & check.non_negative("wind.density", desc.density);
+    if !(0.0..=1.0).contains(&desc.gust) {
+        check.fail(
+            "wind.gust",
+            format!(
+                "must be between 0 and 1 (a fraction of the mean speed), got {}",
+                desc.gust
+            ),
+        );
+        return None;
+    }
+    ok.then(|| Wind {
+        velocity: desc.velocity,
+        gust: desc.gust,
+        sway: desc.sway.to_radians(),
+        period: desc.period,
+        density: desc.density,
+    })
 }
 
 /// Which points are pinned: those `desc.pinned` names (a problem for each index out of range) and
-/// those inside `desc.pinned_region` once placed.
+/// those inside `desc.pinned_region`, given the points where the body is placed.
 fn pinned_points(label: &str, desc: &BodyDesc, positions: &[Vec3], check: &mut Checker) -> Vec<bool> {
     let n = positions.len();
     let mut pinned = vec![false; n];
@@ -328,8 +362,7 @@ fn pinned_points(label: &str, desc: &BodyDesc, positions: &[Vec3], check: &mut C
         && check.finite_vec(&format!("{label}.pinned_region.min"), region.min)
             & check.finite_vec(&format!("{label}.pinned_region.max"), region.max)
     {
-        for (i, p) in positions.iter().enumerate() {
-            let world = *p + desc.position;
+        for (i, world) in positions.iter().enumerate() {
             if world.cmpge(region.min).all() && world.cmple(region.max).all() {
                 pinned[i] = true;
             }
@@ -338,9 +371,8 @@ fn pinned_points(label: &str, desc: &BodyDesc, positions: &[Vec3], check: &mut C
     pinned
 }
 
-/// The shape's points placed at the body's position; a problem if one is not finite there.
-fn placed_positions(label: &str, desc: &BodyDesc, shape: &[Vec3], check: &mut Checker) -> Option<Vec<Vec3>> {
-    let positions: Vec<Vec3> = shape.iter().map(|p| *p + desc.position).collect();
+/// The shape's points placed (turned and moved); a problem if one is not finite there.
+fn placed_positions(label: &str, positions: Vec<Vec3>, check: &mut Checker) -> Option<Vec<Vec3>> {
     if let Some(i) = positions.iter().position(|p| !p.is_finite()) {
         check.fail(
             format!("{label}.shape"),
@@ -366,6 +398,10 @@ fn body_settings(desc: &BodyDesc, topology: Topology) -> BodySettings {
             RestLengthDesc::Constant(r) => RestLength::Constant(r),
         },
         collides_with_bodies: desc.collide_with_bodies,
+        air: AirCoefficients {
+            drag: desc.air.drag,
+            lift: desc.air.lift,
+        },
     }
 }
 
@@ -394,12 +430,14 @@ fn build_body(
     }
 
     let topology = resolve_topology(&label, desc, &shape, spacing, check)?;
-    let pinned = pinned_points(&label, desc, &shape.positions, check);
+    let turn = build_rotation(&format!("{label}.rotation"), &desc.rotation, check);
+    let placed: Vec<Vec3> = shape.positions.iter().map(|p| turn * *p + desc.position).collect();
+    let pinned = pinned_points(&label, desc, &placed, check);
     if check.problems.len() > before {
         return None;
     }
 
-    let positions = placed_positions(&label, desc, &shape.positions, check)?;
+    let positions = placed_positions(&label, placed, check)?;
     if let Err(problem) = check_spring_budget(&positions, &shape.triangles, &topology, budget.springs) {
         check.fail(format!("{label}.springs"), problem);
         return None;

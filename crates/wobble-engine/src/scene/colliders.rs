@@ -7,13 +7,13 @@ use glam::{Quat, Vec3};
 use super::SceneOrigin;
 use super::build::{Checker, body_label};
 use super::format::{
-    ColliderDesc, ColliderShapeDesc, MeshSidesDesc, MotionDesc, RotationDesc, SceneFile, ShapedColliderDesc,
-    TurningDesc,
+    AttachmentDesc, ColliderDesc, ColliderShapeDesc, MeshSidesDesc, MotionDesc, RotationDesc, SceneFile,
+    ShapedColliderDesc, TurningDesc,
 };
 use super::shapes::obj_triangles;
 use crate::collision::{
-    Attachment, ColliderId, ColliderMotion, ColliderTurning, MeshError, MeshSides, Pose, SceneCollider,
-    SceneShapeCollider, Shape, TriangleMesh,
+    Attachment, AttachmentHold, ColliderId, ColliderMotion, ColliderTurning, ConvexHull, HullError, MeshError,
+    MeshSides, Pose, SceneCollider, SceneShapeCollider, Shape, TriangleMesh,
 };
 use crate::model::BodyModel;
 
@@ -151,11 +151,11 @@ fn check_period(field: &str, period: f32, check: &mut Checker) {
 }
 
 /// The pinned points of each body with an `attached_to`, fixed to the collider of that name
-/// where it is at time zero; a problem for a name no collider has (or two have), and for a body
-/// with no pinned point to attach.
+/// where it is at time zero (held by a spring instead, they are pinned no more); a problem for
+/// a name no collider has (or two have), and for a body with no pinned point to attach.
 pub(super) fn build_attachments(
     file: &SceneFile,
-    bodies: &[BodyModel],
+    bodies: &mut [BodyModel],
     boxes: &[SceneCollider],
     shapes: &[SceneShapeCollider],
     check: &mut Checker,
@@ -203,9 +203,10 @@ pub(super) fn build_attachments(
             }
         };
         // Bodies that failed to build have already said so.
-        let Some(body) = bodies.get(index).filter(|_| bodies.len() == file.bodies.len()) else {
+        if bodies.len() != file.bodies.len() {
             continue;
-        };
+        }
+        let body = &mut bodies[index];
         let pinned: Vec<usize> = (0..body.point_count()).filter(|&i| body.pinned[i]).collect();
         if pinned.is_empty() {
             check.fail(
@@ -213,21 +214,24 @@ pub(super) fn build_attachments(
                 "the body has no pinned points to attach: pin some with `pinned` or `pinned_region`",
             );
         }
+        let hold = match desc.attachment {
+            AttachmentDesc::Rigid => AttachmentHold::Rigid,
+            AttachmentDesc::Spring { stiffness, damping } => AttachmentHold::Spring { stiffness, damping },
+        };
         for point in pinned {
-            attachments.extend(Attachment::at_start(
-                (index, point),
-                body.positions[point],
-                collider,
-                boxes,
-                shapes,
-            ));
+            let attached = Attachment::at_start((index, point), body.positions[point], collider, boxes, shapes);
+            attachments.extend(attached.map(|a| Attachment { hold, ..a }));
+            if hold != AttachmentHold::Rigid {
+                body.pinned[point] = false;
+                body.velocities[point] = desc.velocity;
+            }
         }
     }
     attachments
 }
 
 /// An orientation as a unit quaternion (identity where it has problems).
-fn build_rotation(field: &str, rotation: &RotationDesc, check: &mut Checker) -> Quat {
+pub(super) fn build_rotation(field: &str, rotation: &RotationDesc, check: &mut Checker) -> Quat {
     match *rotation {
         RotationDesc::None => Quat::IDENTITY,
         RotationDesc::AxisAngle { axis, degrees } => {
@@ -268,6 +272,14 @@ fn build_rotation(field: &str, rotation: &RotationDesc, check: &mut Checker) -> 
 fn build_shape(field: &str, shape: &ColliderShapeDesc, origin: &SceneOrigin, check: &mut Checker) -> (Shape, Pose) {
     let at_origin = Pose::IDENTITY;
     match *shape {
+        ColliderShapeDesc::Hull {
+            ref path,
+            scale,
+            ref points,
+        } => (
+            build_hull_shape(field, (path.as_deref(), scale, points), origin, check).unwrap_or(Shape::Plane),
+            at_origin,
+        ),
         ColliderShapeDesc::Mesh { .. } | ColliderShapeDesc::Heightfield { .. } => (
             build_mesh_shape(field, shape, origin, check).unwrap_or(Shape::Plane),
             at_origin,
@@ -354,6 +366,39 @@ fn build_mesh_shape(
             None
         }
         _ => None,
+    }
+}
+
+/// A convex hull shape of the `points`, or of the vertices of the OBJ file at `path` times
+/// `scale`, its problems noted in `check`.
+fn build_hull_shape(
+    field: &str,
+    (path, scale, points): (Option<&str>, f32, &[Vec3]),
+    origin: &SceneOrigin,
+    check: &mut Checker,
+) -> Option<Shape> {
+    let points = match path {
+        Some(_) if !points.is_empty() => {
+            check.fail(
+                format!("{field}.path"),
+                "give either an OBJ `path` or `points`, not both",
+            );
+            return None;
+        }
+        Some(path) => obj_collider_mesh(field, path, scale, (&[], &[]), origin, check)?.0,
+        None => points.to_vec(),
+    };
+    match ConvexHull::new(&points) {
+        Ok(hull) => Some(Shape::Hull(Arc::new(hull))),
+        Err(error) => {
+            let at = match (error.clone(), path) {
+                (HullError::NotFinite { point }, None) => format!("{field}.points[{point}]"),
+                (_, Some(_)) => format!("{field}.path"),
+                (_, None) => format!("{field}.points"),
+            };
+            check.fail(at, error.to_string());
+            None
+        }
     }
 }
 

@@ -62,6 +62,76 @@ pub struct SceneFile {
     /// Colliders of other shapes, which may turn.
     #[serde(default)]
     pub shaped_colliders: Vec<ShapedColliderDesc>,
+    /// The air: without it, no aerodynamic force acts.
+    #[serde(default)]
+    pub wind: Option<WindDesc>,
+}
+
+/// A uniform flow of air, steady or gusting.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Wind")]
+pub struct WindDesc {
+    /// Mean velocity of the air, m/s.
+    #[serde(default)]
+    pub velocity: Vec3,
+    /// How far gusts swell and slacken the speed, a fraction of the mean (0 to 1).
+    #[serde(default)]
+    pub gust: f32,
+    /// How far gusts swing the direction either way about the vertical, degrees.
+    #[serde(default)]
+    pub sway: f32,
+    /// Period of the gusts, seconds.
+    #[serde(default = "default_gust_period")]
+    pub period: f32,
+    /// Density of the air, kg/m³.
+    #[serde(default = "default_air_density")]
+    pub density: f32,
+}
+
+fn default_gust_period() -> f32 {
+    2.0
+}
+fn default_air_density() -> f32 {
+    crate::forces::AIR_DENSITY
+}
+
+/// How a body's triangles catch the air (flat-plate coefficients).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename = "Air")]
+pub struct AirDesc {
+    /// Drag coefficient.
+    #[serde(default = "default_air_drag")]
+    pub drag: f32,
+    /// Lift coefficient.
+    #[serde(default = "default_air_lift")]
+    pub lift: f32,
+}
+
+fn default_air_drag() -> f32 {
+    crate::forces::AirCoefficients::default().drag
+}
+fn default_air_lift() -> f32 {
+    crate::forces::AirCoefficients::default().lift
+}
+
+impl Default for AirDesc {
+    fn default() -> Self {
+        Self {
+            drag: default_air_drag(),
+            lift: default_air_lift(),
+        }
+    }
+}
+
+/// How attached points hold to their collider.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum AttachmentDesc {
+    /// Fixed in its frame: they move and turn with it exactly.
+    #[default]
+    Rigid,
+    /// Pulled to their place in its frame by a spring of zero rest length (N/m) with damping
+    /// (N·s/m) on their velocity relative to the place: a hook that can stretch.
+    Spring { stiffness: f32, damping: f32 },
 }
 
 /// One soft body in a scene file.
@@ -76,6 +146,9 @@ pub struct BodyDesc {
     /// Where the shape's centre goes, metres.
     #[serde(default)]
     pub position: Vec3,
+    /// How the shape is turned (about its own origin) before it is placed at `position`.
+    #[serde(default)]
+    pub rotation: RotationDesc,
     /// Initial velocity of every point, m/s.
     #[serde(default)]
     pub velocity: Vec3,
@@ -110,9 +183,15 @@ pub struct BodyDesc {
     /// name, as if fixed to it, instead of holding them in space.
     #[serde(default)]
     pub attached_to: Option<String>,
+    /// How the attached points hold to that collider.
+    #[serde(default)]
+    pub attachment: AttachmentDesc,
     /// Whether the body's points collide with other bodies' points.
     #[serde(default = "default_true")]
     pub collide_with_bodies: bool,
+    /// How its triangles catch the scene's wind.
+    #[serde(default)]
+    pub air: AirDesc,
 }
 
 impl BodyDesc {
@@ -122,6 +201,7 @@ impl BodyDesc {
             name: None,
             shape,
             position: Vec3::ZERO,
+            rotation: RotationDesc::None,
             velocity: Vec3::ZERO,
             mass: default_mass(),
             radius: None,
@@ -133,7 +213,9 @@ impl BodyDesc {
             pinned: Vec::new(),
             pinned_region: None,
             attached_to: None,
+            attachment: AttachmentDesc::default(),
             collide_with_bodies: default_true(),
+            air: AirDesc::default(),
         }
     }
 }
@@ -163,6 +245,7 @@ impl SceneFile {
             bodies: Vec::new(),
             colliders: Vec::new(),
             shaped_colliders: Vec::new(),
+            wind: None,
         }
     }
 }
@@ -340,6 +423,16 @@ pub enum ColliderShapeDesc {
         triangles: Vec<(u32, u32, u32)>,
         #[serde(default)]
         sides: MeshSidesDesc,
+    },
+    /// The convex hull of `points` (in the frame's coordinates), or of the vertices of the OBJ
+    /// file at `path` (relative to the scene file; as written, times `scale`).
+    Hull {
+        #[serde(default)]
+        path: Option<String>,
+        #[serde(default = "default_scale")]
+        scale: f32,
+        #[serde(default)]
+        points: Vec<Vec3>,
     },
     /// A grid of `heights` (metres; row after row of `columns` along x, the rows along z),
     /// `spacing` metres apart along x and z, centred on the frame's origin; its surface faces +y.

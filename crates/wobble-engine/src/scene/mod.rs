@@ -77,7 +77,14 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
         "ramp",
         "a jelly sliding down a tilted board into a bowl made of triangles"
     ),
-    builtin!("terrain", "three bodies dropped on rolling ground, a heightfield"),
+    builtin!(
+        "terrain",
+        "three bodies dropped on rolling ground, a heightfield, past a convex rock"
+    ),
+    builtin!(
+        "flag",
+        "a flag hung from a swinging pole, held out and flapping in a gusting wind"
+    ),
 ];
 
 /// Assets that built-in scenes refer to, by the path they use.

@@ -7,12 +7,12 @@ use std::sync::Arc;
 use bevy::ecs::system::SystemParam;
 use bevy::prelude::*;
 use wobble_engine::architectures::Arch;
-use wobble_engine::collision::{MeshError, MeshSides, Pose, Shape, TriangleMesh};
+use wobble_engine::collision::{ConvexHull, HullError, MeshError, MeshSides, Pose, Shape, TriangleMesh};
 use wobble_engine::diagnostics::{BodyState, SceneState};
 use wobble_engine::model::SceneModel;
 use wobble_engine::scene::format::{
-    BodyDesc, ColliderDesc, ColliderShapeDesc, DEFAULT_FRICTION, MeshSidesDesc, RotationDesc, ShapeDesc,
-    ShapedColliderDesc, SpringsDesc,
+    AirDesc, AttachmentDesc, BodyDesc, ColliderDesc, ColliderShapeDesc, DEFAULT_FRICTION, MeshSidesDesc, RotationDesc,
+    ShapeDesc, ShapedColliderDesc, SpringsDesc,
 };
 use wobble_engine::scene::{SceneFile, SceneOrigin, build_scene_file};
 
@@ -143,6 +143,19 @@ impl SoftBody {
         self.0.attached_to = Some(collider.to_owned());
         self
     }
+
+    /// Holds the attached points to their places through springs of zero rest length
+    /// (`stiffness` N/m, `damping` N·s/m) instead of rigidly: a hook that can stretch.
+    pub fn on_springs(mut self, stiffness: f32, damping: f32) -> Self {
+        self.0.attachment = AttachmentDesc::Spring { stiffness, damping };
+        self
+    }
+
+    /// With these drag and lift coefficients for its triangles in the scene's wind.
+    pub fn air(mut self, drag: f32, lift: f32) -> Self {
+        self.0.air = AirDesc { drag, lift };
+        self
+    }
 }
 
 /// Which body of the running scene a [`SoftBody`] entity became.
@@ -211,6 +224,11 @@ impl ShapedCollider {
         TriangleMesh::new(vertices, triangles, sides).map(|mesh| Self::of(Shape::Mesh(Arc::new(mesh))))
     }
 
+    /// The convex hull of `points` (at least four, not all in one plane) in the entity's frame.
+    pub fn hull(points: &[Vec3]) -> Result<Self, HullError> {
+        ConvexHull::new(points).map(|hull| Self::of(Shape::Hull(Arc::new(hull))))
+    }
+
     /// A heightfield in the entity's frame: `heights` row after row of `columns` along x, rows
     /// along z, `spacing` metres apart, centred on the entity's origin, facing its +y.
     pub fn heightfield(
@@ -261,6 +279,11 @@ impl ShapedCollider {
             Shape::Sphere { radius } => ColliderShapeDesc::Sphere { radius },
             Shape::Capsule { half_length, radius } => ColliderShapeDesc::Capsule { half_length, radius },
             Shape::Cuboid { half_extents } => ColliderShapeDesc::Box { half_extents },
+            Shape::Hull(ref hull) => ColliderShapeDesc::Hull {
+                path: None,
+                scale: 1.0,
+                points: hull.vertices_and_triangles().0.to_vec(),
+            },
             Shape::Mesh(ref mesh) => {
                 let (vertices, triangles) = mesh.vertices_and_triangles();
                 ColliderShapeDesc::Mesh {

@@ -4,6 +4,7 @@ use glam::{Quat, Vec3};
 use proptest::prelude::*;
 
 use super::*;
+use crate::collision::ConvexHull;
 use crate::collision::colliders::{ColliderTurning, SceneShapeCollider};
 use crate::integration::{integrate_position, integrate_velocity};
 use crate::lanes::{LaneKernel, run_in_widest_lanes};
@@ -149,7 +150,7 @@ proptest! {
     #[test]
     fn shape_contacts_in_lanes_are_the_contacts_one_at_a_time(
         raw in prop::collection::vec(((-1.5f32..1.5, -1.5f32..1.5, -1.5f32..1.5), (-5.0f32..5.0, -5.0f32..5.0, -5.0f32..5.0), 0.0f32..0.1), 0..60),
-        kind in 0u8..4,
+        kind in 0u8..5,
         turn in (-3.0f32..3.0, -1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0),
         spin in (-30.0f32..30.0, -2.0f32..2.0),
     ) {
@@ -157,7 +158,8 @@ proptest! {
             0 => Shape::Plane,
             1 => Shape::Sphere { radius: 0.6 },
             2 => Shape::Capsule { half_length: 0.5, radius: 0.3 },
-            _ => Shape::Cuboid { half_extents: Vec3::new(0.7, 0.1, 0.4) },
+            3 => Shape::Cuboid { half_extents: Vec3::new(0.7, 0.1, 0.4) },
+            _ => rock(),
         };
         let axis = Vec3::new(turn.1, turn.2, turn.3).try_normalize().unwrap_or(Vec3::Y);
         let dt = 1.0 / 120.0;
@@ -176,6 +178,19 @@ proptest! {
         prop_assert_eq!(&touched, &expected);
         prop_assert_eq!(bits(&portable), bits(&one_at_a_time));
     }
+}
+
+/// An irregular convex rock about 0.5 m across: the hull of points on a squashed, lumpy ball.
+fn rock() -> Shape {
+    let points: Vec<Vec3> = (0..24)
+        .map(|k| {
+            let (u, v) = ((k as f32 * 0.754).fract(), (k as f32 * 0.5698 + 0.3).fract());
+            let (theta, z) = (u * std::f32::consts::TAU, 2.0 * v - 1.0);
+            let r = (1.0 - z * z).sqrt();
+            Vec3::new(r * theta.cos() * 0.3, z * 0.15, r * theta.sin() * 0.25) * (1.0 + 0.2 * (k as f32 * 1.7).sin())
+        })
+        .collect();
+    Shape::Hull(Arc::new(ConvexHull::new(&points).unwrap()))
 }
 
 /// Steps one point under gravity against `collider` as the pipeline does (velocity, then the
@@ -210,9 +225,20 @@ proptest! {
         offset in (-0.4f32..0.4, -0.4f32..0.4),
         tilt in -0.3f32..0.3,
         radius in 0.001f32..0.02,
+        as_hull in any::<bool>(),
     ) {
+        let corners: Vec<Vec3> = (0..8).map(|k| Vec3::new(
+            if k & 1 == 0 { -0.5 } else { 0.5 },
+            if k & 2 == 0 { -0.001 } else { 0.001 },
+            if k & 4 == 0 { -0.5 } else { 0.5 },
+        )).collect();
+        let shape = if as_hull {
+            Shape::Hull(Arc::new(ConvexHull::new(&corners).unwrap()))
+        } else {
+            Shape::Cuboid { half_extents: Vec3::new(0.5, 0.001, 0.5) }
+        };
         let plate = ShapeCollider::at_rest(
-            Shape::Cuboid { half_extents: Vec3::new(0.5, 0.001, 0.5) },
+            shape,
             Vec3::ZERO,
             Quat::from_rotation_z(tilt),
             1.0,
