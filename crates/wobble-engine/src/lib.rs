@@ -8,7 +8,8 @@
 //! (semi-implicit Euler). Each formula lives in one function that every architecture calls.
 //!
 //! [`scene`] loads RON scene files into a [`model::SceneModel`]; [`ecs::Simulation`] runs it on a
-//! `bevy_ecs` world; [`diagnostics`] holds per-stage timings and physical bookkeeping.
+//! `bevy_ecs` world; [`diagnostics`] holds per-stage timings and physical bookkeeping;
+//! [`queries`] asks a running scene from outside which body a ray meets first.
 //!
 //! ```
 //! use wobble_engine::{ecs::Simulation, scene};
@@ -27,5 +28,6 @@ pub mod integration;
 pub mod lanes;
 pub mod model;
 pub mod parallel;
+pub mod queries;
 pub mod scene;
 pub mod topology;

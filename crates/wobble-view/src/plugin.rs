@@ -15,6 +15,7 @@ use wobble_engine::diagnostics::{FrameReport, SceneState, SimulationError};
 use wobble_engine::ecs::SimulationOptions;
 use wobble_engine::forces::{Pull, PullError, Push, PushError, Wind, WindError};
 use wobble_engine::model::SceneModel;
+use wobble_engine::queries::{self, Ray, RayHit};
 
 mod components;
 
@@ -108,6 +109,13 @@ impl WobbleScene {
             model,
             arch: Arch::default(),
         }
+    }
+
+    /// The nearest hit of `ray` on this scene's bodies where `simulation` (this scene's) has them
+    /// now: the body, the point and the skin triangle it meets, and how far along the ray (see
+    /// [`queries::ray_cast`]).
+    pub fn ray_cast(&self, simulation: &WobbleSimulation, ray: &Ray) -> Option<RayHit> {
+        queries::ray_cast(&self.model, &simulation.state(), ray)
     }
 }
 

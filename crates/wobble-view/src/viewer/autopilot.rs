@@ -279,15 +279,8 @@ fn grab_spot(world: &mut World) -> Option<(Vec2, usize, usize, Vec3)> {
         .unwrap_or(Vec2::new(centre_x, top));
     let mut candidates: Vec<(f32, Vec2)> = on_screen.iter().map(|&s| (s.distance(aim), s)).collect();
     candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let bodies = || {
-        state
-            .bodies
-            .iter()
-            .enumerate()
-            .map(|(b, body)| (b, body.positions.iter().map(|p| Vec3::from_array(*p)).collect()))
-    };
     candidates.iter().take(200).find_map(|&(_, cursor)| {
-        let (b, i, p) = pick_point(&camera, &transform, cursor, bodies())?;
+        let (b, i, p) = pick_point(&camera, &transform, cursor, &model, &state)?;
         let pinned = model.bodies.get(b).and_then(|body| body.pinned.get(i)).copied()?;
         (!pinned).then_some((cursor, b, i, p))
     })
