@@ -677,31 +677,27 @@ impl Stages for PackedEcs {
             return;
         };
         let w = &self.world;
-        let (Some(positions), Some(masses)) = (w.get::<Positions>(entity), w.get::<Masses>(entity)) else {
-            return;
-        };
-        if point >= positions.0.len() {
-            return;
-        }
-        let (position, inverse_mass) = (positions.0.get(point), masses.inverse[masses.padding + point]);
-        if let Some(mut velocities) = self.world.get_mut::<Velocities>(entity) {
-            let v = velocities.0.get(point);
-            velocities.0.set(point, velocity_of(position, v, inverse_mass));
+        if let (Some(positions), Some(masses)) = (w.get::<Positions>(entity), w.get::<Masses>(entity))
+            && point < positions.0.len()
+        {
+            let (position, inverse_mass) = (positions.0.get(point), masses.inverse[masses.padding + point]);
+            if let Some(mut velocities) = self.world.get_mut::<Velocities>(entity) {
+                let v = velocities.0.get(point);
+                velocities.0.set(point, velocity_of(position, v, inverse_mass));
+            }
         }
     }
 
     fn drive_body(&mut self, body: usize, mut velocity_of: impl FnMut(usize, Vec3, Vec3, f32) -> Vec3) {
-        let Some(&entity) = self.bodies.get(body) else {
-            return;
-        };
         let mut query = self.world.query::<(&Positions, &Masses, &mut Velocities)>();
-        let Ok((positions, masses, mut velocities)) = query.get_mut(&mut self.world, entity) else {
-            return;
-        };
-        for i in 0..positions.0.len() {
-            let inverse_mass = masses.inverse[masses.padding + i];
-            let v = velocity_of(i, positions.0.get(i), velocities.0.get(i), inverse_mass);
-            velocities.0.set(i, v);
+        if let Some(&entity) = self.bodies.get(body)
+            && let Ok((positions, masses, mut velocities)) = query.get_mut(&mut self.world, entity)
+        {
+            let inverse_masses = &masses.inverse[masses.padding..][..positions.0.len()];
+            for (i, &inverse_mass) in inverse_masses.iter().enumerate() {
+                let v = velocity_of(i, positions.0.get(i), velocities.0.get(i), inverse_mass);
+                velocities.0.set(i, v);
+            }
         }
     }
 

@@ -87,7 +87,7 @@ impl ConvexHull {
             .iter()
             .map(|t| (t.a - inner).dot((t.b - inner).cross(t.c - inner)) / 6.0)
             .sum();
-        if triangles.len() < 4 || !(volume > 1e-6 * size * size * size) {
+        if triangles.len() < 4 || !volume.is_finite() || volume <= 1e-6 * size * size * size {
             return Err(HullError::Flat);
         }
         let bounds = vertices
