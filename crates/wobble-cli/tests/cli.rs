@@ -662,6 +662,18 @@ fn bad_meshes_hulls_heightfields_and_restitutions_are_rejected_naming_the_field(
         &["shaped_colliders[0].restitution", "between 0 and 1"],
     );
     assert_mentions(
+        &rejected(
+            "Scene(bodies: [Body(shape: Cloth(counts: (3, 3), spacing: 0.1), pinned: [0], attachment: Spring(stiffness: 10.0, damping: 0.1))])",
+        ),
+        &["bodies[0].attachment", "attached_to"],
+    );
+    assert_mentions(
+        &rejected(
+            "Scene(wind: Wind(velocity: (1.0, 0.0, 0.0), gust: 1.5), bodies: [Body(shape: Cloth(counts: (3, 3), spacing: 0.1))])",
+        ),
+        &["wind.gust", "between 0 and 1"],
+    );
+    assert_mentions(
         &rejected(&scene("Hull(points: [])")),
         &["shaped_colliders[0].shape.points", "at least 4 points"],
     );

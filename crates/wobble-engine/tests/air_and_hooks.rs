@@ -194,3 +194,39 @@ fn the_flag_flies_in_its_wind_and_hangs_without_it() {
         "the fly end moves only {flapping} m up and down: no flapping"
     );
 }
+
+/// With a pull, a gusting wind and spring hooks at once, every architecture ends in the same
+/// state to the bit (the pull and the air's change are applied in one order everywhere).
+#[test]
+fn every_architecture_agrees_with_a_pull_in_the_wind_on_spring_hooks() {
+    use wobble_engine::collision::AttachmentHold;
+    use wobble_engine::forces::Pull;
+
+    let mut model = load_scene(&SceneOrigin::builtin("flag").unwrap()).unwrap().model;
+    for attachment in &mut model.attachments {
+        attachment.hold = AttachmentHold::Spring {
+            stiffness: 20.0,
+            damping: 0.05,
+        };
+        model.bodies[0].pinned[attachment.point] = false;
+    }
+    let pull = Pull {
+        body: 0,
+        point: 17 + 18 * 5,
+        target: Vec3::new(0.9, 1.3, 0.4),
+        stiffness: 4.0,
+        damping: 0.05,
+    };
+    let hashes: Vec<String> = Arch::ALL
+        .iter()
+        .map(|&arch| {
+            let mut sim = arch.build(&model, SimulationOptions::default());
+            sim.set_pull(Some(pull)).unwrap();
+            for _ in 0..60 {
+                sim.step_frame().unwrap();
+            }
+            sim.state().hash().to_string()
+        })
+        .collect();
+    assert!(hashes.iter().all(|h| h == &hashes[0]), "{:?}: {hashes:?}", Arch::ALL);
+}

@@ -87,7 +87,14 @@ impl FrameDriver {
                 .map(|(body, b)| AirSurface {
                     body,
                     point_count: b.point_count(),
-                    triangles: b.triangles.clone(),
+                    // A model built in code may name points a body does not have: those
+                    // triangles catch no air.
+                    triangles: b
+                        .triangles
+                        .iter()
+                        .filter(|t| t.iter().all(|&i| (i as usize) < b.point_count()))
+                        .copied()
+                        .collect(),
                     air: b.settings.air,
                     changes: Vec::new(),
                 })
@@ -221,7 +228,8 @@ impl FrameDriver {
         }
     }
 
-    /// Adds the velocity [`Self::measure_air`] found, after the force stage's velocity update.
+    /// Adds the velocity [`Self::measure_air`] found, after the force stage's velocity update
+    /// and the pull.
     fn apply_air(&self, stages: &mut impl Stages) {
         if self.wind.is_none() {
             return;
@@ -269,10 +277,12 @@ impl FrameDriver {
             }
             self.measure_air(stages);
             stages.forces();
-            self.apply_air(stages);
+            // The pull after the force stage's update (the ECS's force schedule applies it
+            // itself), then the air's change: one order in every architecture.
             if let Some(pull) = pull {
                 stages.pull(pull, config.dt);
             }
+            self.apply_air(stages);
             self.apply_pushes(stages, step == 0);
             self.drive_attached_points(stages);
             let forces_done = Instant::now();

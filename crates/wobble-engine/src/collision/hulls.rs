@@ -58,9 +58,6 @@ pub struct ConvexHull {
     bounds: (Vec3, Vec3),
 }
 
-/// Two unit normals closer than this (one minus their dot product) are one face's.
-const SAME_NORMAL: f32 = 1e-5;
-
 impl ConvexHull {
     /// The convex hull of `points` (in the collider's frame); points inside it are dropped.
     pub fn new(points: &[Vec3]) -> Result<Self, HullError> {
@@ -73,21 +70,30 @@ impl ConvexHull {
         let given: Vec<Vec<f64>> = points.iter().map(|p| p.as_dvec3().to_array().to_vec()).collect();
         let hull = ConvexHullWrapper::try_new(&given, None).map_err(|_| HullError::Flat)?;
         let (corners, flat_indices) = hull.vertices_indices();
-        let vertices: Vec<Vec3> = corners
+        let corners: Vec<Vec3> = corners
             .iter()
             .map(|c| Vec3::new(c[0] as f32, c[1] as f32, c[2] as f32))
             .collect();
+        let (vertices, seeds) = sorted_corners(&corners, &flat_indices);
         let inner = vertices.iter().sum::<Vec3>() / vertices.len() as f32;
-        let (indices, triangles) = outward_triangles(&vertices, &flat_indices, inner);
         let size = vertices
             .iter()
-            .fold(Vec3::ZERO, |m, v| m.max((*v - inner).abs()))
-            .max_element();
+            .fold(0.0f32, |m, v| m.max((*v - inner).abs().max_element()));
+        let faces = canonical_faces(&vertices, &seeds, inner, 1e-5 * size);
+        let indices: Vec<[u32; 3]> = faces
+            .iter()
+            .flat_map(|face| face.windows(2).skip(1).map(move |pair| [face[0], pair[0], pair[1]]))
+            .collect();
+        let corner = |i: u32| vertices[i as usize];
+        let triangles: Vec<Triangle> = indices
+            .iter()
+            .filter_map(|&[a, b, c]| Triangle::new(corner(a), corner(b), corner(c)))
+            .collect();
         let volume: f32 = triangles
             .iter()
             .map(|t| (t.a - inner).dot((t.b - inner).cross(t.c - inner)) / 6.0)
             .sum();
-        if triangles.len() < 4 || !volume.is_finite() || volume <= 1e-6 * size * size * size {
+        if faces.len() < 4 || !volume.is_finite() || volume <= 1e-6 * size * size * size {
             return Err(HullError::Flat);
         }
         let bounds = vertices
@@ -96,7 +102,7 @@ impl ConvexHull {
                 (lo.min(*v), hi.max(*v))
             });
         Ok(Self {
-            planes: face_planes(&triangles, size),
+            planes: faces.iter().map(|face| face_plane(&vertices, face)).collect(),
             vertices,
             indices,
             triangles,
@@ -167,46 +173,115 @@ impl ConvexHull {
     }
 }
 
-/// The hull's triangles turned to face away from `inner` (a point inside it), as indices and
-/// as triangles; triangles without area (corners on one edge) are left out, their edges
-/// belonging to their neighbours.
-fn outward_triangles(vertices: &[Vec3], flat_indices: &[usize], inner: Vec3) -> (Vec<[u32; 3]>, Vec<Triangle>) {
-    let mut indices = Vec::with_capacity(flat_indices.len() / 3);
-    let mut triangles = Vec::with_capacity(flat_indices.len() / 3);
-    for corners in flat_indices.chunks_exact(3) {
-        let [a, mut b, mut c] = [corners[0], corners[1], corners[2]];
-        let Some(given) = Triangle::new(vertices[a], vertices[b], vertices[c]) else {
-            continue;
-        };
-        if given.normal.dot(given.centre - inner) < 0.0 {
-            std::mem::swap(&mut b, &mut c);
-        }
-        let Some(triangle) = Triangle::new(vertices[a], vertices[b], vertices[c]) else {
-            continue;
-        };
-        indices.push([a as u32, b as u32, c as u32]);
-        triangles.push(triangle);
-    }
-    (indices, triangles)
+/// The hull's corners in ascending order (x, then y, then z; repeats dropped) and its triangles
+/// as indices into them. The hull crate lists both in an order that differs from run to run
+/// (it walks hash sets), so what is built from them starts from this order instead.
+fn sorted_corners(corners: &[Vec3], flat_indices: &[usize]) -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let key = |v: &Vec3| {
+        (
+            v.x.to_bits() ^ 0x8000_0000,
+            v.y.to_bits() ^ 0x8000_0000,
+            v.z.to_bits() ^ 0x8000_0000,
+        )
+    };
+    let ascending = |a: &Vec3, b: &Vec3| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)).then(a.z.total_cmp(&b.z));
+    let mut vertices = corners.to_vec();
+    vertices.sort_by(ascending);
+    vertices.dedup_by_key(|v| key(v));
+    let index_of = |v: Vec3| vertices.binary_search_by(|w| ascending(w, &v)).unwrap_or(0) as u32;
+    let seeds = flat_indices
+        .chunks_exact(3)
+        .map(|t| {
+            [
+                index_of(corners[t[0]]),
+                index_of(corners[t[1]]),
+                index_of(corners[t[2]]),
+            ]
+        })
+        .collect();
+    (vertices, seeds)
 }
 
-/// The planes of the triangles, those of one face (the same normal and offset, to rounding on
-/// a hull of this `size`) kept once.
-fn face_planes(triangles: &[Triangle], size: f32) -> Vec<FacePlane> {
-    let mut planes: Vec<FacePlane> = Vec::new();
-    for t in triangles {
-        let plane = FacePlane {
-            normal: t.normal,
-            offset: t.normal.dot(t.centre),
+/// The hull's faces, each a convex polygon of corner indices counter-clockwise seen from
+/// outside, starting at its lowest index, the faces in ascending order: the same whatever order
+/// the triangles that `seeds` them come in. Each seed triangle's plane (turned away from
+/// `inner`) gathers every corner within `tolerance` of it; their outline in the plane is the face,
+/// corners on its edges dropped.
+fn canonical_faces(vertices: &[Vec3], seeds: &[[u32; 3]], inner: Vec3, tolerance: f32) -> Vec<Vec<u32>> {
+    let mut faces: Vec<Vec<u32>> = Vec::new();
+    for &[a, b, c] in seeds {
+        let [a, b, c] = [a, b, c].map(|i| vertices[i as usize]);
+        let Some(mut normal) = (b - a).cross(c - a).try_normalize() else {
+            continue;
         };
-        let known = planes
-            .iter()
-            .any(|q| 1.0 - q.normal.dot(plane.normal) < SAME_NORMAL && (q.offset - plane.offset).abs() < 1e-5 * size);
-        if !known {
-            planes.push(plane);
+        if normal.dot(a - inner) < 0.0 {
+            normal = -normal;
+        }
+        let offset = normal.dot(a);
+        let on_plane: Vec<u32> = (0..vertices.len() as u32)
+            .filter(|&k| (normal.dot(vertices[k as usize]) - offset).abs() <= tolerance)
+            .collect();
+        let face = outline(vertices, &on_plane, normal, tolerance);
+        if face.len() >= 3 && !faces.contains(&face) {
+            faces.push(face);
         }
     }
-    planes
+    faces.sort();
+    faces
+}
+
+/// The convex outline of the `members` (corners on one plane of outward `normal`), counter-clockwise
+/// seen from outside, starting at the lowest index (Andrew's monotone chain in the plane; corners
+/// within `tolerance` of an edge dropped).
+fn outline(vertices: &[Vec3], members: &[u32], normal: Vec3, tolerance: f32) -> Vec<u32> {
+    let (u, w) = normal.any_orthonormal_pair();
+    let flat = |k: u32| {
+        let v = vertices[k as usize];
+        (v.dot(u), v.dot(w))
+    };
+    let mut sorted = members.to_vec();
+    sorted.sort_by(|&i, &j| {
+        let ((xi, yi), (xj, yj)) = (flat(i), flat(j));
+        xi.total_cmp(&xj).then(yi.total_cmp(&yj)).then(i.cmp(&j))
+    });
+    // Counter-clockwise in (u, w) is counter-clockwise seen from outside: u × w = normal.
+    let turns_left = |o: u32, p: u32, q: u32| {
+        let ((ox, oy), (px, py), (qx, qy)) = (flat(o), flat(p), flat(q));
+        let cross = (px - ox) * (qy - oy) - (py - oy) * (qx - ox);
+        let span = ((qx - ox).powi(2) + (qy - oy).powi(2)).sqrt();
+        cross > tolerance * span
+    };
+    let mut chain: Vec<u32> = Vec::with_capacity(sorted.len() + 1);
+    for pass in [&sorted[..], &sorted.iter().rev().copied().collect::<Vec<_>>()[..]] {
+        let start = chain.len();
+        for &k in pass {
+            while chain.len() >= start + 2 && !turns_left(chain[chain.len() - 2], chain[chain.len() - 1], k) {
+                chain.pop();
+            }
+            chain.push(k);
+        }
+        chain.pop();
+    }
+    let lowest = chain
+        .iter()
+        .enumerate()
+        .min_by_key(|&(_, &k)| k)
+        .map_or(0, |(at, _)| at);
+    chain.rotate_left(lowest);
+    chain
+}
+
+/// The plane of a face: its normal by Newell's method over the outline, through the outline's
+/// mean corner (the same bits for the same outline).
+fn face_plane(vertices: &[Vec3], face: &[u32]) -> FacePlane {
+    let corner = |i: usize| vertices[face[i % face.len()] as usize];
+    let newell: Vec3 = (0..face.len()).map(|i| corner(i).cross(corner(i + 1))).sum();
+    let normal = newell.normalize_or(Vec3::Y);
+    let centre = (0..face.len()).map(corner).sum::<Vec3>() / face.len() as f32;
+    FacePlane {
+        normal,
+        offset: normal.dot(centre),
+    }
 }
 
 #[cfg(test)]
@@ -280,6 +355,26 @@ mod tests {
                 Vec3::new(r * theta.cos(), z, r * theta.sin()) * (0.3 + 0.1 * (k as f32 * 1.1).sin())
             })
             .collect()
+    }
+
+    #[test]
+    fn the_hull_is_the_same_to_the_bit_whatever_the_order_and_the_run() {
+        let mut points = ball_points(60, 0.37);
+        points.extend(cube_points());
+        let first = ConvexHull::new(&points).unwrap();
+        for turn in 1..20 {
+            // The hull crate walks hash sets seeded afresh each time: the result must not show it.
+            points.rotate_left(turn);
+            assert_eq!(
+                ConvexHull::new(&points).unwrap(),
+                first,
+                "after turning the list by {turn}"
+            );
+        }
+        // A box's faces are squares: one plane each, whichever diagonal splits them.
+        let boxed = ConvexHull::new(&cube_points()).unwrap();
+        assert_eq!(boxed.face_count(), 6);
+        assert_eq!(boxed.vertices_and_triangles().1.len(), 12);
     }
 
     /// The largest plane distance of `p`: the reference inside, a lower bound outside.

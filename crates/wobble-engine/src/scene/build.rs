@@ -312,6 +312,12 @@ fn check_body_numbers(label: &str, desc: &BodyDesc, check: &mut Checker) {
     if let AttachmentDesc::Spring { stiffness, damping } = desc.attachment {
         check.positive(&format!("{label}.attachment.stiffness"), stiffness);
         check.non_negative(&format!("{label}.attachment.damping"), damping);
+        if desc.attached_to.is_none() {
+            check.fail(
+                format!("{label}.attachment"),
+                "a spring attachment needs a collider to hang from: name it with `attached_to`",
+            );
+        }
     }
 }
 

@@ -386,7 +386,8 @@ fn build_hull_shape(
             return None;
         }
         Some(path) => obj_collider_mesh(field, path, scale, (&[], &[]), origin, check)?.0,
-        None => points.to_vec(),
+        None if check.positive(&format!("{field}.scale"), scale) => points.iter().map(|p| *p * scale).collect(),
+        None => return None,
     };
     match ConvexHull::new(&points) {
         Ok(hull) => Some(Shape::Hull(Arc::new(hull))),

@@ -130,7 +130,7 @@ pub enum AttachmentDesc {
     #[default]
     Rigid,
     /// Pulled to their place in its frame by a spring of zero rest length (N/m) with damping
-    /// (N·s/m) on their velocity relative to the place: a hook that can stretch.
+    /// (N·s/m) on their own velocity, as the grab's: a hook that can stretch.
     Spring { stiffness: f32, damping: f32 },
 }
 
@@ -425,7 +425,7 @@ pub enum ColliderShapeDesc {
         sides: MeshSidesDesc,
     },
     /// The convex hull of `points` (in the frame's coordinates), or of the vertices of the OBJ
-    /// file at `path` (relative to the scene file; as written, times `scale`).
+    /// file at `path` (relative to the scene file), either times `scale`.
     Hull {
         #[serde(default)]
         path: Option<String>,

@@ -79,7 +79,7 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
     ),
     builtin!(
         "terrain",
-        "three bodies dropped on rolling ground, a heightfield, past a convex rock"
+        "three bodies dropped on rolling ground, a heightfield, one of them onto a convex rock"
     ),
     builtin!(
         "flag",
