@@ -89,6 +89,7 @@ fn one_thread_and_two_threads_give_bit_identical_state() {
         "large_body",
         "viscosity",
         "two_bodies",
+        "layers",
         "nearest_update",
         "cloth",
         "stairs",
@@ -690,5 +691,11 @@ fn bad_meshes_hulls_heightfields_and_restitutions_are_rejected_naming_the_field(
     assert_mentions(
         &rejected(&scene("Mesh(path: \"no_such.obj\")")),
         &["shaped_colliders[0].shape.path", "no_such.obj", "cannot read OBJ"],
+    );
+    assert_mentions(
+        &rejected(
+            "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))], shaped_colliders: [ShapedCollider(shape: Plane(normal: (0.0, 1.0, 0.0), offset: 0.0), layers: [\"\"])])",
+        ),
+        &["shaped_colliders[0].layers", "empty"],
     );
 }

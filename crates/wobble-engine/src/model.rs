@@ -8,7 +8,7 @@
 use bevy_ecs::prelude::Resource;
 use glam::Vec3;
 
-use crate::collision::{Attachment, SceneCollider, SceneShapeCollider};
+use crate::collision::{Attachment, CollisionLayers, SceneCollider, SceneShapeCollider};
 use crate::diagnostics::SceneState;
 use crate::forces::{AirCoefficients, Wind};
 use crate::topology::{RestLength, SpringGraph, SpringRule, Topology};
@@ -30,6 +30,8 @@ pub struct BodySettings {
     pub collides_with_bodies: bool,
     /// How its triangles catch the air, where the scene has a wind.
     pub air: AirCoefficients,
+    /// The collision layers it is in and collides with (bodies and colliders).
+    pub layers: CollisionLayers,
 }
 
 impl BodySettings {

@@ -58,7 +58,8 @@ fn the_rust_constructors_give_the_scene_file_defaults() {
 /// No point of a built-in scene with shaped colliders ever ends a frame inside one of them: its
 /// centre stays at least its radius from each surface (less a rounding allowance), at the
 /// collider's pose at the end of the frame. Pinned points (held in space, or attached to a
-/// collider) go where their pins take them and are left out.
+/// collider) go where their pins take them and are left out, as are the colliders a point's
+/// body does not meet (its collision layers).
 #[test]
 fn no_point_ends_a_frame_inside_a_shaped_collider() {
     use wobble_engine::architectures::Arch;
@@ -71,6 +72,9 @@ fn no_point_ends_a_frame_inside_a_shaped_collider() {
         }
         let radii: Vec<f32> = model.bodies.iter().flat_map(|b| b.radii.iter().copied()).collect();
         let pinned: Vec<bool> = model.bodies.iter().flat_map(|b| b.pinned.iter().copied()).collect();
+        let layers: Vec<_> = (model.bodies.iter())
+            .flat_map(|b| std::iter::repeat_n(b.settings.layers, b.point_count()))
+            .collect();
         let mut sim = Arch::Soa.build(&model, SimulationOptions::default());
         for frame in 1..=300 {
             sim.step_frame().unwrap_or_else(|e| panic!("{}: {e}", builtin.name));
@@ -81,7 +85,11 @@ fn no_point_ends_a_frame_inside_a_shaped_collider() {
                 if pinned[i] {
                     continue;
                 }
-                for collider in &model.shaped_colliders {
+                for collider in model
+                    .shaped_colliders
+                    .iter()
+                    .filter(|c| c.layers.interacts_with(layers[i]))
+                {
                     let (distance, _) = collider
                         .over_step(t, model.step_time())
                         .surface_at::<f32>(glam::Vec3::from(p).into());

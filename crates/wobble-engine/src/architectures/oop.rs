@@ -11,8 +11,8 @@ use glam::Vec3;
 
 use super::pipeline::Stages;
 use crate::collision::{
-    BoxCollider, CollectedBodies, ContactPoint, ShapeCollider, SoftContacts, collide_point_with_scene,
-    collide_point_with_shapes,
+    BodyPairFilter, BoxCollider, CollectedBodies, ColliderFilter, ContactPoint, ShapeCollider, SoftContacts,
+    collide_point_with_scene, collide_point_with_shapes,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
@@ -34,6 +34,8 @@ struct BodyObject {
 struct ColliderObjects {
     boxes: RefCell<Vec<BoxCollider>>,
     shapes: RefCell<Vec<ShapeCollider>>,
+    /// The colliders each body meets.
+    filter: RefCell<ColliderFilter>,
 }
 
 /// A spring seen from one end: a reference to the object at the other end.
@@ -111,10 +113,12 @@ impl MassPointBehaviour for MassPoint {
             return 0;
         }
         let (boxes, shapes) = (self.colliders.boxes.borrow(), self.colliders.shapes.borrow());
+        let filter = self.colliders.filter.borrow();
+        let (boxes, shapes) = filter.for_body(self.body.index as usize, &boxes, &shapes);
         let friction = self.body.settings.friction;
         let (position, velocity) = (&mut self.position, &mut self.velocity);
-        collide_point_with_scene(position, velocity, self.radius, friction, &boxes, dt)
-            + collide_point_with_shapes(position, velocity, self.radius, friction, &shapes, dt)
+        collide_point_with_scene(position, velocity, self.radius, friction, boxes, dt)
+            + collide_point_with_shapes(position, velocity, self.radius, friction, shapes, dt)
     }
 
     fn update_position(&mut self, dt: f32) {
@@ -144,7 +148,10 @@ pub struct ObjectOriented {
 impl ObjectOriented {
     /// Creates an object per mass point and links neighbours by reference.
     pub fn new(model: &SceneModel) -> Self {
-        let colliders = Rc::new(ColliderObjects::default());
+        let colliders = Rc::new(ColliderObjects {
+            filter: RefCell::new(ColliderFilter::of(model)),
+            ..ColliderObjects::default()
+        });
         let mut objects = Vec::new();
         let mut bodies = Vec::new();
         for (b, body) in model.bodies.iter().enumerate() {
@@ -183,7 +190,7 @@ impl ObjectOriented {
             bodies,
             colliders,
             config: SimulationConfig::of(model),
-            soft: SoftContacts::default(),
+            soft: SoftContacts::with_filter(BodyPairFilter::of(model)),
             collected: CollectedBodies::default(),
         }
     }
@@ -286,6 +293,10 @@ impl Stages for ObjectOriented {
             let mut shared = self.colliders.shapes.borrow_mut();
             shared.clear();
             shared.extend_from_slice(shapes);
+            let mut filter = self.colliders.filter.borrow_mut();
+            if filter.filters_any() {
+                filter.update(boxes, shapes);
+            }
         }
         if !boxes.is_empty() || !shapes.is_empty() {
             for object in &self.objects {

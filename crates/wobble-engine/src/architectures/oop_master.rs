@@ -6,8 +6,8 @@ use glam::Vec3;
 
 use super::pipeline::Stages;
 use crate::collision::{
-    BoxCollider, CollectedBodies, ContactPoint, ShapeCollider, SoftContacts, collide_point_with_scene,
-    collide_point_with_shapes,
+    BodyPairFilter, BoxCollider, CollectedBodies, ColliderFilter, ContactPoint, ShapeCollider, SoftContacts,
+    collide_point_with_scene, collide_point_with_shapes,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
@@ -54,6 +54,8 @@ pub struct MasterScript {
     soft: SoftContacts,
     /// The points' columns the soft-soft stage reads, collected every step.
     collected: CollectedBodies,
+    /// The colliders each body meets.
+    filter: ColliderFilter,
     positions_scratch: Vec<Vec3>,
 }
 
@@ -90,8 +92,9 @@ impl MasterScript {
             springs,
             bodies,
             config: SimulationConfig::of(model),
-            soft: SoftContacts::default(),
+            soft: SoftContacts::with_filter(BodyPairFilter::of(model)),
             collected: CollectedBodies::default(),
+            filter: ColliderFilter::of(model),
             positions_scratch: Vec::new(),
         }
     }
@@ -211,10 +214,15 @@ impl Stages for MasterScript {
         }
         if !boxes.is_empty() || !shapes.is_empty() {
             let dt = self.config.dt;
+            if self.filter.filters_any() {
+                self.filter.update(boxes, shapes);
+            }
+            let (all_boxes, all_shapes) = (boxes, shapes);
             for p in &mut self.points {
                 if p.inverse_mass == 0.0 {
                     continue;
                 }
+                let (boxes, shapes) = self.filter.for_body(p.body as usize, all_boxes, all_shapes);
                 let friction = self.bodies[p.body as usize].settings.friction;
                 let (position, velocity) = (&mut p.position, &mut p.velocity);
                 contacts += collide_point_with_scene(position, velocity, p.radius, friction, boxes, dt)

@@ -9,8 +9,8 @@ use std::sync::atomic::{AtomicU32, AtomicUsize, Ordering};
 
 use super::pipeline::Stages;
 use crate::collision::{
-    BROAD_PHASE_FROM_BOXES, BoxCollider, BoxGrid, ContactBody, ShapeCollider, ShapeGrid, collide_points_with_scene,
-    collide_points_with_shapes,
+    BROAD_PHASE_FROM_BOXES, BodyPairFilter, BoxCollider, BoxGrid, ColliderFilter, ContactBody, ShapeCollider,
+    ShapeGrid, SoftContacts, collide_points_with_scene, collide_points_with_shapes,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::ecs::SimulationOptions;
@@ -436,11 +436,65 @@ fn resolve_packed_contacts(
 }
 
 /// The broad phases over the scene's boxes and over its shaped colliders (kept between steps:
-/// each rebuilt only when one of its static colliders changes).
+/// each rebuilt only when one of its static colliders changes), and, where some body ignores
+/// some collider, the same for each body's choice of colliders.
 #[derive(Resource, Debug, Default)]
 pub(crate) struct SceneGrids {
+    every: ColliderGrids,
+    filter: ColliderFilter,
+    /// Per selection of the filter.
+    selected: Vec<ColliderGrids>,
+}
+
+/// The broad phases over one list of boxes and one of shaped colliders.
+#[derive(Debug, Default)]
+struct ColliderGrids {
     boxes: BoxGrid,
     shapes: ShapeGrid,
+}
+
+impl SceneGrids {
+    fn of(model: &SceneModel) -> Self {
+        let filter = ColliderFilter::of(model);
+        let selected = (0..filter.selection_count())
+            .map(|_| ColliderGrids::default())
+            .collect();
+        Self {
+            every: ColliderGrids::default(),
+            filter,
+            selected,
+        }
+    }
+}
+
+/// What the points of a body go through this step: the boxes and shapes it meets, with their
+/// broad phases where they are many.
+#[derive(Clone, Copy)]
+struct MetColliders<'a> {
+    boxes: &'a [BoxCollider],
+    box_grid: Option<&'a BoxGrid>,
+    shapes: &'a [ShapeCollider],
+    shape_grid: Option<&'a ShapeGrid>,
+}
+
+impl ColliderGrids {
+    /// The grids brought up to `boxes` and `shapes` (only where they are many).
+    fn update<'a>(&'a mut self, boxes: &'a [BoxCollider], shapes: &'a [ShapeCollider]) -> MetColliders<'a> {
+        let box_grid = (boxes.len() >= BROAD_PHASE_FROM_BOXES).then(|| {
+            self.boxes.update(boxes);
+            &self.boxes
+        });
+        let shape_grid = (shapes.len() >= BROAD_PHASE_FROM_BOXES).then(|| {
+            self.shapes.update(shapes);
+            &self.shapes
+        });
+        MetColliders {
+            boxes,
+            box_grid,
+            shapes,
+            shape_grid,
+        }
+    }
 }
 
 fn resolve_packed_scene_contacts(
@@ -455,40 +509,65 @@ fn resolve_packed_scene_contacts(
     if poses.0.is_empty() && shape_poses.0.is_empty() {
         return;
     }
-    let (dt, boxes, shapes) = (config.dt, &poses.0, &shape_poses.0);
     let SceneGrids {
-        boxes: box_grid,
-        shapes: shape_grid,
+        every,
+        filter,
+        selected,
     } = &mut *grids;
-    let grid = (boxes.len() >= BROAD_PHASE_FROM_BOXES).then(|| {
-        box_grid.update(boxes);
-        &*box_grid
-    });
-    let shape_grid = (shapes.len() >= BROAD_PHASE_FROM_BOXES).then(|| {
-        shape_grid.update(shapes);
-        &*shape_grid
-    });
+    let every = every.update(&poses.0, &shape_poses.0);
+    if filter.filters_any() {
+        filter.update(&poses.0, &shape_poses.0);
+    }
+    let selected: Vec<MetColliders> = (selected.iter_mut().enumerate())
+        .map(|(k, grids)| {
+            let (boxes, shapes) = filter.poses_of(k);
+            grids.update(boxes, shapes)
+        })
+        .collect();
     for (body, radii, masses, mut positions, mut velocities) in &mut bodies {
-        let friction = body.settings.friction;
-        let inverse = &masses.inverse[masses.padding..];
-        let [px, py, pz] = positions.0.real_mut();
-        let [vx, vy, vz] = velocities.0.real_mut();
-        let touched = for_each_piece(&crew, [px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
-            let range = first..first + px.len();
-            let (radii, inverse) = (&radii.0[range.clone()], &inverse[range]);
-            // Every box, then every shape, as each point meets them one at a time.
-            let with_boxes = if boxes.is_empty() {
-                0
-            } else {
-                let (positions, velocities) = ([&mut *px, &mut *py, &mut *pz], [&mut *vx, &mut *vy, &mut *vz]);
-                collide_points_with_scene(positions, velocities, radii, inverse, friction, boxes, grid, dt)
-            };
-            let (positions, velocities) = ([px, py, pz], [vx, vy, vz]);
-            with_boxes
-                + collide_points_with_shapes(positions, velocities, radii, inverse, friction, shapes, shape_grid, dt)
-        });
+        let met = filter.selection_of(body.index as usize).map_or(every, |k| selected[k]);
+        let touched = collide_packed_body_with_scene(
+            &crew,
+            &body.settings,
+            (&radii.0, &masses.inverse[masses.padding..]),
+            (positions.0.real_mut(), velocities.0.real_mut()),
+            met,
+            config.dt,
+        );
         counters.scene.fetch_add(touched, std::sync::atomic::Ordering::Relaxed);
     }
+}
+
+/// One body's points through the colliders it meets, in pieces the crew shares; returns the
+/// contacts.
+fn collide_packed_body_with_scene(
+    crew: &Crew,
+    settings: &BodySettings,
+    (radii, inverse): (&[f32], &[f32]),
+    ([px, py, pz], [vx, vy, vz]): ([&mut [f32]; 3], [&mut [f32]; 3]),
+    met: MetColliders,
+    dt: f32,
+) -> u32 {
+    let friction = settings.friction;
+    let MetColliders {
+        boxes,
+        box_grid,
+        shapes,
+        shape_grid,
+    } = met;
+    for_each_piece(crew, [px, py, pz, vx, vy, vz], |first, [px, py, pz, vx, vy, vz]| {
+        let range = first..first + px.len();
+        let (radii, inverse) = (&radii[range.clone()], &inverse[range]);
+        // Every box, then every shape, as each point meets them one at a time.
+        let with_boxes = if boxes.is_empty() {
+            0
+        } else {
+            let (positions, velocities) = ([&mut *px, &mut *py, &mut *pz], [&mut *vx, &mut *vy, &mut *vz]);
+            collide_points_with_scene(positions, velocities, radii, inverse, friction, boxes, box_grid, dt)
+        };
+        let (positions, velocities) = ([px, py, pz], [vx, vy, vz]);
+        with_boxes + collide_points_with_shapes(positions, velocities, radii, inverse, friction, shapes, shape_grid, dt)
+    })
 }
 
 fn integrate_packed_positions(
@@ -609,9 +688,9 @@ impl PackedEcs {
         world.insert_resource(config);
         world.init_resource::<ColliderPoses>();
         world.init_resource::<ShapePoses>();
-        world.init_resource::<SceneGrids>();
+        world.insert_resource(SceneGrids::of(model));
         world.init_resource::<ContactCounters>();
-        world.init_resource::<SoftContactsOfStep>();
+        world.insert_resource(SoftContactsOfStep(SoftContacts::with_filter(BodyPairFilter::of(model))));
         let bodies = spawn_packed_bodies(&mut world, model);
         let schedules = StageSchedules::new(packed_schedules(), options);
         let has_dynamic = model.bodies.iter().any(|b| b.settings.topology.is_dynamic());

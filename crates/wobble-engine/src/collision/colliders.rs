@@ -3,6 +3,7 @@
 
 use glam::{Quat, Vec3};
 
+use super::filter::CollisionLayers;
 use super::shapes::{Shape, ShapeCollider};
 
 /// How a scene collider moves. Kinematic colliders follow their path exactly: contacts never
@@ -214,6 +215,8 @@ pub struct SceneCollider {
     pub friction: f32,
     /// Scripted motion.
     pub motion: ColliderMotion,
+    /// The collision layers it is in and collides with.
+    pub layers: CollisionLayers,
 }
 
 impl SceneCollider {
@@ -251,6 +254,8 @@ pub struct SceneShapeCollider {
     pub motion: ColliderMotion,
     /// Scripted turning of the frame about its origin.
     pub turning: ColliderTurning,
+    /// The collision layers it is in and collides with.
+    pub layers: CollisionLayers,
 }
 
 impl SceneShapeCollider {
@@ -266,6 +271,7 @@ impl SceneShapeCollider {
             restitution: 0.0,
             motion: ColliderMotion::Static,
             turning: ColliderTurning::Fixed,
+            layers: CollisionLayers::ALL,
         }
     }
 

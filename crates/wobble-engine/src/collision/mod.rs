@@ -9,6 +9,7 @@
 mod batch;
 mod broad_phase;
 mod colliders;
+mod filter;
 mod hulls;
 mod meshes;
 mod response;
@@ -21,6 +22,7 @@ pub use colliders::{
     Attachment, AttachmentHold, BoxCollider, ColliderId, ColliderMotion, ColliderTurning, DriveError, Pose,
     SceneCollider, SceneShapeCollider, drive_collider,
 };
+pub use filter::{BodyPairFilter, ColliderFilter, CollisionLayers};
 pub use hulls::{ConvexHull, HullError};
 pub use meshes::{MeshError, MeshSides, Triangle, TriangleMesh, TriangleTree};
 pub use response::{

@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 
-use crate::collision::{BoxCollider, ShapeCollider, SoftContacts};
+use crate::collision::{BoxCollider, ColliderFilter, ShapeCollider, SoftContacts};
 use crate::forces::Pull;
 pub use crate::model::{SimulationClock, SimulationConfig};
 use crate::topology::{NeighbourQuery, PointGrid, SpringGraph};
@@ -17,6 +17,10 @@ pub struct ColliderPoses(pub Vec<BoxCollider>);
 /// The shaped scene colliders as they stand during the current step, in scene order.
 #[derive(Resource, Clone, Debug, Default)]
 pub struct ShapePoses(pub Vec<ShapeCollider>);
+
+/// The colliders each body meets, with this step's poses of each body's choice.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct SceneColliderFilter(pub ColliderFilter);
 
 /// Contacts counted during the current step, by the parallel collision systems.
 #[derive(Resource, Debug, Default)]

@@ -11,7 +11,9 @@ use super::components::*;
 use super::resources::*;
 use super::systems::{collision, forces, integration, topology};
 use crate::architectures::pipeline::{FrameDriver, Stages};
-use crate::collision::{BoxCollider, DriveError, Pose, SceneShapeCollider, ShapeCollider};
+use crate::collision::{
+    BodyPairFilter, BoxCollider, ColliderFilter, DriveError, Pose, SceneShapeCollider, ShapeCollider, SoftContacts,
+};
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, MetricsAccumulator, SceneState, SimulationError,
 };
@@ -118,8 +120,9 @@ impl Simulation {
         world.insert_resource(SimulationClock::of(model));
         world.init_resource::<ColliderPoses>();
         world.init_resource::<ShapePoses>();
+        world.insert_resource(SceneColliderFilter(ColliderFilter::of(model)));
         world.init_resource::<ContactCounters>();
-        world.init_resource::<SoftContactsOfStep>();
+        world.insert_resource(SoftContactsOfStep(SoftContacts::with_filter(BodyPairFilter::of(model))));
         world.init_resource::<ActivePull>();
         let (bodies, has_dynamic) = spawn_scene(&mut world, model);
         let schedules = StageSchedules::new(stage_schedules(), options);

@@ -6,8 +6,9 @@ use super::SceneOrigin;
 use super::colliders::{build_attachments, build_collider, build_rotation, build_shaped_collider};
 use super::error::Problem;
 use super::format::{AttachmentDesc, BodyDesc, RestLengthDesc, SceneFile, ShapeDesc, SpringsDesc, WindDesc};
+use super::layers::build_layers;
 use super::shapes::{self, ShapePoints};
-use crate::collision::{SceneCollider, SceneShapeCollider};
+use crate::collision::{CollisionLayers, SceneCollider, SceneShapeCollider};
 use crate::forces::{AirCoefficients, Wind};
 use crate::model::{BodyModel, BodySettings, SceneModel};
 use crate::topology::{
@@ -138,13 +139,13 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
             bodies.push(body);
         }
     }
-    let colliders: Vec<SceneCollider> = file
+    let mut colliders: Vec<SceneCollider> = file
         .colliders
         .iter()
         .enumerate()
         .filter_map(|(i, c)| build_collider(i, c, &mut check))
         .collect();
-    let shaped_colliders: Vec<SceneShapeCollider> = file
+    let mut shaped_colliders: Vec<SceneShapeCollider> = file
         .shaped_colliders
         .iter()
         .enumerate()
@@ -152,8 +153,19 @@ pub fn build_scene(file: &SceneFile, origin: &SceneOrigin) -> Result<(SceneModel
         .collect();
     let attachments = build_attachments(file, &mut bodies, &colliders, &shaped_colliders, &mut check);
     let wind = file.wind.as_ref().and_then(|w| build_wind(w, &mut check));
+    let layers = build_layers(file, &mut check);
     if !check.problems.is_empty() {
         return Err(check.problems);
+    }
+    // Without problems every body and collider was built, one per entry of the file.
+    for (body, layers) in bodies.iter_mut().zip(layers.bodies) {
+        body.settings.layers = layers;
+    }
+    for (collider, layers) in colliders.iter_mut().zip(layers.colliders) {
+        collider.layers = layers;
+    }
+    for (collider, layers) in shaped_colliders.iter_mut().zip(layers.shaped_colliders) {
+        collider.layers = layers;
     }
 
     let model = SceneModel {
@@ -408,6 +420,8 @@ fn body_settings(desc: &BodyDesc, topology: Topology) -> BodySettings {
             drag: desc.air.drag,
             lift: desc.air.lift,
         },
+        // Set from the scene's layer names once every body is built.
+        layers: CollisionLayers::ALL,
     }
 }
 

@@ -10,10 +10,11 @@ use super::format::{
     AttachmentDesc, ColliderDesc, ColliderShapeDesc, MeshSidesDesc, MotionDesc, RotationDesc, SceneFile,
     ShapedColliderDesc, TurningDesc,
 };
+use super::layers::collider_label;
 use super::shapes::obj_triangles;
 use crate::collision::{
-    Attachment, AttachmentHold, ColliderId, ColliderMotion, ColliderTurning, ConvexHull, HullError, MeshError,
-    MeshSides, Pose, SceneCollider, SceneShapeCollider, Shape, TriangleMesh,
+    Attachment, AttachmentHold, ColliderId, ColliderMotion, ColliderTurning, CollisionLayers, ConvexHull, HullError,
+    MeshError, MeshSides, Pose, SceneCollider, SceneShapeCollider, Shape, TriangleMesh,
 };
 use crate::model::BodyModel;
 
@@ -21,10 +22,7 @@ use crate::model::BodyModel;
 const UNIT_TOLERANCE: f32 = 1e-3;
 
 pub(super) fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Checker) -> Option<SceneCollider> {
-    let label = match &desc.name {
-        Some(name) => format!("colliders[{index}] \"{name}\""),
-        None => format!("colliders[{index}]"),
-    };
+    let label = collider_label("colliders", index, &desc.name);
     let before = check.problem_count();
     check.finite_vec(&format!("{label}.center"), desc.center);
     if check.finite_vec(&format!("{label}.half_extents"), desc.half_extents) && desc.half_extents.min_element() <= 0.0 {
@@ -41,6 +39,7 @@ pub(super) fn build_collider(index: usize, desc: &ColliderDesc, check: &mut Chec
         half_extents: desc.half_extents,
         friction: desc.friction,
         motion,
+        layers: CollisionLayers::ALL,
     })
 }
 
@@ -51,10 +50,7 @@ pub(super) fn build_shaped_collider(
     origin: &SceneOrigin,
     check: &mut Checker,
 ) -> Option<SceneShapeCollider> {
-    let label = match &desc.name {
-        Some(name) => format!("shaped_colliders[{index}] \"{name}\""),
-        None => format!("shaped_colliders[{index}]"),
-    };
+    let label = collider_label("shaped_colliders", index, &desc.name);
     let before = check.problem_count();
     check.finite_vec(&format!("{label}.position"), desc.position);
     check.non_negative(&format!("{label}.friction"), desc.friction);
@@ -78,6 +74,7 @@ pub(super) fn build_shaped_collider(
         restitution: desc.restitution,
         motion,
         turning,
+        layers: CollisionLayers::ALL,
     })
 }
 

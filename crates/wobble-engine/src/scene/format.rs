@@ -192,6 +192,14 @@ pub struct BodyDesc {
     /// How its triangles catch the scene's wind.
     #[serde(default)]
     pub air: AirDesc,
+    /// The collision layers it is in, by name (at most 32 names in a scene); every layer where
+    /// absent.
+    #[serde(default)]
+    pub layers: Option<Vec<String>>,
+    /// The layers whose bodies and colliders it collides with, by name; every layer where absent.
+    /// Two objects meet when each is in a layer the other collides with.
+    #[serde(default)]
+    pub collides_with: Option<Vec<String>>,
 }
 
 impl BodyDesc {
@@ -216,6 +224,8 @@ impl BodyDesc {
             attachment: AttachmentDesc::default(),
             collide_with_bodies: default_true(),
             air: AirDesc::default(),
+            layers: None,
+            collides_with: None,
         }
     }
 }
@@ -229,6 +239,8 @@ impl ColliderDesc {
             half_extents,
             friction: default_friction(),
             motion: MotionDesc::Static,
+            layers: None,
+            collides_with: None,
         }
     }
 }
@@ -325,6 +337,14 @@ pub struct ColliderDesc {
     /// How it moves.
     #[serde(default)]
     pub motion: MotionDesc,
+    /// The collision layers it is in, by name (at most 32 names in a scene); every layer where
+    /// absent.
+    #[serde(default)]
+    pub layers: Option<Vec<String>>,
+    /// The layers whose bodies and colliders it collides with, by name; every layer where absent.
+    /// Two objects meet when each is in a layer the other collides with.
+    #[serde(default)]
+    pub collides_with: Option<Vec<String>>,
 }
 
 /// How a scene box moves.
@@ -378,6 +398,14 @@ pub struct ShapedColliderDesc {
     /// How the frame's origin moves.
     #[serde(default)]
     pub motion: MotionDesc,
+    /// The collision layers it is in, by name (at most 32 names in a scene); every layer where
+    /// absent.
+    #[serde(default)]
+    pub layers: Option<Vec<String>>,
+    /// The layers whose bodies and colliders it collides with, by name; every layer where absent.
+    /// Two objects meet when each is in a layer the other collides with.
+    #[serde(default)]
+    pub collides_with: Option<Vec<String>>,
 }
 
 impl ShapedColliderDesc {
@@ -392,6 +420,8 @@ impl ShapedColliderDesc {
             friction: default_friction(),
             restitution: 0.0,
             motion: MotionDesc::Static,
+            layers: None,
+            collides_with: None,
         }
     }
 }

@@ -5,6 +5,7 @@ mod build;
 mod colliders;
 mod error;
 pub mod format;
+mod layers;
 pub mod shapes;
 
 use std::path::{Path, PathBuf};
@@ -14,6 +15,7 @@ use glam::Vec3;
 pub use build::{MAX_K, MAX_SCENE_POINTS, MAX_SCENE_SPRINGS, MIN_STEP, SceneWarning, build_scene, max_stable_step};
 pub use error::{Problem, SceneError};
 pub use format::SceneFile;
+pub use layers::MAX_LAYERS;
 
 use crate::model::SceneModel;
 
@@ -56,6 +58,10 @@ pub const BUILTIN_SCENES: &[BuiltinScene] = &[
     ),
     builtin!("pusher", "a moving plate pushing a body along the ground"),
     builtin!("two_bodies", "two soft bodies colliding"),
+    builtin!(
+        "layers",
+        "collision layers: a body that ignores a shelf, two that pass through each other"
+    ),
     builtin!(
         "viscosity",
         "a row of bodies from stiff jelly to a loose closest-points blob"
@@ -255,10 +261,8 @@ pub fn collision_workload(points: u32, boxes: u32) -> Option<SceneFile> {
     for (i, site, h) in pillar_sites(boxes) {
         file.colliders.push(format::ColliderDesc {
             name: Some(format!("pillar{i}")),
-            center: Vec3::new(site.x, h, site.y),
-            half_extents: Vec3::new(0.1, h, 0.1),
             friction: 0.5,
-            motion: format::MotionDesc::Static,
+            ..format::ColliderDesc::new(Vec3::new(site.x, h, site.y), Vec3::new(0.1, h, 0.1))
         });
     }
     // Stacks of two on a square layout 1.5 m apart, centred on the field.

@@ -156,6 +156,19 @@ impl SoftBody {
         self.0.air = AirDesc { drag, lift };
         self
     }
+
+    /// In these collision layers only (by name; every layer by default).
+    pub fn layers<S: Into<String>>(mut self, layers: impl IntoIterator<Item = S>) -> Self {
+        self.0.layers = Some(layers.into_iter().map(Into::into).collect());
+        self
+    }
+
+    /// Colliding only with the bodies and colliders in these layers (by name; every layer by
+    /// default): two objects meet when each is in a layer the other collides with.
+    pub fn collides_with<S: Into<String>>(mut self, layers: impl IntoIterator<Item = S>) -> Self {
+        self.0.collides_with = Some(layers.into_iter().map(Into::into).collect());
+        self
+    }
 }
 
 /// Which body of the running scene a [`SoftBody`] entity became.
@@ -192,6 +205,10 @@ pub struct ShapedCollider {
     /// The collider's name in the scene (for [`SoftBody::attached_to`] and messages); by
     /// default `entity collider <k> (<entity>)`.
     pub name: Option<String>,
+    /// The collision layers it is in, by name (every layer where `None`).
+    pub layers: Option<Vec<String>>,
+    /// The layers whose bodies it collides with, by name (every layer where `None`).
+    pub collides_with: Option<Vec<String>>,
 }
 
 impl ShapedCollider {
@@ -260,12 +277,26 @@ impl ShapedCollider {
         self
     }
 
+    /// In these collision layers only (by name; every layer by default).
+    pub fn layers<S: Into<String>>(mut self, layers: impl IntoIterator<Item = S>) -> Self {
+        self.layers = Some(layers.into_iter().map(Into::into).collect());
+        self
+    }
+
+    /// Colliding only with the bodies in these layers (by name; every layer by default).
+    pub fn collides_with<S: Into<String>>(mut self, layers: impl IntoIterator<Item = S>) -> Self {
+        self.collides_with = Some(layers.into_iter().map(Into::into).collect());
+        self
+    }
+
     fn of(shape: Shape) -> Self {
         Self {
             shape,
             friction: DEFAULT_FRICTION,
             restitution: 0.0,
             name: None,
+            layers: None,
+            collides_with: None,
         }
     }
 
@@ -305,6 +336,8 @@ impl ShapedCollider {
             rotation: RotationDesc::Quaternion(q.x, q.y, q.z, q.w),
             friction: self.friction,
             restitution: self.restitution,
+            layers: self.layers.clone(),
+            collides_with: self.collides_with.clone(),
             ..ShapedColliderDesc::new(shape)
         }
     }

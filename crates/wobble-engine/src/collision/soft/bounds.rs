@@ -4,6 +4,7 @@
 use glam::Vec3;
 
 use super::ContactBody;
+use crate::collision::filter::BodyPairFilter;
 use crate::lanes::{Real, V3, run_in_widest_lanes};
 use crate::parallel::{Workers, for_each_item};
 
@@ -30,8 +31,14 @@ pub(super) struct ContactRegion {
 
 impl BodyBounds {
     /// Finds every body's bounds (the bodies shared among `workers`), each body's list of the
-    /// other bodies that meet it, and the region where they meet (`None` where no two meet).
-    pub(super) fn find(&mut self, bodies: &[ContactBody<'_>], workers: &dyn Workers) -> Option<ContactRegion> {
+    /// other bodies that meet it (and that `filter` lets touch it), and the region where they
+    /// meet (`None` where no two meet).
+    pub(super) fn find(
+        &mut self,
+        bodies: &[ContactBody<'_>],
+        filter: &BodyPairFilter,
+        workers: &dyn Workers,
+    ) -> Option<ContactRegion> {
         self.own.clear();
         self.own.resize(bodies.len(), None);
         for_each_item(workers, &mut self.own, |k, own| {
@@ -50,7 +57,7 @@ impl BodyBounds {
         }
         self.others.resize_with(bodies.len(), Vec::new);
         self.others.truncate(bodies.len());
-        self.meetings(bodies)
+        self.meetings(bodies, filter)
     }
 
     /// Each body's list of the bodies whose bounds meet its own, and the region where they meet:
@@ -58,7 +65,7 @@ impl BodyBounds {
     /// region spans those meetings widened by twice the largest radius (room for the rounding),
     /// for contacts of up to that reach. A point outside the region is still exact (binning
     /// clamps it into the cells at the region's edge), it only shares them with more points.
-    fn meetings(&mut self, bodies: &[ContactBody<'_>]) -> Option<ContactRegion> {
+    fn meetings(&mut self, bodies: &[ContactBody<'_>], filter: &BodyPairFilter) -> Option<ContactRegion> {
         let (mut lo, mut hi, mut reach, mut points) = (Vec3::INFINITY, Vec3::NEG_INFINITY, 0.0f32, 0);
         for ((body, own), others) in bodies.iter().zip(&self.own).zip(&mut self.others) {
             others.clear();
@@ -67,7 +74,9 @@ impl BodyBounds {
                 continue;
             };
             others.extend(self.by_index.iter().enumerate().filter_map(|(b, other)| {
-                other.filter(|&(olo, ohi)| b != index && blo.cmple(ohi).all() && bhi.cmpge(olo).all())
+                other.filter(|&(olo, ohi)| {
+                    filter.allows(index as u32, b as u32) && blo.cmple(ohi).all() && bhi.cmpge(olo).all()
+                })
             }));
             let widening = Vec3::splat(2.0 * largest);
             for &(olo, ohi) in others.iter() {

@@ -32,6 +32,7 @@ pub use cells::SharedCells;
 pub use collect::CollectedBodies;
 pub use near::{points_near, points_near_in_cells};
 
+use super::filter::BodyPairFilter;
 use super::response::{PointContact, point_contact};
 use crate::parallel::Workers;
 
@@ -119,6 +120,8 @@ pub struct SoftContactResponse {
 /// allocations.
 #[derive(Clone, Debug, Default)]
 pub struct SoftContacts {
+    /// Which bodies may touch.
+    filter: BodyPairFilter,
     bounds: bounds::BodyBounds,
     near: near::NearPoints,
     snapshot: snapshot::Snapshot,
@@ -126,6 +129,24 @@ pub struct SoftContacts {
 }
 
 impl SoftContacts {
+    /// Contacts between the bodies `filter` lets touch (every two by default).
+    pub fn with_filter(filter: BodyPairFilter) -> Self {
+        Self {
+            filter,
+            ..Self::default()
+        }
+    }
+
+    /// Lets only the bodies `filter` allows touch from the next rebuild on.
+    pub fn set_filter(&mut self, filter: BodyPairFilter) {
+        self.filter = filter;
+    }
+
+    /// Which bodies may touch.
+    pub fn filter(&self) -> &BodyPairFilter {
+        &self.filter
+    }
+
     /// Takes the step's snapshot of `bodies` (ids ascending from body to body) and finds every
     /// point's contacts, `workers` sharing each phase (the result does not depend on them).
     /// Only the points that may touch a point of another body enter the snapshot;
@@ -141,10 +162,10 @@ impl SoftContacts {
                 .all(|w| w[0].first_id as usize + w[0].len() <= w[1].first_id as usize),
             "ids must ascend from body to body"
         );
-        let region = self.bounds.find(bodies, workers);
+        let region = self.bounds.find(bodies, &self.filter, workers);
         let kept = self.near.find(bodies, &self.bounds, region, workers);
         self.snapshot.take(bodies, &self.near, kept, workers);
-        self.contacts.find(&self.snapshot, workers);
+        self.contacts.find(&self.snapshot, &self.filter, workers);
     }
 
     /// Ids of the snapshot's points, ascending.
@@ -167,8 +188,8 @@ impl SoftContacts {
         self.snapshot.points.is_empty()
     }
 
-    /// Calls `visit(j, contact)` for every point `j` of another body whose box overlaps point
-    /// `i`'s, found through the snapshot's grid.
+    /// Calls `visit(j, contact)` for every point `j` of another body that may touch point `i`'s
+    /// and whose box overlaps point `i`'s, found through the snapshot's grid.
     pub fn for_each_contact(&self, i: usize, mut visit: impl FnMut(usize, PointContact)) {
         let snapshot = &self.snapshot;
         let p = snapshot.points[i];
@@ -176,7 +197,7 @@ impl SoftContacts {
         snapshot.grid.for_each_run(p.position, reach, |run| {
             for &j in &snapshot.grid.sorted_points()[run] {
                 let (j, q) = (j as usize, &snapshot.points[j as usize]);
-                if q.body == p.body {
+                if !self.filter.allows(p.body, q.body) {
                     continue;
                 }
                 if let Some(contact) = point_contact(p.position, p.radius, q.position, q.radius, i < j) {
@@ -201,13 +222,15 @@ impl SoftContacts {
         pairs
     }
 
-    /// The same pairs found by testing every pair of `points`: the reference the tests hold the
-    /// broad phase to.
-    pub fn pairs_brute_force(points: &[(u32, ContactPoint)]) -> Vec<(u32, u32)> {
+    /// The same pairs found by testing every pair of `points` whose bodies `filter` allows: the
+    /// reference the tests hold the broad phase to.
+    pub fn pairs_brute_force(points: &[(u32, ContactPoint)], filter: &BodyPairFilter) -> Vec<(u32, u32)> {
         let mut pairs = Vec::new();
         for (i, (id_p, p)) in points.iter().enumerate() {
             for (id_q, q) in &points[i + 1..] {
-                if p.body != q.body && point_contact(p.position, p.radius, q.position, q.radius, true).is_some() {
+                if filter.allows(p.body, q.body)
+                    && point_contact(p.position, p.radius, q.position, q.radius, true).is_some()
+                {
                     pairs.push((*id_p.min(id_q), *id_p.max(id_q)));
                 }
             }

@@ -6,6 +6,7 @@ use std::ops::Range;
 use glam::Vec3;
 
 use super::snapshot::Snapshot;
+use crate::collision::filter::BodyPairFilter;
 use crate::collision::response::{PointContact, point_contact};
 use crate::lanes::{self, Integer, Real, V3};
 use crate::parallel::{Workers, for_each_item};
@@ -40,7 +41,7 @@ impl ContactLists {
     /// the grid's cell order), the cell order cut into pieces that `workers` share; then each
     /// pair into both points' lists, each list in ascending order of the other point (so that a
     /// point's sum does not depend on the grid). The result does not depend on the workers.
-    pub(super) fn find(&mut self, snapshot: &Snapshot, workers: &dyn Workers) {
+    pub(super) fn find(&mut self, snapshot: &Snapshot, filter: &BodyPairFilter, workers: &dyn Workers) {
         let slots = snapshot.points.len();
         let pieces = slots.div_ceil(SLOTS_PER_PIECE).max(1);
         self.found.resize_with(pieces, Vec::new);
@@ -50,6 +51,7 @@ impl ContactLists {
             let first = piece * SLOTS_PER_PIECE;
             lanes::run_in_widest_lanes(PairSearch {
                 snapshot,
+                filter: filter.filters_any().then_some(filter),
                 slots: first..(first + SLOTS_PER_PIECE).min(slots),
                 found: pairs,
             });
@@ -127,6 +129,8 @@ impl ContactLists {
 /// there, the points after it in the rows of cells within its reach, a row of lanes at a time.
 struct PairSearch<'a> {
     snapshot: &'a Snapshot,
+    /// Which bodies may touch, where some two may not (any two different ones otherwise).
+    filter: Option<&'a BodyPairFilter>,
     slots: Range<usize>,
     found: &'a mut Vec<(u32, u32, PointContact)>,
 }
@@ -153,6 +157,7 @@ struct CellOrder<'a> {
 fn find_pairs<W: Real>(search: PairSearch) {
     let PairSearch {
         snapshot,
+        filter,
         slots,
         found: out,
     } = search;
@@ -186,7 +191,7 @@ fn find_pairs<W: Real>(search: PairSearch) {
         let cell_end = grid.cell_slots(own).end.clamp(slot + 1, slots.end);
         rows_searched_from(grid, &reach, own, &mut rows);
         for slot in slot..cell_end {
-            pairs_of_slot::<W>(columns, slot, &rows, &mut found);
+            pairs_of_slot::<W>(columns, slot, &rows, filter, &mut found);
         }
         slot = cell_end;
     }
@@ -240,12 +245,14 @@ fn rows_searched_from(grid: &PointGrid, reach: &Reach, own: [i32; 3], rows: &mut
 }
 
 /// Appends the touching pairs of the point in `slot` with the points after it in `rows` (in
-/// its own row, the first, only the slots after its own), a row of lanes at a time.
+/// its own row, the first, only the slots after its own), a row of lanes at a time; with a
+/// `filter`, only those of bodies it lets touch.
 #[inline(always)]
 fn pairs_of_slot<W: Real>(
     columns: CellOrder,
     slot: usize,
     rows: &[Range<usize>],
+    filter: Option<&BodyPairFilter>,
     found: &mut Vec<(u32, u32, PointContact)>,
 ) {
     let CellOrder {
@@ -256,7 +263,7 @@ fn pairs_of_slot<W: Real>(
     } = columns;
     let (p, radius) = (Vec3::new(xs[slot], ys[slot], zs[slot]), radii[slot]);
     let (pw, rw, pb) = (V3::<W>::splat(p), W::splat(radius), W::Int::splat(bodies[slot]));
-    let own_index = points[slot];
+    let (own_index, own_slot) = (points[slot], slot);
     for (k, run) in rows.iter().enumerate() {
         let run = if k == 0 {
             run.start.max(slot + 1)..run.end
@@ -275,6 +282,9 @@ fn pairs_of_slot<W: Real>(
                 let lane = touching.trailing_zeros() as usize;
                 touching &= touching - 1;
                 let (other, slot) = (points[start + lane], start + lane);
+                if filter.is_some_and(|filter| !filter.allows(bodies[own_slot], bodies[slot])) {
+                    continue;
+                }
                 // From the columns just loaded (copies of the point's own position and radius),
                 // not the point itself, which lies elsewhere in memory.
                 let q = Vec3::new(xs[slot], ys[slot], zs[slot]);

@@ -4,14 +4,20 @@ use glam::Vec3;
 use proptest::prelude::*;
 
 use super::*;
+use crate::collision::CollisionLayers;
 use crate::collision::response::PointContact;
 use crate::parallel::{OneThread, TwoThreads, Workers};
 
 /// The snapshot and contacts of `points` (ascending ids), collected as the ECS gathers them.
 fn rebuilt(points: &[(u32, ContactPoint)], workers: &dyn Workers) -> SoftContacts {
+    rebuilt_with(points, BodyPairFilter::default(), workers)
+}
+
+/// [`rebuilt`], only the bodies `filter` allows touching.
+fn rebuilt_with(points: &[(u32, ContactPoint)], filter: BodyPairFilter, workers: &dyn Workers) -> SoftContacts {
     let mut collected = CollectedBodies::default();
     collected.collect(points.iter().copied());
-    let mut contacts = SoftContacts::default();
+    let mut contacts = SoftContacts::with_filter(filter);
     contacts.rebuild(&collected.bodies(), workers);
     contacts
 }
@@ -52,6 +58,8 @@ proptest! {
     fn broad_phase_finds_exactly_the_all_pairs_contacts(
         raw in prop::collection::vec((-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0, 0.01f32..0.15, 0u32..4), 0..250),
         shift in 0.0f32..3.0,
+        layers in prop::collection::vec((1u32..4, 0u32..4), 4),
+        filtered in any::<bool>(),
     ) {
         let points: Vec<(u32, ContactPoint)> = raw.iter().enumerate().map(|(i, &(x, y, z, radius, body))| (i as u32, ContactPoint {
             // Body 3 is moved aside, sometimes out of reach of the others.
@@ -62,8 +70,15 @@ proptest! {
             friction: 0.5,
             body,
         })).collect();
-        let contacts = rebuilt(&points, if shift < 1.5 { &OneThread } else { &TwoThreads });
-        prop_assert_eq!(contacts.pairs(), SoftContacts::pairs_brute_force(&points));
+        // Each body in some of two layers, colliding with some of them (or every pair meets).
+        let filter = if filtered {
+            let layers: Vec<CollisionLayers> = layers.iter().map(|&(m, f)| CollisionLayers::new(m, f)).collect();
+            BodyPairFilter::from_layers(&layers)
+        } else {
+            BodyPairFilter::default()
+        };
+        let contacts = rebuilt_with(&points, filter.clone(), if shift < 1.5 { &OneThread } else { &TwoThreads });
+        prop_assert_eq!(contacts.pairs(), SoftContacts::pairs_brute_force(&points, &filter));
         // The contacts the responses use (each pair found once, from one side) are every
         // point's own, in ascending order of the other point, on one thread or two.
         for i in 0..contacts.len() {
@@ -157,7 +172,7 @@ proptest! {
             }
         }
         let in_cells = rebuilt(&all, &TwoThreads);
-        prop_assert_eq!(in_cells.pairs(), SoftContacts::pairs_brute_force(&all));
+        prop_assert_eq!(in_cells.pairs(), SoftContacts::pairs_brute_force(&all, &BodyPairFilter::default()));
         let every = contacts_brute_force(&all);
         for &(id, _) in &all {
             // A point the filters left out touches nothing.

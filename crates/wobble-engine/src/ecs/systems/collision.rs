@@ -9,7 +9,8 @@ use crate::ecs::components::{
     BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, SceneShape, Velocity,
 };
 use crate::ecs::resources::{
-    ColliderPoses, ContactCounters, ShapePoses, SimulationClock, SimulationConfig, SoftContactsOfStep,
+    ColliderPoses, ContactCounters, SceneColliderFilter, ShapePoses, SimulationClock, SimulationConfig,
+    SoftContactsOfStep,
 };
 
 /// Moves the kinematic scene colliders to where their paths put them at the start of this step.
@@ -20,12 +21,16 @@ pub fn update_collider_poses(
     shapes: Query<&SceneShape>,
     mut poses: ResMut<ColliderPoses>,
     mut shape_poses: ResMut<ShapePoses>,
+    mut filter: ResMut<SceneColliderFilter>,
 ) {
     let t = clock.time(config.dt) as f32;
     poses.0.clear();
     poses.0.extend(boxes.iter().map(|b| b.0.at_time(t)));
     shape_poses.0.clear();
     shape_poses.0.extend(shapes.iter().map(|s| s.0.over_step(t, config.dt)));
+    if filter.0.filters_any() {
+        filter.0.update(&poses.0, &shape_poses.0);
+    }
 }
 
 /// Takes the snapshot soft-soft contacts are solved from: every colliding point, in scene order,
@@ -96,23 +101,34 @@ pub fn resolve_soft_contacts(
     });
 }
 
-/// Collides every point with every scene box, then every shaped collider, in parallel.
+/// Collides every point with every scene box, then every shaped collider (those its body meets),
+/// in parallel.
+#[allow(clippy::type_complexity)]
 pub fn resolve_scene_contacts(
     config: Res<SimulationConfig>,
     poses: Res<ColliderPoses>,
     shape_poses: Res<ShapePoses>,
+    filter: Res<SceneColliderFilter>,
     counters: Res<ContactCounters>,
-    mut points: Query<(&PointCollider, &PointMass, &PointMaterial, &mut Position, &mut Velocity)>,
+    mut points: Query<(
+        &BodyMember,
+        &PointCollider,
+        &PointMass,
+        &PointMaterial,
+        &mut Position,
+        &mut Velocity,
+    )>,
 ) {
     if poses.0.is_empty() && shape_poses.0.is_empty() {
         return;
     }
     let dt = config.dt;
-    let (poses, shapes, counters) = (&poses.0, &shape_poses.0, &*counters);
-    for_each_point!(points, |(collider, mass, material, mut pos, mut vel)| {
+    let (all_boxes, all_shapes, filter, counters) = (&poses.0, &shape_poses.0, &filter.0, &*counters);
+    for_each_point!(points, |(member, collider, mass, material, mut pos, mut vel)| {
         if mass.inverse_mass == 0.0 {
             return;
         }
+        let (poses, shapes) = filter.for_body(member.body_index as usize, all_boxes, all_shapes);
         let (mut p, mut v) = (pos.0, vel.0);
         let (radius, friction) = (collider.radius, material.friction);
         let touching = collide_point_with_scene(&mut p, &mut v, radius, friction, poses, dt)
