@@ -18,7 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use wobble_engine::architectures::Arch;
 use wobble_engine::diagnostics::Stage;
 use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
-use wobble_engine::scene::format::{BodyDesc, ColliderDesc, MotionDesc, SceneFile, ShapeDesc, SpringsDesc};
+use wobble_engine::scene::format::{BodyDesc, ColliderDesc, SceneFile, ShapeDesc, SpringsDesc};
 use wobble_engine::scene::{SceneOrigin, build_scene};
 
 use crate::CliError;
@@ -76,10 +76,8 @@ fn point_scene(experiment: Experiment, side: u32, k: u32) -> SceneFile {
         }],
         colliders: vec![ColliderDesc {
             name: Some("ground".into()),
-            center: glam::Vec3::new(0.0, -0.5, 0.0),
-            half_extents: glam::Vec3::new(50.0, 0.5, 50.0),
             friction: 0.5,
-            motion: MotionDesc::Static,
+            ..ColliderDesc::new(glam::Vec3::new(0.0, -0.5, 0.0), glam::Vec3::new(50.0, 0.5, 50.0))
         }],
         ..SceneFile::empty()
     }

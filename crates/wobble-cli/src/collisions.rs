@@ -57,6 +57,10 @@ pub struct CollisionsArgs {
     /// Print one JSON line per size instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Report each collider's contacts every frame (`Architecture::set_contact_reports`), to
+    /// measure what the reports cost.
+    #[arg(long)]
+    pub contact_reports: bool,
 }
 
 /// One size of the collision workload, measured.
@@ -120,6 +124,7 @@ fn measure(args: &CollisionsArgs, points: u32) -> Result<CollisionRun, CliError>
         })
         .sum();
     let mut sim = args.arch.build(&model, SimulationOptions::default());
+    sim.set_contact_reports(args.contact_reports);
     let timed = time_frames(sim.as_mut(), warmup, frames)?;
     let metrics = sim.metrics();
     let steps = args.steps as f64;

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use wobble_engine::architectures::{Arch, Architecture};
+use wobble_engine::collision::ColliderContacts;
 use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{self, DEFAULT_SCENE, SceneOrigin};
 
@@ -46,6 +47,10 @@ pub struct RunArgs {
     /// Write every point's final position and velocity, per body, as JSON.
     #[arg(long, value_name = "FILE.json")]
     pub state_out: Option<PathBuf>,
+    /// Leave out each collider's contacts (the summary's collider lines and the trace's collider
+    /// columns), which cost a little on every contact: for timing runs.
+    #[arg(long)]
+    pub no_contact_reports: bool,
 }
 
 /// What a run measured for its summary: each frame's time, each frame's stage times and each
@@ -55,6 +60,19 @@ struct Samples {
     frame_ms: Vec<f32>,
     stage_ms: Vec<[f32; 4]>,
     contacts: Vec<u32>,
+    /// Per collider (boxes, then shaped colliders): the sum of the frames' forces, N.
+    collider_forces: Vec<glam::Vec3>,
+}
+
+impl Samples {
+    fn add_collider_contacts(&mut self, colliders: &ColliderContacts) {
+        let forces = colliders.boxes.iter().chain(&colliders.shapes).map(|c| c.force);
+        self.collider_forces
+            .resize(colliders.boxes.len() + colliders.shapes.len(), glam::Vec3::ZERO);
+        for (sum, force) in self.collider_forces.iter_mut().zip(forces) {
+            *sum += force;
+        }
+    }
 }
 
 /// Runs the scene and prints the summary.
@@ -65,16 +83,29 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         eprintln!("warning: {w}");
     }
     let threads = init_thread_pool(args.threads.map(|t| t as usize));
-    let mut trace = args.trace.as_deref().map(TraceWriter::create).transpose()?;
     let model = &loaded.model;
+    let collider_names: Vec<String> = if args.no_contact_reports {
+        Vec::new()
+    } else {
+        (model.colliders.iter().map(|c| c.name.clone()))
+            .chain(model.shaped_colliders.iter().map(|c| c.name.clone()))
+            .collect()
+    };
+    let mut trace = args
+        .trace
+        .as_deref()
+        .map(|path| TraceWriter::create(path, &collider_names, model.colliders.len()))
+        .transpose()?;
     let mut sim = args.arch.build(
         model,
         SimulationOptions {
             parallel_systems: args.parallel_systems,
         },
     );
+    // Each collider's contacts go into the trace and the summary.
+    sim.set_contact_reports(!collider_names.is_empty());
     if let Some(t) = trace.as_mut() {
-        t.row(0, 0.0, &sim.metrics(), sim.spring_count(), 0)?;
+        t.row(0, 0.0, &sim.metrics(), (sim.spring_count(), 0), None)?;
     }
     let started = Instant::now();
     let samples = simulate(sim.as_mut(), args.frames, trace.as_mut())?;
@@ -95,7 +126,37 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         sim.time()
     );
     print_summary(args, sim.as_ref(), threads, started, &samples);
+    print_collider_contacts(sim.as_ref(), &collider_names, &samples);
     Ok(())
+}
+
+/// Most colliders the summary names one by one.
+const SUMMARY_COLLIDERS: usize = 12;
+
+/// A line per collider (the first [`SUMMARY_COLLIDERS`]): the points touching it in the last
+/// step, the force on it in the last frame and its mean over the run.
+fn print_collider_contacts(sim: &dyn Architecture, names: &[String], samples: &Samples) {
+    let Some(last) = sim.collider_contacts() else {
+        return;
+    };
+    let frames = samples.frame_ms.len().max(1) as f32;
+    let last: Vec<_> = last.boxes.iter().chain(&last.shapes).collect();
+    for (k, (name, contact)) in names.iter().zip(&last).take(SUMMARY_COLLIDERS).enumerate() {
+        let (f, mean) = (
+            contact.force,
+            samples.collider_forces.get(k).copied().unwrap_or_default() / frames,
+        );
+        println!(
+            "collider     {name}: {} points touching, force ({:.3}, {:.3}, {:.3}) N in the last frame, ({:.3}, {:.3}, {:.3}) N mean",
+            contact.contacts, f.x, f.y, f.z, mean.x, mean.y, mean.z
+        );
+    }
+    if names.len() > SUMMARY_COLLIDERS {
+        println!(
+            "collider     ... and {} more (every one in the trace)",
+            names.len() - SUMMARY_COLLIDERS
+        );
+    }
 }
 
 /// Steps `frames` frames, writing each to the trace, with a progress bar once the run takes a
@@ -122,13 +183,17 @@ fn simulate(sim: &mut dyn Architecture, frames: u64, mut trace: Option<&mut Trac
         };
         samples.stage_ms.push(stage_millis(&report.timings));
         samples.contacts.push(report.contacts);
+        if let Some(colliders) = sim.collider_contacts() {
+            samples.add_collider_contacts(colliders);
+        }
         if let Some(t) = trace.as_mut() {
+            let counts = (report.springs, report.contacts);
             t.row(
                 report.frame,
                 report.time,
                 &sim.metrics(),
-                report.springs,
-                report.contacts,
+                counts,
+                sim.collider_contacts(),
             )?;
         }
         if !shown && started.elapsed() > PROGRESS_DELAY {

@@ -60,12 +60,21 @@ fn run_prints_a_summary_and_writes_trace_and_state() {
     }
     let csv = std::fs::read_to_string(&trace).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
+    // The frame's columns, then four for each of the pusher's two colliders.
     assert_eq!(
         lines[0],
-        "frame,time,com_x,com_y,com_z,momentum_x,momentum_y,momentum_z,kinetic_energy,spring_energy,gravity_energy,min_y,max_speed,springs,contacts"
+        "frame,time,com_x,com_y,com_z,momentum_x,momentum_y,momentum_z,kinetic_energy,spring_energy,gravity_energy,min_y,max_speed,springs,contacts,\
+         ground.contacts,ground.force_x,ground.force_y,ground.force_z,plate.contacts,plate.force_x,plate.force_y,plate.force_z"
     );
     assert_eq!(lines.len(), 1 + 21, "header, the initial state and one row per frame");
-    assert!(lines.iter().skip(1).all(|l| l.split(',').count() == 15));
+    assert!(lines.iter().skip(1).all(|l| l.split(',').count() == 15 + 8));
+    // The body lands on the ground in the first frames: its contacts and a downward force.
+    let last: Vec<f64> = lines[21].split(',').map(|v| v.parse().unwrap()).collect();
+    assert!(last[15] > 0.0 && last[17] < 0.0, "ground: {:?}", &last[15..19]);
+    assert!(
+        out.contains("collider     ground:") && out.contains("points touching"),
+        "{out}"
+    );
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&state).unwrap()).unwrap();
     assert_eq!(json["frame"], 20);
     let body = &json["bodies"][0];
@@ -692,10 +701,22 @@ fn bad_meshes_hulls_heightfields_and_restitutions_are_rejected_naming_the_field(
         &rejected(&scene("Mesh(path: \"no_such.obj\")")),
         &["shaped_colliders[0].shape.path", "no_such.obj", "cannot read OBJ"],
     );
+}
+
+#[test]
+fn bad_layer_names_are_rejected_naming_the_field() {
     assert_mentions(
         &rejected(
             "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1))], shaped_colliders: [ShapedCollider(shape: Plane(normal: (0.0, 1.0, 0.0), offset: 0.0), layers: [\"\"])])",
         ),
         &["shaped_colliders[0].layers", "empty"],
+    );
+    let many: Vec<String> = (0..33).map(|i| format!("\"l{i}\"")).collect();
+    assert_mentions(
+        &rejected(&format!(
+            "Scene(bodies: [Body(shape: Lattice(counts: (2, 2, 2), spacing: 0.1), layers: [{}])])",
+            many.join(", ")
+        )),
+        &["bodies[0].layers", "l32", "32 distinct layer names"],
     );
 }

@@ -15,9 +15,9 @@ pub mod viewer;
 pub use adapter::{AdapterSummary, NoAdapter, find_adapter};
 pub use bevy;
 pub use plugin::{
-    BodySkin, ColliderBox, ColliderShapeVisual, PointSphere, ShapedCollider, SimulatedBody, SimulatedCollider,
-    SoftBody, SpringLinesDrawn, SyncCost, WobbleControls, WobbleDisplay, WobblePlugin, WobbleScene, WobbleSimulation,
-    WobbleWorld,
+    BodySkin, ColliderBox, ColliderContactsMessage, ColliderShapeVisual, PointSphere, ShapedCollider, SimulatedBody,
+    SimulatedCollider, SoftBody, SpringLinesDrawn, SyncCost, WobbleControls, WobbleDisplay, WobblePlugin, WobbleScene,
+    WobbleSimulation, WobbleWorld,
 };
 pub use render::{
     CameraPose, CpuReason, Frames, RenderError, RenderOptions, Renderer, RendererChoice, median_ms, render_frames,

@@ -10,7 +10,7 @@ use bevy::gizmos::config::GizmoConfigStore;
 use bevy::mesh::{Indices, PrimitiveTopology, VertexAttributeValues};
 use bevy::prelude::*;
 use wobble_engine::architectures::{Arch, Architecture};
-use wobble_engine::collision::{DriveError, Pose};
+use wobble_engine::collision::{ColliderContacts, DriveError, Pose};
 use wobble_engine::diagnostics::{FrameReport, SceneState, SimulationError};
 use wobble_engine::ecs::SimulationOptions;
 use wobble_engine::forces::{Pull, PullError, Push, PushError, Wind, WindError};
@@ -58,6 +58,7 @@ impl Plugin for WobblePlugin {
             .init_resource::<WobbleDisplay>()
             .init_resource::<SpringLinesDrawn>()
             .init_resource::<SyncCost>()
+            .add_message::<ColliderContactsMessage>()
             .add_systems(
                 PreUpdate,
                 (
@@ -200,6 +201,19 @@ pub struct WobbleControls {
     pub pending_steps: u32,
 }
 
+/// Each collider's contacts over one scene frame, written after every frame of a scene with
+/// colliders: how many points touched each box and shaped collider in the frame's last step,
+/// and the mean force the bodies put on it (the same bits whatever the architecture or threads).
+/// A [`ShapedCollider`] entity's collider is `contacts.shapes[index]` of its
+/// [`SimulatedCollider`].
+#[derive(Message, Clone, Debug, PartialEq)]
+pub struct ColliderContactsMessage {
+    /// The scene frame just run (1 for the first).
+    pub frame: u64,
+    /// Per box, then per shaped collider, in scene order.
+    pub contacts: ColliderContacts,
+}
+
 /// Frame reports kept in [`WobbleSimulation::history`]: ten seconds at 60 frames a second.
 pub const HISTORY_FRAMES: usize = 600;
 
@@ -220,7 +234,9 @@ pub struct WobbleSimulation {
 impl WobbleSimulation {
     /// Builds the scene's simulation; `None` for an architecture that cannot be a resource.
     pub fn new(scene: &WobbleScene) -> Option<Self> {
-        let simulation = scene.arch.build_send(&scene.model, SimulationOptions::default())?;
+        let mut simulation = scene.arch.build_send(&scene.model, SimulationOptions::default())?;
+        // Each collider's contacts, for [`ColliderContactsMessage`].
+        simulation.set_contact_reports(!scene.model.colliders.is_empty() || !scene.model.shaped_colliders.is_empty());
         Some(Self {
             simulation: Mutex::new(simulation),
             last_report: None,
@@ -436,7 +452,11 @@ fn start_scene(
     commands.insert_resource(simulation);
 }
 
-fn step_scene(mut simulation: ResMut<WobbleSimulation>, mut controls: ResMut<WobbleControls>) {
+fn step_scene(
+    mut simulation: ResMut<WobbleSimulation>,
+    mut controls: ResMut<WobbleControls>,
+    mut contacts: MessageWriter<ColliderContactsMessage>,
+) {
     if controls.paused {
         if controls.pending_steps == 0 {
             return;
@@ -446,6 +466,14 @@ fn step_scene(mut simulation: ResMut<WobbleSimulation>, mut controls: ResMut<Wob
     if let Err(e) = simulation.step_frame() {
         error!("{e}");
         controls.paused = true;
+        return;
+    }
+    let frame = simulation.last_report.map_or(0, |r| r.frame);
+    if let Some(reported) = simulation.with(|sim| sim.collider_contacts().cloned()) {
+        contacts.write(ColliderContactsMessage {
+            frame,
+            contacts: reported,
+        });
     }
 }
 

@@ -205,3 +205,69 @@ fn a_collider_entity_follows_its_transform_and_carries_a_body() {
     let (_, tray_drawn) = drawn.iter().find(|(c, _)| *c == 1).unwrap();
     assert!((tray_drawn.translation.y - 0.3 * end).abs() < 0.02, "{tray_drawn:?}");
 }
+
+/// A body whose layers do not meet a collider entity's falls through it onto the floor, and the
+/// plugin's messages tell each collider's contacts: none on the collider it ignores, its weight
+/// on the floor.
+#[test]
+fn a_body_passes_a_collider_it_ignores_and_messages_tell_each_colliders_contacts() {
+    use bevy::ecs::message::Messages;
+    use wobble_view::ColliderContactsMessage;
+
+    let mut app = App::new();
+    let mut floor = ShapedColliderDesc::new(ColliderShapeDesc::Plane {
+        normal: Vec3::Y,
+        offset: -0.5,
+    });
+    floor.layers = Some(vec!["floor".into()]);
+    app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin))
+        .init_asset::<Mesh>()
+        .init_asset::<StandardMaterial>()
+        .add_plugins(WobblePlugin)
+        .insert_resource(WobbleWorld {
+            shaped_colliders: vec![floor],
+            ..default()
+        });
+    app.world_mut().spawn(
+        SoftBody::lattice((4, 4, 4), 0.05)
+            .at(Vec3::new(0.0, 0.3, 0.0))
+            .stiffness(300.0)
+            .damping(0.3)
+            .layers(["ghost"])
+            .collides_with(["floor"]),
+    );
+    app.world_mut().spawn((
+        ShapedCollider::cuboid(Vec3::new(0.4, 0.02, 0.4)).layers(["tray"]),
+        Transform::default(),
+    ));
+    app.update();
+    for _ in 0..300 {
+        app.world_mut().run_schedule(FixedUpdate);
+    }
+    let state = simulation(&app).state();
+    let lowest = state.bodies[0]
+        .positions
+        .iter()
+        .map(|p| p[1])
+        .fold(f32::INFINITY, f32::min);
+    assert!(
+        lowest < -0.45,
+        "the body did not fall through the tray: lowest point {lowest}"
+    );
+    let messages = app.world().resource::<Messages<ColliderContactsMessage>>();
+    let mut cursor = messages.get_cursor();
+    let reported: Vec<&ColliderContactsMessage> = cursor.read(messages).collect();
+    assert_eq!(reported.last().map(|m| m.frame), Some(300), "one message per frame");
+    let last = &reported.last().unwrap().contacts;
+    assert_eq!(last.shapes.len(), 2);
+    assert_eq!(last.shapes[1].contacts, 0, "the ignored tray is touched");
+    assert_eq!(last.shapes[0].contacts, 16, "the bottom layer rests on the floor");
+    // The floor carries the body's weight (64 points of 0.01 kg), averaged over the last second.
+    let tail = &reported[reported.len() - 60..];
+    let mean = tail.iter().map(|m| m.contacts.shapes[0].force.y).sum::<f32>() / tail.len() as f32;
+    let weight = 64.0 * 0.01 * 9.81;
+    assert!(
+        (mean + weight).abs() < 0.03 * weight,
+        "mean force {mean} N, weight {weight} N"
+    );
+}

@@ -20,7 +20,7 @@ use oop_master::MasterScript;
 use pipeline::Driven;
 use soa::PackedEcs;
 
-use crate::collision::{DriveError, Pose, SceneShapeCollider};
+use crate::collision::{ColliderContacts, DriveError, Pose, SceneShapeCollider};
 use crate::diagnostics::{FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError};
 use crate::ecs::{Simulation, SimulationOptions};
 use crate::forces::{Pull, PullError, Push, PushError, Wind, WindError};
@@ -56,6 +56,14 @@ pub trait Architecture {
     /// aerodynamic force): its drag and lift act on every body's triangles. A wind with values
     /// out of range is refused and nothing changes.
     fn set_wind(&mut self, wind: Option<Wind>) -> Result<(), WindError>;
+    /// Turns each collider's contact report on or off from the next frame on (off by default:
+    /// it costs a little on every contact); see [`Self::collider_contacts`].
+    fn set_contact_reports(&mut self, on: bool);
+    /// With contact reports on, each collider's contacts over the last frame: how many points
+    /// touched it in the frame's last step, and the mean force they put on it (the same bits in
+    /// every architecture and on any number of threads). `None` when reports are off or before
+    /// the first frame with them.
+    fn collider_contacts(&self) -> Option<&ColliderContacts>;
     /// Springs in the scene now.
     fn spring_count(&self) -> usize;
     /// Every spring now, per body, as `[lower, higher]` point indices in the order of the spring lists (for drawing).
@@ -165,6 +173,12 @@ impl Architecture for Simulation {
     }
     fn set_wind(&mut self, wind: Option<Wind>) -> Result<(), WindError> {
         Simulation::set_wind(self, wind)
+    }
+    fn set_contact_reports(&mut self, on: bool) {
+        Simulation::set_contact_reports(self, on)
+    }
+    fn collider_contacts(&self) -> Option<&ColliderContacts> {
+        Simulation::collider_contacts(self)
     }
     fn spring_count(&self) -> usize {
         Simulation::spring_count(self)

@@ -11,8 +11,8 @@ use glam::Vec3;
 
 use super::pipeline::Stages;
 use crate::collision::{
-    BodyPairFilter, BoxCollider, CollectedBodies, ColliderFilter, ContactPoint, ShapeCollider, SoftContacts,
-    collide_point_with_scene, collide_point_with_shapes,
+    BodyPairFilter, BoxCollider, CollectedBodies, ColliderFilter, ColliderTally, ContactPoint, FrameContacts,
+    ShapeCollider, SoftContacts,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
@@ -36,6 +36,8 @@ struct ColliderObjects {
     shapes: RefCell<Vec<ShapeCollider>>,
     /// The colliders each body meets.
     filter: RefCell<ColliderFilter>,
+    /// Where contacts are recorded, when contact reports are on.
+    tally: RefCell<Option<ColliderTally>>,
 }
 
 /// A spring seen from one end: a reference to the object at the other end.
@@ -113,12 +115,11 @@ impl MassPointBehaviour for MassPoint {
             return 0;
         }
         let (boxes, shapes) = (self.colliders.boxes.borrow(), self.colliders.shapes.borrow());
-        let filter = self.colliders.filter.borrow();
-        let (boxes, shapes) = filter.for_body(self.body.index as usize, &boxes, &shapes);
+        let (filter, tally) = (self.colliders.filter.borrow(), self.colliders.tally.borrow());
+        let point = (&mut self.position, &mut self.velocity, self.radius, self.inverse_mass);
+        let body = self.body.index as usize;
         let friction = self.body.settings.friction;
-        let (position, velocity) = (&mut self.position, &mut self.velocity);
-        collide_point_with_scene(position, velocity, self.radius, friction, boxes, dt)
-            + collide_point_with_shapes(position, velocity, self.radius, friction, shapes, dt)
+        filter.collide_point(body, point, friction, (&boxes, &shapes), tally.as_ref(), dt)
     }
 
     fn update_position(&mut self, dt: f32) {
@@ -305,6 +306,16 @@ impl Stages for ObjectOriented {
             }
         }
         contacts
+    }
+
+    fn record_contacts(&mut self, tally: Option<ColliderTally>) {
+        *self.colliders.tally.borrow_mut() = tally;
+    }
+
+    fn take_step_contacts(&mut self, frame: &mut FrameContacts) {
+        if let Some(tally) = &*self.colliders.tally.borrow() {
+            tally.take_step_into(frame);
+        }
     }
 
     fn integration(&mut self) {

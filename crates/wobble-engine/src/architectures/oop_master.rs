@@ -6,8 +6,8 @@ use glam::Vec3;
 
 use super::pipeline::Stages;
 use crate::collision::{
-    BodyPairFilter, BoxCollider, CollectedBodies, ColliderFilter, ContactPoint, ShapeCollider, SoftContacts,
-    collide_point_with_scene, collide_point_with_shapes,
+    BodyPairFilter, BoxCollider, CollectedBodies, ColliderFilter, ColliderTally, ContactPoint, FrameContacts,
+    ShapeCollider, SoftContacts,
 };
 use crate::diagnostics::{BodyState, FrameMetrics, MemoryUse, MetricsAccumulator, SimulationError, find_non_finite};
 use crate::forces::{Pull, point_force, pulled_velocity};
@@ -56,6 +56,8 @@ pub struct MasterScript {
     collected: CollectedBodies,
     /// The colliders each body meets.
     filter: ColliderFilter,
+    /// Where contacts are recorded, when contact reports are on.
+    tally: Option<ColliderTally>,
     positions_scratch: Vec<Vec3>,
 }
 
@@ -95,6 +97,7 @@ impl MasterScript {
             soft: SoftContacts::with_filter(BodyPairFilter::of(model)),
             collected: CollectedBodies::default(),
             filter: ColliderFilter::of(model),
+            tally: None,
             positions_scratch: Vec::new(),
         }
     }
@@ -217,19 +220,29 @@ impl Stages for MasterScript {
             if self.filter.filters_any() {
                 self.filter.update(boxes, shapes);
             }
-            let (all_boxes, all_shapes) = (boxes, shapes);
             for p in &mut self.points {
                 if p.inverse_mass == 0.0 {
                     continue;
                 }
-                let (boxes, shapes) = self.filter.for_body(p.body as usize, all_boxes, all_shapes);
                 let friction = self.bodies[p.body as usize].settings.friction;
-                let (position, velocity) = (&mut p.position, &mut p.velocity);
-                contacts += collide_point_with_scene(position, velocity, p.radius, friction, boxes, dt)
-                    + collide_point_with_shapes(position, velocity, p.radius, friction, shapes, dt);
+                let point = (&mut p.position, &mut p.velocity, p.radius, p.inverse_mass);
+                let tally = self.tally.as_ref();
+                contacts += self
+                    .filter
+                    .collide_point(p.body as usize, point, friction, (boxes, shapes), tally, dt);
             }
         }
         contacts
+    }
+
+    fn record_contacts(&mut self, tally: Option<ColliderTally>) {
+        self.tally = tally;
+    }
+
+    fn take_step_contacts(&mut self, frame: &mut FrameContacts) {
+        if let Some(tally) = &self.tally {
+            tally.take_step_into(frame);
+        }
     }
 
     fn integration(&mut self) {

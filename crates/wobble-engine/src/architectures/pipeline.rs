@@ -7,8 +7,8 @@ use super::Architecture;
 use glam::Vec3;
 
 use crate::collision::{
-    Attachment, AttachmentHold, BoxCollider, DriveError, Pose, SceneCollider, SceneShapeCollider, ShapeCollider,
-    drive_collider,
+    Attachment, AttachmentHold, BoxCollider, ColliderContacts, ColliderTally, DriveError, FrameContacts, Pose,
+    SceneCollider, SceneShapeCollider, ShapeCollider, drive_collider,
 };
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, SceneState, SimulationError, Stage, StageTimings,
@@ -37,6 +37,10 @@ pub(crate) struct FrameDriver {
     /// The bodies whose triangles catch it.
     air_surfaces: Vec<AirSurface>,
     air_scratch: AirScratch,
+    /// Each collider's contacts of the frame so far, when contact reports are on.
+    frame_contacts: Option<FrameContacts>,
+    /// Each collider's contacts over the last frame, when contact reports are on.
+    collider_contacts: Option<ColliderContacts>,
 }
 
 /// A body's triangles as the air meets them.
@@ -100,6 +104,8 @@ impl FrameDriver {
                 })
                 .collect(),
             air_scratch: AirScratch::default(),
+            frame_contacts: None,
+            collider_contacts: None,
         }
     }
 
@@ -252,6 +258,22 @@ impl FrameDriver {
         self.clock.time(self.config.dt)
     }
 
+    /// Turns each collider's contact report on or off (off by default: it costs a little on
+    /// every contact).
+    pub fn set_contact_reports(&mut self, stages: &mut impl Stages, on: bool) {
+        if on == self.frame_contacts.is_some() {
+            return;
+        }
+        self.frame_contacts = on.then(FrameContacts::default);
+        self.collider_contacts = None;
+        stages.record_contacts(on.then(|| ColliderTally::new(self.colliders.len(), self.shaped_colliders.len())));
+    }
+
+    /// Each collider's contacts over the last frame, when contact reports are on.
+    pub fn collider_contacts(&self) -> Option<&ColliderContacts> {
+        self.collider_contacts.as_ref()
+    }
+
     /// Runs one frame of `stages`: the topology stage if a body rebuilds its springs, then
     /// `substeps` steps of forces (and the pull), collisions and integration, each stage timed.
     /// Fails if any point's state stops being finite.
@@ -290,9 +312,15 @@ impl FrameDriver {
             contacts = stages.collisions(&self.poses, &self.shape_poses);
             let collisions_done = Instant::now();
             timings.add(Stage::Collisions, collisions_done - forces_done);
+            if let Some(frame) = &mut self.frame_contacts {
+                stages.take_step_contacts(frame);
+            }
             stages.integration();
             timings.add(Stage::Integration, collisions_done.elapsed());
             self.clock.step += 1;
+        }
+        if let Some(frame) = &mut self.frame_contacts {
+            self.collider_contacts = Some(frame.finish(self.substeps as f32 * config.dt));
         }
         self.clock.frame += 1;
         self.pushes.clear();
@@ -326,6 +354,11 @@ pub(crate) trait Stages {
     /// Soft-soft then scene contacts (each point meets the boxes, then the shapes); returns the
     /// contacts of the step.
     fn collisions(&mut self, boxes: &[BoxCollider], shapes: &[ShapeCollider]) -> u32;
+    /// Starts recording each collider's contacts in every collision stage into `tally` (sized
+    /// for the scene's colliders), or stops (`None`).
+    fn record_contacts(&mut self, tally: Option<ColliderTally>);
+    /// Moves the contacts the last collision stage recorded into `frame`.
+    fn take_step_contacts(&mut self, frame: &mut FrameContacts);
     /// Applies a pull to its point's velocity, after the force stage's velocity update.
     fn pull(&mut self, pull: &Pull, dt: f32);
     /// Sets the velocity of point `point` of body `body` to
@@ -411,6 +444,14 @@ impl<S: Stages> Architecture for Driven<S> {
 
     fn set_wind(&mut self, wind: Option<Wind>) -> Result<(), WindError> {
         self.driver.set_wind(wind)
+    }
+
+    fn set_contact_reports(&mut self, on: bool) {
+        self.driver.set_contact_reports(&mut self.stages, on);
+    }
+
+    fn collider_contacts(&self) -> Option<&ColliderContacts> {
+        self.driver.collider_contacts()
     }
 
     fn shaped_colliders(&self) -> &[SceneShapeCollider] {

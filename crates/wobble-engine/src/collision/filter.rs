@@ -9,8 +9,12 @@
 
 use std::sync::Arc;
 
+use glam::Vec3;
+
 use super::colliders::BoxCollider;
-use super::shapes::ShapeCollider;
+use super::reports::{ColliderTally, ContactRecorder, PointTally, SceneIndices};
+use super::response::collide_point_with_boxes_recorded;
+use super::shapes::{ShapeCollider, collide_point_with_shapes_recorded};
 use crate::model::SceneModel;
 
 /// The layers an object is in and the layers it collides with, as bit sets: bit `i` for layer
@@ -184,6 +188,43 @@ impl ColliderFilter {
         match self.selection_of(body) {
             None => (boxes, shapes),
             Some(selection) => self.poses_of(selection),
+        }
+    }
+
+    /// One point of body `body` through the boxes and then the shaped colliders it meets (of
+    /// the step's `boxes` and `shapes`), as the point-at-a-time architectures take each point;
+    /// with a `tally`, its contacts recorded there. Returns the contacts.
+    pub fn collide_point(
+        &self,
+        body: usize,
+        (position, velocity, radius, inverse_mass): (&mut Vec3, &mut Vec3, f32, f32),
+        friction: f32,
+        (boxes, shapes): (&[BoxCollider], &[ShapeCollider]),
+        tally: Option<&ColliderTally>,
+        dt: f32,
+    ) -> u32 {
+        let (boxes, shapes) = self.for_body(body, boxes, shapes);
+        let Some(tally) = tally else {
+            return collide_point_with_boxes_recorded(position, velocity, radius, friction, (boxes, 0), dt, &mut ())
+                + collide_point_with_shapes_recorded(position, velocity, radius, friction, (shapes, 0), dt, &mut ());
+        };
+        let mut recorder = PointTally::new(tally, self.scene_indices(body));
+        recorder.point(inverse_mass);
+        collide_point_with_boxes_recorded(position, velocity, radius, friction, (boxes, 0), dt, &mut recorder)
+            + collide_point_with_shapes_recorded(position, velocity, radius, friction, (shapes, 0), dt, &mut recorder)
+    }
+
+    /// Where the lists body `body` goes through index the scene's colliders.
+    pub fn scene_indices(&self, body: usize) -> SceneIndices<'_> {
+        match self.selection_of(body) {
+            Some(k) => {
+                let (boxes, shapes) = self.indices_of(k);
+                SceneIndices {
+                    boxes: Some(boxes),
+                    shapes: Some(shapes),
+                }
+            }
+            None => SceneIndices::default(),
         }
     }
 

@@ -12,6 +12,7 @@ mod colliders;
 mod filter;
 mod hulls;
 mod meshes;
+mod reports;
 mod response;
 mod shapes;
 mod soft;
@@ -25,13 +26,17 @@ pub use colliders::{
 pub use filter::{BodyPairFilter, ColliderFilter, CollisionLayers};
 pub use hulls::{ConvexHull, HullError};
 pub use meshes::{MeshError, MeshSides, Triangle, TriangleMesh, TriangleTree};
+pub use reports::{
+    ColliderContact, ColliderContacts, ColliderKind, ColliderTally, ContactRecorder, FrameContacts, LocalTally,
+    PointTally, SceneIndices,
+};
 pub use response::{
-    PointContact, collide_point_with_box, collide_point_with_scene, combine_friction, point_contact,
-    soft_contact_response,
+    PointContact, collide_point_with_box, collide_point_with_boxes_recorded, collide_point_with_scene,
+    combine_friction, point_contact, soft_contact_response,
 };
 pub use shapes::{
     BOUNCE_THRESHOLD, Shape, ShapeCollider, collide_point_with_shape, collide_point_with_shape_of,
-    collide_point_with_shapes,
+    collide_point_with_shapes, collide_point_with_shapes_recorded,
 };
 pub use soft::{
     CollectedBodies, ContactBody, ContactPoint, SharedCells, SoftContactResponse, SoftContacts, body_bounds,

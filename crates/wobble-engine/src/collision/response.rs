@@ -3,6 +3,7 @@
 use glam::Vec3;
 
 use super::colliders::BoxCollider;
+use super::reports::{ColliderKind, ContactRecorder};
 use crate::lanes::{Real, V3, every_lane, no_lane, select_mask};
 
 /// Combined friction of two surfaces (geometric mean, as Box2D and Jolt do by default).
@@ -249,10 +250,32 @@ pub fn collide_point_with_scene(
     boxes: &[BoxCollider],
     dt: f32,
 ) -> u32 {
-    boxes
-        .iter()
-        .map(|b| collide_point_with_box(position, velocity, radius, friction, b, dt) as u32)
-        .sum()
+    collide_point_with_boxes_recorded(position, velocity, radius, friction, (boxes, 0), dt, &mut ())
+}
+
+/// [`collide_point_with_scene`] through `boxes`, the first of them box `first` of the stage's
+/// list, telling `recorder` of each contact.
+#[inline]
+pub fn collide_point_with_boxes_recorded<R: ContactRecorder>(
+    position: &mut Vec3,
+    velocity: &mut Vec3,
+    radius: f32,
+    friction: f32,
+    (boxes, first): (&[BoxCollider], usize),
+    dt: f32,
+    recorder: &mut R,
+) -> u32 {
+    let mut touched = 0;
+    for (k, collider) in boxes.iter().enumerate() {
+        let before = *velocity;
+        if collide_point_with_box(position, velocity, radius, friction, collider, dt) {
+            touched += 1;
+            if R::RECORDS {
+                recorder.contact(ColliderKind::Box, first + k, *velocity - before);
+            }
+        }
+    }
+    touched
 }
 
 /// A contact between the boxes of two mass points of different bodies.

@@ -19,6 +19,7 @@ use glam::{Mat3, Quat, Vec3};
 use super::colliders::Pose;
 use super::hulls::ConvexHull;
 use super::meshes::{TriangleMesh, collide_with_mesh_of};
+use super::reports::{ColliderKind, ContactRecorder};
 use super::response::{cancel_normal_with_friction, combine_friction};
 use crate::lanes::{self, Real, V3};
 
@@ -434,10 +435,32 @@ pub fn collide_point_with_shapes(
     shapes: &[ShapeCollider],
     dt: f32,
 ) -> u32 {
-    shapes
-        .iter()
-        .map(|s| collide_point_with_shape(position, velocity, radius, friction, s, dt) as u32)
-        .sum()
+    collide_point_with_shapes_recorded(position, velocity, radius, friction, (shapes, 0), dt, &mut ())
+}
+
+/// [`collide_point_with_shapes`] through `shapes`, the first of them shape `first` of the
+/// stage's list, telling `recorder` of each contact.
+#[inline]
+pub fn collide_point_with_shapes_recorded<R: ContactRecorder>(
+    position: &mut Vec3,
+    velocity: &mut Vec3,
+    radius: f32,
+    friction: f32,
+    (shapes, first): (&[ShapeCollider], usize),
+    dt: f32,
+    recorder: &mut R,
+) -> u32 {
+    let mut touched = 0;
+    for (k, collider) in shapes.iter().enumerate() {
+        let before = *velocity;
+        if collide_point_with_shape(position, velocity, radius, friction, collider, dt) {
+            touched += 1;
+            if R::RECORDS {
+                recorder.contact(ColliderKind::Shape, first + k, *velocity - before);
+            }
+        }
+    }
+    touched
 }
 
 /// [`collide_point_with_shape`] on one point or on a row of lanes (one point per lane): the one

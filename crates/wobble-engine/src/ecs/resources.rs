@@ -5,7 +5,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 use bevy_ecs::prelude::*;
 use glam::Vec3;
 
-use crate::collision::{BoxCollider, ColliderFilter, ShapeCollider, SoftContacts};
+use crate::collision::{BoxCollider, ColliderFilter, ColliderTally, ShapeCollider, SoftContacts};
 use crate::forces::Pull;
 pub use crate::model::{SimulationClock, SimulationConfig};
 use crate::topology::{NeighbourQuery, PointGrid, SpringGraph};
@@ -21,6 +21,11 @@ pub struct ShapePoses(pub Vec<ShapeCollider>);
 /// The colliders each body meets, with this step's poses of each body's choice.
 #[derive(Resource, Clone, Debug, Default)]
 pub struct SceneColliderFilter(pub ColliderFilter);
+
+/// Where the scene-contact stage records each collider's contacts of the step, when contact
+/// reports are on.
+#[derive(Resource, Debug, Default)]
+pub struct ContactReports(pub Option<ColliderTally>);
 
 /// Contacts counted during the current step, by the parallel collision systems.
 #[derive(Resource, Debug, Default)]

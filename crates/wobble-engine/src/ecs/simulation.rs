@@ -12,7 +12,8 @@ use super::resources::*;
 use super::systems::{collision, forces, integration, topology};
 use crate::architectures::pipeline::{FrameDriver, Stages};
 use crate::collision::{
-    BodyPairFilter, BoxCollider, ColliderFilter, DriveError, Pose, SceneShapeCollider, ShapeCollider, SoftContacts,
+    BodyPairFilter, BoxCollider, ColliderContacts, ColliderFilter, ColliderTally, DriveError, FrameContacts, Pose,
+    SceneShapeCollider, ShapeCollider, SoftContacts,
 };
 use crate::diagnostics::{
     BodyState, FrameMetrics, FrameReport, MemoryUse, MetricsAccumulator, SceneState, SimulationError,
@@ -122,6 +123,7 @@ impl Simulation {
         world.init_resource::<ShapePoses>();
         world.insert_resource(SceneColliderFilter(ColliderFilter::of(model)));
         world.init_resource::<ContactCounters>();
+        world.init_resource::<ContactReports>();
         world.insert_resource(SoftContactsOfStep(SoftContacts::with_filter(BodyPairFilter::of(model))));
         world.init_resource::<ActivePull>();
         let (bodies, has_dynamic) = spawn_scene(&mut world, model);
@@ -203,6 +205,17 @@ impl Simulation {
     /// [`crate::architectures::Architecture::push`]).
     pub fn push(&mut self, push: Push) -> Result<(), PushError> {
         self.driver.push(push, &self.stages.body_sizes())
+    }
+
+    /// Turns contact reports on or off (see
+    /// [`crate::architectures::Architecture::set_contact_reports`]).
+    pub fn set_contact_reports(&mut self, on: bool) {
+        self.driver.set_contact_reports(&mut self.stages, on);
+    }
+
+    /// Each collider's contacts over the last frame, when reports are on.
+    pub fn collider_contacts(&self) -> Option<&ColliderContacts> {
+        self.driver.collider_contacts()
     }
 
     /// Sets the air (see [`crate::architectures::Architecture::set_wind`]).
@@ -304,6 +317,16 @@ impl Stages for EcsStages {
     fn collisions(&mut self, _boxes: &[BoxCollider], _shapes: &[ShapeCollider]) -> u32 {
         self.schedules.collisions.run(&mut self.world);
         self.world.resource::<ContactCounters>().total()
+    }
+
+    fn record_contacts(&mut self, tally: Option<ColliderTally>) {
+        self.world.resource_mut::<ContactReports>().0 = tally;
+    }
+
+    fn take_step_contacts(&mut self, frame: &mut FrameContacts) {
+        if let Some(tally) = &self.world.resource::<ContactReports>().0 {
+            tally.take_step_into(frame);
+        }
     }
 
     fn body_sizes(&self) -> Vec<usize> {

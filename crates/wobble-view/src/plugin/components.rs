@@ -283,7 +283,8 @@ impl ShapedCollider {
         self
     }
 
-    /// Colliding only with the bodies in these layers (by name; every layer by default).
+    /// Colliding only with the bodies in these layers (by name; every layer by default): a body
+    /// and a collider meet when each is in a layer the other collides with.
     pub fn collides_with<S: Into<String>>(mut self, layers: impl IntoIterator<Item = S>) -> Self {
         self.collides_with = Some(layers.into_iter().map(Into::into).collect());
         self

@@ -8,7 +8,12 @@ use glam::Vec3;
 
 use super::broad_phase::BoxGrid;
 use super::colliders::BoxCollider;
-use super::response::{collide_point_with_box, collide_point_with_box_of, collide_point_with_scene, path_misses_box};
+use super::reports::{ColliderKind, ContactRecorder};
+#[cfg(doc)]
+use super::response::collide_point_with_scene;
+use super::response::{
+    collide_point_with_box, collide_point_with_box_of, collide_point_with_boxes_recorded, path_misses_box,
+};
 use crate::lanes::{self, Real, V3, run_in_widest_lanes};
 
 mod near_piece;
@@ -32,17 +37,15 @@ pub fn misses_box<R: Real>(position: V3<R>, velocity: V3<R>, radius: R, collider
 /// [`collide_point_with_scene`] does point by point) and returns the contacts. Points with zero
 /// inverse mass (pinned) are skipped. The arrays are one body's points (or a piece of them).
 /// With a `grid` built for `boxes`, each row of points tests only the boxes near it (with the
-/// same result); without, every box.
-#[allow(clippy::too_many_arguments)]
-pub fn collide_points_with_scene(
+/// same result); without, every box. Each contact is told to `recorder`.
+pub fn collide_points_with_scene<R: ContactRecorder>(
     positions: [&mut [f32]; 3],
     velocities: [&mut [f32]; 3],
     radii: &[f32],
     inverse_masses: &[f32],
-    friction: f32,
-    boxes: &[BoxCollider],
-    grid: Option<&BoxGrid>,
+    (friction, boxes, grid): (f32, &[BoxCollider], Option<&BoxGrid>),
     dt: f32,
+    recorder: &mut R,
 ) -> u32 {
     run_in_widest_lanes(SceneContacts {
         points: Points {
@@ -50,6 +53,7 @@ pub fn collide_points_with_scene(
             velocities,
             radii,
             inverse_masses,
+            recorder,
         },
         friction,
         boxes,
@@ -66,19 +70,17 @@ pub fn collide_points_with_scene(
 /// (from the `piece`'s when that holds the path, else from the grid) and goes on through those
 /// after the box that moved it (every later box if the new path has no finite bounds).
 /// `relisted` is scratch for those lists.
-fn collide_point_with_listed(
+fn collide_point_with_listed<R: ContactRecorder>(
     scene: &PieceScene,
     (position, velocity, radius): (&mut Vec3, &mut Vec3, f32),
     listed: &[u32],
     relisted: &mut Vec<u32>,
+    recorder: &mut R,
 ) -> u32 {
-    let PieceScene {
-        friction, boxes, dt, ..
-    } = *scene;
-    let (touched, moved_by) = collide_point_with_list(position, velocity, radius, friction, boxes, listed, 0, dt);
+    let (touched, moved_by) = collide_point_with_list(scene, (position, velocity, radius), listed, 0, recorder);
     match moved_by {
         None => touched,
-        Some(b) => touched + collide_point_after_move(scene, (position, velocity, radius), b, relisted),
+        Some(b) => touched + collide_point_after_move(scene, (position, velocity, radius), b, relisted, recorder),
     }
 }
 
@@ -95,11 +97,12 @@ struct PieceScene<'a> {
 
 /// The rest of [`collide_point_with_listed`] for a point that box `moved_by` has just moved:
 /// through the boxes after it that are near its new path, asking again after every move.
-fn collide_point_after_move(
+fn collide_point_after_move<R: ContactRecorder>(
     scene: &PieceScene,
     (position, velocity, radius): (&mut Vec3, &mut Vec3, f32),
     mut moved_by: usize,
     relisted: &mut Vec<u32>,
+    recorder: &mut R,
 ) -> u32 {
     let PieceScene {
         friction,
@@ -115,10 +118,12 @@ fn collide_point_after_move(
             Some((lo, hi)) if piece.holds(lo, hi) => piece.colliders_near::<f32>(lo, hi, relisted),
             Some((lo, hi)) => grid.candidates(lo, hi, relisted),
             None => {
-                return touched + collide_point_with_scene(position, velocity, radius, friction, &boxes[after..], dt);
+                let rest = (&boxes[after..], after);
+                return touched
+                    + collide_point_with_boxes_recorded(position, velocity, radius, friction, rest, dt, recorder);
             }
         }
-        let (more, moved) = collide_point_with_list(position, velocity, radius, friction, boxes, relisted, after, dt);
+        let (more, moved) = collide_point_with_list(scene, (position, velocity, radius), relisted, after, recorder);
         touched += more;
         match moved {
             None => return touched,
@@ -129,26 +134,28 @@ fn collide_point_after_move(
 
 /// One point through the boxes of `list` (ascending) from index `after` on, until one moves it
 /// (pushes it out, or is a moving box that touches it): the contacts, and that box.
-#[allow(clippy::too_many_arguments)]
-fn collide_point_with_list(
-    position: &mut Vec3,
-    velocity: &mut Vec3,
-    radius: f32,
-    friction: f32,
-    boxes: &[BoxCollider],
+fn collide_point_with_list<R: ContactRecorder>(
+    scene: &PieceScene,
+    (position, velocity, radius): (&mut Vec3, &mut Vec3, f32),
     list: &[u32],
     after: usize,
-    dt: f32,
+    recorder: &mut R,
 ) -> (u32, Option<usize>) {
+    let PieceScene {
+        friction, boxes, dt, ..
+    } = *scene;
     let mut touched = 0;
     for &b in list {
         let b = b as usize;
         if b < after {
             continue;
         }
-        let before = *position;
+        let (before, velocity_before) = (*position, *velocity);
         if collide_point_with_box(position, velocity, radius, friction, &boxes[b], dt) {
             touched += 1;
+            if R::RECORDS {
+                recorder.contact(ColliderKind::Box, b, *velocity - velocity_before);
+            }
             if *position != before || boxes[b].velocity != Vec3::ZERO {
                 return (touched, Some(b));
             }
@@ -157,24 +164,25 @@ fn collide_point_with_list(
     (touched, None)
 }
 
-/// One body's points (or a piece of them).
-pub(super) struct Points<'a> {
+/// One body's points (or a piece of them), and what their contacts are told to.
+pub(super) struct Points<'a, R> {
     positions: [&'a mut [f32]; 3],
     velocities: [&'a mut [f32]; 3],
     radii: &'a [f32],
     inverse_masses: &'a [f32],
+    recorder: &'a mut R,
 }
 
 /// [`collide_points_with_scene`] as a loop over rows of lanes.
-struct SceneContacts<'a> {
-    points: Points<'a>,
+struct SceneContacts<'a, R> {
+    points: Points<'a, R>,
     friction: f32,
     boxes: &'a [BoxCollider],
     grid: Option<&'a BoxGrid>,
     dt: f32,
 }
 
-crate::lane_kernel!(SceneContacts<'_> => u32, |contacts| collide_in_lanes::<W>(contacts));
+crate::lane_kernel!(SceneContacts<'_, R> where [R: ContactRecorder] => u32, |contacts| collide_in_lanes::<W, R>(contacts));
 
 thread_local! {
     /// Each thread's list of a row's candidate boxes, kept between rows and steps.
@@ -221,7 +229,7 @@ struct Row<W: Real> {
     radius: W,
 }
 
-impl Points<'_> {
+impl<R: ContactRecorder> Points<'_, R> {
     /// The row of lanes that starts at point `k`.
     #[inline(always)]
     fn row<W: Real>(&self, k: usize) -> Row<W> {
@@ -241,6 +249,16 @@ impl Points<'_> {
         W::and(inverse_mass.le(W::splat(0.0)), inverse_mass.ge(W::splat(0.0)))
     }
 
+    /// The inverse masses of the row at `k`, where contacts are recorded (zero otherwise, unread).
+    #[inline(always)]
+    fn inverse_masses_for_recorder<W: Real>(&self, k: usize) -> W {
+        if R::RECORDS {
+            W::load(self.inverse_masses, k)
+        } else {
+            W::splat(0.0)
+        }
+    }
+
     /// Writes a row of lanes back at point `k`.
     #[inline(always)]
     fn store_row<W: Real>(&mut self, k: usize, position: V3<W>, velocity: V3<W>) {
@@ -254,12 +272,15 @@ impl Points<'_> {
     }
 
     /// Point `i` through `collide` (scalar work: a closure loses no vector target features
-    /// here), written back; returns what `collide` returns.
+    /// here) with the recorder told of the point, written back; returns what `collide` returns.
     #[inline(always)]
-    fn with_point(&mut self, i: usize, collide: impl FnOnce(&mut Vec3, &mut Vec3) -> u32) -> u32 {
+    fn with_point(&mut self, i: usize, collide: impl FnOnce(&mut Vec3, &mut Vec3, &mut R) -> u32) -> u32 {
         let ([px, py, pz], [vx, vy, vz]) = (&mut self.positions, &mut self.velocities);
         let (mut p, mut v) = (Vec3::new(px[i], py[i], pz[i]), Vec3::new(vx[i], vy[i], vz[i]));
-        let touched = collide(&mut p, &mut v);
+        if R::RECORDS {
+            self.recorder.point(self.inverse_masses[i]);
+        }
+        let touched = collide(&mut p, &mut v, self.recorder);
         (px[i], py[i], pz[i]) = (p.x, p.y, p.z);
         (vx[i], vy[i], vz[i]) = (v.x, v.y, v.z);
         touched
@@ -285,7 +306,7 @@ enum RowPlan<'a, W: Real> {
 /// [`collide_points_with_scene`] a row of lanes at a time, each row by its [`RowPlan`], then the
 /// points short of a row one at a time.
 #[inline(always)]
-fn collide_in_lanes<W: Real>(contacts: SceneContacts) -> u32 {
+fn collide_in_lanes<W: Real, R: ContactRecorder>(contacts: SceneContacts<R>) -> u32 {
     let SceneContacts {
         mut points,
         friction,
@@ -329,9 +350,13 @@ fn collide_in_lanes<W: Real>(contacts: SceneContacts) -> u32 {
         touched += match plan_row(&row, scene.as_ref(), boxes, listed, dt) {
             RowPlan::Untouched => 0,
             RowPlan::EveryBox => {
-                let pinned = points.pinned::<W>(k);
-                let (position, velocity, row_touched) =
-                    collide_row_with_scene(row.position, row.velocity, row.radius, pinned, friction, boxes, dt);
+                let (pinned, inverse_masses) = (points.pinned::<W>(k), points.inverse_masses_for_recorder::<W>(k));
+                let (position, velocity, row_touched) = collide_row_with_scene(
+                    (row.position, row.velocity, row.radius, inverse_masses),
+                    pinned,
+                    (friction, boxes, dt),
+                    points.recorder,
+                );
                 points.store_row(k, position, velocity);
                 row_touched
             }
@@ -411,8 +436,8 @@ fn plan_row<'a, W: Real>(
 /// go on alone. Returns the contacts.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn row_through_listed<W: Real>(
-    points: &mut Points,
+fn row_through_listed<W: Real, R: ContactRecorder>(
+    points: &mut Points<R>,
     k: usize,
     row: Row<W>,
     may_touch: W::Mask,
@@ -423,25 +448,22 @@ fn row_through_listed<W: Real>(
 ) -> u32 {
     let (mut position, mut velocity) = (row.position, row.velocity);
     let mut moved_by = [0usize; 32];
+    let inverse_masses = points.inverse_masses_for_recorder::<W>(k);
     let (mut touched, mut escaped) = collide_row_with_listed(
-        &mut position,
-        &mut velocity,
-        row.radius,
+        (&mut position, &mut velocity, row.radius, inverse_masses),
         W::and_not(may_touch, points.pinned::<W>(k)),
-        scene.friction,
-        scene.boxes,
-        listed,
-        bounds,
-        scene.dt,
+        scene,
+        (listed, bounds),
         &mut moved_by,
+        points.recorder,
     );
     points.store_row(k, position, velocity);
     while escaped != 0 {
         let lane = escaped.trailing_zeros() as usize;
         escaped &= escaped - 1;
         let (i, radius) = (k + lane, points.radii[k + lane]);
-        touched += points.with_point(i, |p, v| {
-            collide_point_after_move(scene, (p, v, radius), moved_by[lane], relisted)
+        touched += points.with_point(i, |p, v, recorder| {
+            collide_point_after_move(scene, (p, v, radius), moved_by[lane], relisted, recorder)
         });
     }
     touched
@@ -450,8 +472,8 @@ fn row_through_listed<W: Real>(
 /// The points of `lanes` in the row at `k` (not pinned ones) alone through the row's listed
 /// boxes. Returns the contacts.
 #[inline(always)]
-fn lanes_through_listed(
-    points: &mut Points,
+fn lanes_through_listed<R: ContactRecorder>(
+    points: &mut Points<R>,
     k: usize,
     mut lanes: u32,
     scene: &PieceScene,
@@ -464,8 +486,8 @@ fn lanes_through_listed(
         lanes &= lanes - 1;
         if points.inverse_masses[i] != 0.0 {
             let radius = points.radii[i];
-            touched += points.with_point(i, |p, v| {
-                collide_point_with_listed(scene, (p, v, radius), listed, relisted)
+            touched += points.with_point(i, |p, v, recorder| {
+                collide_point_with_listed(scene, (p, v, radius), listed, relisted, recorder)
             });
         }
     }
@@ -475,8 +497,8 @@ fn lanes_through_listed(
 /// One of the points short of a row (not pinned), alone: through the boxes near its path, or
 /// every box where there is no grid or its path is not finite.
 #[inline(always)]
-fn collide_last_point(
-    points: &mut Points,
+fn collide_last_point<R: ContactRecorder>(
+    points: &mut Points<R>,
     i: usize,
     scene: Option<&PieceScene>,
     (friction, boxes, dt): (f32, &[BoxCollider], f32),
@@ -484,7 +506,7 @@ fn collide_last_point(
     relisted: &mut Vec<u32>,
 ) -> u32 {
     let radius = points.radii[i];
-    points.with_point(i, |p, v| {
+    points.with_point(i, |p, v, recorder| {
         match (scene, swept_bounds::<f32>((*p).into(), (*v).into(), radius, dt)) {
             (Some(scene), Some((lo, hi))) => {
                 if scene.piece.holds(lo, hi) {
@@ -492,9 +514,9 @@ fn collide_last_point(
                 } else {
                     scene.grid.candidates(lo, hi, listed);
                 }
-                collide_point_with_listed(scene, (p, v, radius), listed, relisted)
+                collide_point_with_listed(scene, (p, v, radius), listed, relisted, recorder)
             }
-            _ => collide_point_with_scene(p, v, radius, friction, boxes, dt),
+            _ => collide_point_with_boxes_recorded(p, v, radius, friction, (boxes, 0), dt, recorder),
         }
     })
 }
@@ -595,16 +617,14 @@ fn piece_swept_bounds<W: Real>(
 
 /// A row of points (one per lane) through every box in scene order, as
 /// [`collide_point_with_scene`] takes each point: the lanes the boxes may touch and that are not
-/// `pinned` take each box's result, the others keep theirs. Returns the row and its contacts.
+/// `pinned` take each box's result, the others keep theirs; each contact told to `recorder`
+/// (with the row's `inverse_masses`). Returns the row and its contacts.
 #[inline(always)]
-fn collide_row_with_scene<W: Real>(
-    mut position: V3<W>,
-    mut velocity: V3<W>,
-    radius: W,
+fn collide_row_with_scene<W: Real, R: ContactRecorder>(
+    (mut position, mut velocity, radius, inverse_masses): (V3<W>, V3<W>, W, W),
     pinned: W::Mask,
-    friction: f32,
-    boxes: &[BoxCollider],
-    dt: f32,
+    (friction, boxes, dt): (f32, &[BoxCollider], f32),
+    recorder: &mut R,
 ) -> (V3<W>, V3<W>, u32) {
     let dt = W::splat(dt);
     // The lanes some box may touch (the others would come through every box unchanged anyway).
@@ -620,12 +640,17 @@ fn collide_row_with_scene<W: Real>(
     }
     let active = W::and_not(may_touch, pinned);
     let mut touched = 0;
-    for collider in boxes {
+    for (b, collider) in boxes.iter().enumerate() {
         let (mut p, mut v) = (position, velocity);
-        let touches = collide_point_with_box_of(&mut p, &mut v, radius, friction, collider, dt);
+        let touches = W::and(
+            collide_point_with_box_of(&mut p, &mut v, radius, friction, collider, dt),
+            active,
+        );
+        let before = velocity;
         position = V3::select(active, p, position);
         velocity = V3::select(active, v, velocity);
-        touched += W::bits(W::and(touches, active)).count_ones();
+        touched += W::bits(touches).count_ones();
+        recorder.lanes::<W>(ColliderKind::Box, b, touches, (before, velocity), inverse_masses);
     }
     (position, velocity, touched)
 }
@@ -691,20 +716,18 @@ const ROW_IN_LANES_FROM: u32 = 4;
 /// that is the same result as long as a lane's path stays within the row's swept `bounds`, which
 /// the list was made for. A lane that a box leaves outside them stops there, with that box in
 /// `moved_by[lane]`, to go on alone. Returns the contacts and those lanes, as bits.
-#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn collide_row_with_listed<W: Real>(
-    position: &mut V3<W>,
-    velocity: &mut V3<W>,
-    radius: W,
+fn collide_row_with_listed<W: Real, R: ContactRecorder>(
+    (position, velocity, radius, inverse_masses): (&mut V3<W>, &mut V3<W>, W, W),
     mut active: W::Mask,
-    friction: f32,
-    boxes: &[BoxCollider],
-    listed: &[u32],
-    (lo, hi): (Vec3, Vec3),
-    dt: f32,
+    scene: &PieceScene,
+    (listed, (lo, hi)): (&[u32], (Vec3, Vec3)),
     moved_by: &mut [usize; 32],
+    recorder: &mut R,
 ) -> (u32, u32) {
+    let PieceScene {
+        friction, boxes, dt, ..
+    } = *scene;
     let (row_lo, row_hi) = (
         V3::new(W::splat(lo.x), W::splat(lo.y), W::splat(lo.z)),
         V3::new(W::splat(hi.x), W::splat(hi.y), W::splat(hi.z)),
@@ -713,10 +736,21 @@ fn collide_row_with_listed<W: Real>(
     for &b in listed {
         let collider = &boxes[b as usize];
         let (mut p, mut v) = (*position, *velocity);
-        let touches = collide_point_with_box_of(&mut p, &mut v, radius, friction, collider, lanes_dt);
+        let touches = W::and(
+            collide_point_with_box_of(&mut p, &mut v, radius, friction, collider, lanes_dt),
+            active,
+        );
+        let before = *velocity;
         *position = V3::select(active, p, *position);
         *velocity = V3::select(active, v, *velocity);
-        touched += W::bits(W::and(touches, active)).count_ones();
+        touched += W::bits(touches).count_ones();
+        recorder.lanes::<W>(
+            ColliderKind::Box,
+            b as usize,
+            touches,
+            (before, *velocity),
+            inverse_masses,
+        );
         let left = W::and_not(
             active,
             paths_within(*position, *velocity, radius, lanes_dt, row_lo, row_hi),
@@ -758,9 +792,20 @@ fn paths_within<W: Real>(position: V3<W>, velocity: V3<W>, radius: W, dt: W, lo:
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+    use crate::collision::{ColliderContacts, ColliderTally, FrameContacts, LocalTally, SceneIndices};
     use proptest::prelude::*;
+
+    /// What `local` recorded, as a report over a step of `dt` (of `boxes` boxes and `shapes`
+    /// shaped colliders).
+    pub(crate) fn report_of(local: &mut LocalTally, (boxes, shapes): (usize, usize), dt: f32) -> ColliderContacts {
+        let tally = ColliderTally::new(boxes, shapes);
+        local.flush_into(&tally, SceneIndices::default());
+        let mut frame = FrameContacts::default();
+        tally.take_step_into(&mut frame);
+        frame.finish(dt)
+    }
 
     /// Per point, every box in scene order: what the other architectures run.
     fn one_point_at_a_time(
@@ -768,18 +813,21 @@ mod tests {
         boxes: &[BoxCollider],
         friction: f32,
         dt: f32,
-    ) -> (Vec<[u32; 6]>, u32) {
-        let mut touched = 0;
+    ) -> (Vec<[u32; 6]>, u32, ColliderContacts) {
+        let (mut touched, mut recorder) = (0, LocalTally::default());
         let state = points
             .iter()
             .map(|&(mut p, mut v, radius, inverse_mass)| {
                 if inverse_mass != 0.0 {
-                    touched += collide_point_with_scene(&mut p, &mut v, radius, friction, boxes, dt);
+                    recorder.point(inverse_mass);
+                    let boxes = (boxes, 0);
+                    touched +=
+                        collide_point_with_boxes_recorded(&mut p, &mut v, radius, friction, boxes, dt, &mut recorder);
                 }
                 [p.x, p.y, p.z, v.x, v.y, v.z].map(f32::to_bits)
             })
             .collect();
-        (state, touched)
+        (state, touched, report_of(&mut recorder, (boxes.len(), 0), dt))
     }
 
     fn in_rows(
@@ -788,31 +836,32 @@ mod tests {
         grid: Option<&BoxGrid>,
         friction: f32,
         dt: f32,
-    ) -> (Vec<[u32; 6]>, u32) {
+    ) -> (Vec<[u32; 6]>, u32, ColliderContacts) {
         let column = |f: fn(&(Vec3, Vec3, f32, f32)) -> f32| points.iter().map(f).collect::<Vec<f32>>();
         let (mut px, mut py, mut pz) = (column(|p| p.0.x), column(|p| p.0.y), column(|p| p.0.z));
         let (mut vx, mut vy, mut vz) = (column(|p| p.1.x), column(|p| p.1.y), column(|p| p.1.z));
         let (radii, inverse) = (column(|p| p.2), column(|p| p.3));
+        let mut recorder = LocalTally::default();
         let touched = collide_points_with_scene(
             [&mut px, &mut py, &mut pz],
             [&mut vx, &mut vy, &mut vz],
             &radii,
             &inverse,
-            friction,
-            boxes,
-            grid,
+            (friction, boxes, grid),
             dt,
+            &mut recorder,
         );
         let state = (0..points.len())
             .map(|i| [px[i], py[i], pz[i], vx[i], vy[i], vz[i]].map(f32::to_bits))
             .collect();
-        (state, touched)
+        (state, touched, report_of(&mut recorder, (boxes.len(), 0), dt))
     }
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(48))]
         /// Points falling and sliding through a field of small boxes (some moving, one large,
-        /// some overlapping the points already), with and without the broad phase.
+        /// some overlapping the points already), with and without the broad phase: the same
+        /// bits, contacts and report of each box's contacts.
         #[test]
         fn the_broad_phase_changes_no_bit(
             field in prop::collection::vec((0.0f32..4.0, 0.0f32..1.0, 0.0f32..4.0, 0.02f32..0.3, 0u8..12), 16..80),

@@ -9,24 +9,26 @@ use glam::Vec3;
 use super::near_piece::NearPiece;
 use super::{Points, Row, Scratch, piece_swept_bounds, swept_bounds};
 use crate::collision::broad_phase::ShapeGrid;
+use crate::collision::reports::{ColliderKind, ContactRecorder};
+#[cfg(doc)]
+use crate::collision::shapes::collide_point_with_shapes;
 use crate::collision::shapes::{
-    ShapeCollider, collide_point_with_shape, collide_point_with_shape_of, collide_point_with_shapes, path_within,
+    ShapeCollider, collide_point_with_shape, collide_point_with_shape_of, collide_point_with_shapes_recorded,
+    path_within,
 };
 use crate::lanes::{self, Real, V3, run_in_widest_lanes};
 
 /// Collides every point of a packed body (or a piece of one) with every shaped collider in turn
 /// and returns the contacts; `grid`, built over `shapes`, picks the shapes near each row. Points
-/// with zero inverse mass (pinned) are left alone.
-#[allow(clippy::too_many_arguments)]
-pub fn collide_points_with_shapes(
+/// with zero inverse mass (pinned) are left alone. Each contact is told to `recorder`.
+pub fn collide_points_with_shapes<R: ContactRecorder>(
     positions: [&mut [f32]; 3],
     velocities: [&mut [f32]; 3],
     radii: &[f32],
     inverse_masses: &[f32],
-    friction: f32,
-    shapes: &[ShapeCollider],
-    grid: Option<&ShapeGrid>,
+    (friction, shapes, grid): (f32, &[ShapeCollider], Option<&ShapeGrid>),
     dt: f32,
+    recorder: &mut R,
 ) -> u32 {
     if shapes.is_empty() {
         return 0;
@@ -37,6 +39,7 @@ pub fn collide_points_with_shapes(
             velocities,
             radii,
             inverse_masses,
+            recorder,
         },
         friction,
         shapes,
@@ -46,15 +49,17 @@ pub fn collide_points_with_shapes(
 }
 
 /// [`collide_points_with_shapes`] as a loop over rows of lanes.
-struct ShapeContacts<'a> {
-    points: Points<'a>,
+struct ShapeContacts<'a, R> {
+    points: Points<'a, R>,
     friction: f32,
     shapes: &'a [ShapeCollider],
     grid: Option<&'a ShapeGrid>,
     dt: f32,
 }
 
-crate::lane_kernel!(ShapeContacts<'_> => u32, |contacts| collide_with_shapes_in_lanes::<W>(contacts));
+crate::lane_kernel!(ShapeContacts<'_, R> where [R: ContactRecorder] => u32, |contacts| {
+    collide_with_shapes_in_lanes::<W, R>(contacts)
+});
 
 /// What a point of a piece goes through: its body's friction, the scene's shapes, their grid,
 /// the shapes near the piece, and the step.
@@ -71,7 +76,7 @@ struct ShapedPiece<'a> {
 /// short of a row one at a time. With a grid, the grid is asked once for the shapes near the
 /// piece, and each row picks its own from those.
 #[inline(always)]
-fn collide_with_shapes_in_lanes<W: Real>(contacts: ShapeContacts<'_>) -> u32 {
+fn collide_with_shapes_in_lanes<W: Real, R: ContactRecorder>(contacts: ShapeContacts<'_, R>) -> u32 {
     let ShapeContacts {
         mut points,
         friction,
@@ -122,7 +127,9 @@ fn collide_with_shapes_in_lanes<W: Real>(contacts: ShapeContacts<'_>) -> u32 {
                 row_through_listed(&mut points, k, row, movable, scene, listed, bounds, relisted)
             }
             _ => {
-                let (position, velocity, row_touched) = row_through_every_shape(row, movable, friction, shapes, dt);
+                let inverse_masses = points.inverse_masses_for_recorder::<W>(k);
+                let (position, velocity, row_touched) =
+                    row_through_every_shape((row, inverse_masses), movable, (friction, shapes, dt), points.recorder);
                 points.store_row(k, position, velocity);
                 row_touched
             }
@@ -132,9 +139,9 @@ fn collide_with_shapes_in_lanes<W: Real>(contacts: ShapeContacts<'_>) -> u32 {
     for i in k..len {
         if points.inverse_masses[i] != 0.0 {
             let radius = points.radii[i];
-            touched += points.with_point(i, |p, v| match &scene {
-                Some(scene) => point_through_shapes_near(scene, (p, v, radius), 0, relisted),
-                None => collide_point_with_shapes(p, v, radius, friction, shapes, dt),
+            touched += points.with_point(i, |p, v, recorder| match &scene {
+                Some(scene) => point_through_shapes_near(scene, (p, v, radius), 0, relisted, recorder),
+                None => collide_point_with_shapes_recorded(p, v, radius, friction, (shapes, 0), dt, recorder),
             });
         }
     }
@@ -152,23 +159,28 @@ fn shapes_near<W: Real>(scene: &ShapedPiece, lo: Vec3, hi: Vec3, out: &mut Vec<u
     }
 }
 
-/// A row through every shape in scene order; returns its state and contacts.
+/// A row through every shape in scene order, each contact told to `recorder` (with the row's
+/// `inverse_masses`); returns its state and contacts.
 #[inline(always)]
-fn row_through_every_shape<W: Real>(
-    row: Row<W>,
+fn row_through_every_shape<W: Real, R: ContactRecorder>(
+    (row, inverse_masses): (Row<W>, W),
     movable: W::Mask,
-    friction: f32,
-    shapes: &[ShapeCollider],
-    dt: f32,
+    (friction, shapes, dt): (f32, &[ShapeCollider], f32),
+    recorder: &mut R,
 ) -> (V3<W>, V3<W>, u32) {
     let (mut position, mut velocity) = (row.position, row.velocity);
     let mut touched = 0;
-    for shape in shapes {
+    for (s, shape) in shapes.iter().enumerate() {
         let (mut p, mut v) = (position, velocity);
-        let hit = collide_point_with_shape_of(&mut p, &mut v, row.radius, friction, shape, dt);
+        let hit = W::and(
+            collide_point_with_shape_of(&mut p, &mut v, row.radius, friction, shape, dt),
+            movable,
+        );
+        let before = velocity;
         position = V3::select(movable, p, position);
         velocity = V3::select(movable, v, velocity);
-        touched += W::bits(W::and(hit, movable)).count_ones();
+        touched += W::bits(hit).count_ones();
+        recorder.lanes::<W>(ColliderKind::Shape, s, hit, (before, velocity), inverse_masses);
     }
     (position, velocity, touched)
 }
@@ -178,8 +190,8 @@ fn row_through_every_shape<W: Real>(
 /// that are near its new path. Returns the contacts.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn row_through_listed<W: Real>(
-    points: &mut Points,
+fn row_through_listed<W: Real, R: ContactRecorder>(
+    points: &mut Points<R>,
     k: usize,
     row: Row<W>,
     movable: W::Mask,
@@ -195,6 +207,7 @@ fn row_through_listed<W: Real>(
     let mut active = movable;
     let mut resume_at = [0usize; 32];
     let (mut escaped, mut touched) = (0u32, 0);
+    let inverse_masses = points.inverse_masses_for_recorder::<W>(k);
     for &s in listed {
         let (mut p, mut v) = (position, velocity);
         let hit = W::and(
@@ -204,9 +217,13 @@ fn row_through_listed<W: Real>(
         if W::bits(hit) == 0 {
             continue;
         }
+        let before = velocity;
         position = V3::select(active, p, position);
         velocity = V3::select(active, v, velocity);
         touched += W::bits(hit).count_ones();
+        points
+            .recorder
+            .lanes::<W>(ColliderKind::Shape, s as usize, hit, (before, velocity), inverse_masses);
         let left = W::and_not(hit, swept_box_within(position, velocity, row.radius, bounds, dt));
         let mut left_bits = W::bits(left);
         escaped |= left_bits;
@@ -222,8 +239,8 @@ fn row_through_listed<W: Real>(
         escaped &= escaped - 1;
         let (i, after) = (k + lane, resume_at[lane]);
         let radius = points.radii[i];
-        touched += points.with_point(i, |p, v| {
-            point_through_shapes_near(scene, (p, v, radius), after, relisted)
+        touched += points.with_point(i, |p, v, recorder| {
+            point_through_shapes_near(scene, (p, v, radius), after, relisted, recorder)
         });
     }
     touched
@@ -232,11 +249,12 @@ fn row_through_listed<W: Real>(
 /// One point through the shapes from index `after` on that are near its path, asking again
 /// whenever a shape moves it out of the bounds they were found for (through every later shape
 /// when its path has no finite bounds). Returns the contacts.
-fn point_through_shapes_near(
+fn point_through_shapes_near<R: ContactRecorder>(
     scene: &ShapedPiece,
     (position, velocity, radius): (&mut Vec3, &mut Vec3, f32),
     mut after: usize,
     relisted: &mut Vec<u32>,
+    recorder: &mut R,
 ) -> u32 {
     let ShapedPiece {
         friction, shapes, dt, ..
@@ -244,12 +262,18 @@ fn point_through_shapes_near(
     let mut touched = 0;
     'listing: loop {
         let Some((lo, hi)) = swept_bounds::<f32>((*position).into(), (*velocity).into(), radius, dt) else {
-            return touched + collide_point_with_shapes(position, velocity, radius, friction, &shapes[after..], dt);
+            let rest = (&shapes[after..], after);
+            return touched
+                + collide_point_with_shapes_recorded(position, velocity, radius, friction, rest, dt, recorder);
         };
         shapes_near::<f32>(scene, lo, hi, relisted);
         for &s in relisted.iter().filter(|&&s| s as usize >= after) {
+            let before = *velocity;
             if collide_point_with_shape(position, velocity, radius, friction, &shapes[s as usize], dt) {
                 touched += 1;
+                if R::RECORDS {
+                    recorder.contact(ColliderKind::Shape, s as usize, *velocity - before);
+                }
                 let (p, v) = ((*position).into(), (*velocity).into());
                 if !swept_box_within::<f32>(p, v, radius, (lo, hi), dt) {
                     after = s as usize + 1;
@@ -274,7 +298,8 @@ mod tests {
     use proptest::prelude::*;
 
     use super::*;
-    use crate::collision::Shape;
+    use crate::collision::batch::tests::report_of;
+    use crate::collision::{LocalTally, Shape, collide_point_with_shapes};
 
     /// `count` mixed shapes over a 3 m square: boxes turned any way, spheres, capsules; every
     /// fifth one moving or turning; a ground plane first.
@@ -339,29 +364,34 @@ mod tests {
             let radii = column(&|r| r.2);
             let inverse = column(&|r| if r.3 == 0 { 0.0 } else { 1.0 });
             let mut expected = Vec::new();
-            let mut expected_touched = 0;
+            let (mut expected_touched, mut expected_recorder) = (0, LocalTally::default());
             for i in 0..raw.len() {
                 let (mut p, mut v) = (Vec3::new(px[i], py[i], pz[i]), Vec3::new(vx[i], vy[i], vz[i]));
                 if inverse[i] != 0.0 {
-                    expected_touched += collide_point_with_shapes(&mut p, &mut v, radii[i], 0.4, &shapes, dt);
+                    expected_recorder.point(inverse[i]);
+                    let every = (&shapes[..], 0);
+                    expected_touched += collide_point_with_shapes_recorded(&mut p, &mut v, radii[i], 0.4, every, dt, &mut expected_recorder);
                 }
                 expected.push([p, v].map(|w| w.to_array().map(f32::to_bits)));
             }
+            let mut recorder = LocalTally::default();
             let touched = collide_points_with_shapes(
                 [&mut px, &mut py, &mut pz],
                 [&mut vx, &mut vy, &mut vz],
                 &radii,
                 &inverse,
-                0.4,
-                &shapes,
-                Some(&grid),
+                (0.4, &shapes, Some(&grid)),
                 dt,
+                &mut recorder,
             );
             let got: Vec<_> = (0..raw.len())
                 .map(|i| [Vec3::new(px[i], py[i], pz[i]), Vec3::new(vx[i], vy[i], vz[i])].map(|w| w.to_array().map(f32::to_bits)))
                 .collect();
             prop_assert_eq!(touched, expected_touched);
             prop_assert_eq!(got, expected);
+            // Each shape's contacts, recorded lane by lane, are those of one point at a time.
+            let count = (0, shapes.len());
+            prop_assert_eq!(report_of(&mut recorder, count, dt), report_of(&mut expected_recorder, count, dt));
         }
     }
 
@@ -410,6 +440,7 @@ mod tests {
             velocities: [&mut vx, &mut vy, &mut vz],
             radii: &radii,
             inverse_masses: &inverse,
+            recorder: &mut (),
         };
         let row = points.row::<W>(0);
         let bounds = swept_bounds(row.position, row.velocity, row.radius, dt).unwrap();

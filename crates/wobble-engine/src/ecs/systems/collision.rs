@@ -4,12 +4,12 @@ use std::sync::atomic::Ordering;
 
 use bevy_ecs::prelude::*;
 
-use crate::collision::{CollectedBodies, ContactPoint, collide_point_with_scene, collide_point_with_shapes};
+use crate::collision::{CollectedBodies, ContactPoint};
 use crate::ecs::components::{
     BodyMember, PointCollider, PointMass, PointMaterial, Position, SceneBox, SceneShape, Velocity,
 };
 use crate::ecs::resources::{
-    ColliderPoses, ContactCounters, SceneColliderFilter, ShapePoses, SimulationClock, SimulationConfig,
+    ColliderPoses, ContactCounters, ContactReports, SceneColliderFilter, ShapePoses, SimulationClock, SimulationConfig,
     SoftContactsOfStep,
 };
 
@@ -110,6 +110,7 @@ pub fn resolve_scene_contacts(
     shape_poses: Res<ShapePoses>,
     filter: Res<SceneColliderFilter>,
     counters: Res<ContactCounters>,
+    reports: Res<ContactReports>,
     mut points: Query<(
         &BodyMember,
         &PointCollider,
@@ -124,15 +125,16 @@ pub fn resolve_scene_contacts(
     }
     let dt = config.dt;
     let (all_boxes, all_shapes, filter, counters) = (&poses.0, &shape_poses.0, &filter.0, &*counters);
+    let tally = reports.0.as_ref();
     for_each_point!(points, |(member, collider, mass, material, mut pos, mut vel)| {
         if mass.inverse_mass == 0.0 {
             return;
         }
-        let (poses, shapes) = filter.for_body(member.body_index as usize, all_boxes, all_shapes);
         let (mut p, mut v) = (pos.0, vel.0);
-        let (radius, friction) = (collider.radius, material.friction);
-        let touching = collide_point_with_scene(&mut p, &mut v, radius, friction, poses, dt)
-            + collide_point_with_shapes(&mut p, &mut v, radius, friction, shapes, dt);
+        let point = (&mut p, &mut v, collider.radius, mass.inverse_mass);
+        let colliders = (&all_boxes[..], &all_shapes[..]);
+        let body = member.body_index as usize;
+        let touching = filter.collide_point(body, point, material.friction, colliders, tally, dt);
         if touching > 0 {
             pos.0 = p;
             vel.0 = v;
