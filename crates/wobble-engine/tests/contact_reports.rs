@@ -139,7 +139,7 @@ fn an_ignored_collider_reports_no_contact() {
 #[test]
 fn reports_of_a_body_in_pieces_are_those_of_one_point_at_a_time() {
     let model = model(
-        "Scene(substeps: 4, bodies: [Body(shape: Lattice(counts: (20, 6, 20), spacing: 0.05), position: (0.0, 0.2, 0.0), \
+        "Scene(substeps: 10, bodies: [Body(shape: Lattice(counts: (20, 6, 20), spacing: 0.05), position: (0.0, 0.2, 0.0), \
          velocity: (0.3, -1.0, 0.1), stiffness: 200.0)], \
          colliders: [Collider(name: \"ground\", center: (0.0, -0.5, 0.0), half_extents: (2.0, 0.5, 2.0))], \
          shaped_colliders: [ShapedCollider(name: \"ball\", shape: Sphere(radius: 0.2), position: (0.1, 0.0, 0.0))])",
