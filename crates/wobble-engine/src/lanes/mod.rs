@@ -194,6 +194,18 @@ pub fn select_mask<R: Real>(mask: R::Mask, a: R::Mask, b: R::Mask) -> R::Mask {
     R::or(R::and(mask, a), R::and_not(b, mask))
 }
 
+/// The mask set in the lanes whose bits are set in `bits` (lane `k` in bit `k`).
+#[inline(always)]
+pub fn mask_of_bits<R: Real>(bits: u32) -> R::Mask {
+    let mut ones = [0.0f32; 32];
+    for (k, one) in ones.iter_mut().enumerate().take(R::LANES) {
+        if bits >> k & 1 == 1 {
+            *one = 1.0;
+        }
+    }
+    R::load(&ones, 0).ge(R::splat(0.5))
+}
+
 /// The first `taken` lanes of a row as bits (lane `k` in bit `k`), for a row that runs past the
 /// end of its slice: lanes `taken..` are not part of it.
 #[inline(always)]

@@ -3,7 +3,8 @@
 
 use glam::Vec3;
 
-use super::{Triangle, TriangleMesh, facing};
+use super::tree::Meeting;
+use super::{TriangleMesh, facing};
 use crate::collision::shapes::{ShapeCollider, path_in_frame, path_meets_box, path_within, respond_to_surface};
 use crate::lanes::{self, Real, V3};
 
@@ -15,10 +16,28 @@ const MOST_LANES: usize = 32;
 /// them again.
 const PASSES: u32 = 3;
 
+/// Metres added to a point's reach for rounding, so that the cull before the contact formula
+/// leaves out only triangles that are clearly too far away.
+const REACH_SLACK: f32 = 1e-5;
+
+/// The walk's box is wider than the paths it holds by this fraction of the largest radius, so
+/// that the small push of a resting contact keeps a point within it (a point pushed out of it
+/// walks the tree again on its own).
+const WALK_MARGIN: f32 = 0.25;
+
+/// How many times the size of its largest path (the sum of its box's sides) a row's box may be
+/// and still be walked as one.
+const SPREAD: f32 = 4.0;
+
+/// The most triangles a walk lists for the passes after the first; a walk that meets more
+/// walks the tree again in every pass.
+const MOST_LISTED: usize = 512;
+
 /// Collides the `near` lanes with `mesh`, the shape of `collider`, and returns the lanes that
-/// touch it. The tree is walked once for the box that holds the row's paths; a lane that a
-/// triangle moves out of that box goes on alone through the triangles after it. Lanes that two
-/// or more triangles move go through the mesh again, up to [`PASSES`] times.
+/// touch it. Lanes spread far apart go through it one at a time; otherwise the tree is walked
+/// once for the box that holds the row's paths, and a lane that a triangle moves out of that
+/// box goes on alone through the triangles after it. Lanes that two or more triangles move go
+/// through the mesh again, up to [`PASSES`] times.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn collide_with_mesh_of<R: Real>(
@@ -38,6 +57,16 @@ pub(crate) fn collide_with_mesh_of<R: Real>(
         mesh,
         dt,
     };
+    if lanes.spread(*position, *velocity, near) {
+        let fresh = |_| Resume {
+            first: 0,
+            moved: false,
+            again: false,
+            pass: 0,
+        };
+        let touched = lanes.lanes_alone(position, velocity, R::bits(near), fresh);
+        return R::and(near, lanes::mask_of_bits::<R>(touched));
+    }
     let start = Resume {
         first: 0,
         moved: lanes::no_lane::<R>(),
@@ -74,8 +103,29 @@ struct Walked<M> {
 }
 
 impl<R: Real> Lanes<'_, R> {
+    /// Whether the `near` lanes are better met one at a time: fewer than three of them, or
+    /// paths spread over a box [`SPREAD`] times the size of the largest path's, so that most
+    /// triangles a walk for the whole row finds are near none of them (a row of a lattice
+    /// lying on a fine mesh). A point alone gets the same bits as in a row.
+    #[inline(always)]
+    fn spread(&self, position: V3<R>, velocity: V3<R>, near: R::Mask) -> bool {
+        if R::LANES == 1 {
+            return false;
+        }
+        if R::bits(near).count_ones() < 3 {
+            return true;
+        }
+        let (start, end) = path_in_frame(position, velocity, self.collider, self.dt);
+        let (lo, hi) = paths_box(start, end, self.radius, near);
+        let travel = end - start;
+        let size = travel.x.abs() + travel.y.abs() + travel.z.abs() + self.radius * R::splat(6.0);
+        let largest = R::select(near, size, R::splat(0.0)).max_lane();
+        let row = (hi - lo).element_sum();
+        row.is_nan() || row > SPREAD * largest
+    }
+
     /// The `active` lanes through the mesh from `resume` on, pass after pass; returns the lanes
-    /// that touch it.
+    /// that touch it. The triangles the first pass meets are listed for the passes after it.
     #[inline(always)]
     fn through_mesh(
         &self,
@@ -85,9 +135,10 @@ impl<R: Real> Lanes<'_, R> {
         resume: Resume<R::Mask>,
     ) -> R::Mask {
         let (mut active, mut resume) = (active, resume);
+        let mut listing = Listing::new();
         let mut touched = lanes::no_lane::<R>();
         loop {
-            let walked = self.walk(position, velocity, active, resume);
+            let walked = self.walk(position, velocity, active, resume, &mut listing);
             touched = R::or(touched, walked.touched);
             if R::bits(walked.again) == 0 || resume.pass + 1 >= PASSES {
                 return touched;
@@ -103,7 +154,9 @@ impl<R: Real> Lanes<'_, R> {
     }
 
     /// One pass of the `active` lanes through the triangles near their paths, in order, from
-    /// `resume` on. Lanes that leave the walk's box finish their passes alone.
+    /// `resume` on: those `listing` holds when it is complete, else those the tree finds for the
+    /// box that holds the paths (a little wider, see [`WALK_MARGIN`]), which the
+    /// walk lists when it starts at the first triangle.
     #[inline(always)]
     fn walk(
         &self,
@@ -111,6 +164,42 @@ impl<R: Real> Lanes<'_, R> {
         velocity: &mut V3<R>,
         active: R::Mask,
         resume: Resume<R::Mask>,
+        listing: &mut Listing,
+    ) -> Walked<R::Mask> {
+        if R::bits(active) == 0 {
+            return Walked {
+                touched: active,
+                again: active,
+            };
+        }
+        let (walk, triangles) = if listing.complete {
+            (listing.walk, Triangles::Listed { next: 0 })
+        } else {
+            let (start, end) = path_in_frame(*position, *velocity, self.collider, self.dt);
+            let margin = WALK_MARGIN * R::select(active, self.radius, R::splat(0.0)).max_lane();
+            let walk = widened(paths_box(start, end, self.radius, active), margin);
+            let meeting = self.mesh.tree().meeting(walk.0, walk.1, resume.first);
+            if resume.first == 0 {
+                listing.start(walk);
+                (walk, Triangles::Listing(meeting))
+            } else {
+                (walk, Triangles::Tree(meeting))
+            }
+        };
+        self.walk_through(position, velocity, (active, resume), walk, triangles, listing)
+    }
+
+    /// The pass of [`Self::walk`] through `triangles` (ascending) for the box `walk`. Lanes that
+    /// leave the walk's box finish their passes alone.
+    #[inline(always)]
+    fn walk_through(
+        &self,
+        position: &mut V3<R>,
+        velocity: &mut V3<R>,
+        (active, resume): (R::Mask, Resume<R::Mask>),
+        walk: (Vec3, Vec3),
+        mut triangles: Triangles,
+        listing: &mut Listing,
     ) -> Walked<R::Mask> {
         let Self {
             radius,
@@ -119,29 +208,28 @@ impl<R: Real> Lanes<'_, R> {
             mesh,
             dt,
         } = *self;
-        if R::bits(active) == 0 {
-            return Walked {
-                touched: active,
-                again: active,
-            };
-        }
         let (mut start, mut end) = path_in_frame(*position, *velocity, collider, dt);
-        let walk = paths_box(start, end, radius, active);
         let half_thickness = mesh.sides().half_thickness();
-        let half = Vec3::splat(half_thickness);
-        let mut reach = radius + length(end - start) + R::splat(half_thickness);
+        let mut reach = reach_of(radius, start, end, half_thickness);
         let (mut active, mut moved) = (active, resume.moved);
         let (mut touched, mut again) = (lanes::no_lane::<R>(), resume.again);
         let mut resume_at = [0u32; MOST_LANES];
         let (mut escaped, mut again_at) = (0u32, 0u32);
-        for t in mesh.tree().meeting(walk.0, walk.1, resume.first) {
-            let triangle = &mesh.triangles()[t as usize];
-            let (lo, hi) = triangle.bounds();
-            let meets = R::and(active, path_meets_box(start, end, radius, (lo - half, hi + half)));
+        let mut ran_out = false;
+        loop {
+            let Some(t) = triangles.next(listing) else {
+                ran_out = true;
+                break;
+            };
+            let meets = R::and(
+                active,
+                path_meets_box(start, end, radius, mesh.triangle_box(t as usize)),
+            );
             if R::bits(meets) == 0 {
                 continue;
             }
-            let meets = R::and(meets, within_reach(triangle, start, reach));
+            let triangle = &mesh.triangles()[t as usize];
+            let meets = R::and(meets, triangle.may_lie_within(start, reach));
             let meets = R::and(meets, facing(mesh.sides(), triangle, start));
             if R::bits(meets) == 0 {
                 continue;
@@ -155,7 +243,7 @@ impl<R: Real> Lanes<'_, R> {
             again = R::or(again, R::and(hit, moved));
             moved = R::or(moved, hit);
             (start, end) = path_in_frame(*position, *velocity, collider, dt);
-            reach = radius + length(end - start) + R::splat(half_thickness);
+            reach = reach_of(radius, start, end, half_thickness);
             // Lanes whose new path leaves the walk's box may meet triangles the walk skips.
             let left = R::and_not(hit, path_within(start, end, radius, walk));
             again_at |= R::bits(R::and(again, left));
@@ -168,8 +256,12 @@ impl<R: Real> Lanes<'_, R> {
             active = R::and_not(active, left);
             again = R::and_not(again, left);
             if !R::any(active) {
+                // The walk stops short: a listing misses the triangles after this one.
                 break;
             }
+        }
+        if ran_out && matches!(triangles, Triangles::Listing(_)) {
+            listing.finish();
         }
         let alone = Escaped {
             lanes: escaped,
@@ -183,28 +275,142 @@ impl<R: Real> Lanes<'_, R> {
 
     /// Each lane that left a walk's box through the rest of its passes on its own.
     fn finish_alone(&self, position: &mut V3<R>, velocity: &mut V3<R>, escaped: Escaped) {
-        let mut lanes = escaped.lanes;
-        while lanes != 0 {
-            let lane = lanes.trailing_zeros() as usize;
-            lanes &= lanes - 1;
-            let (mut p, mut v) = (lane_of(*position, lane), lane_of(*velocity, lane));
+        self.lanes_alone(position, velocity, escaped.lanes, |lane| Resume {
+            first: escaped.resume_at[lane],
+            moved: true,
+            again: escaped.again >> lane & 1 == 1,
+            pass: escaped.pass,
+        });
+    }
+
+    /// The lanes set in `lanes` through the mesh one at a time, each from where `resume` says;
+    /// returns those that touch it (bits).
+    fn lanes_alone(
+        &self,
+        position: &mut V3<R>,
+        velocity: &mut V3<R>,
+        lanes: u32,
+        resume: impl Fn(usize) -> Resume<bool>,
+    ) -> u32 {
+        let mut columns = [[0.0f32; MOST_LANES]; 7];
+        for (column, values) in columns.iter_mut().zip([
+            position.x,
+            position.y,
+            position.z,
+            velocity.x,
+            velocity.y,
+            velocity.z,
+            self.radius,
+        ]) {
+            values.store(column, 0);
+        }
+        let (mut left, mut touched) = (lanes, 0u32);
+        while left != 0 {
+            let lane = left.trailing_zeros() as usize;
+            left &= left - 1;
+            let column = |k: usize| V3::new(columns[k][lane], columns[k + 1][lane], columns[k + 2][lane]);
+            let (mut p, mut v) = (column(0), column(3));
             let alone = Lanes::<f32> {
-                radius: lane_value(self.radius, lane),
+                radius: columns[6][lane],
                 friction: self.friction,
                 collider: self.collider,
                 mesh: self.mesh,
                 dt: self.dt,
             };
-            let resume = Resume {
-                first: escaped.resume_at[lane],
-                moved: true,
-                again: escaped.again >> lane & 1 == 1,
-                pass: escaped.pass,
-            };
-            alone.through_mesh(&mut p, &mut v, true, resume);
-            *position = with_lane(*position, lane, p);
-            *velocity = with_lane(*velocity, lane, v);
+            if alone.through_mesh(&mut p, &mut v, true, resume(lane)) {
+                touched |= 1 << lane;
+            }
+            for (k, value) in [p.x, p.y, p.z, v.x, v.y, v.z].into_iter().enumerate() {
+                columns[k][lane] = value;
+            }
         }
+        let row = |k: usize| {
+            V3::new(
+                R::load(&columns[k], 0),
+                R::load(&columns[k + 1], 0),
+                R::load(&columns[k + 2], 0),
+            )
+        };
+        (*position, *velocity) = (row(0), row(3));
+        touched
+    }
+}
+
+/// Where a pass takes its triangles from, in ascending order.
+enum Triangles<'a> {
+    /// The listing of an earlier pass, from entry `next` on.
+    Listed { next: usize },
+    /// The tree's walk.
+    Tree(Meeting<'a>),
+    /// The tree's walk, each triangle added to the listing.
+    Listing(Meeting<'a>),
+}
+
+impl Triangles<'_> {
+    /// The next triangle, if any.
+    #[inline(always)]
+    fn next(&mut self, listing: &mut Listing) -> Option<u32> {
+        match self {
+            Triangles::Listed { next } => {
+                let t = listing.triangles[..listing.len].get(*next).copied();
+                *next += 1;
+                t
+            }
+            Triangles::Tree(meeting) => meeting.next(),
+            Triangles::Listing(meeting) => {
+                let t = meeting.next();
+                if let Some(t) = t {
+                    listing.push(t);
+                }
+                t
+            }
+        }
+    }
+}
+
+/// The triangles, in order, that a first pass walked through for its box, for the later passes
+/// of the same lanes.
+struct Listing {
+    triangles: [u32; MOST_LISTED],
+    len: usize,
+    /// Whether `triangles[..len]` holds every triangle the tree found for `walk` (the walk
+    /// started at the first triangle, went to the end and had room for them all).
+    complete: bool,
+    /// More than `MOST_LISTED` were found.
+    overflowed: bool,
+    walk: (Vec3, Vec3),
+}
+
+impl Listing {
+    fn new() -> Self {
+        Self {
+            triangles: [0; MOST_LISTED],
+            len: 0,
+            complete: false,
+            overflowed: false,
+            walk: (Vec3::ZERO, Vec3::ZERO),
+        }
+    }
+
+    /// Starts listing the triangles of a walk through `walk`.
+    fn start(&mut self, walk: (Vec3, Vec3)) {
+        (self.len, self.complete, self.overflowed, self.walk) = (0, false, false, walk);
+    }
+
+    #[inline(always)]
+    fn push(&mut self, t: u32) {
+        match self.triangles.get_mut(self.len) {
+            Some(slot) => {
+                *slot = t;
+                self.len += 1;
+            }
+            None => self.overflowed = true,
+        }
+    }
+
+    /// The walk went through every triangle the tree found.
+    fn finish(&mut self) {
+        self.complete = !self.overflowed;
     }
 }
 
@@ -238,14 +444,18 @@ fn paths_box<R: Real>(start: V3<R>, end: V3<R>, radius: R, active: R::Mask) -> (
     }
 }
 
-/// The lanes at `p` whose `reach` (radius, travel and the mesh's half thickness) may meet
-/// `triangle`: a point farther than that from the triangle's bounding ball cannot reach it
-/// this step.
+/// How far a point may be from a triangle and still touch it this step: its radius, its
+/// travel relative to the mesh and the mesh's half thickness, and a little more for rounding
+/// (the cull must never leave out a triangle the contact formula would touch).
 #[inline(always)]
-fn within_reach<R: Real>(triangle: &Triangle, p: V3<R>, reach: R) -> R::Mask {
-    let from_centre = p - V3::splat(triangle.centre);
-    let most = reach + R::splat(triangle.extent);
-    from_centre.dot(from_centre).le(most * most)
+fn reach_of<R: Real>(radius: R, start: V3<R>, end: V3<R>, half_thickness: f32) -> R {
+    radius + length(end - start) + R::splat(half_thickness + REACH_SLACK)
+}
+
+/// `(lo, hi)` widened by `margin` on every side.
+#[inline(always)]
+fn widened((lo, hi): (Vec3, Vec3), margin: f32) -> (Vec3, Vec3) {
+    (lo - Vec3::splat(margin), hi + Vec3::splat(margin))
 }
 
 /// `|v|`.
@@ -264,37 +474,4 @@ fn lowest<R: Real>(a: R, b: R, radius: R, active: R::Mask) -> f32 {
 #[inline(always)]
 fn highest<R: Real>(a: R, b: R, radius: R, active: R::Mask) -> f32 {
     R::select(active, lanes::max(a, b) + radius, R::splat(f32::NEG_INFINITY)).max_lane()
-}
-
-/// Lane `lane` of `v`.
-#[inline(always)]
-fn lane_value<R: Real>(v: R, lane: usize) -> f32 {
-    let mut values = [0.0f32; MOST_LANES];
-    v.store(&mut values, 0);
-    values[lane]
-}
-
-/// Lane `lane` of a vector of lanes.
-#[inline(always)]
-fn lane_of<R: Real>(v: V3<R>, lane: usize) -> V3<f32> {
-    V3::new(lane_value(v.x, lane), lane_value(v.y, lane), lane_value(v.z, lane))
-}
-
-/// `v` with lane `lane` set to `value`.
-#[inline(always)]
-fn with_lane<R: Real>(v: V3<R>, lane: usize, value: V3<f32>) -> V3<R> {
-    V3::new(
-        with_lane_value(v.x, lane, value.x),
-        with_lane_value(v.y, lane, value.y),
-        with_lane_value(v.z, lane, value.z),
-    )
-}
-
-/// `v` with lane `lane` set to `value`.
-#[inline(always)]
-fn with_lane_value<R: Real>(v: R, lane: usize, value: f32) -> R {
-    let mut values = [0.0f32; MOST_LANES];
-    v.store(&mut values, 0);
-    values[lane] = value;
-    R::load(&values, 0)
 }

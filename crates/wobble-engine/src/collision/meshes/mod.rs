@@ -85,6 +85,8 @@ pub enum MeshError {
 #[derive(Clone, Debug, PartialEq)]
 pub struct TriangleMesh {
     triangles: Vec<Triangle>,
+    /// Each stored triangle's box widened by half the thickness (lowest and highest corner).
+    boxes: Vec<(Vec3, Vec3)>,
     /// Each stored triangle's index among the triangles given.
     given_index: Vec<u32>,
     tree: TriangleTree,
@@ -135,6 +137,7 @@ impl TriangleMesh {
         let bounds = tree.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
         Ok(Self {
             triangles: order.iter().map(|&i| built[i as usize]).collect(),
+            boxes: order.iter().map(|&i| boxes[i as usize]).collect(),
             given_index: order,
             tree,
             sides,
@@ -178,6 +181,12 @@ impl TriangleMesh {
     /// The triangles, in the tree's order.
     pub fn triangles(&self) -> &[Triangle] {
         &self.triangles
+    }
+
+    /// The box of the stored triangle `t` widened by half the mesh's thickness on every side.
+    #[inline(always)]
+    pub(crate) fn triangle_box(&self, t: usize) -> (Vec3, Vec3) {
+        self.boxes[t]
     }
 
     /// Index among the triangles given of the stored triangle `t`.

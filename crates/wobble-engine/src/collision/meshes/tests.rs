@@ -175,18 +175,23 @@ proptest! {
         }
         // The same point through every triangle one by one, as one-triangle meshes in the
         // tree's order, pass after pass while two or more triangles move it (at most three),
-        // ends where the mesh leaves it.
+        // ends where the mesh leaves it. The mesh's reach is asked once, before the first
+        // pass: the pieces reach everywhere.
         let pieces: Vec<ShapeCollider> = mesh
             .triangles()
             .iter()
             .map(|t| {
                 let single = TriangleMesh::new(&[t.a, t.b, t.c], &[[0, 1, 2]], mesh.sides()).unwrap();
-                ShapeCollider { shape: Shape::Mesh(Arc::new(single)), ..collider.clone() }
+                let everywhere = (Vec3::NEG_INFINITY, Vec3::INFINITY);
+                ShapeCollider { shape: Shape::Mesh(Arc::new(single)), reach: everywhere, ..collider.clone() }
             })
             .collect();
         for (i, &(p0, v0, r)) in points.iter().enumerate() {
             let (mut p, mut v) = (p0, v0);
-            for _pass in 0..3 {
+            let end = p + v * dt;
+            let (lo, hi) = collider.reach;
+            let near = (p.min(end) - Vec3::splat(r)).cmple(hi).all() && (p.max(end) + Vec3::splat(r)).cmpge(lo).all();
+            for _pass in 0..if near { 3 } else { 0 } {
                 let moves = pieces
                     .iter()
                     .filter(|piece| collide_point_with_shape(&mut p, &mut v, r, 0.3, piece, dt))

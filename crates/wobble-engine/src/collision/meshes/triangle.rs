@@ -3,7 +3,7 @@
 
 use glam::Vec3;
 
-use crate::lanes::{Real, V3};
+use crate::lanes::{self, Real, V3};
 
 /// A triangle, corners counter-clockwise seen from the side its normal points to.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -16,10 +16,11 @@ pub struct Triangle {
     pub c: Vec3,
     /// Unit normal, `(b − a) × (c − a)` normalised.
     pub normal: Vec3,
-    /// The centroid, the centre of a ball that holds the triangle.
-    pub centre: Vec3,
-    /// The radius of that ball: the centroid's distance to the farthest corner.
-    pub extent: f32,
+    /// The outward unit normals of the edges `ab`, `bc` and `ca` in the triangle's plane: the
+    /// triangle is where `p · edge_normals[k] <= edge_offsets[k]` for every edge.
+    pub edge_normals: [Vec3; 3],
+    /// Each edge's `edge_normals[k] · corner` for a corner on it.
+    pub edge_offsets: [f32; 3],
 }
 
 /// The smallest area, relative to the square of the longest edge, that a triangle may have and
@@ -36,15 +37,19 @@ impl Triangle {
             .max((c - a).length_squared())
             .max((c - b).length_squared());
         let area = cross.length();
-        let centre = (a + b + c) / 3.0;
-        let extent = a.distance(centre).max(b.distance(centre)).max(c.distance(centre));
-        (area.is_finite() && area > THINNEST * longest).then(|| Self {
+        if !(area.is_finite() && area > THINNEST * longest) {
+            return None;
+        }
+        let normal = cross / area;
+        let edge_normals = [(b - a).cross(normal), (c - b).cross(normal), (a - c).cross(normal)].map(Vec3::normalize);
+        let edge_offsets = [edge_normals[0].dot(a), edge_normals[1].dot(b), edge_normals[2].dot(c)];
+        Some(Self {
             a,
             b,
             c,
-            normal: cross / area,
-            centre,
-            extent,
+            normal,
+            edge_normals,
+            edge_offsets,
         })
     }
 
@@ -92,6 +97,25 @@ impl Triangle {
         closest = V3::select(R::and(d3.ge(zero), d4.le(d3)), b, closest);
         // At corner A.
         V3::select(R::and(d1.le(zero), d2.le(zero)), a, closest)
+    }
+
+    /// The lanes at `p` that may lie within `reach` of the triangle: those whose squared height
+    /// above its plane plus the square of how far they lie outside its farthest edge is no more
+    /// than `reach²` (both are parts of the distance to the triangle, at right angles, so a
+    /// point this leaves out is farther than `reach`).
+    #[inline(always)]
+    pub fn may_lie_within<R: Real>(&self, p: V3<R>, reach: R) -> R::Mask {
+        let (ab, bc) = (self.outside_edge(p, 0), self.outside_edge(p, 1));
+        let (ca, zero) = (self.outside_edge(p, 2), R::splat(0.0));
+        let beyond = lanes::max(lanes::max(ab, bc), lanes::max(ca, zero));
+        let height = self.height_of(p);
+        (height * height + beyond * beyond).le(reach * reach)
+    }
+
+    /// How far `p` lies outside edge `k` in the triangle's plane (negative inside it).
+    #[inline(always)]
+    fn outside_edge<R: Real>(&self, p: V3<R>, k: usize) -> R {
+        p.dot(V3::splat(self.edge_normals[k])) - R::splat(self.edge_offsets[k])
     }
 
     /// How far `p` lies in front of the triangle's plane (negative behind it).
@@ -153,6 +177,24 @@ mod tests {
             for (u, v) in [(0.2, 0.3), (0.0, 1.0), (0.5, 0.5), (0.9, 0.05), (0.0, 0.0), (1.0, 0.0)] {
                 let q = a + (b - a) * u + (c - a) * v;
                 prop_assert!(got.distance(p) <= q.distance(p) + 1e-4);
+            }
+        }
+
+        /// The cull before the contact formula never leaves out a point within reach of the
+        /// triangle, and leaves out points well beyond it on every side.
+        #[test]
+        fn the_reach_cull_keeps_every_point_within_reach(a in vec3(), b in vec3(), c in vec3(), p in vec3(), reach in 0.0f32..0.5) {
+            let Some(t) = Triangle::new(a, b, c) else { return Ok(()) };
+            prop_assume!((b - a).cross(c - a).length() > 1e-3);
+            let distance = reference_nearest(&t, p).distance(p);
+            let kept = t.may_lie_within::<f32>(p.into(), reach);
+            if distance <= reach * (1.0 - 1e-5) {
+                prop_assert!(kept, "a point {distance} m away is left out at reach {reach}");
+            }
+            // Straight above or below the triangle the cull is exact: the height decides.
+            let foot = p - t.normal * (p - t.a).dot(t.normal);
+            if foot.distance(reference_nearest(&t, p)) < 1e-6 && distance > reach * (1.0 + 1e-4) + 1e-6 {
+                prop_assert!(!kept, "a point {distance} m above the face is kept at reach {reach}");
             }
         }
 
