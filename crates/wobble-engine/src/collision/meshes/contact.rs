@@ -125,7 +125,8 @@ impl<R: Real> Lanes<'_, R> {
     }
 
     /// The `active` lanes through the mesh from `resume` on, pass after pass; returns the lanes
-    /// that touch it. The triangles the first pass meets are listed for the passes after it.
+    /// that touch it. The triangles the tree finds for the first pass that starts at the first
+    /// triangle are listed for the passes after it.
     #[inline(always)]
     fn through_mesh(
         &self,
@@ -176,7 +177,7 @@ impl<R: Real> Lanes<'_, R> {
             (listing.walk, Triangles::Listed { next: 0 })
         } else {
             let (start, end) = path_in_frame(*position, *velocity, self.collider, self.dt);
-            let margin = WALK_MARGIN * R::select(active, self.radius, R::splat(0.0)).max_lane();
+            let margin = (WALK_MARGIN * R::select(active, self.radius, R::splat(0.0)).max_lane()).max(0.0);
             let walk = widened(paths_box(start, end, self.radius, active), margin);
             let meeting = self.mesh.tree().meeting(walk.0, walk.1, resume.first);
             if resume.first == 0 {
@@ -368,8 +369,8 @@ impl Triangles<'_> {
     }
 }
 
-/// The triangles, in order, that a first pass walked through for its box, for the later passes
-/// of the same lanes.
+/// The triangles, in order, that the tree found for a pass's box (a pass that started at the
+/// first triangle), for the later passes of the same lanes.
 struct Listing {
     triangles: [u32; MOST_LISTED],
     len: usize,

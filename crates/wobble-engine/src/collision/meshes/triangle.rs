@@ -17,10 +17,9 @@ pub struct Triangle {
     /// Unit normal, `(b − a) × (c − a)` normalised.
     pub normal: Vec3,
     /// The outward unit normals of the edges `ab`, `bc` and `ca` in the triangle's plane: the
-    /// triangle is where `p · edge_normals[k] <= edge_offsets[k]` for every edge.
+    /// triangle is where `(p − corner) · edge_normals[k] <= 0` for every edge and its first
+    /// corner (`a`, `b`, `c`).
     pub edge_normals: [Vec3; 3],
-    /// Each edge's `edge_normals[k] · corner` for a corner on it.
-    pub edge_offsets: [f32; 3],
 }
 
 /// The smallest area, relative to the square of the longest edge, that a triangle may have and
@@ -42,14 +41,12 @@ impl Triangle {
         }
         let normal = cross / area;
         let edge_normals = [(b - a).cross(normal), (c - b).cross(normal), (a - c).cross(normal)].map(Vec3::normalize);
-        let edge_offsets = [edge_normals[0].dot(a), edge_normals[1].dot(b), edge_normals[2].dot(c)];
         Some(Self {
             a,
             b,
             c,
             normal,
             edge_normals,
-            edge_offsets,
         })
     }
 
@@ -105,17 +102,18 @@ impl Triangle {
     /// point this leaves out is farther than `reach`).
     #[inline(always)]
     pub fn may_lie_within<R: Real>(&self, p: V3<R>, reach: R) -> R::Mask {
-        let (ab, bc) = (self.outside_edge(p, 0), self.outside_edge(p, 1));
-        let (ca, zero) = (self.outside_edge(p, 2), R::splat(0.0));
+        let (ab, bc) = (self.outside_edge(p, self.a, 0), self.outside_edge(p, self.b, 1));
+        let (ca, zero) = (self.outside_edge(p, self.c, 2), R::splat(0.0));
         let beyond = lanes::max(lanes::max(ab, bc), lanes::max(ca, zero));
         let height = self.height_of(p);
         (height * height + beyond * beyond).le(reach * reach)
     }
 
-    /// How far `p` lies outside edge `k` in the triangle's plane (negative inside it).
+    /// How far `p` lies outside edge `k`, which starts at `corner`, in the triangle's plane
+    /// (negative inside it); from the corner, so that it stays accurate far from the origin.
     #[inline(always)]
-    fn outside_edge<R: Real>(&self, p: V3<R>, k: usize) -> R {
-        p.dot(V3::splat(self.edge_normals[k])) - R::splat(self.edge_offsets[k])
+    fn outside_edge<R: Real>(&self, p: V3<R>, corner: Vec3, k: usize) -> R {
+        (p - V3::splat(corner)).dot(V3::splat(self.edge_normals[k]))
     }
 
     /// How far `p` lies in front of the triangle's plane (negative behind it).
