@@ -31,7 +31,7 @@ const SPREAD: f32 = 4.0;
 
 /// The most triangles a walk lists for the passes after the first; a walk that meets more
 /// walks the tree again in every pass.
-const MOST_LISTED: usize = 512;
+pub(super) const MOST_LISTED: usize = 512;
 
 /// Collides the `near` lanes with `mesh`, the shape of `collider`, and returns the lanes that
 /// touch it. Lanes spread far apart go through it one at a time; otherwise the tree is walked
@@ -73,7 +73,7 @@ pub(crate) fn collide_with_mesh_of<R: Real>(
         again: lanes::no_lane::<R>(),
         pass: 0,
     };
-    lanes.through_mesh(position, velocity, near, start)
+    lanes.through_mesh(position, velocity, near, start, &mut Listing::new())
 }
 
 /// What stays the same while a row goes through a mesh.
@@ -126,7 +126,7 @@ impl<R: Real> Lanes<'_, R> {
 
     /// The `active` lanes through the mesh from `resume` on, pass after pass; returns the lanes
     /// that touch it. The triangles the tree finds for the first pass that starts at the first
-    /// triangle are listed for the passes after it.
+    /// triangle are listed in `listing` (whatever it held before) for the passes after it.
     #[inline(always)]
     fn through_mesh(
         &self,
@@ -134,12 +134,13 @@ impl<R: Real> Lanes<'_, R> {
         velocity: &mut V3<R>,
         active: R::Mask,
         resume: Resume<R::Mask>,
+        listing: &mut Listing,
     ) -> R::Mask {
         let (mut active, mut resume) = (active, resume);
-        let mut listing = Listing::new();
+        listing.forget();
         let mut touched = lanes::no_lane::<R>();
         loop {
-            let walked = self.walk(position, velocity, active, resume, &mut listing);
+            let walked = self.walk(position, velocity, active, resume, listing);
             touched = R::or(touched, walked.touched);
             if R::bits(walked.again) == 0 || resume.pass + 1 >= PASSES {
                 return touched;
@@ -275,7 +276,11 @@ impl<R: Real> Lanes<'_, R> {
     }
 
     /// Each lane that left a walk's box through the rest of its passes on its own.
+    #[inline(always)]
     fn finish_alone(&self, position: &mut V3<R>, velocity: &mut V3<R>, escaped: Escaped) {
+        if escaped.lanes == 0 {
+            return;
+        }
         self.lanes_alone(position, velocity, escaped.lanes, |lane| Resume {
             first: escaped.resume_at[lane],
             moved: true,
@@ -306,6 +311,7 @@ impl<R: Real> Lanes<'_, R> {
             values.store(column, 0);
         }
         let (mut left, mut touched) = (lanes, 0u32);
+        let mut listing = Listing::new();
         while left != 0 {
             let lane = left.trailing_zeros() as usize;
             left &= left - 1;
@@ -318,7 +324,7 @@ impl<R: Real> Lanes<'_, R> {
                 mesh: self.mesh,
                 dt: self.dt,
             };
-            if alone.through_mesh(&mut p, &mut v, true, resume(lane)) {
+            if alone.through_mesh(&mut p, &mut v, true, resume(lane), &mut listing) {
                 touched |= 1 << lane;
             }
             for (k, value) in [p.x, p.y, p.z, v.x, v.y, v.z].into_iter().enumerate() {
@@ -370,7 +376,8 @@ impl Triangles<'_> {
 }
 
 /// The triangles, in order, that the tree found for a pass's box (a pass that started at the
-/// first triangle), for the later passes of the same lanes.
+/// first triangle), for the later passes of the same lanes. One listing serves lane after lane
+/// of a row that goes through the mesh one point at a time.
 struct Listing {
     triangles: [u32; MOST_LISTED],
     len: usize,
@@ -391,6 +398,11 @@ impl Listing {
             overflowed: false,
             walk: (Vec3::ZERO, Vec3::ZERO),
         }
+    }
+
+    /// Holds nothing, and is complete for no walk.
+    fn forget(&mut self) {
+        (self.len, self.complete, self.overflowed) = (0, false, false);
     }
 
     /// Starts listing the triangles of a walk through `walk`.

@@ -81,12 +81,11 @@ pub enum MeshError {
     },
 }
 
-/// A mesh collider's shape: its triangles in tree order, the tree over them, and its sides.
+/// A mesh collider's shape: its triangles in tree order, the tree over them (with each
+/// triangle's box widened by half the thickness), and its sides.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TriangleMesh {
     triangles: Vec<Triangle>,
-    /// Each stored triangle's box widened by half the thickness (lowest and highest corner).
-    boxes: Vec<(Vec3, Vec3)>,
     /// Each stored triangle's index among the triangles given.
     given_index: Vec<u32>,
     tree: TriangleTree,
@@ -137,7 +136,6 @@ impl TriangleMesh {
         let bounds = tree.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
         Ok(Self {
             triangles: order.iter().map(|&i| built[i as usize]).collect(),
-            boxes: order.iter().map(|&i| boxes[i as usize]).collect(),
             given_index: order,
             tree,
             sides,
@@ -186,7 +184,7 @@ impl TriangleMesh {
     /// The box of the stored triangle `t` widened by half the mesh's thickness on every side.
     #[inline(always)]
     pub(crate) fn triangle_box(&self, t: usize) -> (Vec3, Vec3) {
-        self.boxes[t]
+        self.tree.triangle_box(t)
     }
 
     /// Index among the triangles given of the stored triangle `t`.

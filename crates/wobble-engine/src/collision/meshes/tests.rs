@@ -121,6 +121,124 @@ fn a_one_sided_mesh_stops_points_in_front_and_lets_points_behind_pass() {
     assert_eq!(v, Vec3::new(0.0, 20.0, 0.0));
 }
 
+/// Compares a row of eight lanes through `collider` (whose shape is `mesh`) with each point
+/// alone, and each point alone with the point through every triangle one by one, as
+/// one-triangle meshes in the tree's order, pass after pass while two or more triangles move it
+/// (at most three). The mesh's reach is asked once, before the first pass: the pieces reach
+/// everywhere.
+fn check_row_against_every_triangle(
+    mesh: &Arc<TriangleMesh>,
+    collider: &ShapeCollider,
+    points: &[(Vec3, Vec3, f32)],
+    dt: f32,
+) -> Result<(), TestCaseError> {
+    type W = crate::lanes::Lanes<8>;
+    let mut alone = Vec::new();
+    for &(p, v, r) in points {
+        let (mut p, mut v) = (p, v);
+        let hit = collide_point_with_shape(&mut p, &mut v, r, 0.3, collider, dt);
+        alone.push((p, v, hit));
+    }
+    let column = |f: &dyn Fn(&(Vec3, Vec3, f32)) -> f32| {
+        let values: Vec<f32> = points.iter().map(f).collect();
+        W::load(&values, 0)
+    };
+    let mut p = V3::new(column(&|q| q.0.x), column(&|q| q.0.y), column(&|q| q.0.z));
+    let mut v = V3::new(column(&|q| q.1.x), column(&|q| q.1.y), column(&|q| q.1.z));
+    let hit = collide_point_with_shape_of::<W>(&mut p, &mut v, column(&|q| q.2), 0.3, collider, dt);
+    let mut out = [[0.0f32; 8]; 6];
+    for (k, value) in [p.x, p.y, p.z, v.x, v.y, v.z].into_iter().enumerate() {
+        value.store(&mut out[k], 0);
+    }
+    for (i, &(ap, av, ahit)) in alone.iter().enumerate() {
+        let row_p = Vec3::new(out[0][i], out[1][i], out[2][i]);
+        let row_v = Vec3::new(out[3][i], out[4][i], out[5][i]);
+        prop_assert_eq!(
+            row_p.to_array().map(f32::to_bits),
+            ap.to_array().map(f32::to_bits),
+            "position of {}",
+            i
+        );
+        prop_assert_eq!(
+            row_v.to_array().map(f32::to_bits),
+            av.to_array().map(f32::to_bits),
+            "velocity of {}",
+            i
+        );
+        prop_assert_eq!(W::bits(hit) >> i & 1 == 1, ahit);
+    }
+    let pieces: Vec<ShapeCollider> = mesh
+        .triangles()
+        .iter()
+        .map(|t| {
+            let single = TriangleMesh::new(&[t.a, t.b, t.c], &[[0, 1, 2]], mesh.sides()).unwrap();
+            let everywhere = (Vec3::NEG_INFINITY, Vec3::INFINITY);
+            ShapeCollider {
+                shape: Shape::Mesh(Arc::new(single)),
+                reach: everywhere,
+                ..collider.clone()
+            }
+        })
+        .collect();
+    for (i, &(p0, v0, r)) in points.iter().enumerate() {
+        let (mut p, mut v) = (p0, v0);
+        let end = p + v * dt;
+        let (lo, hi) = collider.reach;
+        let near = (p.min(end) - Vec3::splat(r)).cmple(hi).all() && (p.max(end) + Vec3::splat(r)).cmpge(lo).all();
+        for _pass in 0..if near { 3 } else { 0 } {
+            let moves = pieces
+                .iter()
+                .filter(|piece| collide_point_with_shape(&mut p, &mut v, r, 0.3, piece, dt))
+                .count();
+            if moves < 2 {
+                break;
+            }
+        }
+        prop_assert_eq!(
+            p.to_array().map(f32::to_bits),
+            alone[i].0.to_array().map(f32::to_bits),
+            "point {} through every triangle",
+            i
+        );
+        prop_assert_eq!(v.to_array().map(f32::to_bits), alone[i].1.to_array().map(f32::to_bits));
+    }
+    Ok(())
+}
+
+/// Points so fast that their paths' box meets more triangles than a walk lists (a listing
+/// that overflows, so that every pass walks the tree again), in a row together and alone, end
+/// where going through every triangle leaves them.
+#[test]
+fn a_walk_that_meets_more_triangles_than_it_lists_gives_the_same_bits() {
+    let dt = 1.0 / 60.0;
+    let mesh = Arc::new(wavy_floor(41, MeshSides::Both { thickness: 0.004 }));
+    let collider = ShapeCollider::at_rest(Shape::Mesh(mesh.clone()), Vec3::ZERO, Quat::IDENTITY, 0.4);
+    let points: Vec<(Vec3, Vec3, f32)> = (0..8)
+        .map(|i| {
+            let k = i as f32;
+            (
+                Vec3::new(-0.5 + 0.004 * k, 0.3 - 0.002 * k, -0.5 + 0.003 * k),
+                Vec3::new(60.0 - 0.5 * k, -19.0 - 0.3 * k, 60.0 + 0.4 * k),
+                0.005 + 0.001 * k,
+            )
+        })
+        .collect();
+    for &(p, v, r) in &points {
+        let end = p + v * dt;
+        let met = mesh
+            .tree()
+            .meeting(p.min(end) - Vec3::splat(r), p.max(end) + Vec3::splat(r), 0)
+            .count();
+        assert!(met > super::contact::MOST_LISTED, "the path meets only {met} triangles");
+        let (mut p, mut v) = (p, v);
+        assert!(
+            collide_point_with_shape(&mut p, &mut v, r, 0.3, &collider, dt),
+            "the point misses the floor"
+        );
+    }
+    check_row_against_every_triangle(&mesh, &collider, &points, dt).unwrap();
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     /// Rows of lanes through a moving, turning mesh give every point the bits it gets alone,
@@ -134,7 +252,6 @@ proptest! {
         turning in prop::bool::ANY,
         sides in prop::bool::ANY,
     ) {
-        type W = crate::lanes::Lanes<8>;
         let dt = 1.0 / 240.0;
         let sides = if sides { MeshSides::Front } else { MeshSides::Both { thickness: 0.004 } };
         let mesh = Arc::new(wavy_floor(17, sides));
@@ -148,60 +265,6 @@ proptest! {
                 (if spread { p } else { anchor + 0.03 * p }, Vec3::from(v), r)
             })
             .collect();
-        // Alone, and through every triangle as a mesh of its own (no tree to skip any).
-        let mut alone = Vec::new();
-        for &(p, v, r) in &points {
-            let (mut p, mut v) = (p, v);
-            let hit = collide_point_with_shape(&mut p, &mut v, r, 0.3, &collider, dt);
-            alone.push((p, v, hit));
-        }
-        let column = |f: &dyn Fn(&(Vec3, Vec3, f32)) -> f32| {
-            let values: Vec<f32> = points.iter().map(f).collect();
-            W::load(&values, 0)
-        };
-        let mut p = V3::new(column(&|q| q.0.x), column(&|q| q.0.y), column(&|q| q.0.z));
-        let mut v = V3::new(column(&|q| q.1.x), column(&|q| q.1.y), column(&|q| q.1.z));
-        let hit = collide_point_with_shape_of::<W>(&mut p, &mut v, column(&|q| q.2), 0.3, &collider, dt);
-        let mut out = [[0.0f32; 8]; 6];
-        for (k, value) in [p.x, p.y, p.z, v.x, v.y, v.z].into_iter().enumerate() {
-            value.store(&mut out[k], 0);
-        }
-        for (i, &(ap, av, ahit)) in alone.iter().enumerate() {
-            let row_p = Vec3::new(out[0][i], out[1][i], out[2][i]);
-            let row_v = Vec3::new(out[3][i], out[4][i], out[5][i]);
-            prop_assert_eq!(row_p.to_array().map(f32::to_bits), ap.to_array().map(f32::to_bits), "position of {}", i);
-            prop_assert_eq!(row_v.to_array().map(f32::to_bits), av.to_array().map(f32::to_bits), "velocity of {}", i);
-            prop_assert_eq!(W::bits(hit) >> i & 1 == 1, ahit);
-        }
-        // The same point through every triangle one by one, as one-triangle meshes in the
-        // tree's order, pass after pass while two or more triangles move it (at most three),
-        // ends where the mesh leaves it. The mesh's reach is asked once, before the first
-        // pass: the pieces reach everywhere.
-        let pieces: Vec<ShapeCollider> = mesh
-            .triangles()
-            .iter()
-            .map(|t| {
-                let single = TriangleMesh::new(&[t.a, t.b, t.c], &[[0, 1, 2]], mesh.sides()).unwrap();
-                let everywhere = (Vec3::NEG_INFINITY, Vec3::INFINITY);
-                ShapeCollider { shape: Shape::Mesh(Arc::new(single)), reach: everywhere, ..collider.clone() }
-            })
-            .collect();
-        for (i, &(p0, v0, r)) in points.iter().enumerate() {
-            let (mut p, mut v) = (p0, v0);
-            let end = p + v * dt;
-            let (lo, hi) = collider.reach;
-            let near = (p.min(end) - Vec3::splat(r)).cmple(hi).all() && (p.max(end) + Vec3::splat(r)).cmpge(lo).all();
-            for _pass in 0..if near { 3 } else { 0 } {
-                let moves = pieces
-                    .iter()
-                    .filter(|piece| collide_point_with_shape(&mut p, &mut v, r, 0.3, piece, dt))
-                    .count();
-                if moves < 2 {
-                    break;
-                }
-            }
-            prop_assert_eq!(p.to_array().map(f32::to_bits), alone[i].0.to_array().map(f32::to_bits), "point {} through every triangle", i);
-            prop_assert_eq!(v.to_array().map(f32::to_bits), alone[i].1.to_array().map(f32::to_bits));
-        }
+        check_row_against_every_triangle(&mesh, &collider, &points, dt)?;
     }
 }

@@ -29,6 +29,8 @@ struct Node {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriangleTree {
     nodes: Vec<Node>,
+    /// Each triangle's box (lowest and highest corner), in the stored order.
+    boxes: Vec<(Vec3, Vec3)>,
 }
 
 /// A box to place in the tree: its bounds and its index among the boxes given.
@@ -62,10 +64,12 @@ impl TriangleTree {
             .collect();
         let mut tree = Self {
             nodes: Vec::with_capacity(2 * boxes.len() / LEAF_SIZE + 1),
+            boxes: Vec::new(),
         };
         if !items.is_empty() {
             tree.split(&mut items, 0);
         }
+        tree.boxes = items.iter().map(|item| (item.lo, item.hi)).collect();
         (tree, items.iter().map(|item| item.index).collect())
     }
 
@@ -114,19 +118,27 @@ impl TriangleTree {
         self.nodes[node].count = 0;
     }
 
-    /// The triangles (by their stored index) in the leaves whose boxes meet `lo..=hi`, in
-    /// ascending order, from triangle `first` on.
+    /// The triangles (by their stored index) whose boxes meet `lo..=hi`, in ascending order,
+    /// from triangle `first` on.
     #[inline(always)]
     pub fn meeting(&self, lo: Vec3, hi: Vec3, first: u32) -> Meeting<'_> {
+        let root_meets = self.nodes.first().is_some_and(|root| meets((root.lo, root.hi), lo, hi));
         Meeting {
             nodes: &self.nodes,
+            boxes: &self.boxes,
             lo,
             hi,
             first,
             stack: [0; DEEPEST],
-            depth: usize::from(!self.nodes.is_empty()),
+            depth: usize::from(root_meets),
             run: 0..0,
         }
+    }
+
+    /// The box of the stored triangle `t`.
+    #[inline(always)]
+    pub fn triangle_box(&self, t: usize) -> (Vec3, Vec3) {
+        self.boxes[t]
     }
 
     /// The box that holds every triangle; `None` for an empty tree.
@@ -135,9 +147,17 @@ impl TriangleTree {
     }
 }
 
-/// The walk of [`TriangleTree::meeting`]: depth first, the left child first.
+/// Whether the box `(box_lo, box_hi)` meets `lo..=hi`.
+#[inline(always)]
+fn meets((box_lo, box_hi): (Vec3, Vec3), lo: Vec3, hi: Vec3) -> bool {
+    box_lo.cmple(hi).all() && box_hi.cmpge(lo).all()
+}
+
+/// The walk of [`TriangleTree::meeting`]: depth first, the left child first, each node on the
+/// stack one whose box meets the query's.
 pub struct Meeting<'a> {
     nodes: &'a [Node],
+    boxes: &'a [(Vec3, Vec3)],
     lo: Vec3,
     hi: Vec3,
     first: u32,
@@ -153,8 +173,10 @@ impl Iterator for Meeting<'_> {
     #[inline(always)]
     fn next(&mut self) -> Option<u32> {
         loop {
-            if let Some(t) = self.run.next() {
-                return Some(t);
+            for t in self.run.by_ref() {
+                if meets(self.boxes[t as usize], self.lo, self.hi) {
+                    return Some(t);
+                }
             }
             if self.depth == 0 {
                 return None;
@@ -162,18 +184,20 @@ impl Iterator for Meeting<'_> {
             self.depth -= 1;
             let index = self.stack[self.depth];
             let node = &self.nodes[index as usize];
-            if !(node.lo.cmple(self.hi).all() && node.hi.cmpge(self.lo).all()) {
-                continue;
-            }
             if node.count > 0 {
                 let end = node.first_or_right + node.count;
                 self.run = node.first_or_right.max(self.first)..end.max(self.first);
                 continue;
             }
-            // The right child goes onto the stack first, so that the left one is walked first.
-            self.stack[self.depth] = node.first_or_right;
-            self.stack[self.depth + 1] = index + 1;
-            self.depth += 2;
+            // The children that meet the query go onto the stack, the right one first, so that
+            // the left one is walked first.
+            for child in [node.first_or_right, index + 1] {
+                let child_node = &self.nodes[child as usize];
+                if meets((child_node.lo, child_node.hi), self.lo, self.hi) {
+                    self.stack[self.depth] = child;
+                    self.depth += 1;
+                }
+            }
         }
     }
 }
@@ -210,9 +234,7 @@ mod tests {
                     blo.cmple(hi).all() && bhi.cmpge(lo).all()
                 })
                 .collect();
-            // The walk may list more (a leaf's other triangles), never fewer, always ascending.
-            prop_assert!(found.windows(2).all(|w| w[0] < w[1]));
-            prop_assert!(expected.iter().all(|t| found.contains(t)), "missing some of {:?} in {:?}", expected, found);
+            prop_assert_eq!(found, expected);
         }
     }
 
