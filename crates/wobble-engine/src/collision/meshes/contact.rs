@@ -400,7 +400,8 @@ impl Listing {
         }
     }
 
-    /// Holds nothing, and is complete for no walk.
+    /// Makes no walk take its triangles from this listing, so that the next lane's first pass
+    /// walks the tree (it holds nothing afterwards).
     fn forget(&mut self) {
         (self.len, self.complete, self.overflowed) = (0, false, false);
     }

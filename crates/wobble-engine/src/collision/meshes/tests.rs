@@ -121,17 +121,13 @@ fn a_one_sided_mesh_stops_points_in_front_and_lets_points_behind_pass() {
     assert_eq!(v, Vec3::new(0.0, 20.0, 0.0));
 }
 
-/// Compares a row of eight lanes through `collider` (whose shape is `mesh`) with each point
-/// alone, and each point alone with the point through every triangle one by one, as
-/// one-triangle meshes in the tree's order, pass after pass while two or more triangles move it
-/// (at most three). The mesh's reach is asked once, before the first pass: the pieces reach
-/// everywhere.
-fn check_row_against_every_triangle(
-    mesh: &Arc<TriangleMesh>,
+/// Checks that a row of eight lanes through `collider` gives each point the bits it gets alone,
+/// and returns each point alone: position, velocity and whether it touched.
+fn row_matches_points_alone(
     collider: &ShapeCollider,
     points: &[(Vec3, Vec3, f32)],
     dt: f32,
-) -> Result<(), TestCaseError> {
+) -> Result<Vec<(Vec3, Vec3, bool)>, TestCaseError> {
     type W = crate::lanes::Lanes<8>;
     let mut alone = Vec::new();
     for &(p, v, r) in points {
@@ -165,8 +161,22 @@ fn check_row_against_every_triangle(
             "velocity of {}",
             i
         );
-        prop_assert_eq!(W::bits(hit) >> i & 1 == 1, ahit);
+        prop_assert_eq!(W::bits(hit) >> i & 1 == 1, ahit, "touch of {}", i);
     }
+    Ok(alone)
+}
+
+/// Checks that each point (position, velocity, radius) ends where `alone` says when it goes
+/// through every triangle of `mesh` one by one, as one-triangle meshes in the tree's order,
+/// pass after pass while two or more triangles move it (at most three). The mesh's reach is
+/// asked once, before the first pass: the pieces reach everywhere.
+fn points_alone_match_every_triangle(
+    mesh: &TriangleMesh,
+    collider: &ShapeCollider,
+    points: &[(Vec3, Vec3, f32)],
+    alone: &[(Vec3, Vec3, bool)],
+    dt: f32,
+) -> Result<(), TestCaseError> {
     let pieces: Vec<ShapeCollider> = mesh
         .triangles()
         .iter()
@@ -205,38 +215,63 @@ fn check_row_against_every_triangle(
     Ok(())
 }
 
+/// Both checks: a row of eight lanes against each point alone, and each point alone against
+/// every triangle one by one.
+fn check_row_against_every_triangle(
+    mesh: &TriangleMesh,
+    collider: &ShapeCollider,
+    points: &[(Vec3, Vec3, f32)],
+    dt: f32,
+) -> Result<(), TestCaseError> {
+    let alone = row_matches_points_alone(collider, points, dt)?;
+    points_alone_match_every_triangle(mesh, collider, points, &alone, dt)
+}
+
 /// Points so fast that their paths' box meets more triangles than a walk lists (a listing
-/// that overflows, so that every pass walks the tree again), in a row together and alone, end
-/// where going through every triangle leaves them.
+/// that overflows, so that every pass walks the tree again) end where going through every
+/// triangle leaves them: eight in a row together (one walk for the row), and two in a row
+/// whose other lanes are far from the mesh (fewer than three near: one point at a time, one
+/// listing for both).
 #[test]
 fn a_walk_that_meets_more_triangles_than_it_lists_gives_the_same_bits() {
     let dt = 1.0 / 60.0;
     let mesh = Arc::new(wavy_floor(41, MeshSides::Both { thickness: 0.004 }));
     let collider = ShapeCollider::at_rest(Shape::Mesh(mesh.clone()), Vec3::ZERO, Quat::IDENTITY, 0.4);
-    let points: Vec<(Vec3, Vec3, f32)> = (0..8)
-        .map(|i| {
-            let k = i as f32;
-            (
-                Vec3::new(-0.5 + 0.004 * k, 0.3 - 0.002 * k, -0.5 + 0.003 * k),
-                Vec3::new(60.0 - 0.5 * k, -19.0 - 0.3 * k, 60.0 + 0.4 * k),
-                0.005 + 0.001 * k,
-            )
-        })
+    // From `height` up: down through the floor near the end of the path (0.3 m), or grazing
+    // its crests all along (0.04 m).
+    let fast = |k: f32, spacing: f32, height: f32| {
+        (
+            Vec3::new(
+                -0.5 + spacing * k,
+                height - 0.002 * k,
+                -0.5 + 0.75 * spacing * (k % 3.0),
+            ),
+            Vec3::new(60.0 - 0.5 * k, -60.0 * height - 1.0 - 0.3 * k, 60.0 + 0.4 * k),
+            0.005 + 0.001 * k,
+        )
+    };
+    let far = |k: f32| (Vec3::new(0.1 * k, 5.0, 0.0), Vec3::new(0.0, -1.0, 0.0), 0.01);
+    let together: Vec<_> = (0..8).map(|i| fast(i as f32, 0.004, 0.3)).collect();
+    let grazing: Vec<_> = (0..8).map(|i| fast(i as f32, 0.004, 0.04)).collect();
+    let two_near: Vec<_> = (0..8)
+        .map(|i| if i < 2 { fast(i as f32, 0.2, 0.3) } else { far(i as f32) })
         .collect();
-    for &(p, v, r) in &points {
-        let end = p + v * dt;
-        let met = mesh
-            .tree()
-            .meeting(p.min(end) - Vec3::splat(r), p.max(end) + Vec3::splat(r), 0)
-            .count();
-        assert!(met > super::contact::MOST_LISTED, "the path meets only {met} triangles");
-        let (mut p, mut v) = (p, v);
-        assert!(
-            collide_point_with_shape(&mut p, &mut v, r, 0.3, &collider, dt),
-            "the point misses the floor"
-        );
+    for (points, near) in [(together, 8), (grazing, 8), (two_near, 2)] {
+        for &(p, v, r) in &points[..near] {
+            let end = p + v * dt;
+            let met = mesh
+                .tree()
+                .meeting(p.min(end) - Vec3::splat(r), p.max(end) + Vec3::splat(r), 0)
+                .count();
+            assert!(met > super::contact::MOST_LISTED, "the path meets only {met} triangles");
+            let (mut p, mut v) = (p, v);
+            assert!(
+                collide_point_with_shape(&mut p, &mut v, r, 0.3, &collider, dt),
+                "the point misses the floor"
+            );
+        }
+        check_row_against_every_triangle(&mesh, &collider, &points, dt).unwrap();
     }
-    check_row_against_every_triangle(&mesh, &collider, &points, dt).unwrap();
 }
 
 proptest! {

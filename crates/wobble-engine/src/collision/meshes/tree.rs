@@ -25,7 +25,8 @@ struct Node {
     count: u32,
 }
 
-/// The tree, over boxes given in any order.
+/// The tree, over boxes given in any order, with each box kept in the order the triangles are
+/// stored in (the leaves' order).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TriangleTree {
     nodes: Vec<Node>,
@@ -135,7 +136,8 @@ impl TriangleTree {
         }
     }
 
-    /// The box of the stored triangle `t`.
+    /// The box of the triangle stored `t`-th (`t` below the number of boxes the tree was built
+    /// over).
     #[inline(always)]
     pub fn triangle_box(&self, t: usize) -> (Vec3, Vec3) {
         self.boxes[t]
