@@ -23,7 +23,7 @@ const REACH_SLACK: f32 = 1e-5;
 /// The walk's box is wider than the paths it holds by this fraction of the largest radius, so
 /// that the small push of a resting contact keeps a point within it (a point pushed out of it
 /// walks the tree again on its own).
-const WALK_MARGIN: f32 = 0.25;
+const WALK_MARGIN: f32 = 0.1;
 
 /// How many times the size of its largest path (the sum of its box's sides) a row's box may be
 /// and still be walked as one.
@@ -408,7 +408,8 @@ impl Listing {
 
     /// Starts listing the triangles of a walk through `walk`.
     fn start(&mut self, walk: (Vec3, Vec3)) {
-        (self.len, self.complete, self.overflowed, self.walk) = (0, false, false, walk);
+        self.forget();
+        self.walk = walk;
     }
 
     #[inline(always)]

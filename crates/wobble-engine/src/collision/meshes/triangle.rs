@@ -102,17 +102,19 @@ impl Triangle {
     /// point this leaves out is farther than `reach`).
     #[inline(always)]
     pub fn may_lie_within<R: Real>(&self, p: V3<R>, reach: R) -> R::Mask {
-        let (ab, bc) = (self.outside_edge(p, self.a, 0), self.outside_edge(p, self.b, 1));
-        let (ca, zero) = (self.outside_edge(p, self.c, 2), R::splat(0.0));
+        let (ab, bc) = (self.outside_edge(p, 0), self.outside_edge(p, 1));
+        let (ca, zero) = (self.outside_edge(p, 2), R::splat(0.0));
         let beyond = lanes::max(lanes::max(ab, bc), lanes::max(ca, zero));
         let height = self.height_of(p);
         (height * height + beyond * beyond).le(reach * reach)
     }
 
-    /// How far `p` lies outside edge `k`, which starts at `corner`, in the triangle's plane
-    /// (negative inside it); from the corner, so that it stays accurate far from the origin.
+    /// How far `p` lies outside edge `k` (from corner `k` to the next), in the triangle's plane
+    /// (negative inside it); measured from the edge's first corner, so that it stays accurate
+    /// far from the origin.
     #[inline(always)]
-    fn outside_edge<R: Real>(&self, p: V3<R>, corner: Vec3, k: usize) -> R {
+    fn outside_edge<R: Real>(&self, p: V3<R>, k: usize) -> R {
+        let corner = [self.a, self.b, self.c][k];
         (p - V3::splat(corner)).dot(V3::splat(self.edge_normals[k]))
     }
 
