@@ -18,8 +18,9 @@ const WIDTH: usize = 8;
 /// The children of a node in groups of four, one [`Vec4`] of a coordinate to a group.
 const GROUPS: usize = WIDTH / 4;
 
-/// The deepest a binary tree split at medians goes: `log2` of the most triangles a mesh holds
-/// (`u32` indices), and one.
+/// More levels than a binary tree split at medians has: its depth depends on the triangle count
+/// alone, not on where they lie, and is below `log2` of the most triangles a mesh holds (`u32`
+/// indices) plus one.
 const DEEPEST_BINARY: usize = 33;
 
 /// The most entries the walk's stack holds: each node visited replaces its own entry with at
@@ -39,17 +40,19 @@ struct BinaryNode {
 }
 
 /// One node of the walked tree: the boxes of up to [`WIDTH`] children, one coordinate of four
-/// children to a vector so that a few comparisons test them all, and what each child is. Unused
-/// children have empty boxes (lowest corner at infinity), which meet nothing.
+/// children to a vector so that a few comparisons test them all, and what each child is.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Node {
     lo: [[Vec4; GROUPS]; 3],
     hi: [[Vec4; GROUPS]; 3],
     children: [Child; WIDTH],
+    /// The children in use (bit `k` for child `k`): the others meet nothing, not even a query
+    /// over all space.
+    used: u32,
 }
 
 /// A child of a [`Node`]: a run of `count` triangles from `first` (a leaf), or with `count`
-/// zero the node at index `first`.
+/// zero the node at index `first` (a child not in use is `{ first: 0, count: 0 }`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 struct Child {
     first: u32,
@@ -134,6 +137,7 @@ impl TriangleTree {
             lo: [[Vec4::INFINITY; GROUPS]; 3],
             hi: [[Vec4::NEG_INFINITY; GROUPS]; 3],
             children: [Child::default(); WIDTH],
+            used: (1 << level.len()) - 1,
         });
         for (k, &n) in level.iter().enumerate() {
             let node = binary[n];
@@ -148,12 +152,12 @@ impl TriangleTree {
                     count: 0,
                 }
             };
-            let slot = &mut self.nodes[index];
+            let parent = &mut self.nodes[index];
             for axis in 0..3 {
-                slot.lo[axis][k / 4][k % 4] = node.lo[axis];
-                slot.hi[axis][k / 4][k % 4] = node.hi[axis];
+                parent.lo[axis][k / 4][k % 4] = node.lo[axis];
+                parent.hi[axis][k / 4][k % 4] = node.hi[axis];
             }
-            slot.children[k] = child;
+            parent.children[k] = child;
         }
         index as u32
     }
@@ -245,7 +249,7 @@ fn meets((box_lo, box_hi): (Vec3A, Vec3A), lo: Vec3A, hi: Vec3A) -> bool {
 impl Node {
     /// The children whose boxes meet `lo..=hi` (bit `k` for child `k`), all tested at once.
     #[inline(always)]
-    fn meeting(&self, lo: Vec3A, hi: Vec3A) -> u32 {
+    fn children_meeting(&self, lo: Vec3A, hi: Vec3A) -> u32 {
         let (lo, hi) = (lo.to_array().map(Vec4::splat), hi.to_array().map(Vec4::splat));
         let mut bits = 0;
         for group in 0..GROUPS {
@@ -255,7 +259,7 @@ impl Node {
                 self.hi[0][group].cmpge(lo[0]) & self.hi[1][group].cmpge(lo[1]) & self.hi[2][group].cmpge(lo[2]);
             bits |= (below & above).bitmask() << (4 * group);
         }
-        bits
+        bits & self.used
     }
 }
 
@@ -297,7 +301,7 @@ impl Iterator for Meeting<'_> {
             // The children that meet the query go onto the stack, the last one first, so that
             // they come off it left to right.
             let node = &self.nodes[child.first as usize];
-            let mut bits = node.meeting(self.lo, self.hi);
+            let mut bits = node.children_meeting(self.lo, self.hi);
             while bits != 0 {
                 let k = (u32::BITS - 1 - bits.leading_zeros()) as usize;
                 bits &= !(1 << k);
@@ -344,6 +348,26 @@ mod tests {
         }
     }
 
+    /// A query over all space (a path that is not finite asks for one) gives every triangle
+    /// once, in order, in a tree with nodes whose children are not all in use; a query with a
+    /// NaN bound gives none.
+    #[test]
+    fn a_query_over_all_space_gives_every_triangle_once() {
+        for count in [0usize, 1, 3, 4, 5, 9, 37, 1000] {
+            let boxes: Vec<(Vec3, Vec3)> = (0..count)
+                .map(|i| {
+                    let c = Vec3::new(i as f32, (i % 7) as f32, 0.0);
+                    (c, c + Vec3::ONE)
+                })
+                .collect();
+            let (tree, _) = TriangleTree::build(&boxes);
+            let found: Vec<u32> = tree.meeting(Vec3::NEG_INFINITY, Vec3::INFINITY, 0).collect();
+            assert_eq!(found, (0..count as u32).collect::<Vec<_>>(), "{count} triangles");
+            let nan = Vec3::new(f32::NAN, 0.0, 0.0);
+            assert_eq!(tree.meeting(nan, Vec3::INFINITY, 0).count(), 0, "{count} triangles");
+        }
+    }
+
     #[test]
     fn a_large_tree_stays_shallow() {
         let boxes: Vec<(Vec3, Vec3)> = (0..100_000)
@@ -354,9 +378,13 @@ mod tests {
             .collect();
         let (tree, _) = TriangleTree::build(&boxes);
         fn depth(tree: &TriangleTree, node: u32) -> usize {
-            let children = &tree.nodes[node as usize].children;
-            let below = children.iter().filter(|child| child.count == 0 && child.first != 0);
-            1 + below.map(|child| depth(tree, child.first)).max().unwrap_or(0)
+            let node = &tree.nodes[node as usize];
+            let used = (0..WIDTH).filter(|k| node.used >> k & 1 == 1).map(|k| node.children[k]);
+            1 + used
+                .filter(|child| child.count == 0)
+                .map(|child| depth(tree, child.first))
+                .max()
+                .unwrap_or(0)
         }
         let leaves: u32 = tree
             .nodes
@@ -365,6 +393,6 @@ mod tests {
             .map(|child| child.count)
             .sum();
         assert_eq!(leaves, 100_000, "every triangle in one leaf");
-        assert!(depth(&tree, 0) <= 7, "depth {}", depth(&tree, 0));
+        assert!(depth(&tree, 0) <= 5, "depth {}", depth(&tree, 0));
     }
 }
