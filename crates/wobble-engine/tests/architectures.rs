@@ -253,7 +253,8 @@ fn a_collider_driven_from_outside_every_frame_agrees_in_every_architecture_and_c
     use wobble_engine::collision::{DriveError, Pose, SceneShapeCollider, Shape};
 
     // A body rests on a tray; from the API the tray is lifted and turned a little every frame,
-    // as a game would set a kinematic object's transform.
+    // as a game would set a kinematic object's transform, after `still` frames at rest (where
+    // an architecture may keep the still tray's pose from step to step).
     let text = "Scene(bodies: [Body(shape: Lattice(counts: (4, 4, 4), spacing: 0.05), position: (0.0, 0.3, 0.0), friction: 0.9)])";
     let mut model = parse_scene(text, &SceneOrigin::File(PathBuf::from("tray.ron")))
         .unwrap()
@@ -266,18 +267,20 @@ fn a_collider_driven_from_outside_every_frame_agrees_in_every_architecture_and_c
         let t = frame as f32 / 60.0;
         Pose::new(Vec3::new(0.0, 0.3 * t, 0.0), Quat::from_rotation_y(0.8 * t))
     };
-    let frames = 120;
+    let (still, driven) = (9, 120);
     let mut finals = Vec::new();
     for arch in Arch::ALL {
         let mut sim = arch.build(&model, SimulationOptions::default());
-        for frame in 1..=frames {
-            sim.drive_shaped_collider(0, pose_at_frame(frame)).unwrap();
+        for frame in 1..=still + driven {
+            if frame > still {
+                sim.drive_shaped_collider(0, pose_at_frame(frame - still)).unwrap();
+            }
             sim.step_frame().unwrap_or_else(|e| panic!("{arch}: {e}"));
         }
         // The collider ends the frames where it was driven.
         let end = sim.shaped_colliders()[0].pose_at(sim.time() as f32);
         assert!(
-            (end.position - pose_at_frame(frames).position).length() < 1e-4,
+            (end.position - pose_at_frame(driven).position).length() < 1e-4,
             "{arch}: {end:?}"
         );
         assert_eq!(

@@ -290,12 +290,12 @@ impl FrameDriver {
             let start = Instant::now();
             stages.set_clock(self.clock);
             self.poses.clear();
-            self.shape_poses.clear();
-            if !stages.moves_scene_boxes() {
+            if stages.moves_scene_boxes() {
+                self.shape_poses.clear();
+            } else {
                 let t = self.clock.time(config.dt) as f32;
                 self.poses.extend(self.colliders.iter().map(|c| c.at_time(t)));
-                let posed = self.shaped_colliders.iter().map(|c| c.over_step(t, config.dt));
-                self.shape_poses.extend(posed);
+                pose_shapes(&mut self.shape_poses, &self.shaped_colliders, t, config.dt);
             }
             self.measure_air(stages);
             stages.forces();
@@ -476,5 +476,21 @@ impl<S: Stages> Architecture for Driven<S> {
 
     fn memory(&self) -> MemoryUse {
         self.stages.memory()
+    }
+}
+
+/// Brings `poses` to the shaped colliders over the step from `t` to `t + dt`. A collider that
+/// stays put keeps the pose it had over the last step, which is the one it would be given again
+/// (the same bits); the others are posed anew. A scene of many still shapes poses none of them.
+fn pose_shapes(poses: &mut Vec<ShapeCollider>, colliders: &[SceneShapeCollider], t: f32, dt: f32) {
+    if poses.len() != colliders.len() {
+        poses.clear();
+        poses.extend(colliders.iter().map(|c| c.over_step(t, dt)));
+        return;
+    }
+    for (pose, collider) in poses.iter_mut().zip(colliders) {
+        if !collider.stays_put() {
+            *pose = collider.over_step(t, dt);
+        }
     }
 }

@@ -287,6 +287,12 @@ impl SceneShapeCollider {
         self.pose_at(t).then(self.shape_frame)
     }
 
+    /// Whether the collider neither moves nor turns, so that it is over every step as over the
+    /// first.
+    pub fn stays_put(&self) -> bool {
+        matches!(self.motion, ColliderMotion::Static) && matches!(self.turning, ColliderTurning::Fixed)
+    }
+
     /// The collider over the step from `t` to `t + dt`: what the contact formula needs.
     pub fn over_step(&self, t: f32, dt: f32) -> ShapeCollider {
         ShapeCollider::between(
