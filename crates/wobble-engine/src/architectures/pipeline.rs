@@ -482,6 +482,8 @@ impl<S: Stages> Architecture for Driven<S> {
 /// Brings `poses` to the shaped colliders over the step from `t` to `t + dt`. A collider that
 /// stays put keeps the pose it had over the last step, which is the one it would be given again
 /// (the same bits); the others are posed anew. A scene of many still shapes poses none of them.
+/// A kept pose is never stale: the one edit of a collider, [`FrameDriver::drive_shaped_collider`],
+/// leaves it moving (an edit that could leave a replaced collider still must pose it anew).
 fn pose_shapes(poses: &mut Vec<ShapeCollider>, colliders: &[SceneShapeCollider], t: f32, dt: f32) {
     if poses.len() != colliders.len() {
         poses.clear();
