@@ -11,7 +11,7 @@ use wobble_engine::collision::Shape;
 use wobble_engine::diagnostics::Stage;
 use wobble_engine::ecs::{SimulationOptions, init_thread_pool};
 use wobble_engine::scene::{
-    COLLISION_WORKLOAD_BODY, SceneOrigin, build_scene_file, collision_workload, collision_workload_on_mesh,
+    COLLISION_WORKLOAD_BODY, MeshGround, SceneOrigin, build_scene_file, collision_workload, collision_workload_on_mesh,
     collision_workload_with_shapes,
 };
 
@@ -35,6 +35,10 @@ pub struct CollisionsArgs {
     /// as a triangle mesh) instead of among pillars.
     #[arg(long)]
     pub mesh: bool,
+    /// Give the `--mesh` ground as plain triangles, which a tree finds (as for a mesh read
+    /// from a file), instead of as a heightfield, whose cells find them.
+    #[arg(long, requires = "mesh")]
+    pub as_triangles: bool,
     /// Triangles of the `--mesh` ground, about.
     #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u32).range(2..=4_000_000))]
     pub triangles: u32,
@@ -102,7 +106,12 @@ fn measure(args: &CollisionsArgs, points: u32) -> Result<CollisionRun, CliError>
     let file = if args.shapes {
         collision_workload_with_shapes(points, args.boxes)
     } else if args.mesh {
-        collision_workload_on_mesh(points, args.triangles)
+        let ground = if args.as_triangles {
+            MeshGround::Triangles
+        } else {
+            MeshGround::Heightfield
+        };
+        collision_workload_on_mesh(points, args.triangles, ground)
     } else {
         collision_workload(points, args.boxes)
     }

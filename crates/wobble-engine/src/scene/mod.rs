@@ -293,11 +293,21 @@ pub fn collision_workload(points: u32, boxes: u32) -> Option<SceneFile> {
     Some(file)
 }
 
+/// How the mesh workload gives its ground.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshGround {
+    /// As a heightfield, whose cells find the triangles near a point.
+    Heightfield,
+    /// As the same triangles in a plain triangle mesh, whose tree finds them (as for any mesh
+    /// read from a file).
+    Triangles,
+}
+
 /// The collision workload's bodies dropped onto rolling ground of about `triangles` triangles
 /// instead of pillars: a heightfield 6 m square, wide enough for the scaling curve's 16 bodies
 /// (waves 3 cm high, so every point of a bottom layer rests on a different slope), met as a
-/// two-sided surface 2 mm thick.
-pub fn collision_workload_on_mesh(points: u32, triangles: u32) -> Option<SceneFile> {
+/// two-sided surface 2 mm thick, given as `ground` says.
+pub fn collision_workload_on_mesh(points: u32, triangles: u32, ground: MeshGround) -> Option<SceneFile> {
     use format::{ColliderShapeDesc, MeshSidesDesc, ShapedColliderDesc};
 
     let mut file = collision_workload(points, 0)?;
@@ -312,12 +322,30 @@ pub fn collision_workload_on_mesh(points: u32, triangles: u32) -> Option<SceneFi
             0.015 * ((7.0 * x).sin() + (5.0 * z + 1.0).cos())
         })
         .collect();
-    let mut ground = ShapedColliderDesc::new(ColliderShapeDesc::Heightfield {
-        heights,
-        columns,
-        spacing: (spacing, spacing),
-        sides: MeshSidesDesc::Both { thickness: 0.002 },
-    });
+    let sides = MeshSidesDesc::Both { thickness: 0.002 };
+    let shape = match ground {
+        MeshGround::Heightfield => ColliderShapeDesc::Heightfield {
+            heights,
+            columns,
+            spacing: (spacing, spacing),
+            sides,
+        },
+        MeshGround::Triangles => {
+            let both = crate::collision::MeshSides::Both { thickness: 0.002 };
+            let field =
+                crate::collision::TriangleMesh::heightfield(&heights, columns as usize, (spacing, spacing), both)
+                    .ok()?;
+            let (vertices, triangles) = field.vertices_and_triangles();
+            ColliderShapeDesc::Mesh {
+                path: None,
+                scale: 1.0,
+                vertices,
+                triangles: triangles.into_iter().map(|[a, b, c]| (a, b, c)).collect(),
+                sides,
+            }
+        }
+    };
+    let mut ground = ShapedColliderDesc::new(shape);
     ground.name = Some("ground".into());
     ground.friction = 0.0;
     file.shaped_colliders.push(ground);

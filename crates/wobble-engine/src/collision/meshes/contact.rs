@@ -1,10 +1,9 @@
 //! How a point, or a row of lanes, meets a mesh collider: each triangle near its path in the
-//! tree's order, with the contact formula every shape shares.
+//! stored order, with the contact formula every shape shares.
 
 use glam::Vec3;
 
-use super::tree::Meeting;
-use super::{TriangleMesh, facing};
+use super::{MeshMeeting, TriangleMesh, facing};
 use crate::collision::shapes::{ShapeCollider, path_in_frame, path_meets_box, path_within, respond_to_surface};
 use crate::lanes::{self, Real, V3};
 
@@ -22,7 +21,7 @@ const REACH_SLACK: f32 = 1e-5;
 
 /// The walk's box is wider than the paths it holds by this fraction of the largest radius, so
 /// that the small push of a resting contact keeps a point within it (a point pushed out of it
-/// walks the tree again on its own).
+/// walks the mesh again on its own).
 const WALK_MARGIN: f32 = 0.1;
 
 /// How many times the size of its largest path (the sum of its box's sides) a row's box may be
@@ -30,11 +29,11 @@ const WALK_MARGIN: f32 = 0.1;
 const SPREAD: f32 = 4.0;
 
 /// The most triangles a walk lists for the passes after the first; a walk that meets more
-/// walks the tree again in every pass.
+/// walks the mesh again in every pass.
 pub(super) const MOST_LISTED: usize = 512;
 
 /// Collides the `near` lanes with `mesh`, the shape of `collider`, and returns the lanes that
-/// touch it. Lanes spread far apart go through it one at a time; otherwise the tree is walked
+/// touch it. Lanes spread far apart go through it one at a time; otherwise the mesh is walked
 /// once for the box that holds the row's paths, and a lane that a triangle moves out of that
 /// box goes on alone through the triangles after it. Lanes that two or more triangles move go
 /// through the mesh again, up to [`PASSES`] times.
@@ -125,7 +124,7 @@ impl<R: Real> Lanes<'_, R> {
     }
 
     /// The `active` lanes through the mesh from `resume` on, pass after pass; returns the lanes
-    /// that touch it. The triangles the tree finds for the first pass that starts at the first
+    /// that touch it. The triangles the walk finds for the first pass that starts at the first
     /// triangle are listed in `listing` (whatever it held before) for the passes after it.
     #[inline(always)]
     fn through_mesh(
@@ -156,7 +155,7 @@ impl<R: Real> Lanes<'_, R> {
     }
 
     /// One pass of the `active` lanes through the triangles near their paths, in order, from
-    /// `resume` on: those `listing` holds when it is complete, else those the tree finds for the
+    /// `resume` on: those `listing` holds when it is complete, else those the walk finds for the
     /// box that holds the paths (a little wider, see [`WALK_MARGIN`]), which the
     /// walk lists when it starts at the first triangle.
     #[inline(always)]
@@ -180,12 +179,12 @@ impl<R: Real> Lanes<'_, R> {
             let (start, end) = path_in_frame(*position, *velocity, self.collider, self.dt);
             let margin = (WALK_MARGIN * R::select(active, self.radius, R::splat(0.0)).max_lane()).max(0.0);
             let walk = widened(paths_box(start, end, self.radius, active), margin);
-            let meeting = self.mesh.tree().meeting(walk.0, walk.1, resume.first);
+            let meeting = self.mesh.meeting(walk.0, walk.1, resume.first);
             if resume.first == 0 {
                 listing.start(walk);
                 (walk, Triangles::Listing(meeting))
             } else {
-                (walk, Triangles::Tree(meeting))
+                (walk, Triangles::Walk(meeting))
             }
         };
         self.walk_through(position, velocity, (active, resume), walk, triangles, listing)
@@ -347,10 +346,10 @@ impl<R: Real> Lanes<'_, R> {
 enum Triangles<'a> {
     /// The listing of an earlier pass, from entry `next` on.
     Listed { next: usize },
-    /// The tree's walk.
-    Tree(Meeting<'a>),
-    /// The tree's walk, each triangle added to the listing.
-    Listing(Meeting<'a>),
+    /// The mesh's walk (its tree's or its cells').
+    Walk(MeshMeeting<'a>),
+    /// The mesh's walk, each triangle added to the listing.
+    Listing(MeshMeeting<'a>),
 }
 
 impl Triangles<'_> {
@@ -363,7 +362,7 @@ impl Triangles<'_> {
                 *next += 1;
                 t
             }
-            Triangles::Tree(meeting) => meeting.next(),
+            Triangles::Walk(meeting) => meeting.next(),
             Triangles::Listing(meeting) => {
                 let t = meeting.next();
                 if let Some(t) = t {
@@ -375,13 +374,13 @@ impl Triangles<'_> {
     }
 }
 
-/// The triangles, in order, that the tree found for a pass's box (a pass that started at the
+/// The triangles, in order, that the walk found for a pass's box (a pass that started at the
 /// first triangle), for the later passes of the same lanes. One listing serves lane after lane
 /// of a row that goes through the mesh one point at a time.
 struct Listing {
     triangles: [u32; MOST_LISTED],
     len: usize,
-    /// Whether `triangles[..len]` holds every triangle the tree found for `walk` (the walk
+    /// Whether `triangles[..len]` holds every triangle the walk found for `walk` (the walk
     /// started at the first triangle, went to the end and had room for them all).
     complete: bool,
     /// More than `MOST_LISTED` were found.
@@ -401,7 +400,7 @@ impl Listing {
     }
 
     /// Makes no walk take its triangles from this listing, so that the next lane's first pass
-    /// walks the tree (it holds nothing afterwards).
+    /// walks the mesh (it holds nothing afterwards).
     fn forget(&mut self) {
         (self.len, self.complete, self.overflowed) = (0, false, false);
     }
@@ -423,7 +422,7 @@ impl Listing {
         }
     }
 
-    /// The walk went through every triangle the tree found.
+    /// The walk went through every triangle the walk found.
     fn finish(&mut self) {
         self.complete = !self.overflowed;
     }

@@ -1,20 +1,24 @@
-//! Triangle meshes as colliders: the triangles, their tree, and how a point meets them.
+//! Triangle meshes as colliders: the triangles, their tree (or a heightfield's cells), and how
+//! a point meets them.
 //!
 //! A mesh is met triangle by triangle, each as a convex piece of its own (a two-sided
 //! triangle is the triangle thickened by half its mesh's thickness on each side; a one-sided
-//! one meets only points in front of it), in the order its tree stores them. The tree gives a
-//! row of points only the triangles near its path; every other triangle leaves the row alone by
-//! the formula itself (the path's box misses the triangle's), so the result is the same as
-//! going through every triangle.
+//! one meets only points in front of it), in the order they are stored in. The tree (or the
+//! cells) gives a row of points only the triangles near its path; every other triangle leaves
+//! the row alone by the formula itself (the path's box misses the triangle's), so the result is
+//! the same as going through every triangle.
 
+mod cells;
 mod contact;
 mod tree;
 mod triangle;
 
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use thiserror::Error;
 
+use cells::{CellMeeting, HeightCells};
 pub(crate) use contact::collide_with_mesh_of;
+use tree::Meeting;
 pub use tree::TriangleTree;
 pub use triangle::Triangle;
 
@@ -81,63 +85,40 @@ pub enum MeshError {
     },
 }
 
-/// A mesh collider's shape: its triangles in tree order, the tree over them (with each
-/// triangle's box widened by half the thickness), and its sides.
+/// A mesh collider's shape: its triangles, what finds those near a box (each triangle's box
+/// widened by half the thickness), and its sides.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TriangleMesh {
+    /// In the finder's order.
     triangles: Vec<Triangle>,
     /// Each stored triangle's index among the triangles given.
     given_index: Vec<u32>,
-    tree: TriangleTree,
+    finder: Finder,
     sides: MeshSides,
     /// The box about the frame's origin that holds the mesh with its thickness.
     bounds: (Vec3, Vec3),
+}
+
+/// What finds the triangles whose boxes meet a box, in ascending stored order.
+#[derive(Clone, Debug, PartialEq)]
+enum Finder {
+    /// A tree, for triangles in any arrangement (stored in the order of its leaves).
+    Tree(TriangleTree),
+    /// A heightfield's cells (its triangles stored row by row, two a cell).
+    Cells(HeightCells),
 }
 
 impl TriangleMesh {
     /// The mesh of `triangles` (indices into `vertices`, counter-clockwise seen from the front)
     /// met on `sides`.
     pub fn new(vertices: &[Vec3], triangles: &[[u32; 3]], sides: MeshSides) -> Result<Self, MeshError> {
-        if let MeshSides::Both { thickness } = sides
-            && !(thickness.is_finite() && thickness >= 0.0)
-        {
-            return Err(MeshError::BadThickness { thickness });
-        }
-        if triangles.is_empty() {
-            return Err(MeshError::NoTriangles);
-        }
-        if let Some(vertex) = vertices.iter().position(|v| !v.is_finite()) {
-            return Err(MeshError::NotFinite { vertex });
-        }
-        let mut built = Vec::with_capacity(triangles.len());
-        for (triangle, corners) in triangles.iter().enumerate() {
-            let corner = |k: usize| {
-                vertices
-                    .get(corners[k] as usize)
-                    .copied()
-                    .ok_or(MeshError::NoSuchVertex {
-                        triangle,
-                        index: corners[k],
-                        vertices: vertices.len(),
-                    })
-            };
-            let (a, b, c) = (corner(0)?, corner(1)?, corner(2)?);
-            built.push(Triangle::new(a, b, c).ok_or(MeshError::Degenerate { triangle })?);
-        }
-        let half = Vec3::splat(sides.half_thickness());
-        let boxes: Vec<(Vec3, Vec3)> = built
-            .iter()
-            .map(|t| {
-                let (lo, hi) = t.bounds();
-                (lo - half, hi + half)
-            })
-            .collect();
+        let (built, boxes) = built_triangles(vertices, triangles, sides)?;
         let (tree, order) = TriangleTree::build(&boxes);
         let bounds = tree.bounds().unwrap_or((Vec3::ZERO, Vec3::ZERO));
         Ok(Self {
             triangles: order.iter().map(|&i| built[i as usize]).collect(),
             given_index: order,
-            tree,
+            finder: Finder::Tree(tree),
             sides,
             bounds,
         })
@@ -145,6 +126,8 @@ impl TriangleMesh {
 
     /// The mesh over a grid of `heights` (row by row along x, `columns` a row, rows along z),
     /// `spacing` metres apart, centred on the frame's origin: two triangles a cell, facing +y.
+    /// Its cells find the triangles near a point (no tree), and they are stored in the order
+    /// given: cell by cell, row by row.
     pub fn heightfield(
         heights: &[f32],
         columns: usize,
@@ -173,10 +156,24 @@ impl TriangleMesh {
                 triangles.push([corner(1, 0), corner(0, 1), corner(1, 1)]);
             }
         }
-        Self::new(&vertices, &triangles, sides)
+        let (built, boxes) = built_triangles(&vertices, &triangles, sides)?;
+        let cells = HeightCells::new(
+            Vec2::new(-centre.x, -centre.z),
+            Vec2::new(spacing.0, spacing.1),
+            [(columns - 1) as u32, (rows - 1) as u32],
+            sides.half_thickness(),
+            &boxes,
+        );
+        Ok(Self {
+            triangles: built,
+            given_index: (0..triangles.len() as u32).collect(),
+            bounds: cells.bounds(),
+            finder: Finder::Cells(cells),
+            sides,
+        })
     }
-
-    /// The triangles, in the tree's order.
+    /// The triangles, in the order of what finds them: a tree's leaves, or a heightfield's
+    /// cells row by row.
     pub fn triangles(&self) -> &[Triangle] {
         &self.triangles
     }
@@ -184,7 +181,20 @@ impl TriangleMesh {
     /// The box of the stored triangle `t` widened by half the mesh's thickness on every side.
     #[inline(always)]
     pub(crate) fn triangle_box(&self, t: usize) -> (Vec3, Vec3) {
-        self.tree.triangle_box(t)
+        match &self.finder {
+            Finder::Tree(tree) => tree.triangle_box(t),
+            Finder::Cells(cells) => cells.triangle_box(t),
+        }
+    }
+
+    /// The stored triangles whose boxes (widened by half the thickness) meet `lo..=hi`, in
+    /// ascending order, from triangle `first` on.
+    #[inline(always)]
+    pub(crate) fn meeting(&self, lo: Vec3, hi: Vec3, first: u32) -> MeshMeeting<'_> {
+        match &self.finder {
+            Finder::Tree(tree) => MeshMeeting::Tree(tree.meeting(lo, hi, first)),
+            Finder::Cells(cells) => MeshMeeting::Cells(cells.meeting(lo, hi, first)),
+        }
     }
 
     /// Index among the triangles given of the stored triangle `t`.
@@ -221,9 +231,12 @@ impl TriangleMesh {
         self.bounds
     }
 
-    /// The tree over the triangles.
-    pub fn tree(&self) -> &TriangleTree {
-        &self.tree
+    /// The tree over the triangles; `None` for a heightfield, whose cells find them.
+    pub fn tree(&self) -> Option<&TriangleTree> {
+        match &self.finder {
+            Finder::Tree(tree) => Some(tree),
+            Finder::Cells(_) => None,
+        }
     }
 
     /// The distance from the mesh's surface to `p` (in the mesh's frame; negative inside a
@@ -260,6 +273,74 @@ impl TriangleMesh {
             offset.scale(R::splat(1.0) / safe),
         );
         (length - R::splat(self.sides.half_thickness()), normal)
+    }
+}
+
+/// `triangles` (indices into `vertices`) built, in the order given, with their boxes widened
+/// by half the thickness of `sides`; what is wrong with them, in the order [`TriangleMesh::new`]
+/// checks it (the thickness first).
+#[allow(clippy::type_complexity)]
+fn built_triangles(
+    vertices: &[Vec3],
+    triangles: &[[u32; 3]],
+    sides: MeshSides,
+) -> Result<(Vec<Triangle>, Vec<(Vec3, Vec3)>), MeshError> {
+    if let MeshSides::Both { thickness } = sides
+        && !(thickness.is_finite() && thickness >= 0.0)
+    {
+        return Err(MeshError::BadThickness { thickness });
+    }
+    if triangles.is_empty() {
+        return Err(MeshError::NoTriangles);
+    }
+    if let Some(vertex) = vertices.iter().position(|v| !v.is_finite()) {
+        return Err(MeshError::NotFinite { vertex });
+    }
+    let mut built = Vec::with_capacity(triangles.len());
+    for (triangle, corners) in triangles.iter().enumerate() {
+        let corner = |k: usize| {
+            vertices
+                .get(corners[k] as usize)
+                .copied()
+                .ok_or(MeshError::NoSuchVertex {
+                    triangle,
+                    index: corners[k],
+                    vertices: vertices.len(),
+                })
+        };
+        let (a, b, c) = (corner(0)?, corner(1)?, corner(2)?);
+        built.push(Triangle::new(a, b, c).ok_or(MeshError::Degenerate { triangle })?);
+    }
+    let half = Vec3::splat(sides.half_thickness());
+    let boxes = built
+        .iter()
+        .map(|t| {
+            let (lo, hi) = t.bounds();
+            (lo - half, hi + half)
+        })
+        .collect();
+    Ok((built, boxes))
+}
+
+/// The walk of [`TriangleMesh::meeting`]. It lives on the stack for one walk, so the tree's
+/// larger variant (its stack of nodes) is kept inline rather than allocated each walk.
+#[allow(clippy::large_enum_variant)]
+pub(crate) enum MeshMeeting<'a> {
+    /// A tree's walk.
+    Tree(Meeting<'a>),
+    /// A heightfield's cells, row by row.
+    Cells(CellMeeting<'a>),
+}
+
+impl Iterator for MeshMeeting<'_> {
+    type Item = u32;
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<u32> {
+        match self {
+            MeshMeeting::Tree(meeting) => meeting.next(),
+            MeshMeeting::Cells(meeting) => meeting.next(),
+        }
     }
 }
 

@@ -6,6 +6,15 @@ use proptest::prelude::*;
 use super::*;
 use crate::collision::{Shape, ShapeCollider, collide_point_with_shape, collide_point_with_shape_of};
 
+/// `mesh`'s triangles as a mesh of triangles in no known arrangement, which a tree finds (a
+/// heightfield's cells find its own).
+fn as_general_mesh(mesh: &TriangleMesh) -> TriangleMesh {
+    let (vertices, triangles) = mesh.vertices_and_triangles();
+    let general = TriangleMesh::new(&vertices, &triangles, mesh.sides()).unwrap();
+    assert!(general.tree().is_some());
+    general
+}
+
 /// A wavy floor of `columns × columns` vertices, 5 cm apart.
 fn wavy_floor(columns: usize, sides: MeshSides) -> TriangleMesh {
     let heights: Vec<f32> = (0..columns * columns)
@@ -167,7 +176,7 @@ fn row_matches_points_alone(
 }
 
 /// Checks that each point (position, velocity, radius) ends where `alone` says when it goes
-/// through every triangle of `mesh` one by one, as one-triangle meshes in the tree's order,
+/// through every triangle of `mesh` one by one, as one-triangle meshes in the stored order,
 /// pass after pass while two or more triangles move it (at most three). The mesh's reach is
 /// asked once, before the first pass: the pieces reach everywhere.
 fn points_alone_match_every_triangle(
@@ -228,14 +237,21 @@ fn check_row_against_every_triangle(
 }
 
 /// Points so fast that their paths' box meets more triangles than a walk lists (a listing
-/// that overflows, so that every pass walks the tree again) end where going through every
+/// that overflows, so that every pass walks the mesh again) end where going through every
 /// triangle leaves them: eight in a row together (one walk for the row), and two in a row
 /// whose other lanes are far from the mesh (fewer than three near: one point at a time, one
-/// listing for both).
+/// listing for both), on a heightfield (its cells) and on the same triangles found by a tree.
 #[test]
 fn a_walk_that_meets_more_triangles_than_it_lists_gives_the_same_bits() {
+    let floor = wavy_floor(41, MeshSides::Both { thickness: 0.004 });
+    for mesh in [as_general_mesh(&floor), floor] {
+        walk_that_overflows_gives_the_same_bits(Arc::new(mesh));
+    }
+}
+
+/// [`a_walk_that_meets_more_triangles_than_it_lists_gives_the_same_bits`] on `mesh`.
+fn walk_that_overflows_gives_the_same_bits(mesh: Arc<TriangleMesh>) {
     let dt = 1.0 / 60.0;
-    let mesh = Arc::new(wavy_floor(41, MeshSides::Both { thickness: 0.004 }));
     let collider = ShapeCollider::at_rest(Shape::Mesh(mesh.clone()), Vec3::ZERO, Quat::IDENTITY, 0.4);
     // From `height` up: down through the floor near the end of the path (0.3 m), or grazing
     // its crests all along (0.04 m).
@@ -260,7 +276,6 @@ fn a_walk_that_meets_more_triangles_than_it_lists_gives_the_same_bits() {
         for &(p, v, r) in &points[..near] {
             let end = p + v * dt;
             let met = mesh
-                .tree()
                 .meeting(p.min(end) - Vec3::splat(r), p.max(end) + Vec3::splat(r), 0)
                 .count();
             assert!(met > super::contact::MOST_LISTED, "the path meets only {met} triangles");
@@ -277,7 +292,8 @@ fn a_walk_that_meets_more_triangles_than_it_lists_gives_the_same_bits() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     /// Rows of lanes through a moving, turning mesh give every point the bits it gets alone,
-    /// and the same as going through every triangle without the tree, for rows spread out
+    /// and the same as going through every triangle without the tree or the cells (both are
+    /// tried: the floor as a heightfield and as triangles in no known arrangement), for rows spread out
     /// (the walk's box is large) and clustered, slow and fast (so that lanes leave the walk's
     /// box and go on alone).
     #[test]
@@ -286,10 +302,12 @@ proptest! {
         spread in prop::bool::ANY,
         turning in prop::bool::ANY,
         sides in prop::bool::ANY,
+        tree in prop::bool::ANY,
     ) {
         let dt = 1.0 / 240.0;
         let sides = if sides { MeshSides::Front } else { MeshSides::Both { thickness: 0.004 } };
-        let mesh = Arc::new(wavy_floor(17, sides));
+        let floor = wavy_floor(17, sides);
+        let mesh = Arc::new(if tree { as_general_mesh(&floor) } else { floor });
         let at_rest = ShapeCollider::at_rest(Shape::Mesh(mesh.clone()), Vec3::new(0.0, 0.01, 0.0), Quat::from_rotation_x(0.2), 0.4);
         let collider = if turning { at_rest.moving(Vec3::new(0.3, 0.5, 0.0), Vec3::new(0.0, 3.0, 1.0), dt) } else { at_rest };
         let anchor = Vec3::from(raw[0].0);

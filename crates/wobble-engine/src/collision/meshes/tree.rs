@@ -242,7 +242,7 @@ fn split(nodes: &mut Vec<BinaryNode>, items: &mut [Item], offset: u32) {
 
 /// Whether the box `(box_lo, box_hi)` meets `lo..=hi`.
 #[inline(always)]
-fn meets((box_lo, box_hi): (Vec3A, Vec3A), lo: Vec3A, hi: Vec3A) -> bool {
+pub(super) fn meets((box_lo, box_hi): (Vec3A, Vec3A), lo: Vec3A, hi: Vec3A) -> bool {
     (box_lo.cmple(hi) & box_hi.cmpge(lo)).all()
 }
 
