@@ -456,6 +456,7 @@ fn mesh_or_problem(field: &str, mesh: Result<TriangleMesh, MeshError>, check: &m
                 MeshError::BadThickness { .. } => format!("{field}.sides.thickness"),
                 MeshError::NoTriangles => format!("{field}.triangles"),
                 MeshError::NotWholeRows { .. } => format!("{field}.heights"),
+                MeshError::BadSpacing { .. } => format!("{field}.spacing"),
             };
             check.fail(at, error.to_string());
             None

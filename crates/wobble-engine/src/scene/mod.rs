@@ -322,7 +322,8 @@ pub fn collision_workload_on_mesh(points: u32, triangles: u32, ground: MeshGroun
             0.015 * ((7.0 * x).sin() + (5.0 * z + 1.0).cos())
         })
         .collect();
-    let sides = MeshSidesDesc::Both { thickness: 0.002 };
+    let thickness = 0.002;
+    let sides = MeshSidesDesc::Both { thickness };
     let shape = match ground {
         MeshGround::Heightfield => ColliderShapeDesc::Heightfield {
             heights,
@@ -331,7 +332,8 @@ pub fn collision_workload_on_mesh(points: u32, triangles: u32, ground: MeshGroun
             sides,
         },
         MeshGround::Triangles => {
-            let both = crate::collision::MeshSides::Both { thickness: 0.002 };
+            let both = crate::collision::MeshSides::Both { thickness };
+            // (Finite heights on a positive spacing: it is always built.)
             let field =
                 crate::collision::TriangleMesh::heightfield(&heights, columns as usize, (spacing, spacing), both)
                     .ok()?;

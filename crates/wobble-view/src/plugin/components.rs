@@ -317,16 +317,27 @@ impl ShapedCollider {
                 points: hull.vertices_and_triangles().0.to_vec(),
             },
             Shape::Mesh(ref mesh) => {
-                let (vertices, triangles) = mesh.vertices_and_triangles();
-                ColliderShapeDesc::Mesh {
-                    path: None,
-                    scale: 1.0,
-                    vertices,
-                    triangles: triangles.into_iter().map(|[a, b, c]| (a, b, c)).collect(),
-                    sides: match mesh.sides() {
-                        MeshSides::Both { thickness } => MeshSidesDesc::Both { thickness },
-                        MeshSides::Front => MeshSidesDesc::Front,
-                    },
+                let sides = match mesh.sides() {
+                    MeshSides::Both { thickness } => MeshSidesDesc::Both { thickness },
+                    MeshSides::Front => MeshSidesDesc::Front,
+                };
+                // A heightfield stays one, so that its cells find its triangles in their order.
+                if let Some((heights, columns, spacing)) = mesh.as_heightfield() {
+                    ColliderShapeDesc::Heightfield {
+                        heights: heights.to_vec(),
+                        columns: columns as u32,
+                        spacing,
+                        sides,
+                    }
+                } else {
+                    let (vertices, triangles) = mesh.vertices_and_triangles();
+                    ColliderShapeDesc::Mesh {
+                        path: None,
+                        scale: 1.0,
+                        vertices,
+                        triangles: triangles.into_iter().map(|[a, b, c]| (a, b, c)).collect(),
+                        sides,
+                    }
                 }
             }
         };

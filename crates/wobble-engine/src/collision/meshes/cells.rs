@@ -8,14 +8,18 @@ use glam::{Vec2, Vec3, Vec3A};
 
 use super::tree::meets;
 
-/// Cells (a fraction of one) added on each side of a query's range, so that rounding in the
-/// corners' coordinates never leaves out a cell whose triangles' boxes meet the query; each
-/// triangle of the range is then tested against the query by its own box.
+/// Cells (a fraction of one) added on each side of a query's range, and more for a query far
+/// from the grid's corner (eight [`f32::EPSILON`] of its distance in cells), so that the
+/// rounding of the corners' coordinates and of the division leaves out no cell whose triangles'
+/// boxes meet the query, however long the grid; each triangle of the range is then tested
+/// against the query by its own box.
 const RANGE_SLACK: f32 = 0.01;
 
 /// A heightfield's grid of cells over its triangles' boxes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HeightCells {
+    /// The heights the heightfield was built from, row by row.
+    heights: Vec<f32>,
     /// The lowest x and z of cell (0, 0).
     origin: Vec2,
     /// A cell's side along x and along z.
@@ -31,10 +35,17 @@ pub struct HeightCells {
 }
 
 impl HeightCells {
-    /// The cells of a heightfield of `cells` cells along x and z, the lowest corner of cell
-    /// (0, 0) at `origin` (x, z), `spacing` apart, whose triangles (two a cell, row by row)
-    /// have the boxes `boxes`, each widened by `half_thickness`.
-    pub fn new(origin: Vec2, spacing: Vec2, cells: [u32; 2], half_thickness: f32, boxes: &[(Vec3, Vec3)]) -> Self {
+    /// The cells of a heightfield of `heights` with `cells` cells along x and z, the lowest
+    /// corner of cell (0, 0) at `origin` (x, z), `spacing` apart, whose triangles (two a cell,
+    /// row by row) have the boxes `boxes`, each widened by `half_thickness`.
+    pub fn new(
+        heights: &[f32],
+        origin: Vec2,
+        spacing: Vec2,
+        cells: [u32; 2],
+        half_thickness: f32,
+        boxes: &[(Vec3, Vec3)],
+    ) -> Self {
         debug_assert_eq!(boxes.len() as u64, 2 * cells[0] as u64 * cells[1] as u64);
         let bounds = boxes
             .iter()
@@ -42,6 +53,7 @@ impl HeightCells {
                 (lo.min(box_lo), hi.max(box_hi))
             });
         Self {
+            heights: heights.to_vec(),
             origin,
             spacing,
             cells,
@@ -71,14 +83,11 @@ impl HeightCells {
             let range = |axis: usize, lo: f32, hi: f32| {
                 let reach = |at: f32, side: f32| {
                     let cells = (at - self.origin[axis] + side * self.half_thickness) / self.spacing[axis];
-                    (cells + side * RANGE_SLACK).floor()
+                    let slack = RANGE_SLACK + cells.abs() * 8.0 * f32::EPSILON;
+                    // Clamped as integers (`as` saturates), exact however many cells.
+                    ((cells + side * slack).floor().max(0.0) as u32).min(self.cells[axis] - 1)
                 };
-                let last = (self.cells[axis] - 1) as f32;
-                // A NaN bound meets no box: any range gives nothing.
-                (
-                    reach(lo, -1.0).clamp(0.0, last) as u32,
-                    reach(hi, 1.0).clamp(0.0, last) as u32,
-                )
+                (reach(lo, -1.0), reach(hi, 1.0))
             };
             walk.columns = range(0, lo.x, hi.x);
             walk.rows = range(1, lo.z, hi.z);
@@ -100,6 +109,15 @@ impl HeightCells {
     /// The box that holds every triangle's.
     pub fn bounds(&self) -> (Vec3, Vec3) {
         self.bounds
+    }
+
+    /// The heights, the columns a row and the spacing the cells were built from.
+    pub fn grid(&self) -> (&[f32], usize, (f32, f32)) {
+        (
+            &self.heights,
+            self.cells[0] as usize + 1,
+            (self.spacing.x, self.spacing.y),
+        )
     }
 }
 
@@ -196,6 +214,32 @@ mod tests {
         }
     }
 
+    /// Boxes that just touch each triangle's box (to the bit) find it, as brute force does.
+    fn touching_boxes_find_what_brute_force_finds(mesh: &TriangleMesh, triangles: impl Iterator<Item = usize>) {
+        for t in triangles {
+            let (lo, hi) = mesh.triangle_box(t);
+            for (query_lo, query_hi) in [(hi, hi + Vec3::ONE), (lo - Vec3::ONE, lo), (lo, lo), (hi, hi)] {
+                let found: Vec<u32> = mesh.meeting(query_lo, query_hi, 0).collect();
+                assert!(found.contains(&(t as u32)), "triangle {t} for {query_lo}..{query_hi}");
+                assert_eq!(found, brute_force(mesh, query_lo, query_hi, 0));
+            }
+        }
+    }
+
+    /// Touching boxes on spacings that binary fractions do not hold, with a thickness, and far
+    /// along a grid so long that a fixed fraction of a cell is below the rounding there.
+    #[test]
+    fn touching_boxes_find_their_triangles_on_any_spacing_and_any_length() {
+        let heights: Vec<f32> = (0..7 * 6).map(|i| 0.02 * (i % 5) as f32).collect();
+        let thick = TriangleMesh::heightfield(&heights, 7, (0.1, 0.07), MeshSides::Both { thickness: 0.013 }).unwrap();
+        touching_boxes_find_what_brute_force_finds(&thick, 0..thick.triangles().len());
+        let columns = 262_147;
+        let long = TriangleMesh::heightfield(&vec![0.0; 2 * columns], columns, (1.0, 1.0), MeshSides::Front).unwrap();
+        let p = Vec3::new(131_072.0, 0.0, 0.0);
+        assert_eq!(long.meeting(p, p, 0).collect::<Vec<_>>(), brute_force(&long, p, p, 0));
+        touching_boxes_find_what_brute_force_finds(&long, (0..40).chain(524_250..524_292));
+    }
+
     /// A box that just touches a cell's edge (to the bit) finds that cell's triangles; a query
     /// over all space finds every triangle once, and one with a NaN bound finds none.
     #[test]
@@ -207,13 +251,15 @@ mod tests {
         let nan = Vec3::new(f32::NAN, 0.0, 0.0);
         assert_eq!(mesh.meeting(nan, Vec3::INFINITY, 0).count(), 0);
         assert_eq!(mesh.meeting(Vec3::NEG_INFINITY, nan, 0).count(), 0);
-        for t in 0..mesh.triangles().len() {
-            let (lo, hi) = mesh.triangle_box(t);
-            for (query_lo, query_hi) in [(hi, hi + Vec3::ONE), (lo - Vec3::ONE, lo), (lo, lo), (hi, hi)] {
-                let found: Vec<u32> = mesh.meeting(query_lo, query_hi, 0).collect();
-                assert!(found.contains(&(t as u32)), "triangle {t} for {query_lo}..{query_hi}");
-                assert_eq!(found, brute_force(&mesh, query_lo, query_hi, 0));
-            }
-        }
+        // Infinite on some axes only.
+        let strip = (
+            Vec3::new(-0.3, f32::NEG_INFINITY, 0.1),
+            Vec3::new(0.2, f32::INFINITY, f32::INFINITY),
+        );
+        assert_eq!(
+            mesh.meeting(strip.0, strip.1, 3).collect::<Vec<_>>(),
+            brute_force(&mesh, strip.0, strip.1, 3)
+        );
+        touching_boxes_find_what_brute_force_finds(&mesh, 0..mesh.triangles().len());
     }
 }

@@ -422,7 +422,7 @@ impl Listing {
         }
     }
 
-    /// The walk went through every triangle the walk found.
+    /// The pass went through every triangle its walk found.
     fn finish(&mut self) {
         self.complete = !self.overflowed;
     }

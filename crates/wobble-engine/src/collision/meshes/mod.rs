@@ -77,6 +77,14 @@ pub enum MeshError {
         /// Heights a row.
         columns: usize,
     },
+    /// A heightfield's spacing is not a positive, finite number on both axes.
+    #[error("a heightfield's spacing ({x}, {z}) must be positive and finite along x and z")]
+    BadSpacing {
+        /// Metres between columns, along x.
+        x: f32,
+        /// Metres between rows, along z.
+        z: f32,
+    },
     /// The thickness is negative or not finite.
     #[error("the thickness {thickness} must be a finite number, zero or more")]
     BadThickness {
@@ -141,6 +149,12 @@ impl TriangleMesh {
                 columns,
             });
         }
+        if !(spacing.0.is_finite() && spacing.0 > 0.0 && spacing.1.is_finite() && spacing.1 > 0.0) {
+            return Err(MeshError::BadSpacing {
+                x: spacing.0,
+                z: spacing.1,
+            });
+        }
         let centre = Vec3::new((columns - 1) as f32 * spacing.0, 0.0, (rows - 1) as f32 * spacing.1) * 0.5;
         let vertices: Vec<Vec3> = (0..rows * columns)
             .map(|i| {
@@ -158,6 +172,7 @@ impl TriangleMesh {
         }
         let (built, boxes) = built_triangles(&vertices, &triangles, sides)?;
         let cells = HeightCells::new(
+            heights,
             Vec2::new(-centre.x, -centre.z),
             Vec2::new(spacing.0, spacing.1),
             [(columns - 1) as u32, (rows - 1) as u32],
@@ -172,6 +187,16 @@ impl TriangleMesh {
             sides,
         })
     }
+
+    /// The heights, columns a row and spacing a heightfield was built from
+    /// ([`Self::heightfield`]); `None` for a mesh of plain triangles.
+    pub fn as_heightfield(&self) -> Option<(&[f32], usize, (f32, f32))> {
+        match &self.finder {
+            Finder::Tree(_) => None,
+            Finder::Cells(cells) => Some(cells.grid()),
+        }
+    }
+
     /// The triangles, in the order of what finds them: a tree's leaves, or a heightfield's
     /// cells row by row.
     pub fn triangles(&self) -> &[Triangle] {
@@ -203,7 +228,8 @@ impl TriangleMesh {
     }
 
     /// The triangles in the order they were given, each with three corners of its own: a mesh
-    /// built from them is this one.
+    /// built from them ([`Self::new`]) has this one's triangles (a heightfield's then found by a
+    /// tree, in another order: [`Self::as_heightfield`] gives what rebuilds it as it is).
     pub fn vertices_and_triangles(&self) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         let mut given = vec![0; self.triangles.len()];
         for (stored, &index) in self.given_index.iter().enumerate() {

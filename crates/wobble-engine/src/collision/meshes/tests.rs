@@ -61,6 +61,14 @@ fn bad_meshes_are_refused_naming_what_is_wrong() {
         TriangleMesh::heightfield(&[0.0; 5], 2, (1.0, 1.0), both),
         Err(MeshError::NotWholeRows { heights: 5, columns: 2 })
     );
+    assert_eq!(
+        TriangleMesh::heightfield(&[0.0; 4], 2, (-1.0, 1.0), both),
+        Err(MeshError::BadSpacing { x: -1.0, z: 1.0 })
+    );
+    assert!(matches!(
+        TriangleMesh::heightfield(&[0.0; 4], 2, (1.0, f32::NAN), both),
+        Err(MeshError::BadSpacing { .. })
+    ));
     assert!(
         MeshError::Degenerate { triangle: 3 }.to_string().contains("triangle 3"),
         "the message names the triangle"
