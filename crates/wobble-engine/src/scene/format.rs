@@ -490,6 +490,43 @@ impl Default for MeshSidesDesc {
     }
 }
 
+impl From<crate::collision::MeshSides> for MeshSidesDesc {
+    fn from(sides: crate::collision::MeshSides) -> Self {
+        match sides {
+            crate::collision::MeshSides::Both { thickness } => MeshSidesDesc::Both { thickness },
+            crate::collision::MeshSides::Front => MeshSidesDesc::Front,
+        }
+    }
+}
+
+impl ColliderShapeDesc {
+    /// `mesh` as a scene file gives it: a heightfield as one, any other mesh as its triangles
+    /// inline.
+    pub fn of_mesh(mesh: &crate::collision::TriangleMesh) -> Self {
+        match mesh.as_heightfield() {
+            Some((heights, columns, spacing)) => ColliderShapeDesc::Heightfield {
+                heights: heights.to_vec(),
+                columns: columns as u32,
+                spacing,
+                sides: mesh.sides().into(),
+            },
+            None => Self::triangles_of(mesh),
+        }
+    }
+
+    /// `mesh`'s triangles inline (a heightfield's too), in the order given.
+    pub fn triangles_of(mesh: &crate::collision::TriangleMesh) -> Self {
+        let (vertices, triangles) = mesh.vertices_and_triangles();
+        ColliderShapeDesc::Mesh {
+            path: None,
+            scale: 1.0,
+            vertices,
+            triangles: triangles.into_iter().map(|[a, b, c]| (a, b, c)).collect(),
+            sides: mesh.sides().into(),
+        }
+    }
+}
+
 /// An orientation.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub enum RotationDesc {

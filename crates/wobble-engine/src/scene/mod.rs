@@ -323,13 +323,12 @@ pub fn collision_workload_on_mesh(points: u32, triangles: u32, ground: MeshGroun
         })
         .collect();
     let thickness = 0.002;
-    let sides = MeshSidesDesc::Both { thickness };
     let shape = match ground {
         MeshGround::Heightfield => ColliderShapeDesc::Heightfield {
             heights,
             columns,
             spacing: (spacing, spacing),
-            sides,
+            sides: MeshSidesDesc::Both { thickness },
         },
         MeshGround::Triangles => {
             let both = crate::collision::MeshSides::Both { thickness };
@@ -337,14 +336,7 @@ pub fn collision_workload_on_mesh(points: u32, triangles: u32, ground: MeshGroun
             let field =
                 crate::collision::TriangleMesh::heightfield(&heights, columns as usize, (spacing, spacing), both)
                     .ok()?;
-            let (vertices, triangles) = field.vertices_and_triangles();
-            ColliderShapeDesc::Mesh {
-                path: None,
-                scale: 1.0,
-                vertices,
-                triangles: triangles.into_iter().map(|[a, b, c]| (a, b, c)).collect(),
-                sides,
-            }
+            ColliderShapeDesc::triangles_of(&field)
         }
     };
     let mut ground = ShapedColliderDesc::new(shape);

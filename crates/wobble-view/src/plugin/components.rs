@@ -11,8 +11,8 @@ use wobble_engine::collision::{ConvexHull, HullError, MeshError, MeshSides, Pose
 use wobble_engine::diagnostics::{BodyState, SceneState};
 use wobble_engine::model::SceneModel;
 use wobble_engine::scene::format::{
-    AirDesc, AttachmentDesc, BodyDesc, ColliderDesc, ColliderShapeDesc, DEFAULT_FRICTION, MeshSidesDesc, RotationDesc,
-    ShapeDesc, ShapedColliderDesc, SpringsDesc,
+    AirDesc, AttachmentDesc, BodyDesc, ColliderDesc, ColliderShapeDesc, DEFAULT_FRICTION, RotationDesc, ShapeDesc,
+    ShapedColliderDesc, SpringsDesc,
 };
 use wobble_engine::scene::{SceneFile, SceneOrigin, build_scene_file};
 
@@ -316,30 +316,8 @@ impl ShapedCollider {
                 scale: 1.0,
                 points: hull.vertices_and_triangles().0.to_vec(),
             },
-            Shape::Mesh(ref mesh) => {
-                let sides = match mesh.sides() {
-                    MeshSides::Both { thickness } => MeshSidesDesc::Both { thickness },
-                    MeshSides::Front => MeshSidesDesc::Front,
-                };
-                // A heightfield stays one, so that its cells find its triangles in their order.
-                if let Some((heights, columns, spacing)) = mesh.as_heightfield() {
-                    ColliderShapeDesc::Heightfield {
-                        heights: heights.to_vec(),
-                        columns: columns as u32,
-                        spacing,
-                        sides,
-                    }
-                } else {
-                    let (vertices, triangles) = mesh.vertices_and_triangles();
-                    ColliderShapeDesc::Mesh {
-                        path: None,
-                        scale: 1.0,
-                        vertices,
-                        triangles: triangles.into_iter().map(|[a, b, c]| (a, b, c)).collect(),
-                        sides,
-                    }
-                }
-            }
+            // A heightfield stays one, so that its cells find its triangles in their order.
+            Shape::Mesh(ref mesh) => ColliderShapeDesc::of_mesh(mesh),
         };
         let q = transform.rotation;
         ShapedColliderDesc {
