@@ -95,6 +95,9 @@ struct Resume<M> {
     pass: u32,
 }
 
+/// Where the lanes start and end a step, in the collider's frame.
+type Path<R> = (V3<R>, V3<R>);
+
 /// What a walk did: the lanes it touched, and those to go through the mesh again.
 struct Walked<M> {
     touched: M,
@@ -173,10 +176,11 @@ impl<R: Real> Lanes<'_, R> {
                 again: active,
             };
         }
+        let path = path_in_frame(*position, *velocity, self.collider, self.dt);
         let (walk, triangles) = if listing.complete {
             (listing.walk, Triangles::Listed { next: 0 })
         } else {
-            let (start, end) = path_in_frame(*position, *velocity, self.collider, self.dt);
+            let (start, end) = path;
             let margin = (WALK_MARGIN * R::select(active, self.radius, R::splat(0.0)).max_lane()).max(0.0);
             let walk = widened(paths_box(start, end, self.radius, active), margin);
             let meeting = self.mesh.meeting(walk.0, walk.1, resume.first);
@@ -187,17 +191,18 @@ impl<R: Real> Lanes<'_, R> {
                 (walk, Triangles::Walk(meeting))
             }
         };
-        self.walk_through(position, velocity, (active, resume), walk, triangles, listing)
+        self.walk_through(position, velocity, (active, resume, path), walk, triangles, listing)
     }
 
-    /// The pass of [`Self::walk`] through `triangles` (ascending) for the box `walk`. Lanes that
-    /// leave the walk's box finish their passes alone.
+    /// The pass of [`Self::walk`] through `triangles` (ascending) for the box `walk`, of the
+    /// `active` lanes on their paths `path` (in the collider's frame) from `resume` on. Lanes
+    /// that leave the walk's box finish their passes alone.
     #[inline(always)]
     fn walk_through(
         &self,
         position: &mut V3<R>,
         velocity: &mut V3<R>,
-        (active, resume): (R::Mask, Resume<R::Mask>),
+        (active, resume, path): (R::Mask, Resume<R::Mask>, Path<R>),
         walk: (Vec3, Vec3),
         mut triangles: Triangles,
         listing: &mut Listing,
@@ -209,7 +214,7 @@ impl<R: Real> Lanes<'_, R> {
             mesh,
             dt,
         } = *self;
-        let (mut start, mut end) = path_in_frame(*position, *velocity, collider, dt);
+        let (mut start, mut end) = path;
         let half_thickness = mesh.sides().half_thickness();
         let mut reach = reach_of(radius, start, end, half_thickness);
         let (mut active, mut moved) = (active, resume.moved);

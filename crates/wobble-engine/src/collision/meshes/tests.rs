@@ -297,6 +297,50 @@ fn walk_that_overflows_gives_the_same_bits(mesh: Arc<TriangleMesh>) {
     }
 }
 
+/// A ball wedged in a steep groove cut finely (its walls 2:1, so that a push out of one wall
+/// drives it into the other) goes through the mesh again in every pass, and its walk meets
+/// more triangles than a listing holds, the far wall's past the listed ones: every pass walks
+/// the mesh again and ends where going through every triangle leaves it (a later pass that
+/// took its triangles from an overflowed listing would miss the far wall). One ball at a time
+/// and eight in a row, on the heightfield (its cells) and on the same triangles found by a
+/// tree.
+#[test]
+fn a_wedged_ball_whose_walk_overflows_the_listing_meets_both_walls_in_every_pass() {
+    let columns = 81;
+    let heights: Vec<f32> = (0..columns * columns)
+        .map(|i| 2.0 * 0.005 * ((i / columns) as f32 - 40.0).abs())
+        .collect();
+    let groove = TriangleMesh::heightfield(&heights, columns, (0.005, 0.005), MeshSides::Front).unwrap();
+    let dt = 1.0 / 240.0;
+    // Centres 0.2 m up: 0.089 m from each wall, inside both by about a centimetre.
+    let ball = |k: f32| {
+        (
+            Vec3::new(0.005 * k - 0.02, 0.2, 0.0003 * k),
+            Vec3::new(0.1, -0.5, 0.05),
+            0.1,
+        )
+    };
+    let far = |k: f32| (Vec3::new(0.1 * k, 5.0, 0.0), Vec3::new(0.0, -1.0, 0.0), 0.01);
+    let row: Vec<_> = (0..8).map(|k| ball(k as f32)).collect();
+    let alone: Vec<_> = (0..8)
+        .map(|k| if k < 2 { ball(4.0 * k as f32) } else { far(k as f32) })
+        .collect();
+    for mesh in [as_general_mesh(&groove), groove] {
+        let mesh = Arc::new(mesh);
+        let collider = ShapeCollider::at_rest(Shape::Mesh(mesh.clone()), Vec3::ZERO, Quat::IDENTITY, 0.4);
+        for (p, v, r) in row.iter().chain(&alone[..2]).copied() {
+            let end = p + v * dt;
+            let met = mesh
+                .meeting(p.min(end) - Vec3::splat(r), p.max(end) + Vec3::splat(r), 0)
+                .count();
+            assert!(met > super::contact::MOST_LISTED, "the path meets only {met} triangles");
+        }
+        for points in [&row, &alone] {
+            check_row_against_every_triangle(&mesh, &collider, points, dt).unwrap();
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
     /// Rows of lanes through a moving, turning mesh give every point the bits it gets alone,
