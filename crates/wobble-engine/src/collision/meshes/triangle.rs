@@ -159,6 +159,11 @@ mod tests {
         (-1.0f32..1.0, -1.0f32..1.0, -1.0f32..1.0).prop_map(|(x, y, z)| Vec3::new(x, y, z))
     }
 
+    /// An offset up to a kilometre along each axis.
+    fn far() -> impl Strategy<Value = Vec3> {
+        (-1000.0f32..1000.0, -1000.0f32..1000.0, -1000.0f32..1000.0).prop_map(|(x, y, z)| Vec3::new(x, y, z))
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(2000))]
         /// The closest point is the reference's (to rounding), for points anywhere about any
@@ -195,6 +200,29 @@ mod tests {
             let foot = p - t.normal * (p - t.a).dot(t.normal);
             if foot.distance(reference_nearest(&t, p)) < 1e-6 && distance > reach * (1.0 + 1e-4) + 1e-6 {
                 prop_assert!(!kept, "a point {distance} m above the face is kept at reach {reach}");
+            }
+        }
+
+        /// A kilometre from the origin, where an `f32` coordinate is good only to about 0.1 mm,
+        /// the cull is as exact as near it, to a micrometre (it measures from the triangle's
+        /// corners, not from the origin): it keeps a point at a reach just past its distance,
+        /// and straight above the face leaves it out at a reach just short of it. The reference
+        /// measures the same corners and point from corner `a`.
+        #[test]
+        fn the_reach_cull_is_as_exact_a_kilometre_out(a in vec3(), b in vec3(), c in vec3(), p in vec3(), out in far()) {
+            let (a, b, c, p) = (a + out, b + out, c + out, p + out);
+            let (Some(t), Some(near)) = (Triangle::new(a, b, c), Triangle::new(Vec3::ZERO, b - a, c - a)) else {
+                return Ok(());
+            };
+            prop_assume!((b - a).cross(c - a).length() > 1e-3);
+            let nearest = reference_nearest(&near, p - a);
+            let distance = nearest.distance(p - a);
+            let past = distance * (1.0 + 1e-5) + 1e-6;
+            prop_assert!(t.may_lie_within::<f32>(p.into(), past), "a point {distance} m away is left out at reach {past}");
+            let foot = (p - a) - near.normal * (p - a).dot(near.normal);
+            let short = distance * (1.0 - 1e-4) - 1e-6;
+            if foot.distance(nearest) < 1e-6 && short > 0.0 {
+                prop_assert!(!t.may_lie_within::<f32>(p.into(), short), "a point {distance} m above the face is kept at reach {short}");
             }
         }
 
