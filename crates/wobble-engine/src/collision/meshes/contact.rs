@@ -33,10 +33,12 @@ const SPREAD: f32 = 4.0;
 pub(super) const MOST_LISTED: usize = 512;
 
 /// Collides the `near` lanes with `mesh`, the shape of `collider`, and returns the lanes that
-/// touch it. Lanes spread far apart go through it one at a time; otherwise the mesh is walked
-/// once for the box that holds the row's paths, and a lane that a triangle moves out of that
-/// box goes on alone through the triangles after it. Lanes that two or more triangles move go
-/// through the mesh again, up to [`PASSES`] times.
+/// touch it. Lanes spread far apart are split into groups of lanes close together (see
+/// [`Lanes::groups`]); the mesh is walked once for the box that holds a group's paths, and a
+/// lane that a triangle moves out of that box goes on alone through the triangles after it.
+/// Groups of fewer than three lanes go through it one lane at a time. Lanes that two or more
+/// triangles move go through the mesh again, up to [`PASSES`] times. Every lane gets the bits
+/// it gets alone, whatever its group.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn collide_with_mesh_of<R: Real>(
@@ -56,23 +58,45 @@ pub(crate) fn collide_with_mesh_of<R: Real>(
         mesh,
         dt,
     };
-    if lanes.spread(*position, *velocity, near) {
-        let fresh = |_| Resume {
-            first: 0,
-            moved: false,
-            again: false,
-            pass: 0,
-        };
-        let touched = lanes.lanes_alone(position, velocity, R::bits(near), fresh);
-        return R::and(near, lanes::mask_of_bits::<R>(touched));
-    }
     let start = Resume {
         first: 0,
         moved: lanes::no_lane::<R>(),
         again: lanes::no_lane::<R>(),
         pass: 0,
     };
-    lanes.through_mesh(position, velocity, near, start, &mut Listing::new())
+    let (groups, count) = if lanes.spread(*position, *velocity, near) {
+        lanes.groups(*position, *velocity, R::bits(near))
+    } else {
+        let mut one = [0u32; MOST_LANES];
+        one[0] = R::bits(near);
+        (one, 1)
+    };
+    let (mut alone, mut touched) = (0u32, lanes::no_lane::<R>());
+    let mut listing = Listing::new();
+    // One loop with one walk, not a closure: a closure would not take the kernel's target
+    // features, and a second walk would double the kernel's code.
+    for &group in &groups[..count] {
+        if R::LANES > 1 && group.count_ones() < 3 {
+            alone |= group;
+            continue;
+        }
+        let group = lanes::mask_of_bits::<R>(group);
+        touched = R::or(
+            touched,
+            lanes.through_mesh(position, velocity, group, start, &mut listing),
+        );
+    }
+    if alone != 0 {
+        let fresh = |_| Resume {
+            first: 0,
+            moved: false,
+            again: false,
+            pass: 0,
+        };
+        let touched_alone = lanes.lanes_alone(position, velocity, alone, fresh);
+        touched = R::or(touched, R::and(near, lanes::mask_of_bits::<R>(touched_alone)));
+    }
+    touched
 }
 
 /// What stays the same while a row goes through a mesh.
@@ -124,6 +148,55 @@ impl<R: Real> Lanes<'_, R> {
         let largest = R::select(near, size, R::splat(0.0)).max_lane();
         let row = (hi - lo).element_sum();
         row.is_nan() || row > SPREAD * largest
+    }
+
+    /// Splits the lanes set in `lanes` into groups (bits, the first `.1` of `.0`) that are not
+    /// spread (see [`Self::spread`]), lowest lanes first: a group starts at the lowest lane left
+    /// and takes each lane after it whose path keeps the group's box within [`SPREAD`] times the
+    /// size of its largest path. A lane whose path is not finite is a group of its own.
+    #[inline(always)]
+    fn groups(&self, position: V3<R>, velocity: V3<R>, lanes: u32) -> ([u32; MOST_LANES], usize) {
+        let (start, end) = path_in_frame(position, velocity, self.collider, self.dt);
+        let travel = end - start;
+        let size = travel.x.abs() + travel.y.abs() + travel.z.abs() + self.radius * R::splat(6.0);
+        let mut columns = [[0.0f32; MOST_LANES]; 7];
+        let radius = V3::new(self.radius, self.radius, self.radius);
+        let (lo, hi) = (start.min(end) - radius, start.max(end) + radius);
+        for (column, values) in columns.iter_mut().zip([lo.x, lo.y, lo.z, hi.x, hi.y, hi.z, size]) {
+            values.store(column, 0);
+        }
+        let lane_box = |lane: usize| {
+            let corner = |k: usize| Vec3::new(columns[k][lane], columns[k + 1][lane], columns[k + 2][lane]);
+            (corner(0), corner(3))
+        };
+        let (mut groups, mut count) = ([0u32; MOST_LANES], 0);
+        let mut left = lanes;
+        while left != 0 {
+            let first = left.trailing_zeros() as usize;
+            let (mut lo, mut hi) = lane_box(first);
+            let mut largest = columns[6][first];
+            let mut members = 1u32 << first;
+            let finite = |(lo, hi): (Vec3, Vec3)| lo.is_finite() && hi.is_finite();
+            let mut rest = if finite((lo, hi)) { left & !members } else { 0 };
+            while rest != 0 {
+                let lane = rest.trailing_zeros() as usize;
+                rest &= rest - 1;
+                let (lane_lo, lane_hi) = lane_box(lane);
+                if !finite((lane_lo, lane_hi)) {
+                    continue;
+                }
+                let (joined_lo, joined_hi) = (lo.min(lane_lo), hi.max(lane_hi));
+                let joined_largest = largest.max(columns[6][lane]);
+                if (joined_hi - joined_lo).element_sum() <= SPREAD * joined_largest {
+                    (lo, hi, largest) = (joined_lo, joined_hi, joined_largest);
+                    members |= 1 << lane;
+                }
+            }
+            left &= !members;
+            groups[count] = members;
+            count += 1;
+        }
+        (groups, count)
     }
 
     /// The `active` lanes through the mesh from `resume` on, pass after pass; returns the lanes
@@ -493,4 +566,40 @@ fn lowest<R: Real>(a: R, b: R, radius: R, active: R::Mask) -> f32 {
 #[inline(always)]
 fn highest<R: Real>(a: R, b: R, radius: R, active: R::Mask) -> f32 {
     R::select(active, lanes::max(a, b) + radius, R::splat(f32::NEG_INFINITY)).max_lane()
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use glam::Quat;
+
+    use super::*;
+    use crate::collision::{MeshSides, Shape};
+
+    /// Eight lanes: two clusters a metre apart taken by turns, a lane far from both and a lane
+    /// whose path is not finite. The clusters are two groups, each of every other lane; the
+    /// other two are a group each.
+    #[test]
+    fn lanes_far_apart_are_split_into_groups_of_lanes_close_together() {
+        type Row = crate::lanes::Lanes<8>;
+        let mesh = Arc::new(TriangleMesh::heightfield(&[0.0; 4], 2, (1.0, 1.0), MeshSides::Front).unwrap());
+        let collider = ShapeCollider::at_rest(Shape::Mesh(mesh.clone()), Vec3::ZERO, Quat::IDENTITY, 0.4);
+        let x = [0.0, 1.0, 0.05, 1.05, 0.1, 1.1, 5.0, f32::NAN];
+        let position = V3::new(Row::load(&x, 0), Row::splat(0.1), Row::splat(0.0));
+        let velocity = V3::new(Row::splat(0.0), Row::splat(-0.5), Row::splat(0.0));
+        let lanes = Lanes {
+            radius: Row::splat(0.02),
+            friction: 0.3,
+            collider: &collider,
+            mesh: &mesh,
+            dt: 1.0 / 240.0,
+        };
+        assert!(lanes.spread(position, velocity, lanes::every_lane::<Row>()));
+        let (groups, count) = lanes.groups(position, velocity, 0xff);
+        assert_eq!(&groups[..count], &[0b0001_0101, 0b0010_1010, 0b0100_0000, 0b1000_0000]);
+        // Without the far lanes, one cluster is not spread: one walk for its lanes.
+        let cluster = lanes::mask_of_bits::<Row>(0b0001_0101);
+        assert!(!lanes.spread(position, velocity, cluster));
+    }
 }

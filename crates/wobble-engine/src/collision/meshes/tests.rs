@@ -346,12 +346,13 @@ proptest! {
     /// Rows of lanes through a moving, turning mesh give every point the bits it gets alone,
     /// and the same as going through every triangle without the tree or the cells (both are
     /// tried: the floor as a heightfield and as triangles in no known arrangement), for rows spread out
-    /// (the walk's box is large) and clustered, slow and fast (so that lanes leave the walk's
-    /// box and go on alone).
+    /// (the walk's box is large), clustered, and in two clusters far apart with their lanes
+    /// taken by turns (two groups, each of every other lane), slow and fast (so that lanes
+    /// leave the walk's box and go on alone).
     #[test]
     fn rows_through_a_mesh_are_points_through_every_triangle(
         raw in prop::collection::vec(((-0.5f32..0.5, -0.05f32..0.15, -0.5f32..0.5), (-20.0f32..20.0, -20.0f32..20.0, -20.0f32..20.0), 0.002f32..0.02), 8),
-        spread in prop::bool::ANY,
+        layout in 0..3u8,
         turning in prop::bool::ANY,
         sides in prop::bool::ANY,
         tree in prop::bool::ANY,
@@ -362,12 +363,18 @@ proptest! {
         let mesh = Arc::new(if tree { as_general_mesh(&floor) } else { floor });
         let at_rest = ShapeCollider::at_rest(Shape::Mesh(mesh.clone()), Vec3::new(0.0, 0.01, 0.0), Quat::from_rotation_x(0.2), 0.4);
         let collider = if turning { at_rest.moving(Vec3::new(0.3, 0.5, 0.0), Vec3::new(0.0, 3.0, 1.0), dt) } else { at_rest };
-        let anchor = Vec3::from(raw[0].0);
+        let anchors = [Vec3::from(raw[0].0), Vec3::from(raw[1].0)];
         let points: Vec<(Vec3, Vec3, f32)> = raw
             .iter()
-            .map(|&(p, v, r)| {
+            .enumerate()
+            .map(|(k, &(p, v, r))| {
                 let p = Vec3::from(p);
-                (if spread { p } else { anchor + 0.03 * p }, Vec3::from(v), r)
+                let p = match layout {
+                    0 => p,
+                    1 => anchors[0] + 0.03 * p,
+                    _ => anchors[k % 2] + 0.03 * p,
+                };
+                (p, Vec3::from(v), r)
             })
             .collect();
         check_row_against_every_triangle(&mesh, &collider, &points, dt)?;
