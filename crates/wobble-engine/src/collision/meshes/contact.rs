@@ -64,12 +64,20 @@ pub(crate) fn collide_with_mesh_of<R: Real>(
         again: lanes::no_lane::<R>(),
         pass: 0,
     };
-    let (groups, count) = if lanes.spread(*position, *velocity, near) {
-        lanes.groups(*position, *velocity, R::bits(near))
+    let one_group = |bits: u32| {
+        let mut groups = [0u32; MOST_LANES];
+        groups[0] = bits;
+        (groups, 1)
+    };
+    let (groups, count) = if R::LANES == 1 {
+        one_group(R::bits(near))
     } else {
-        let mut one = [0u32; MOST_LANES];
-        one[0] = R::bits(near);
-        (one, 1)
+        let path = path_in_frame(*position, *velocity, collider, dt);
+        if lanes.spread(path, near) {
+            lanes.groups(path, R::bits(near))
+        } else {
+            one_group(R::bits(near))
+        }
     };
     let (mut alone, mut touched) = (0u32, lanes::no_lane::<R>());
     let mut listing = Listing::new();
@@ -129,23 +137,19 @@ struct Walked<M> {
 }
 
 impl<R: Real> Lanes<'_, R> {
-    /// Whether the `near` lanes are better met one at a time: fewer than three of them, or
+    /// Whether a row's `near` lanes are better split into groups (see [`Self::groups`]) than
+    /// walked as one: fewer than three of them, or
     /// paths spread over a box [`SPREAD`] times the size of the largest path's, so that most
     /// triangles a walk for the whole row finds are near none of them (a row of a lattice
-    /// lying on a fine mesh). A point alone gets the same bits as in a row.
+    /// lying on a fine mesh). A point alone gets the same bits as in a row. `path` is the
+    /// lanes' path in the collider's frame.
     #[inline(always)]
-    fn spread(&self, position: V3<R>, velocity: V3<R>, near: R::Mask) -> bool {
-        if R::LANES == 1 {
-            return false;
-        }
+    fn spread(&self, path: Path<R>, near: R::Mask) -> bool {
         if R::bits(near).count_ones() < 3 {
             return true;
         }
-        let (start, end) = path_in_frame(position, velocity, self.collider, self.dt);
-        let (lo, hi) = paths_box(start, end, self.radius, near);
-        let travel = end - start;
-        let size = travel.x.abs() + travel.y.abs() + travel.z.abs() + self.radius * R::splat(6.0);
-        let largest = R::select(near, size, R::splat(0.0)).max_lane();
+        let (lo, hi) = paths_box(path.0, path.1, self.radius, near);
+        let largest = R::select(near, self.path_size(path), R::splat(0.0)).max_lane();
         let row = (hi - lo).element_sum();
         row.is_nan() || row > SPREAD * largest
     }
@@ -155,10 +159,9 @@ impl<R: Real> Lanes<'_, R> {
     /// and takes each lane after it whose path keeps the group's box within [`SPREAD`] times the
     /// size of its largest path. A lane whose path is not finite is a group of its own.
     #[inline(always)]
-    fn groups(&self, position: V3<R>, velocity: V3<R>, lanes: u32) -> ([u32; MOST_LANES], usize) {
-        let (start, end) = path_in_frame(position, velocity, self.collider, self.dt);
-        let travel = end - start;
-        let size = travel.x.abs() + travel.y.abs() + travel.z.abs() + self.radius * R::splat(6.0);
+    fn groups(&self, path: Path<R>, lanes: u32) -> ([u32; MOST_LANES], usize) {
+        let (start, end) = path;
+        let size = self.path_size(path);
         let mut columns = [[0.0f32; MOST_LANES]; 7];
         let radius = V3::new(self.radius, self.radius, self.radius);
         let (lo, hi) = (start.min(end) - radius, start.max(end) + radius);
@@ -169,6 +172,7 @@ impl<R: Real> Lanes<'_, R> {
             let corner = |k: usize| Vec3::new(columns[k][lane], columns[k + 1][lane], columns[k + 2][lane]);
             (corner(0), corner(3))
         };
+        let finite = |(lo, hi): (Vec3, Vec3)| lo.is_finite() && hi.is_finite();
         let (mut groups, mut count) = ([0u32; MOST_LANES], 0);
         let mut left = lanes;
         while left != 0 {
@@ -176,7 +180,6 @@ impl<R: Real> Lanes<'_, R> {
             let (mut lo, mut hi) = lane_box(first);
             let mut largest = columns[6][first];
             let mut members = 1u32 << first;
-            let finite = |(lo, hi): (Vec3, Vec3)| lo.is_finite() && hi.is_finite();
             let mut rest = if finite((lo, hi)) { left & !members } else { 0 };
             while rest != 0 {
                 let lane = rest.trailing_zeros() as usize;
@@ -197,6 +200,14 @@ impl<R: Real> Lanes<'_, R> {
             count += 1;
         }
         (groups, count)
+    }
+
+    /// The size of each lane's path by which [`Self::spread`] and [`Self::groups`] judge a
+    /// box: its travel along the three axes and six radii.
+    #[inline(always)]
+    fn path_size(&self, (start, end): Path<R>) -> R {
+        let travel = end - start;
+        travel.x.abs() + travel.y.abs() + travel.z.abs() + self.radius * R::splat(6.0)
     }
 
     /// The `active` lanes through the mesh from `resume` on, pass after pass; returns the lanes
@@ -595,11 +606,12 @@ mod tests {
             mesh: &mesh,
             dt: 1.0 / 240.0,
         };
-        assert!(lanes.spread(position, velocity, lanes::every_lane::<Row>()));
-        let (groups, count) = lanes.groups(position, velocity, 0xff);
+        let path = path_in_frame(position, velocity, &collider, lanes.dt);
+        assert!(lanes.spread(path, lanes::every_lane::<Row>()));
+        let (groups, count) = lanes.groups(path, 0xff);
         assert_eq!(&groups[..count], &[0b0001_0101, 0b0010_1010, 0b0100_0000, 0b1000_0000]);
         // Without the far lanes, one cluster is not spread: one walk for its lanes.
         let cluster = lanes::mask_of_bits::<Row>(0b0001_0101);
-        assert!(!lanes.spread(position, velocity, cluster));
+        assert!(!lanes.spread(path, cluster));
     }
 }
