@@ -28,6 +28,9 @@ const WALK_MARGIN: f32 = 0.1;
 /// and still be walked as one.
 const SPREAD: f32 = 4.0;
 
+/// The fewest lanes walked through a mesh as one row; fewer go one at a time.
+const FEWEST_IN_A_ROW: u32 = 3;
+
 /// The most triangles a walk lists for the passes after the first; a walk that meets more
 /// walks the mesh again in every pass.
 pub(super) const MOST_LISTED: usize = 512;
@@ -36,9 +39,9 @@ pub(super) const MOST_LISTED: usize = 512;
 /// touch it. Lanes spread far apart are split into groups of lanes close together (see
 /// [`Lanes::groups`]); the mesh is walked once for the box that holds a group's paths, and a
 /// lane that a triangle moves out of that box goes on alone through the triangles after it.
-/// Groups of fewer than three lanes go through it one lane at a time. Lanes that two or more
-/// triangles move go through the mesh again, up to [`PASSES`] times. Every lane gets the bits
-/// it gets alone, whatever its group.
+/// Groups of fewer than [`FEWEST_IN_A_ROW`] lanes go through it one lane at a time. Lanes
+/// that two or more triangles move go through the mesh again, up to [`PASSES`] times. Every
+/// lane gets the bits it gets alone, whatever its group.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 pub(crate) fn collide_with_mesh_of<R: Real>(
@@ -84,7 +87,7 @@ pub(crate) fn collide_with_mesh_of<R: Real>(
     // One loop with one walk, not a closure: a closure would not take the kernel's target
     // features, and a second walk would double the kernel's code.
     for &group in &groups[..count] {
-        if R::LANES > 1 && group.count_ones() < 3 {
+        if R::LANES > 1 && group.count_ones() < FEWEST_IN_A_ROW {
             alone |= group;
             continue;
         }
@@ -138,14 +141,14 @@ struct Walked<M> {
 
 impl<R: Real> Lanes<'_, R> {
     /// Whether a row's `near` lanes are better split into groups (see [`Self::groups`]) than
-    /// walked as one: fewer than three of them, or
+    /// walked as one: fewer than [`FEWEST_IN_A_ROW`] of them, or
     /// paths spread over a box [`SPREAD`] times the size of the largest path's, so that most
     /// triangles a walk for the whole row finds are near none of them (a row of a lattice
     /// lying on a fine mesh). A point alone gets the same bits as in a row. `path` is the
     /// lanes' path in the collider's frame.
     #[inline(always)]
     fn spread(&self, path: Path<R>, near: R::Mask) -> bool {
-        if R::bits(near).count_ones() < 3 {
+        if R::bits(near).count_ones() < FEWEST_IN_A_ROW {
             return true;
         }
         let (lo, hi) = paths_box(path.0, path.1, self.radius, near);
@@ -162,12 +165,9 @@ impl<R: Real> Lanes<'_, R> {
     fn groups(&self, path: Path<R>, lanes: u32) -> ([u32; MOST_LANES], usize) {
         let (start, end) = path;
         let size = self.path_size(path);
-        let mut columns = [[0.0f32; MOST_LANES]; 7];
         let radius = V3::new(self.radius, self.radius, self.radius);
         let (lo, hi) = (start.min(end) - radius, start.max(end) + radius);
-        for (column, values) in columns.iter_mut().zip([lo.x, lo.y, lo.z, hi.x, hi.y, hi.z, size]) {
-            values.store(column, 0);
-        }
+        let columns = columns_of([lo.x, lo.y, lo.z, hi.x, hi.y, hi.z, size]);
         let lane_box = |lane: usize| {
             let corner = |k: usize| Vec3::new(columns[k][lane], columns[k + 1][lane], columns[k + 2][lane]);
             (corner(0), corner(3))
@@ -386,8 +386,7 @@ impl<R: Real> Lanes<'_, R> {
         lanes: u32,
         resume: impl Fn(usize) -> Resume<bool>,
     ) -> u32 {
-        let mut columns = [[0.0f32; MOST_LANES]; 7];
-        for (column, values) in columns.iter_mut().zip([
+        let mut columns = columns_of([
             position.x,
             position.y,
             position.z,
@@ -395,9 +394,7 @@ impl<R: Real> Lanes<'_, R> {
             velocity.y,
             velocity.z,
             self.radius,
-        ]) {
-            values.store(column, 0);
-        }
+        ]);
         let (mut left, mut touched) = (lanes, 0u32);
         let mut listing = Listing::new();
         while left != 0 {
@@ -553,6 +550,16 @@ fn paths_box<R: Real>(start: V3<R>, end: V3<R>, radius: R, active: R::Mask) -> (
 #[inline(always)]
 fn reach_of<R: Real>(radius: R, start: V3<R>, end: V3<R>, half_thickness: f32) -> R {
     radius + length(end - start) + R::splat(half_thickness + REACH_SLACK)
+}
+
+/// Each of seven rows of lanes stored as a column, for reading lane by lane.
+#[inline(always)]
+fn columns_of<R: Real>(rows: [R; 7]) -> [[f32; MOST_LANES]; 7] {
+    let mut columns = [[0.0f32; MOST_LANES]; 7];
+    for (column, row) in columns.iter_mut().zip(rows) {
+        row.store(column, 0);
+    }
+    columns
 }
 
 /// `(lo, hi)` widened by `margin` on every side.
