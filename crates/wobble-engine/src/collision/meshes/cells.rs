@@ -84,8 +84,9 @@ impl HeightCells {
                 let reach = |at: f32, side: f32| {
                     let cells = (at - self.origin[axis] + side * self.half_thickness) / self.spacing[axis];
                     let slack = RANGE_SLACK + cells.abs() * 8.0 * f32::EPSILON;
-                    // Clamped as integers (`as` saturates), exact however many cells.
-                    ((cells + side * slack).floor().max(0.0) as u32).min(self.cells[axis] - 1)
+                    // Clamped as integers (`as` saturates, and truncates toward zero: the
+                    // floor of a value no less than zero), exact however many cells.
+                    ((cells + side * slack).max(0.0) as u32).min(self.cells[axis] - 1)
                 };
                 (reach(lo, -1.0), reach(hi, 1.0))
             };

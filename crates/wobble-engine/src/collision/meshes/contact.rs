@@ -378,7 +378,10 @@ impl<R: Real> Lanes<'_, R> {
     }
 
     /// The lanes set in `lanes` through the mesh one at a time, each from where `resume` says;
-    /// returns those that touch it (bits).
+    /// returns those that touch it (bits). The row is stored as columns here, in the kernel's
+    /// lanes, and walked lane by lane in [`Alone::through_mesh`], one function whatever the row's
+    /// lane type.
+    #[inline(always)]
     fn lanes_alone(
         &self,
         position: &mut V3<R>,
@@ -395,6 +398,39 @@ impl<R: Real> Lanes<'_, R> {
             velocity.z,
             self.radius,
         ]);
+        let alone = Alone {
+            friction: self.friction,
+            collider: self.collider,
+            mesh: self.mesh,
+            dt: self.dt,
+        };
+        let touched = alone.through_mesh(&mut columns, lanes, &resume);
+        // Loaded without a closure, which would not take the kernel's target features.
+        let [x, y, z, vx, vy, vz, _] = &columns;
+        *position = V3::new(R::load(x, 0), R::load(y, 0), R::load(z, 0));
+        *velocity = V3::new(R::load(vx, 0), R::load(vy, 0), R::load(vz, 0));
+        touched
+    }
+}
+
+/// What stays the same while the lanes of a row go through a mesh one at a time.
+struct Alone<'a> {
+    friction: f32,
+    collider: &'a ShapeCollider,
+    mesh: &'a TriangleMesh,
+    dt: f32,
+}
+
+impl Alone<'_> {
+    /// The lanes set in `lanes` of a row stored as `columns` (position, velocity, radius)
+    /// through the mesh one at a time, each from where `resume` says; returns those that touch
+    /// it (bits).
+    fn through_mesh(
+        &self,
+        columns: &mut [[f32; MOST_LANES]; 7],
+        lanes: u32,
+        resume: &dyn Fn(usize) -> Resume<bool>,
+    ) -> u32 {
         let (mut left, mut touched) = (lanes, 0u32);
         let mut listing = Listing::new();
         while left != 0 {
@@ -416,14 +452,6 @@ impl<R: Real> Lanes<'_, R> {
                 columns[k][lane] = value;
             }
         }
-        let row = |k: usize| {
-            V3::new(
-                R::load(&columns[k], 0),
-                R::load(&columns[k + 1], 0),
-                R::load(&columns[k + 2], 0),
-            )
-        };
-        (*position, *velocity) = (row(0), row(3));
         touched
     }
 }

@@ -297,6 +297,39 @@ fn walk_that_overflows_gives_the_same_bits(mesh: Arc<TriangleMesh>) {
     }
 }
 
+/// A row spread over a heightfield (split into groups of close lanes, see
+/// `contact::Lanes::groups`): lanes resting on the floor, sinking into it and sliding along it,
+/// one fast across several cells, one 8 mm deep in it, which the first triangle it meets
+/// pushes out, and, in one of the two rows, one whose path is not finite: every lane gets the
+/// bits it gets alone, and those of going through every triangle.
+#[test]
+fn lanes_of_a_spread_row_over_a_heightfield_match_points_alone() {
+    let floor = Arc::new(wavy_floor(17, MeshSides::Both { thickness: 0.004 }));
+    let collider = ShapeCollider::at_rest(Shape::Mesh(floor.clone()), Vec3::ZERO, Quat::IDENTITY, 0.4);
+    let dt = 1.0 / 240.0;
+    let radius = 0.01;
+    // A point `depth` into the floor's top at (x, z), moving at `v`.
+    let into_floor = |x: f32, z: f32, depth: f32, v: Vec3| {
+        let above = Vec3::new(x, 1.0, z);
+        let (distance, _) = floor.surface_of::<f32>(above.into());
+        (Vec3::new(x, 1.0 - distance + radius - depth, z), v, radius)
+    };
+    let fast = into_floor(0.05, 0.05, 0.0, Vec3::new(20.0, -10.0, 20.0));
+    let mut row = vec![
+        into_floor(-0.38, -0.38, 0.001, Vec3::new(0.0, -0.2, 0.0)),
+        into_floor(-0.2, -0.3, 0.0005, Vec3::new(0.1, -0.5, 0.0)),
+        into_floor(-0.1, 0.1, 0.008, Vec3::new(0.0, -0.1, 0.2)),
+        fast,
+        into_floor(0.1, 0.2, 0.002, Vec3::new(-0.3, 0.0, 0.0)),
+        into_floor(0.2, -0.1, -0.002, Vec3::new(0.0, -1.0, 0.0)),
+        into_floor(0.3, 0.25, 0.0, Vec3::ZERO),
+        into_floor(0.38, 0.38, 0.003, Vec3::new(0.2, -0.3, 0.1)),
+    ];
+    check_row_against_every_triangle(&floor, &collider, &row, dt).unwrap();
+    row[6].0.x = f32::NAN;
+    check_row_against_every_triangle(&floor, &collider, &row, dt).unwrap();
+}
+
 /// A ball wedged in a steep groove cut finely (its walls 2:1, so that a push out of one wall
 /// drives it into the other) goes through the mesh again in every pass, and its walk meets
 /// more triangles than a listing holds, the far wall's past the listed ones: every pass walks
