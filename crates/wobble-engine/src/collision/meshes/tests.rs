@@ -314,12 +314,11 @@ fn lanes_of_a_spread_row_over_a_heightfield_match_points_alone() {
         let (distance, _) = floor.surface_of::<f32>(above.into());
         (Vec3::new(x, 1.0 - distance + radius - depth, z), v, radius)
     };
-    let fast = into_floor(0.05, 0.05, 0.0, Vec3::new(20.0, -10.0, 20.0));
     let mut row = vec![
         into_floor(-0.38, -0.38, 0.001, Vec3::new(0.0, -0.2, 0.0)),
         into_floor(-0.2, -0.3, 0.0005, Vec3::new(0.1, -0.5, 0.0)),
         into_floor(-0.1, 0.1, 0.008, Vec3::new(0.0, -0.1, 0.2)),
-        fast,
+        into_floor(0.05, 0.05, 0.0, Vec3::new(20.0, -10.0, 20.0)),
         into_floor(0.1, 0.2, 0.002, Vec3::new(-0.3, 0.0, 0.0)),
         into_floor(0.2, -0.1, -0.002, Vec3::new(0.0, -1.0, 0.0)),
         into_floor(0.3, 0.25, 0.0, Vec3::ZERO),
