@@ -24,6 +24,9 @@ pub use triangle::Triangle;
 
 use crate::lanes::{self, Real, V3};
 
+/// The most lanes a row has.
+const MOST_LANES: usize = 32;
+
 /// Which sides of a mesh's triangles meet points.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MeshSides {
@@ -266,18 +269,83 @@ impl TriangleMesh {
     }
 
     /// The distance from the mesh's surface to `p` (in the mesh's frame; negative inside a
-    /// two-sided mesh's thickness) and the outward normal there, through every triangle: the
-    /// nearest one's. Points behind a one-sided triangle are not inside it: they are as far as
-    /// from its front.
+    /// two-sided mesh's thickness) and the outward normal there: the nearest triangle's (the
+    /// first in the stored order among equally near ones). Points behind a one-sided triangle are
+    /// not inside it: they are as far as from its front. Each lane's nearest triangle is found
+    /// through the tree or the cells ([`Self::nearest_surface`]), with the answer of going
+    /// through every triangle.
     pub fn surface_of<R: Real>(&self, p: V3<R>) -> (R, V3<R>) {
-        let mut nearest = (R::splat(f32::INFINITY), V3::splat(Vec3::Y));
-        for triangle in &self.triangles {
-            let (distance, normal) = self.triangle_surface(triangle, p);
-            let nearer = distance.lt(nearest.0);
-            nearest = (
-                R::select(nearer, distance, nearest.0),
-                V3::select(nearer, normal, nearest.1),
-            );
+        assert!(R::LANES <= MOST_LANES, "a row has at most {MOST_LANES} lanes");
+        let mut point = [[0.0f32; MOST_LANES]; 3];
+        for (column, row) in point.iter_mut().zip([p.x, p.y, p.z]) {
+            row.store(column, 0);
+        }
+        let mut surface = [[0.0f32; MOST_LANES]; 4];
+        for lane in 0..R::LANES {
+            let (distance, normal) = self.nearest_surface(Vec3::new(point[0][lane], point[1][lane], point[2][lane]));
+            for (column, value) in surface.iter_mut().zip([distance, normal.x, normal.y, normal.z]) {
+                column[lane] = value;
+            }
+        }
+        let [distance, x, y, z] = &surface;
+        (
+            R::load(distance, 0),
+            V3::new(R::load(x, 0), R::load(y, 0), R::load(z, 0)),
+        )
+    }
+
+    /// [`Self::surface_of`] for one point: the triangles whose boxes meet a cube about `p` (at
+    /// first a triangle's size, or the distance to the mesh's bounds), the cube wider each time
+    /// (twice, or just wide enough to hold the nearest triangle found) until it holds a triangle
+    /// nearer than its half side (no triangle outside it is as near) or the whole mesh. A point
+    /// near the surface meets a few triangles, one off the mesh's edge those within its distance
+    /// of the edge. A point that is not finite goes through every triangle.
+    pub fn nearest_surface(&self, p: Vec3) -> (f32, Vec3) {
+        let every = || self.nearest_of(p, 0..self.triangles.len() as u32);
+        if !p.is_finite() {
+            return every();
+        }
+        let (lo, hi) = self.bounds;
+        // About a triangle's size to start with, or the distance to the mesh's bounds (no
+        // triangle is nearer), and never below the rounding at `p`.
+        let size = (hi - lo).max_element() / (self.triangles.len() as f32).sqrt();
+        let to_bounds = (lo - p).max(p - hi).max(Vec3::ZERO).length();
+        let rounding = 64.0 * f32::EPSILON * (p.abs().max_element() + lo.abs().max(hi.abs()).max_element());
+        let mut half = size.max(to_bounds).max(rounding).max(f32::MIN_POSITIVE);
+        loop {
+            let (query_lo, query_hi) = (p - Vec3::splat(half), p + Vec3::splat(half));
+            let nearest = self.nearest_of(p, self.meeting(query_lo, query_hi, 0));
+            let holds_all = query_lo.cmple(lo).all() && query_hi.cmpge(hi).all();
+            // A triangle the cube leaves out (its box widened by the half thickness) lies
+            // farther than `half` plus the half thickness on some axis, so its distance is
+            // greater than `half`, less the rounding.
+            let slack = 1e-4 * half + 2.0 * rounding + 8.0 * f32::EPSILON * self.sides.half_thickness();
+            let surely_nearer = half - slack;
+            if holds_all || nearest.0 < surely_nearer {
+                return nearest;
+            }
+            if !half.is_finite() {
+                return every();
+            }
+            // A cube wide enough to hold the nearest found is the last one needed; before a
+            // triangle is found, twice as wide.
+            half = if nearest.0.is_finite() {
+                (half * 2.0).min((nearest.0 + 2.0 * slack) * 1.01)
+            } else {
+                half * 2.0
+            };
+        }
+    }
+
+    /// The surface of the nearest of `triangles` (ascending stored indices) to `p`: the first
+    /// of equally near ones; an infinite distance and `+y` for none.
+    fn nearest_of(&self, p: Vec3, triangles: impl Iterator<Item = u32>) -> (f32, Vec3) {
+        let mut nearest = (f32::INFINITY, Vec3::Y);
+        for t in triangles {
+            let (distance, normal) = self.triangle_surface::<f32>(&self.triangles[t as usize], p.into());
+            if distance < nearest.0 {
+                nearest = (distance, normal.into());
+            }
         }
         nearest
     }

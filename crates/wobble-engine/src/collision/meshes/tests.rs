@@ -101,6 +101,84 @@ fn height_at(mesh: &TriangleMesh, x: f32, z: f32) -> Option<f32> {
     })
 }
 
+/// The surface through every triangle, one by one: the nearest, the first of equally near ones.
+fn surface_through_every_triangle(mesh: &TriangleMesh, p: Vec3) -> (f32, Vec3) {
+    let mut nearest = (f32::INFINITY, Vec3::Y);
+    for triangle in mesh.triangles() {
+        let (distance, normal) = mesh.triangle_surface::<f32>(triangle, p.into());
+        if distance < nearest.0 {
+            nearest = (distance, normal.into());
+        }
+    }
+    nearest
+}
+
+/// A surface as bits, to compare to the bit.
+fn surface_bits((distance, normal): (f32, Vec3)) -> [u32; 4] {
+    [distance, normal.x, normal.y, normal.z].map(f32::to_bits)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// The nearest surface found through the cells or the tree is, to the bit, what going
+    /// through every triangle gives: for points on, near, under and far from heightfields and
+    /// plain meshes, one- and two-sided, with and without thickness, one point or a row.
+    #[test]
+    fn the_nearest_surface_is_what_every_triangle_gives(
+        (columns, rows) in (2usize..12, 2usize..12),
+        seed in 0u32..1000,
+        thickness in prop_oneof![Just(0.0f32), 0.0f32..0.3],
+        one_sided in any::<bool>(),
+        general in any::<bool>(),
+        points in prop::collection::vec((-1.0f32..1.5, -0.5f32..0.5, -1.0f32..1.5), 8),
+        far in 1.0f32..3000.0,
+    ) {
+        let heights: Vec<f32> = (0..columns * rows)
+            .map(|i| 0.1 * ((i as f32 * 1.3 + seed as f32).sin()))
+            .collect();
+        let sides = if one_sided { MeshSides::Front } else { MeshSides::Both { thickness } };
+        let field = TriangleMesh::heightfield(&heights, columns, (0.1, 0.07), sides).unwrap();
+        let mesh = if general { as_general_mesh(&field) } else { field };
+        let points: Vec<Vec3> = points.iter().map(|&p| Vec3::from(p)).collect();
+        for &p in points.iter().chain(&[points[0] * far, Vec3::new(0.05, -far, 0.02)]) {
+            prop_assert_eq!(
+                surface_bits(mesh.nearest_surface(p)),
+                surface_bits(surface_through_every_triangle(&mesh, p)),
+                "at {}", p
+            );
+        }
+        type Row = crate::lanes::Lanes<8>;
+        let column = |k: usize| Row::load(&points.iter().map(|p| p[k]).collect::<Vec<_>>(), 0);
+        let (distances, normals) = mesh.surface_of(V3::new(column(0), column(1), column(2)));
+        let (mut distance_lanes, mut normal_lanes) = ([0.0f32; 8], [[0.0f32; 8]; 3]);
+        distances.store(&mut distance_lanes, 0);
+        for (lanes, row) in normal_lanes.iter_mut().zip([normals.x, normals.y, normals.z]) {
+            row.store(lanes, 0);
+        }
+        for (lane, &p) in points.iter().enumerate() {
+            let normal = Vec3::new(normal_lanes[0][lane], normal_lanes[1][lane], normal_lanes[2][lane]);
+            prop_assert_eq!(
+                surface_bits((distance_lanes[lane], normal)),
+                surface_bits(surface_through_every_triangle(&mesh, p)),
+                "lane {} at {}", lane, p
+            );
+        }
+    }
+}
+
+/// A point that is not finite gets what every triangle gives it: no surface near it.
+#[test]
+fn a_point_that_is_not_finite_is_near_no_surface() {
+    let mesh = wavy_floor(5, MeshSides::Both { thickness: 0.01 });
+    for p in [Vec3::new(f32::NAN, 0.0, 0.0), Vec3::new(0.0, f32::INFINITY, 0.0)] {
+        assert_eq!(
+            surface_bits(mesh.nearest_surface(p)),
+            surface_bits(surface_through_every_triangle(&mesh, p))
+        );
+        assert_eq!(mesh.nearest_surface(p), (f32::INFINITY, Vec3::Y));
+    }
+}
+
 /// A 2 mm-thick floor of many triangles, dropped on at 20 m/s with 2 substeps of a 60 Hz frame:
 /// no point ends a step below its top or passes through.
 #[test]
