@@ -1,6 +1,7 @@
 //! Micro-benchmarks of the engine's hot kernels: neighbour search, spring-graph rebuild, one
 //! whole frame of every architecture on the same scenes (fixed springs and springs rebuilt every
-//! frame), and the distance from a large mesh's surface. Run with `cargo bench -p wobble-engine`; one group with `cargo bench -p wobble-engine -- frame`.
+//! frame), and the distance from a large mesh's surface. Run with `cargo bench -p wobble-engine`;
+//! one group with `cargo bench -p wobble-engine -- frame`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use glam::Vec3;

@@ -3,12 +3,9 @@
 
 use glam::Vec3;
 
-use super::{MeshMeeting, TriangleMesh, facing};
+use super::{MOST_LANES, MeshMeeting, TriangleMesh, facing};
 use crate::collision::shapes::{ShapeCollider, path_in_frame, path_meets_box, path_within, respond_to_surface};
 use crate::lanes::{self, Real, V3};
-
-/// The most lanes a row has.
-const MOST_LANES: usize = 32;
 
 /// How many times at most a point goes through a mesh's triangles in one step: a point that one
 /// triangle moves after another has may have been moved back into that one, so it goes through

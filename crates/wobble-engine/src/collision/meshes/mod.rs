@@ -25,7 +25,7 @@ pub use triangle::Triangle;
 use crate::lanes::{self, Real, V3};
 
 /// The most lanes a row has.
-const MOST_LANES: usize = 32;
+pub(super) const MOST_LANES: usize = 32;
 
 /// Which sides of a mesh's triangles meet points.
 #[derive(Clone, Copy, Debug, PartialEq)]
